@@ -1,0 +1,58 @@
+# humanoid-hil — `make help` lists the targets.
+PYTHON ?= python3
+VENV   ?= .venv
+PY     := $(VENV)/bin/python
+HIL    := $(VENV)/bin/hil
+STAMP  := $(VENV)/.installed
+export OMP_NUM_THREADS := 1
+export OPENBLAS_NUM_THREADS := 1
+export MKL_NUM_THREADS := 1
+
+.DEFAULT_GOAL := help
+.PHONY: help setup demo test check lint format typecheck contracts unit bench experiments clean
+
+help: ## List the targets
+	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk 'BEGIN{FS=":.*## "}{printf "  %-12s %s\n", $$1, $$2}'
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -e '.[dev]'
+	@touch $(STAMP)
+
+setup: $(STAMP) ## Create .venv and install the project with its dev tools
+
+demo: $(STAMP) ## Run the default single-joint scenario (in-process, embedded defaults) and print a summary
+	$(HIL) run configs/single_joint.yaml --runtime inprocess --duration 5 --seed 1 --out out/demo --rerun save
+
+lint: $(STAMP) ## ruff lint and format check
+	$(VENV)/bin/ruff check .
+	$(VENV)/bin/ruff format --check .
+
+format: $(STAMP) ## Apply ruff formatting and safe fixes
+	$(VENV)/bin/ruff format .
+	$(VENV)/bin/ruff check --fix .
+
+typecheck: $(STAMP) ## mypy on the packages
+	$(VENV)/bin/mypy
+
+contracts: $(STAMP) ## import-linter: the layering contract of ARCHITECTURE.md §1
+	$(VENV)/bin/lint-imports
+
+check: lint typecheck contracts ## All static checks
+
+unit: $(STAMP) ## The test suite only
+	$(PY) -m pytest -q
+
+test: check unit ## Set up, run static checks and the whole test suite
+
+bench: $(STAMP) ## Benchmarks: prints and writes out/bench/bench.json
+	$(HIL) bench --out out/bench
+
+experiments: $(STAMP) ## The paper's single-joint experiments (bode, holding, identification)
+	$(HIL) experiment bode --out out/bode
+	$(HIL) experiment holding --out out/holding
+	$(HIL) identify --out out/identify
+
+clean: ## Remove the venv and outputs
+	rm -rf $(VENV) out .mypy_cache .pytest_cache .ruff_cache

@@ -1,0 +1,275 @@
+"""Hot-path codecs for the board protocol, compiled from ``protocol/humanoid_hil.dbc``.
+
+The DBC is the single definition: at import the file is read with cantools and every message
+becomes a precompiled :class:`struct.Struct` plus per-signal scales. Tests prove encode/decode
+byte-identical to cantools. Fixed-point conventions (see the DBC comment):
+
+* a signed signal's most negative raw value is ``INVALID``: NaN encodes to it, and it decodes
+  back to NaN (the board rejects such a command and counts it);
+* out-of-range physical values saturate on the wire at the largest representable raw value
+  (the board's own limits are tighter, so a saturated command is still rejected as CMD_RANGE).
+"""
+
+from __future__ import annotations
+
+import math
+import struct
+from dataclasses import dataclass
+from importlib import resources
+
+import cantools
+
+from bus.errors import FrameLengthError, UnknownIdError
+from bus.messages import (
+    BoardState,
+    CanFrame,
+    Command,
+    ConfigParam,
+    Enable,
+    Estop,
+    Fault,
+    Mode,
+    Status,
+    Sync,
+)
+
+DBC_PATH = str(resources.files("bus") / "protocol" / "humanoid_hil.dbc")
+MAX_NODE_ID = 8
+
+# function codes (bits 10..7 of the 11-bit id)
+FC_ESTOP, FC_SYNC, FC_STATUS = 0x0, 0x1, 0x3
+FC_CMD_TORQUE, FC_CMD_VOLTAGE, FC_CMD_POSITION, FC_CMD_DAMPING = 0x4, 0x5, 0x6, 0x7
+FC_STATUS_A, FC_STATUS_B, FC_ENABLE, FC_CONFIG = 0x8, 0x9, 0xA, 0xC
+ESTOP_MAGIC = 0xE5
+
+_FC_OF_MODE = {
+    Mode.TORQUE: FC_CMD_TORQUE,
+    Mode.VOLTAGE: FC_CMD_VOLTAGE,
+    Mode.POSITION: FC_CMD_POSITION,
+    Mode.DAMPING: FC_CMD_DAMPING,
+}
+_MODE_OF_FC = {v: k for k, v in _FC_OF_MODE.items()}
+_VALUE_SIGNAL = {
+    Mode.TORQUE: "TorqueRef",
+    Mode.VOLTAGE: "VoltageRef",
+    Mode.POSITION: "PositionRef",
+}
+
+
+def frame_id(function_code: int, node_id: int) -> int:
+    """CANopen-style COB-ID: function code in the top 4 bits, node id in the low 7."""
+    return (function_code << 7) | node_id
+
+
+def split_id(arbitration_id: int) -> tuple[int, int]:
+    """(function code, node id) of an 11-bit id."""
+    return (arbitration_id >> 7) & 0xF, arbitration_id & 0x7F
+
+
+@dataclass(frozen=True)
+class _Sig:
+    name: str
+    scale: float
+    signed: bool
+    bits: int
+    is_float: bool
+
+    def to_raw(self, value: float) -> int | float:
+        if self.is_float:
+            return float(value)
+        if self.scale == 1 and not self.signed:
+            return int(value)
+        if math.isnan(value):
+            return -(1 << (self.bits - 1))
+        raw = round(value / self.scale)
+        hi = (1 << (self.bits - 1)) - 1 if self.signed else (1 << self.bits) - 1
+        lo = -hi if self.signed else 0
+        return min(max(raw, lo), hi)
+
+    def to_phys(self, raw: int | float) -> float:
+        if self.is_float:
+            return float(raw)
+        if self.signed and raw == -(1 << (self.bits - 1)):
+            return math.nan
+        return raw * self.scale
+
+
+@dataclass(frozen=True)
+class MessageCodec:
+    """One DBC message: a struct layout and its signals in byte order."""
+
+    name: str
+    length: int
+    is_fd: bool
+    layout: struct.Struct
+    signals: tuple[_Sig, ...]
+
+    def pack(self, values: dict[str, float]) -> bytes:
+        return self.layout.pack(*(s.to_raw(values.get(s.name, 0)) for s in self.signals))
+
+    def unpack(self, data: bytes) -> dict[str, float]:
+        raws = self.layout.unpack(data)
+        return {s.name: s.to_phys(r) for s, r in zip(self.signals, raws, strict=True)}
+
+
+_FMT = {(8, False): "B", (16, False): "H", (32, False): "I", (8, True): "b", (16, True): "h"}
+_FMT[(32, True)] = "i"
+
+
+def _compile(db: cantools.database.Database) -> dict[int, MessageCodec]:
+    """Byte-aligned little-endian signals only: the DBC is written that way on purpose."""
+    table: dict[int, MessageCodec] = {}
+    for m in db.messages:
+        fmt, sigs, pos = "<", [], 0
+        for s in sorted(m.signals, key=lambda s: s.start):
+            if s.start != pos or s.byte_order != "little_endian" or s.length % 8:
+                raise ValueError(f"{m.name}.{s.name}: codec needs byte-aligned little-endian")
+            fmt += "f" if s.is_float else _FMT[(s.length, s.is_signed)]
+            sigs.append(_Sig(s.name, float(s.scale), s.is_signed, s.length, s.is_float))
+            pos += s.length
+        if pos != 8 * m.length:
+            raise ValueError(f"{m.name}: signals cover {pos} bits of {8 * m.length}")
+        table[m.frame_id] = MessageCodec(
+            m.name, m.length, bool(m.is_fd), struct.Struct(fmt), tuple(sigs)
+        )
+    return table
+
+
+def load_database() -> cantools.database.Database:
+    """The protocol as cantools sees it (for tools, captures and tests)."""
+    return cantools.database.load_file(DBC_PATH)
+
+
+CODECS: dict[int, MessageCodec] = _compile(load_database())
+
+
+def _codec(arbitration_id: int, length: int) -> MessageCodec:
+    codec = CODECS.get(arbitration_id)
+    if codec is None:
+        fc, node = split_id(arbitration_id)
+        raise UnknownIdError(
+            f"id 0x{arbitration_id:03X} (function code {fc}, node {node}) is not in the "
+            f"protocol; see {DBC_PATH}"
+        )
+    if length != codec.length:
+        raise FrameLengthError(
+            f"{codec.name} (id 0x{arbitration_id:03X}) must be {codec.length} bytes, got {length}"
+        )
+    return codec
+
+
+def _frame(fc: int, node_id: int, values: dict[str, float], t_ns: int) -> CanFrame:
+    fid = frame_id(fc, node_id)
+    codec = CODECS.get(fid)
+    if codec is None:
+        raise UnknownIdError(f"node id {node_id} is outside 1..{MAX_NODE_ID}")
+    return CanFrame(fid, codec.pack(values), t_ns, codec.is_fd)
+
+
+# ----------------------------------------------------------------- encoders
+
+
+def encode_command(cmd: Command, t_ns: int = 0) -> CanFrame:
+    values = {"Seq": cmd.seq & 0xFF, "Flags": 0}
+    mode = Mode(cmd.mode)
+    if mode in _VALUE_SIGNAL:
+        values[_VALUE_SIGNAL[mode]] = cmd.value
+    if mode == Mode.TORQUE:
+        values["AccelRef"] = cmd.accel_ref_rad_s2
+    if mode not in _FC_OF_MODE:
+        raise UnknownIdError(f"mode {mode.name} has no command frame")
+    return _frame(_FC_OF_MODE[mode], cmd.node_id, values, t_ns)
+
+
+def encode_status(st: Status, fd: bool = True, t_ns: int = 0) -> tuple[CanFrame, ...]:
+    """One 20-byte STATUS on CAN FD; STATUS_A + STATUS_B (8 bytes each) on classic CAN."""
+    values = {
+        "MotorPosition": st.motor_position_rad,
+        "LinkPosition": st.link_position_rad,
+        "MotorVelocity": st.motor_velocity_rad_s,
+        "Torque": st.torque_nm,
+        "Current": st.current_a,
+        "Voltage": st.voltage_v,
+        "Faults": int(st.faults) & (0xFFFF if fd else 0xFF),
+        "StateMode": (int(st.state) << 4) | int(st.mode),
+        "Seq": st.seq & 0xFF,
+        "Rejected": min(st.rejected_count, 255),
+        "Reserved": 0,
+    }
+    if fd:
+        return (_frame(FC_STATUS, st.node_id, values, t_ns),)
+    return (
+        _frame(FC_STATUS_A, st.node_id, values, t_ns),
+        _frame(FC_STATUS_B, st.node_id, values, t_ns),
+    )
+
+
+def encode_enable(msg: Enable, t_ns: int = 0) -> CanFrame:
+    values = {"Enable": int(msg.enable), "ClearFaults": int(msg.clear_faults)}
+    return _frame(FC_ENABLE, msg.node_id, values, t_ns)
+
+
+def encode_config(msg: ConfigParam, t_ns: int = 0) -> CanFrame:
+    values = {"ParamId": msg.param_id, "Seq": msg.seq & 0xFF, "Reserved": 0, "Value": msg.value}
+    return _frame(FC_CONFIG, msg.node_id, values, t_ns)
+
+
+def encode_estop(t_ns: int = 0) -> CanFrame:
+    return CanFrame(frame_id(FC_ESTOP, 0), CODECS[0].pack({"Magic": ESTOP_MAGIC}), t_ns)
+
+
+def encode_sync(counter: int, t_ns: int = 0) -> CanFrame:
+    return CanFrame(frame_id(FC_SYNC, 0), CODECS[0x80].pack({"Counter": counter & 0xFF}), t_ns)
+
+
+# ----------------------------------------------------------------- decoder
+
+Decoded = Command | Status | Enable | ConfigParam | Estop | Sync
+
+
+def decode_frame(arbitration_id: int, data: bytes) -> Decoded | dict[str, float]:
+    """Decode one frame. Classic STATUS_A/STATUS_B come back as raw signal dicts (with key
+    ``_fc``) for :func:`merge_classic_status`. Raises UnknownIdError / FrameLengthError."""
+    codec = _codec(arbitration_id, len(data))
+    fc, node = split_id(arbitration_id)
+    v = codec.unpack(bytes(data))
+    if fc in _MODE_OF_FC:
+        mode = _MODE_OF_FC[fc]
+        value = v[_VALUE_SIGNAL[mode]] if mode in _VALUE_SIGNAL else 0.0
+        accel = v.get("AccelRef", 0.0)
+        return Command(node, mode, int(v["Seq"]), value, accel)
+    if fc == FC_STATUS:
+        return _status(node, v, v["MotorVelocity"])
+    if fc in (FC_STATUS_A, FC_STATUS_B):
+        v["_fc"] = fc
+        return v
+    if fc == FC_ENABLE:
+        return Enable(node, bool(v["Enable"]), bool(v["ClearFaults"]))
+    if fc == FC_CONFIG:
+        return ConfigParam(node, int(v["ParamId"]), v["Value"], int(v["Seq"]))
+    if fc == FC_ESTOP:
+        return Estop(int(v["Magic"]))
+    return Sync(int(v["Counter"]))
+
+
+def merge_classic_status(node_id: int, a: dict[str, float], b: dict[str, float]) -> Status:
+    """Join a classic STATUS_A and STATUS_B pair into one Status (velocity NaN)."""
+    return _status(node_id, {**b, **a}, math.nan)
+
+
+def _status(node: int, v: dict[str, float], velocity: float) -> Status:
+    sm = int(v["StateMode"])
+    return Status(
+        node_id=node,
+        seq=int(v["Seq"]),
+        state=BoardState(sm >> 4),
+        mode=Mode(sm & 0xF),
+        faults=Fault(int(v["Faults"])),
+        motor_position_rad=v["MotorPosition"],
+        link_position_rad=v["LinkPosition"],
+        motor_velocity_rad_s=velocity,
+        torque_nm=v["Torque"],
+        current_a=v["Current"],
+        voltage_v=v["Voltage"],
+        rejected_count=int(v.get("Rejected", 0)),
+    )

@@ -1,0 +1,42 @@
+"""The project's exception hierarchy: one root, specific subclasses whose messages say what to do.
+
+Lives in ``bus`` because every package may import ``bus`` and nothing below it.
+"""
+
+from __future__ import annotations
+
+
+class HilError(Exception):
+    """Root of every error humanoid-hil raises on purpose."""
+
+
+class ConfigError(HilError):
+    """A configuration file or object is invalid; the message names the file and the field."""
+
+
+class ProtocolError(HilError):
+    """A CAN frame does not follow the protocol of ``bus/protocol/humanoid_hil.dbc``."""
+
+
+class UnknownIdError(ProtocolError):
+    """A frame's arbitration id is not in the protocol, or names a node that is not on this bus."""
+
+
+class FrameLengthError(ProtocolError):
+    """A frame's data length does not match the protocol's length for its id."""
+
+
+class BusCapacityError(ConfigError):
+    """The frames of one CAN cycle cannot fit on the bus at its bit rates."""
+
+
+class TransportError(HilError):
+    """A transport (Zenoh session, python-can bus) failed or a peer is missing."""
+
+
+class PeerTimeoutError(TransportError):
+    """A lockstep peer did not deliver its tick in time: check that every node process is running."""
+
+
+class SolverError(HilError):
+    """A numerical solver failed; callers in a control loop must catch this and degrade safely."""

@@ -1,0 +1,212 @@
+"""Typed messages at every boundary, defined once.
+
+All are ``msgspec.Struct`` (frozen): compact binary on Zenoh with ``encode``/``decode`` below,
+float64 preserved bit for bit. Per-joint quantities are tuples in the joint order of the
+robot configuration. Units are in the field names: ``_rad``, ``_rad_s``, ``_nm``, ``_a``, ``_v``.
+"""
+
+from __future__ import annotations
+
+from enum import IntEnum, IntFlag
+from typing import TypeVar
+
+import msgspec
+
+
+class BoardState(IntEnum):
+    """Firmware state machine (ARCHITECTURE.md §7)."""
+
+    BOOT = 0
+    IDLE = 1
+    ENABLED = 2
+    FAULT = 3
+    ESTOP = 4
+
+
+class Mode(IntEnum):
+    """Control mode of an enabled board."""
+
+    NONE = 0
+    VOLTAGE = 1  # the PC runs the torque loop and sends voltages
+    TORQUE = 2  # the on-board torque loop tracks torque_ref (+ accel_ref feed-forward)
+    POSITION = 3  # stiff on-board PD on the motor-side position
+    DAMPING = 4  # safe: voltage opposes motor velocity
+
+
+class Fault(IntFlag):
+    """Fault bits carried in STATUS. All latch until an ENABLE frame with ClearFaults."""
+
+    NONE = 0
+    COMM_TIMEOUT = 1 << 0
+    CMD_NAN = 1 << 1
+    CMD_RANGE = 1 << 2
+    CMD_LENGTH = 1 << 3
+    UNKNOWN_ID = 1 << 4
+    OVERCURRENT = 1 << 5
+    ESTOP = 1 << 6
+    SENSOR = 1 << 7
+    BAD_CONFIG = 1 << 8
+
+
+# ----------------------------------------------------------------- CAN frames and decoded frames
+
+
+class CanFrame(msgspec.Struct, frozen=True):
+    """One CAN frame as a component sees it. ``t_ns``: simulated time it was queued for send."""
+
+    arbitration_id: int
+    data: bytes
+    t_ns: int = 0
+    is_fd: bool = False
+
+
+class Command(msgspec.Struct, frozen=True):
+    """PC → board. ``value`` is the mode's reference: V (VOLTAGE), N·m (TORQUE), rad (POSITION).
+
+    ``accel_ref_rad_s2`` is θ̈_ref of eq. 2, used in TORQUE mode only.
+    """
+
+    node_id: int
+    mode: Mode
+    seq: int
+    value: float = 0.0
+    accel_ref_rad_s2: float = 0.0
+
+
+class Status(msgspec.Struct, frozen=True):
+    """Board → PC, once per CAN cycle. Positions and velocity are motor side after the gear
+    (θ of eq. 1), link position after the spring; torque is the torque sensor reading.
+    ``motor_velocity_rad_s`` is NaN on classic CAN (STATUS_A/B carry no velocity)."""
+
+    node_id: int
+    seq: int
+    state: BoardState
+    mode: Mode
+    faults: Fault
+    motor_position_rad: float
+    link_position_rad: float
+    motor_velocity_rad_s: float
+    torque_nm: float
+    current_a: float
+    voltage_v: float
+    rejected_count: int = 0
+
+
+class Enable(msgspec.Struct, frozen=True):
+    node_id: int
+    enable: bool
+    clear_faults: bool = False
+
+
+class ConfigParam(msgspec.Struct, frozen=True):
+    """Set one firmware parameter (see ``boards.params.PARAM_IDS``)."""
+
+    node_id: int
+    param_id: int
+    value: float
+    seq: int = 0
+
+
+class Estop(msgspec.Struct, frozen=True):
+    magic: int = 0xE5
+
+
+class Sync(msgspec.Struct, frozen=True):
+    counter: int
+
+
+# ----------------------------------------------------------------- plant <-> boards (the wiring)
+
+
+class PlantSensors(msgspec.Struct, frozen=True):
+    """Raw sensor readings at ``t_ns`` (what the board's ADCs and encoders see).
+
+    Encoders are already quantised; the torque sensor quantised and noisy;
+    ``motor_current_a`` is the board's current sense.
+    """
+
+    t_ns: int
+    seq: int
+    motor_position_rad: tuple[float, ...]
+    link_position_rad: tuple[float, ...]
+    torque_nm: tuple[float, ...]
+    motor_current_a: tuple[float, ...]
+
+
+class MotorVoltages(msgspec.Struct, frozen=True):
+    """PWM voltage commanded by each board, held until the next message (V)."""
+
+    t_ns: int
+    seq: int
+    voltage_v: tuple[float, ...]
+
+
+class JointTruth(msgspec.Struct, frozen=True):
+    """Ground truth for telemetry and scoring only (``hil/<robot>/truth/**``)."""
+
+    t_ns: int
+    motor_position_rad: tuple[float, ...]
+    motor_velocity_rad_s: tuple[float, ...]
+    link_position_rad: tuple[float, ...]
+    link_velocity_rad_s: tuple[float, ...]
+    spring_torque_nm: tuple[float, ...]
+    motor_current_a: tuple[float, ...]
+    applied_voltage_v: tuple[float, ...]
+    friction_torque_nm: tuple[float, ...]
+    hand_force_active: bool = False
+
+
+# ----------------------------------------------------------------- component input/output bundles
+
+
+class PlantInputs(msgspec.Struct, frozen=True):
+    voltages: MotorVoltages | None = None
+
+
+class PlantOutputs(msgspec.Struct, frozen=True):
+    sensors: PlantSensors
+    truth: JointTruth
+
+
+class BoardHostInputs(msgspec.Struct, frozen=True):
+    sensors: PlantSensors | None
+    frames: tuple[CanFrame, ...] = ()
+
+
+class BoardHostOutputs(msgspec.Struct, frozen=True):
+    voltages: MotorVoltages
+    frames: tuple[CanFrame, ...] = ()
+
+
+class PcInputs(msgspec.Struct, frozen=True):
+    frames: tuple[CanFrame, ...] = ()
+
+
+class PcOutputs(msgspec.Struct, frozen=True):
+    frames: tuple[CanFrame, ...] = ()
+
+
+# ----------------------------------------------------------------- runtime bookkeeping
+
+
+class TickRecord(msgspec.Struct, frozen=True):
+    """A node's ack of one tick, carrying the signals it logged (for trace hash and telemetry)."""
+
+    node: str
+    tick: int
+    names: tuple[str, ...]
+    values: tuple[float, ...]
+
+
+T = TypeVar("T")
+_encoder = msgspec.msgpack.Encoder()
+
+
+def encode(msg: msgspec.Struct) -> bytes:
+    """Compact binary (MessagePack) for Zenoh payloads; never pickle."""
+    return _encoder.encode(msg)
+
+
+def decode(data: bytes, type_: type[T]) -> T:
+    """Decode and validate a payload written by :func:`encode`."""
+    return msgspec.msgpack.decode(data, type=type_)
