@@ -6,7 +6,9 @@ number comes from. All quantities are SI; "output side" means after the harmonic
 
 from __future__ import annotations
 
-from pydantic import Field
+from itertools import pairwise
+
+from pydantic import Field, model_validator
 
 from bus.config import Frozen
 
@@ -30,7 +32,10 @@ class ActuatorParams(Frozen):
     stribeck_extra_nm: float = Field(0.0, ge=0, description="extra static friction at rest")
     stribeck_velocity_rad_s: float = Field(0.02, gt=0, description="Stribeck velocity")
     friction_smoothing_rad_s: float = Field(
-        1e-3, gt=0, description="tanh width of sign(θ̇); numerical, much below encoder noise"
+        1e-6,
+        gt=0,
+        description="tanh width of sign(θ̇); numerical, far below one motor-encoder count per "
+        "tick, so that a stuck rotor stays stuck instead of creeping",
     )
     spring_stiffness_nm_rad: float = Field(200.0, gt=0, description="k_s")
     spring_damping_nm_s_rad: float = Field(0.5, ge=0, description="d_s")
@@ -61,6 +66,12 @@ class HandPhase(Frozen):
         None, description="None: hold where the link is when the hand closes"
     )
 
+    @model_validator(mode="after")
+    def _ends_after_start(self) -> HandPhase:
+        if self.end_s <= self.start_s:
+            raise ValueError(f"end_s ({self.end_s}) must be after start_s ({self.start_s})")
+        return self
+
 
 class RigConfig(Frozen):
     """Single-joint test rig: actuator, a link of adjustable load, optional clamp and hand."""
@@ -70,7 +81,20 @@ class RigConfig(Frozen):
     link_inertia_kg_m2: float = Field(0.01, ge=0, description="about the CoM")
     gravity: bool = Field(False, description="False: joint axis vertical, no gravity torque")
     link_damping_nm_s_rad: float = Field(0.01, ge=0)
+    clamped: bool = Field(
+        False, description="True: the link is locked rigidly at the initial position (stall test)"
+    )
     hand: tuple[HandPhase, ...] = ()
+
+    @model_validator(mode="after")
+    def _phases_in_order(self) -> RigConfig:
+        for before, after in pairwise(self.hand):
+            if after.start_s < before.end_s:
+                raise ValueError(
+                    f"hand phases must be sorted and not overlap: one ends at {before.end_s} s, "
+                    f"the next starts at {after.start_s} s"
+                )
+        return self
 
 
 class PlantConfig(Frozen):

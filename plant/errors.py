@@ -1,0 +1,10 @@
+"""Errors the plant raises on purpose (all under ``bus.errors.HilError``)."""
+
+from __future__ import annotations
+
+from bus.errors import HilError
+
+
+class PlantInputError(HilError, ValueError):
+    """A step's inputs are unusable: wrong number of voltages, a time that is not the next tick,
+    or a step before ``reset``. The message says what was expected."""

@@ -1,0 +1,61 @@
+"""The single-joint test rig's MuJoCo model, built from ``models/single_joint.xml`` and RigConfig.
+
+MuJoCo simulates the link: one hinge ``joint`` (axis = the rig frame's y) carrying the ``link``
+body, a mass ``m`` whose CoM sits ``l`` from the axis (hanging along −z of the rig frame at
+``q = 0``) with inertia ``I_com`` about the CoM; so ``I_link = I_com + m l²`` about the axis.
+The motor, gearbox and spring are not in MuJoCo (see ``plant.actuator``): their torque enters as
+``qfrc_applied`` on the hinge.
+
+Gravity on: the rig frame is upright, the axis horizontal, the link a pendulum (stable at
+``q = 0``, torque ``-m g l sin q``). Gravity off: the rig frame is turned so the axis is vertical
+(the way a rig is bolted to a table to remove gravity from torque tests); gravity stays physical.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import mujoco
+
+from plant.config import RigConfig
+
+MODEL_PATH = Path(__file__).resolve().parent / "models" / "single_joint.xml"
+JOINT = "joint"
+LINK = "link"
+RIG = "rig"
+
+# the rig frame's orientation (w, x, y, z): identity = axis horizontal; +90° about x maps
+# the hinge axis y onto the world's vertical z
+_AXIS_HORIZONTAL = (1.0, 0.0, 0.0, 0.0)
+_AXIS_VERTICAL = (math.cos(math.pi / 4), math.sin(math.pi / 4), 0.0, 0.0)
+
+
+def link_inertia_about_axis(rig: RigConfig) -> float:
+    """``I_com + m l²``, kg m²: the link's inertia about the hinge."""
+    return rig.link_inertia_kg_m2 + rig.link_mass_kg * rig.link_length_m**2
+
+
+def build_model(rig: RigConfig, physics_hz: float) -> mujoco.MjModel:
+    """Compile the rig for ``rig`` with timestep ``1/physics_hz`` (Euler integrator)."""
+    spec = mujoco.MjSpec.from_file(str(MODEL_PATH))
+    spec.option.timestep = 1.0 / physics_hz
+    spec.option.integrator = mujoco.mjtIntegrator.mjINT_EULER
+    spec.body(RIG).quat = _AXIS_HORIZONTAL if rig.gravity else _AXIS_VERTICAL
+
+    link = spec.body(LINK)
+    link.explicitinertial = True
+    link.mass = rig.link_mass_kg
+    link.ipos = [0.0, 0.0, -rig.link_length_m]
+    # a tiny floor keeps the inertia positive-definite for MuJoCo when I_com = 0 (point mass)
+    i_com = max(rig.link_inertia_kg_m2, 1e-9)
+    link.inertia = [i_com, i_com, i_com]
+    for geom in link.geoms:
+        if geom.name == "link_bar":
+            geom.fromto = [0.0, 0.045, 0.0, 0.0, 0.045, -rig.link_length_m]
+        elif geom.name == "load":
+            geom.pos = [0.0, 0.045, -rig.link_length_m]
+
+    joint = spec.joint(JOINT)
+    joint.damping[0] = rig.link_damping_nm_s_rad
+    return spec.compile()
