@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Literal
 
-from pydantic import Field
+from pydantic import Field, model_validator
 
 from bus.config import Frozen
 
@@ -58,14 +58,23 @@ class BoardConfig(Frozen):
     accel_limit_rad_s2: float = Field(300.0, gt=0)
     position_min_rad: float = -3.0
     position_max_rad: float = 3.0
-    current_limit_a: float = Field(8.0, gt=0, description="OVERCURRENT fault above this")
+    current_limit_a: float = Field(
+        9.0,
+        gt=0,
+        description="OVERCURRENT fault above this sensed current; above the plant driver's "
+        "8 A limit (plus sense noise), so it trips on a current the driver failed to limit",
+    )
     position_kp_v_per_rad: float = Field(400.0, ge=0, description="POSITION mode PD")
     position_kd_v_s_per_rad: float = Field(4.0, ge=0)
     damping_v_s_per_rad: float = Field(4.0, ge=0, description="DAMPING mode: v = -kd θ̇")
 
 
 class BoardHostConfig(Frozen):
-    """The boards on one CAN bus, stepped together at ``tick_hz``."""
+    """The boards on one CAN bus (or a group of them), stepped together at ``tick_hz``.
+
+    ``foreign_node_ids``: node ids on the same bus that another host drives; frames addressed
+    to them are ignored (counted as foreign), not flagged as UNKNOWN_ID.
+    """
 
     seed: int = 0
     bus: str = "rig"
@@ -73,3 +82,18 @@ class BoardHostConfig(Frozen):
     tick_hz: float = 1000.0
     n_joints: int = Field(1, ge=1, description="length of the plant's joint tuples")
     boards: tuple[BoardConfig, ...] = Field(min_length=1)
+    foreign_node_ids: tuple[int, ...] = ()
+
+    @model_validator(mode="after")
+    def _consistent(self) -> BoardHostConfig:
+        nodes = [b.node_id for b in self.boards]
+        joints = [b.joint_index for b in self.boards]
+        if len(set(nodes)) != len(nodes):
+            raise ValueError(f"boards: node ids must be unique on a bus, got {nodes}")
+        if len(set(joints)) != len(joints):
+            raise ValueError(f"boards: each joint index may have one board, got {joints}")
+        if max(joints) >= self.n_joints:
+            raise ValueError(f"boards: joint_index {max(joints)} >= n_joints {self.n_joints}")
+        if set(nodes) & set(self.foreign_node_ids):
+            raise ValueError("foreign_node_ids must not contain this host's own node ids")
+        return self

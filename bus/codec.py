@@ -16,6 +16,7 @@ import math
 import struct
 from dataclasses import dataclass
 from importlib import resources
+from typing import cast
 
 import cantools
 
@@ -137,7 +138,7 @@ def _compile(db: cantools.database.Database) -> dict[int, MessageCodec]:
 
 def load_database() -> cantools.database.Database:
     """The protocol as cantools sees it (for tools, captures and tests)."""
-    return cantools.database.load_file(DBC_PATH)
+    return cast(cantools.database.Database, cantools.database.load_file(DBC_PATH))
 
 
 CODECS: dict[int, MessageCodec] = _compile(load_database())
@@ -170,7 +171,7 @@ def _frame(fc: int, node_id: int, values: dict[str, float], t_ns: int) -> CanFra
 
 
 def encode_command(cmd: Command, t_ns: int = 0) -> CanFrame:
-    values = {"Seq": cmd.seq & 0xFF, "Flags": 0}
+    values: dict[str, float] = {"Seq": cmd.seq & 0xFF, "Flags": 0}
     mode = Mode(cmd.mode)
     if mode in _VALUE_SIGNAL:
         values[_VALUE_SIGNAL[mode]] = cmd.value
@@ -205,7 +206,7 @@ def encode_status(st: Status, fd: bool = True, t_ns: int = 0) -> tuple[CanFrame,
 
 
 def encode_enable(msg: Enable, t_ns: int = 0) -> CanFrame:
-    values = {"Enable": int(msg.enable), "ClearFaults": int(msg.clear_faults)}
+    values: dict[str, float] = {"Enable": int(msg.enable), "ClearFaults": int(msg.clear_faults)}
     return _frame(FC_ENABLE, msg.node_id, values, t_ns)
 
 

@@ -10,7 +10,7 @@ from collections.abc import Mapping
 from typing import Generic, TypeVar
 
 C = TypeVar("C")
-I = TypeVar("I")  # noqa: E741
+I = TypeVar("I")
 O = TypeVar("O")
 
 

@@ -35,7 +35,10 @@ class TransportError(HilError):
 
 
 class PeerTimeoutError(TransportError):
-    """A lockstep peer did not deliver its tick in time: check that every node process is running."""
+    """A lockstep peer did not deliver its tick in time.
+
+    Check that every node process is running and connected.
+    """
 
 
 class SolverError(HilError):

@@ -1,0 +1,1 @@
+"""The lab bench: CLI, config loader, runtimes, telemetry, experiments."""

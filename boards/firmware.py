@@ -1,0 +1,329 @@
+"""The firmware of one motor board (ARCHITECTURE.md §7).
+
+State machine::
+
+    BOOT ──(one tick)──▶ IDLE ──ENABLE(1)──▶ ENABLED(mode) ──ENABLE(0)──▶ IDLE
+                                                 │ watchdog / overcurrent / bad sensor
+                                                 ▼
+                       any state ──ESTOP──▶ ESTOP          FAULT (latched, DAMPING)
+                       FAULT, ESTOP ──ENABLE(clear_faults=1)──▶ IDLE
+
+* ENABLED starts in mode NONE (0 V); each valid command selects its mode by its frame:
+  VOLTAGE (apply the PC's voltage), TORQUE (on-board torque law, τ_ref + θ̈_ref),
+  POSITION (stiff PD on the motor-side position), DAMPING (v = −kd θ̇).
+* Every command is validated: NaN → CMD_NAN, outside the limits → CMD_RANGE; a rejected
+  command is counted, flagged, keeps the previous valid command in force and does not feed
+  the watchdog. Wrong lengths (CMD_LENGTH) and unknown ids (UNKNOWN_ID) are detected by the
+  host's decoder and reported here with :meth:`Board.reject_length` / :meth:`reject_unknown`.
+* Fault bits latch until ENABLE(clear_faults=1). Validation faults only flag (the board stays
+  ENABLED); COMM_TIMEOUT (watchdog), OVERCURRENT and SENSOR move the board to FAULT, whose
+  mode is DAMPING (0 V if the sensors themselves are bad). ESTOP gives 0 V. In every state
+  the board keeps running and sending STATUS.
+* ENABLE frames are ignored during BOOT; commands are counted as valid in any state but act
+  only in ENABLED. ENABLE(1, clear_faults=1) clears first, then enables.
+
+Timing: at tick ``t`` the board computes from the sensor sample of ``t − period`` and its
+output is applied over ``[t, t + period]``. The sample was produced under the output of
+``t − 2 periods``; the board pairs every sample with that voltage (looked up by the sample's
+``t_ns``), feeds it to the torque law as v⁻ and reports it in STATUS.voltage_v, so each
+STATUS is a consistent (voltage, current, position, torque) set for eq. 1 and eq. 3.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+from boards.config import BoardConfig
+from boards.params import apply_param
+from boards.torque_laws import JointFilter, TorqueMeasurement, make_torque_law
+from bus.clock import TickClock
+from bus.errors import ConfigError
+from bus.messages import BoardState, Command, ConfigParam, Enable, Fault, Mode, PlantSensors, Status
+
+_NAN = math.nan
+_HISTORY = 16  # ticks of output voltages kept to pair each sensor sample with its voltage
+
+
+@dataclass(slots=True)
+class BoardCounters:
+    """Event counters of one board, in trace order."""
+
+    commands_ok: int = 0
+    rejected_nan: int = 0
+    rejected_range: int = 0
+    rejected_length: int = 0
+    rejected_unknown: int = 0
+    watchdog_trips: int = 0
+    saturations: int = 0
+    config_ok: int = 0
+    config_rejected: int = 0
+    sync_frames: int = 0
+    estops: int = 0
+    overcurrent_trips: int = 0
+    sensor_faults: int = 0
+
+    @property
+    def rejected(self) -> int:
+        """Everything rejected: the ``Rejected`` field of STATUS (saturates at 255 on the wire)."""
+        return (
+            self.rejected_nan
+            + self.rejected_range
+            + self.rejected_length
+            + self.rejected_unknown
+            + self.config_rejected
+        )
+
+
+COUNTER_NAMES: tuple[str, ...] = tuple(f.name for f in fields(BoardCounters))
+
+
+class Board:
+    """One motor board. The host calls the ``on_*`` handlers for this tick's frames, then
+    :meth:`step` once, then :meth:`status`."""
+
+    def __init__(self, config: BoardConfig, tick_hz: float = 1000.0) -> None:
+        self.reset(config, tick_hz)
+
+    def reset(self, config: BoardConfig, tick_hz: float = 1000.0) -> None:
+        self.config = config
+        clock = TickClock(tick_hz)
+        self.dt_s = clock.period_s
+        self._period_ns = clock.period_ns
+        self._hist: list[tuple[int, float]] = [(-1, 0.0)] * _HISTORY
+        self.state = BoardState.BOOT
+        self.mode = Mode.NONE
+        self.faults = Fault.NONE
+        self.counters = BoardCounters()
+        self.law = make_torque_law(config.torque_law, self.dt_s, config.voltage_limit_v)
+        self.filter = JointFilter(config.torque_law.velocity_filter_hz, self.dt_s)
+        self._watchdog_ns = round(config.watchdog_timeout_ms * 1e6)
+        self.voltage_v = 0.0
+        self.value = 0.0  # the reference in force: V, N·m or rad by mode
+        self.accel_ref_rad_s2 = 0.0
+        self._last_cmd_ns = 0
+        self._ticks = 0
+        self._law_saturated = False
+        self.seq = 0
+        self.has_sample = False
+        self.motor_position_rad = 0.0
+        self.link_position_rad = 0.0
+        self.torque_nm = 0.0
+        self.current_a = 0.0
+        self.sample_voltage_v = 0.0  # the voltage that produced the current sample
+        self._status = self._make_status()
+
+    # ------------------------------------------------------------------ frame handlers
+
+    def on_command(self, t_ns: int, cmd: Command) -> None:
+        c, counters = self.config, self.counters
+        value, accel = cmd.value, cmd.accel_ref_rad_s2
+        if value != value or accel != accel:
+            self.faults |= Fault.CMD_NAN
+            counters.rejected_nan += 1
+            return
+        mode = cmd.mode
+        if mode == Mode.TORQUE:
+            ok = abs(value) <= c.torque_limit_nm and abs(accel) <= c.accel_limit_rad_s2
+        elif mode == Mode.VOLTAGE:
+            ok = abs(value) <= c.voltage_limit_v
+        elif mode == Mode.POSITION:
+            ok = c.position_min_rad <= value <= c.position_max_rad
+        else:
+            ok = mode == Mode.DAMPING
+        if not ok:
+            self.faults |= Fault.CMD_RANGE
+            counters.rejected_range += 1
+            return
+        counters.commands_ok += 1
+        if self.state != BoardState.ENABLED:
+            return
+        self._last_cmd_ns = t_ns
+        if mode != self.mode and mode == Mode.TORQUE:
+            self.law.reset(c.torque_law, self.dt_s, c.voltage_limit_v)
+        self.mode = mode
+        self.value = value
+        self.accel_ref_rad_s2 = accel if mode == Mode.TORQUE else 0.0
+
+    def on_enable(self, t_ns: int, msg: Enable) -> None:
+        if self.state == BoardState.BOOT:
+            return
+        if msg.clear_faults:
+            self.faults = Fault.NONE
+            if self.state in (BoardState.FAULT, BoardState.ESTOP):
+                self.state, self.mode = BoardState.IDLE, Mode.NONE
+        if msg.enable:
+            if self.state == BoardState.IDLE:
+                self.state, self.mode = BoardState.ENABLED, Mode.NONE
+                self._last_cmd_ns = t_ns
+        elif self.state == BoardState.ENABLED:
+            self.state, self.mode = BoardState.IDLE, Mode.NONE
+
+    def on_config(self, msg: ConfigParam) -> None:
+        try:
+            new = apply_param(self.config, msg.param_id, msg.value)
+        except ConfigError:
+            self.faults |= Fault.BAD_CONFIG
+            self.counters.config_rejected += 1
+            return
+        self.apply_config(new)
+        self.counters.config_ok += 1
+
+    def apply_config(self, new: BoardConfig) -> None:
+        """Switch to ``new`` while running: the law keeps its state unless the law changes."""
+        old, self.config = self.config, new
+        law = new.torque_law
+        if law.law != old.torque_law.law:
+            self.law = make_torque_law(law, self.dt_s, new.voltage_limit_v)
+        else:
+            self.law.reconfigure(law, new.voltage_limit_v)
+        if law.velocity_filter_hz != old.torque_law.velocity_filter_hz:
+            self.filter.set_cutoff(law.velocity_filter_hz)
+        self._watchdog_ns = round(new.watchdog_timeout_ms * 1e6)
+
+    def on_estop(self) -> None:
+        self.state, self.mode = BoardState.ESTOP, Mode.NONE
+        self.faults |= Fault.ESTOP
+        self.counters.estops += 1
+
+    def on_sync(self) -> None:
+        self.counters.sync_frames += 1
+
+    def reject_length(self) -> None:
+        self.faults |= Fault.CMD_LENGTH
+        self.counters.rejected_length += 1
+
+    def reject_unknown(self) -> None:
+        self.faults |= Fault.UNKNOWN_ID
+        self.counters.rejected_unknown += 1
+
+    def reject_range(self) -> None:
+        self.faults |= Fault.CMD_RANGE
+        self.counters.rejected_range += 1
+
+    # ------------------------------------------------------------------ the control tick
+
+    def _trip(self, fault: Fault) -> None:
+        self.faults |= fault
+        if self.state != BoardState.ESTOP:
+            self.state = BoardState.FAULT
+            self.mode = Mode.NONE if self.faults & Fault.SENSOR else Mode.DAMPING
+
+    def step(self, t_ns: int, sensors: PlantSensors | None) -> float:
+        """Run one tick on this tick's sensor sample; returns the voltage to apply over
+        ``[t_ns, t_ns + period]``. No sample (start-up) gives 0 V."""
+        c = self.config
+        self.seq = self._ticks & 0xFF
+        fresh = False
+        if sensors is not None:
+            j = c.joint_index
+            pos = sensors.motor_position_rad[j]
+            link = sensors.link_position_rad[j]
+            tau = sensors.torque_nm[j]
+            cur = sensors.motor_current_a[j]
+            if math.isfinite(pos + link + tau + cur):
+                self.filter.update(pos, sensors.t_ns)
+                self.sample_voltage_v = self._voltage_during(sensors.t_ns)
+                self.motor_position_rad, self.link_position_rad = pos, link
+                self.torque_nm, self.current_a = tau, cur
+                self.has_sample = fresh = True
+                if abs(cur) > c.current_limit_a:
+                    if not self.faults & Fault.OVERCURRENT:
+                        self.counters.overcurrent_trips += 1
+                    self._trip(Fault.OVERCURRENT)
+            else:
+                if not self.faults & Fault.SENSOR:
+                    self.counters.sensor_faults += 1
+                self._trip(Fault.SENSOR)
+        if self.state == BoardState.ENABLED and t_ns - self._last_cmd_ns >= self._watchdog_ns:
+            self.counters.watchdog_trips += 1
+            self._trip(Fault.COMM_TIMEOUT)
+
+        self._law_saturated = False
+        v = self._output(c) if fresh else 0.0
+        lim = c.voltage_limit_v
+        if v > lim or v < -lim:
+            v = lim if v > lim else -lim
+            self.counters.saturations += 1
+        elif self._law_saturated:
+            self.counters.saturations += 1
+        self.voltage_v = v
+        self._hist[(t_ns // self._period_ns) % _HISTORY] = (t_ns, v)
+        self._status = self._make_status()
+        if self.state == BoardState.BOOT:
+            self.state = BoardState.IDLE
+        self._ticks += 1
+        return v
+
+    def _voltage_during(self, sample_t_ns: int) -> float:
+        """The voltage applied over the period that ended at ``sample_t_ns``: the output of
+        the tick one period earlier (0 V before the first output)."""
+        t = sample_t_ns - self._period_ns
+        stored_t, v = self._hist[(t // self._period_ns) % _HISTORY]
+        if stored_t == t:
+            return v
+        return 0.0 if self._ticks == 0 or t < 0 else self.voltage_v
+
+    def _output(self, c: BoardConfig) -> float:
+        state = self.state
+        if state == BoardState.ENABLED:
+            mode = self.mode
+            if mode == Mode.VOLTAGE:
+                return self.value
+            if mode == Mode.TORQUE:
+                f = self.filter
+                meas = TorqueMeasurement(
+                    f.velocity_rad_s, f.accel_rad_s2, self.torque_nm, self.sample_voltage_v
+                )
+                v = self.law.update(self.value, self.accel_ref_rad_s2, meas)
+                self._law_saturated = self.law.saturated
+                return v
+            if mode == Mode.POSITION:
+                err = self.value - self.motor_position_rad
+                return (
+                    c.position_kp_v_per_rad * err
+                    - c.position_kd_v_s_per_rad * self.filter.velocity_rad_s
+                )
+            if mode == Mode.DAMPING:
+                return -c.damping_v_s_per_rad * self.filter.velocity_rad_s
+            return 0.0
+        if state == BoardState.FAULT and self.mode == Mode.DAMPING:
+            return -c.damping_v_s_per_rad * self.filter.velocity_rad_s
+        return 0.0
+
+    # ------------------------------------------------------------------ reporting
+
+    @property
+    def tau_ref_nm(self) -> float:
+        """The torque reference in force (NaN unless ENABLED in TORQUE mode)."""
+        if self.state == BoardState.ENABLED and self.mode == Mode.TORQUE:
+            return self.value
+        return _NAN
+
+    def status(self) -> Status:
+        """STATUS of the last step (state as it was during that step, so tick 0 reports
+        BOOT). Sensor fields are NaN (INVALID on the wire) until the first sample;
+        ``voltage_v`` is the voltage that produced the sample (see the module docstring),
+        the board's present output is :attr:`voltage_v`."""
+        return self._status
+
+    def _make_status(self) -> Status:
+        if self.has_sample:
+            pos, link = self.motor_position_rad, self.link_position_rad
+            vel, tau, cur = self.filter.velocity_rad_s, self.torque_nm, self.current_a
+        else:
+            pos = link = vel = tau = cur = _NAN
+        return Status(
+            node_id=self.config.node_id,
+            seq=self.seq,
+            state=self.state,
+            mode=self.mode,
+            faults=self.faults,
+            motor_position_rad=pos,
+            link_position_rad=link,
+            motor_velocity_rad_s=vel,
+            torque_nm=tau,
+            current_a=cur,
+            voltage_v=self.sample_voltage_v,
+            rejected_count=self.counters.rejected,
+        )

@@ -1,0 +1,197 @@
+"""The board host: every motor board of one CAN bus, as one component.
+
+Per tick: decode every input frame (``bus.codec.decode_frame``), dispatch it by node id,
+step each board on its joint's sensor sample, and return the voltages and one STATUS per
+board (node-id order). Nothing raises out of :meth:`BoardHost.step` for a bad frame:
+
+* wrong length (``FrameLengthError``) → CMD_LENGTH on the addressed board (every board
+  for the broadcast ESTOP/SYNC ids);
+* an id outside the protocol, or a board frame for a node id that is neither on this host
+  nor listed in ``foreign_node_ids`` → UNKNOWN_ID flagged and counted on **every** board of
+  the host (no board owns such a frame; each board's CAN controller saw it), plus the
+  host counter ``unknown_frames``;
+* STATUS frames (other boards' traffic) and frames for ``foreign_node_ids`` → ignored,
+  counted in ``foreign_frames``;
+* an ESTOP with the wrong magic → CMD_RANGE on every board.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, fields
+
+from boards.config import BoardHostConfig
+from boards.firmware import COUNTER_NAMES, Board
+from bus.codec import (
+    ESTOP_MAGIC,
+    FC_STATUS,
+    FC_STATUS_A,
+    FC_STATUS_B,
+    decode_frame,
+    encode_status,
+    split_id,
+)
+from bus.component import Component
+from bus.errors import FrameLengthError, ProtocolError
+from bus.messages import (
+    BoardHostInputs,
+    BoardHostOutputs,
+    CanFrame,
+    Command,
+    ConfigParam,
+    Enable,
+    Estop,
+    MotorVoltages,
+    Sync,
+)
+
+_BOARD_TO_PC = frozenset((FC_STATUS, FC_STATUS_A, FC_STATUS_B))
+_BOARD_SIGNALS = (
+    "voltage_v",
+    "tau_ref_nm",
+    "torque_nm",
+    "motor_position_rad",
+    "motor_velocity_rad_s",
+    "current_a",
+    "friction_estimate_nm",
+    "state",
+    "mode",
+    "faults",
+    *COUNTER_NAMES,
+)
+
+
+@dataclass(slots=True)
+class HostCounters:
+    frames_in: int = 0
+    unknown_frames: int = 0
+    foreign_frames: int = 0
+
+
+class BoardHost(Component[BoardHostConfig, BoardHostInputs, BoardHostOutputs]):
+    """Runs the boards of one bus. ``joint_indices`` are the plant joints this host drives;
+    its ``MotorVoltages`` hold 0.0 for every other joint."""
+
+    name = "boards"
+
+    def __init__(self, config: BoardHostConfig | None = None) -> None:
+        if config is not None:
+            self.reset(config)
+
+    def reset(self, config: BoardHostConfig) -> None:
+        self.config = config
+        self.name = f"boards/{config.bus}"
+        ordered = sorted(config.boards, key=lambda b: b.node_id)
+        self.boards: tuple[Board, ...] = tuple(Board(b, config.tick_hz) for b in ordered)
+        self._by_node = {b.config.node_id: b for b in self.boards}
+        self._foreign = frozenset(config.foreign_node_ids)
+        self.joint_indices: tuple[int, ...] = tuple(b.config.joint_index for b in self.boards)
+        self.counters = HostCounters()
+        self._seq = 0
+        self._fd = config.fd
+        keys: list[str] = []
+        for b in self.boards:
+            keys += [f"board/{b.config.joint_name}/{s}" for s in _BOARD_SIGNALS]
+        keys += [f"boardhost/{config.bus}/{f.name}" for f in fields(HostCounters)]
+        self._keys = tuple(keys)
+
+    def board(self, node_id: int) -> Board:
+        return self._by_node[node_id]
+
+    # ------------------------------------------------------------------ frames
+
+    def _unknown(self) -> None:
+        self.counters.unknown_frames += 1
+        for b in self.boards:
+            b.reject_unknown()
+
+    def _dispatch(self, t_ns: int, frame: CanFrame) -> None:
+        aid = frame.arbitration_id
+        self.counters.frames_in += 1
+        if not 0 <= aid <= 0x7FF:
+            self._unknown()
+            return
+        fc, node = split_id(aid)
+        if fc in _BOARD_TO_PC:
+            self.counters.foreign_frames += 1
+            return
+        board = self._by_node.get(node)
+        try:
+            msg = decode_frame(aid, frame.data)
+        except FrameLengthError:
+            if node == 0:
+                for b in self.boards:
+                    b.reject_length()
+            elif board is not None:
+                board.reject_length()
+            elif node in self._foreign:
+                self.counters.foreign_frames += 1
+            else:
+                self._unknown()
+            return
+        except (ProtocolError, ValueError):
+            self._unknown()
+            return
+        if isinstance(msg, Estop):
+            for b in self.boards:
+                if msg.magic == ESTOP_MAGIC:
+                    b.on_estop()
+                else:
+                    b.reject_range()
+            return
+        if isinstance(msg, Sync):
+            for b in self.boards:
+                b.on_sync()
+            return
+        if board is None:
+            if node in self._foreign:
+                self.counters.foreign_frames += 1
+            else:
+                self._unknown()
+            return
+        if isinstance(msg, Command):
+            board.on_command(t_ns, msg)
+        elif isinstance(msg, Enable):
+            board.on_enable(t_ns, msg)
+        elif isinstance(msg, ConfigParam):
+            board.on_config(msg)
+        else:  # pragma: no cover - every board-bound frame type is handled above
+            self._unknown()
+
+    # ------------------------------------------------------------------ the tick
+
+    def step(self, t_ns: int, inputs: BoardHostInputs) -> BoardHostOutputs:
+        for frame in inputs.frames:
+            self._dispatch(t_ns, frame)
+        volts = [0.0] * self.config.n_joints
+        out: list[CanFrame] = []
+        fd = self._fd
+        sensors = inputs.sensors
+        for b in self.boards:
+            volts[b.config.joint_index] = b.step(t_ns, sensors)
+            out.extend(encode_status(b.status(), fd=fd, t_ns=t_ns))
+        voltages = MotorVoltages(t_ns, self._seq, tuple(volts))
+        self._seq += 1
+        return BoardHostOutputs(voltages, tuple(out))
+
+    def signals(self) -> Mapping[str, float]:
+        values: list[float] = []
+        for b in self.boards:
+            c = b.counters
+            st = b.status()  # state, mode and faults as reported in this tick's STATUS
+            values += (
+                b.voltage_v,
+                b.tau_ref_nm,
+                b.torque_nm,
+                b.motor_position_rad,
+                b.filter.velocity_rad_s,
+                b.current_a,
+                b.law.friction_estimate_nm,
+                float(st.state),
+                float(st.mode),
+                float(st.faults),
+            )
+            values += (float(getattr(c, n)) for n in COUNTER_NAMES)
+        h = self.counters
+        values += (float(h.frames_in), float(h.unknown_frames), float(h.foreign_frames))
+        return dict(zip(self._keys, values, strict=True))

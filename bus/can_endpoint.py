@@ -1,0 +1,232 @@
+"""Connect a component to a python-can bus in simulated time — the same code in every runtime.
+
+This is where the in-process and the multi-process runtimes become bit-identical: what a
+component receives depends only on the frames *sent* (their simulated send times, ids and
+data), never on when or in which order a socket delivered them.
+
+Per tick ``t`` a runtime calls, for each endpoint, ``receive(t)`` → step the component →
+``send(frames, t)`` (exactly one ``send`` per tick, with no frames too: on ``hil_zenoh``
+it flushes batch number ``tick index``). Before ``receive(t)`` every frame sent by any node
+at a time ``< t`` must have reached this bus object: true in-process (python-can's
+``virtual`` bus delivers at once, and all nodes finish tick ``k`` before any starts
+``k + 1``); in multi-process call :meth:`CanEndpoint.wait_for` (``ZenohCanBus.
+wait_for_batches``) for the previous tick's batch of every peer first. Frames sent at ``t``
+or later that have already arrived are kept for later, so a fast peer changes nothing.
+
+``receive(t)``:
+
+1. drains the bus (``recv(timeout=0)`` until empty); a message that is not a valid 11-bit
+   data frame (extended id, remote or error frame, too long) is dropped and counted as
+   ``malformed``;
+2. queues every frame — own and received — with send time ``< t`` into the bus model in
+   the canonical order ``(t_ns, id, k, data, role)`` (``k``: the frame's rank among the
+   same sender's frames with that time and id, which keeps a sender's FIFO order), so both
+   ends of the bus model the same wire: same arbitration, load, late frames;
+3. advances the :class:`~bus.can_bus_model.CanBusModel` to ``t``; each frame of the other
+   role, in wire order, then passes the PC link (``cfg.pc_link``, seeded by run seed and
+   direction; a loss is counted) and becomes usable at the first receiver tick
+   ``≥ max(send + receiver period, wire delivery + link delay)``;
+4. returns the frames usable at ``t`` in canonical order, as ``CanFrame`` with ``t_ns``
+   the sender's simulated send time.
+
+Assumes one endpoint per role on a bus (one PC, one board host): every frame that is not
+this endpoint's own is treated as the other role's.
+"""
+
+from __future__ import annotations
+
+import heapq
+import math
+from collections import Counter
+from collections.abc import Sequence
+from typing import Literal
+
+import can
+
+from bus.can_bus_model import CanBusModel
+from bus.can_timing import CLASSIC_MAX, FD_MAX
+from bus.config import CanBusConfig
+from bus.errors import ConfigError, FrameLengthError
+from bus.link import LinkModel
+from bus.messages import CanFrame
+
+Role = Literal["pc", "boards"]
+ROLES: tuple[Role, ...] = ("boards", "pc")  # index = rank in the canonical order
+
+_Key = tuple[int, int, int, bytes, int]
+
+
+class CanEndpoint:
+    """One component's view of one CAN bus, in simulated time (see the module doc)."""
+
+    def __init__(
+        self,
+        bus: can.BusABC,
+        cfg: CanBusConfig,
+        role: Role,
+        run_seed: int,
+        rx_period_ns: int,
+        *,
+        sim_timestamps: bool | None = None,
+        keep_reports: bool = False,
+    ) -> None:
+        if role not in ROLES:
+            raise ConfigError(f"CAN endpoint role must be one of {ROLES}, got {role!r}")
+        if rx_period_ns <= 0:
+            raise ConfigError(f"receiver tick period must be positive, got {rx_period_ns} ns")
+        if getattr(bus, "preserve_timestamps", True) is False:
+            raise ConfigError(
+                f"bus {cfg.name}: open python-can's virtual bus with preserve_timestamps=True "
+                "(the simulated send time travels in msg.timestamp)"
+            )
+        self.bus = bus
+        self.cfg = cfg
+        self.role: Role = role
+        self.other: Role = "boards" if role == "pc" else "pc"
+        self.rx_period_ns = int(rx_period_ns)
+        self._max_len = FD_MAX if cfg.fd else CLASSIC_MAX
+        if sim_timestamps is None:  # SocketCAN stamps frames with the kernel's receive time
+            sim_timestamps = type(bus).__name__ != "SocketcanBus"
+        self.sim_timestamps = sim_timestamps
+        self.model = CanBusModel.from_config(cfg, keep_reports=keep_reports)
+        self.link = LinkModel.for_link(
+            cfg.pc_link, run_seed, f"can/{cfg.name}/{self.other}->{role}"
+        )
+        self._flush = getattr(bus, "flush_batch", None)
+        self._own: list[CanFrame] = []  # sent, not yet in the bus model
+        self._rx: list[CanFrame] = []  # received, not yet in the bus model
+        self._bad: list[int] = []  # send times of malformed messages, counted once due
+        self._usable: list[tuple[int, _Key, int, CanFrame]] = []  # heap by usable time
+        self._n = 0  # heap tie-break
+        self.frames_sent = 0
+        self.frames_received = 0
+        self.frames_delivered = 0
+        self.frames_lost = 0
+        self.malformed = 0
+
+    # ------------------------------------------------------------------ send
+
+    def send(self, frames: Sequence[CanFrame], t_ns: int, flush: bool = True) -> None:
+        """Put ``frames`` on the bus at simulated time ``t_ns`` (then flush the batch)."""
+        fd = self.cfg.fd
+        for f in frames:
+            data = bytes(f.data)
+            if len(data) > self._max_len:
+                raise FrameLengthError(
+                    f"bus {self.cfg.name}: {len(data)}-byte frame 0x{f.arbitration_id:03X} "
+                    f"exceeds the {self._max_len} bytes of {'CAN FD' if fd else 'classic CAN'}"
+                )
+            msg = can.Message(
+                arbitration_id=f.arbitration_id,
+                data=data,
+                is_fd=fd,
+                bitrate_switch=fd,
+                is_extended_id=False,
+                timestamp=t_ns / 1e9,
+            )
+            self.bus.send(msg)
+            self._own.append(CanFrame(f.arbitration_id, data, t_ns, fd))
+            self.frames_sent += 1
+        if flush and self._flush is not None:
+            self._flush()
+
+    def wait_for(self, senders: Sequence[str], seq: int, timeout_s: float) -> None:
+        """Multi-process lockstep: wait until ``senders`` flushed batch ``seq`` (no-op on
+        transports without batches)."""
+        wait = getattr(self.bus, "wait_for_batches", None)
+        if wait is not None:
+            wait(senders, seq, timeout_s)
+
+    # ------------------------------------------------------------------ receive
+
+    def receive(self, t_ns: int) -> tuple[CanFrame, ...]:
+        """The frames of the other role usable at tick ``t_ns`` (see the module doc)."""
+        self._drain(t_ns)
+        self._queue_due(t_ns)
+        P = self.rx_period_ns
+        for d in self.model.advance(t_ns):
+            key, frame, theirs = d.tag
+            if not theirs:
+                continue
+            delay = self.link.next_delay_ns()
+            if delay is None:
+                self.frames_lost += 1
+                continue
+            ready = max(frame.t_ns + P, d.end_ns + delay)
+            heapq.heappush(self._usable, (-(-ready // P) * P, key, self._n, frame))
+            self._n += 1
+        out: list[tuple[_Key, CanFrame]] = []
+        while self._usable and self._usable[0][0] <= t_ns:
+            _, key, _, frame = heapq.heappop(self._usable)
+            out.append((key, frame))
+        out.sort(key=lambda kf: kf[0])
+        self.frames_delivered += len(out)
+        return tuple(f for _, f in out)
+
+    def _drain(self, t_ns: int) -> None:
+        recv = self.bus.recv
+        while (msg := recv(timeout=0)) is not None:
+            ts = msg.timestamp
+            if self.sim_timestamps and math.isfinite(ts):
+                t = round(ts * 1e9)
+            else:
+                t = t_ns - self.rx_period_ns
+            data = bytes(msg.data)
+            if (
+                msg.is_extended_id
+                or msg.is_error_frame
+                or msg.is_remote_frame
+                or len(data) > self._max_len
+                or not 0 <= msg.arbitration_id <= 0x7FF
+            ):
+                self._bad.append(t)
+                continue
+            self._rx.append(CanFrame(msg.arbitration_id, data, t, bool(msg.is_fd)))
+
+    def _queue_due(self, t_ns: int) -> None:
+        keyed: list[tuple[_Key, CanFrame, bool]] = []
+        for frames, theirs in ((self._own, False), (self._rx, True)):
+            rank = ROLES.index(self.other if theirs else self.role)
+            seen: Counter[tuple[int, int]] = Counter()
+            keep = []
+            for f in frames:
+                if f.t_ns >= t_ns:
+                    keep.append(f)
+                    continue
+                k = seen[(f.t_ns, f.arbitration_id)]
+                seen[(f.t_ns, f.arbitration_id)] = k + 1
+                keyed.append(((f.t_ns, f.arbitration_id, k, f.data, rank), f, theirs))
+            frames[:] = keep
+            if theirs:
+                self.frames_received += sum(seen.values())
+        if self._bad:
+            due = [t for t in self._bad if t < t_ns]
+            self.malformed += len(due)
+            self._bad = [t for t in self._bad if t >= t_ns]
+        keyed.sort(key=lambda e: e[0])
+        for key, f, theirs in keyed:
+            self.model.queue(f.t_ns, f.arbitration_id, len(f.data), tag=(key, f, theirs))
+
+    # ------------------------------------------------------------------ metrics
+
+    @property
+    def pending(self) -> int:
+        """Frames of the other role received or on the wire and not yet usable."""
+        return len(self._rx) + len(self._usable)
+
+    @property
+    def counters(self) -> dict[str, float]:
+        m = self.model
+        return {
+            "frames_sent": self.frames_sent,
+            "frames_received": self.frames_received,
+            "frames_delivered": self.frames_delivered,
+            "frames_lost": self.frames_lost,
+            "late_frames": m.late_frames,
+            "deadline_misses": m.deadline_misses,
+            "bus_load": m.bus_load,
+            "bus_load_max": m.bus_load_max,
+            "malformed": self.malformed,
+            "late_arrivals": m.late_arrivals,
+            "backlog_frames": m.backlog,
+        }

@@ -1,0 +1,121 @@
+"""Open the python-can bus a :class:`~bus.config.CanBusConfig` asks for.
+
+``virtual``
+    python-can's in-process bus (one process only), with ``preserve_timestamps=True`` so the
+    simulated send time travels in ``msg.timestamp``. Channels are process-global: shut a
+    bus down before a second run in the same process opens the same channel, or give each
+    run its own ``namespace``.
+``hil_zenoh``
+    this project's Zenoh interface (:class:`bus.zenoh_can.ZenohCanBus`) through python-can's
+    ``can.interface`` entry point. Pass an open Zenoh session to share it (one per process
+    is plenty) or a ZenohConfig to give the bus a session of its own.
+``socketcan``
+    a kernel CAN interface (``vcan0`` or hardware). Raises TransportError where the kernel
+    has no SocketCAN (no ``AF_CAN``, as on these machines). SocketCAN stamps received frames
+    with the receive time, so :class:`~bus.can_endpoint.CanEndpoint` assumes frames were sent
+    on the previous tick there.
+
+python-can's configuration files are ignored (``ignore_config=True``): the project's YAML is
+the only source of configuration.
+"""
+
+from __future__ import annotations
+
+import socket
+from typing import Any
+
+import can
+
+from bus.config import CanBusConfig, ZenohConfig
+from bus.errors import TransportError
+
+
+def socketcan_status(channel: str = "vcan0") -> tuple[bool, str]:
+    """(available, reason): whether a raw CAN socket can be bound to ``channel``."""
+    family = getattr(socket, "AF_CAN", None)
+    if family is None:
+        return False, "no AF_CAN in this Python build"
+    try:
+        s = socket.socket(family, socket.SOCK_RAW, socket.CAN_RAW)
+    except OSError as e:
+        return False, f"no AF_CAN in this kernel ({e.strerror or e})"
+    try:
+        s.bind((channel,))
+    except OSError as e:
+        return False, f"SocketCAN interface {channel!r} unusable ({e.strerror or e})"
+    finally:
+        s.close()
+    return True, "ok"
+
+
+def socketcan_available(channel: str = "vcan0") -> bool:
+    """True if a raw CAN socket can be opened and bound to ``channel``."""
+    return socketcan_status(channel)[0]
+
+
+def open_can_bus(
+    cfg: CanBusConfig,
+    node: str,
+    zenoh: ZenohConfig | object | None = None,
+    robot: str | None = None,
+    *,
+    namespace: str = "",
+) -> can.BusABC:
+    """A python-can bus for ``cfg`` as seen by ``node`` (its sender name on ``hil_zenoh``).
+
+    ``zenoh``: an open ``zenoh.Session`` (shared, not closed with the bus), a ZenohConfig
+    (the bus opens and owns a session) or None (a loopback-private session: only buses of
+    the same session can meet). ``robot``: the key space; default ``zenoh.robot`` or "rig".
+    ``namespace``: prefixes the channel of ``virtual`` buses so that concurrent runs in one
+    process do not share wires.
+    """
+    channel = cfg.channel or cfg.name
+    if cfg.interface == "virtual":
+        return can.Bus(
+            interface="virtual",
+            channel=f"{namespace}/{channel}" if namespace else channel,
+            preserve_timestamps=True,
+            receive_own_messages=False,
+            protocol=can.CanProtocol.CAN_FD if cfg.fd else can.CanProtocol.CAN_20,
+            ignore_config=True,
+        )
+    if cfg.interface == "hil_zenoh":
+        kwargs: dict[str, Any] = {"node": node, "fd": cfg.fd}
+        if isinstance(zenoh, ZenohConfig):
+            kwargs["zenoh_config"] = zenoh
+            kwargs["robot"] = robot or zenoh.robot
+        elif zenoh is not None:  # a zenoh.Session (not imported here: importing is slow)
+            if not hasattr(zenoh, "declare_publisher"):
+                raise TypeError(f"zenoh must be a ZenohConfig or a zenoh.Session, got {zenoh!r}")
+            kwargs["session"] = zenoh
+            kwargs["robot"] = robot or "rig"
+        else:
+            kwargs["robot"] = robot or "rig"
+        try:
+            return can.Bus(interface="hil_zenoh", channel=channel, ignore_config=True, **kwargs)
+        except can.CanInterfaceNotImplementedError as e:
+            raise TransportError(
+                f"CAN bus '{cfg.name}': the hil_zenoh interface is not registered ({e}); "
+                "reinstall the project (pip install -e .) so its can.interface entry point exists"
+            ) from e
+    # socketcan
+    sc_channel = cfg.channel or "vcan0"
+    ok, reason = socketcan_status(sc_channel)
+    if not ok:
+        raise TransportError(
+            f"CAN bus '{cfg.name}': interface socketcan on {sc_channel!r} is unavailable: "
+            f"{reason}. Use interface 'hil_zenoh' (or 'virtual' in one process) here, or run "
+            "where the kernel has SocketCAN (modprobe vcan; ip link add vcan0 type vcan)"
+        )
+    try:
+        return can.Bus(
+            interface="socketcan",
+            channel=sc_channel,
+            fd=cfg.fd,
+            receive_own_messages=False,
+            ignore_config=True,
+        )
+    except (OSError, can.CanError) as e:
+        raise TransportError(
+            f"CAN bus '{cfg.name}': cannot open socketcan {sc_channel}: {e}"
+        ) from e

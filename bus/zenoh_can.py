@@ -1,0 +1,366 @@
+"""``hil_zenoh``: a python-can interface carrying CAN frames over Zenoh.
+
+Registered through the ``can.interface`` entry point, so that
+``can.Bus(interface="hil_zenoh", channel="left_leg", robot="rig", node="pc", connect=...)``
+gives boards and PC in different processes, containers or hosts one shared bus where the
+kernel has no SocketCAN.
+
+Frames are batched: :meth:`ZenohCanBus.send` buffers, :meth:`ZenohCanBus.flush_batch`
+publishes the buffer as ONE sample on ``hil/<robot>/can/<channel>`` (an empty batch too: it
+tells the peers the sender finished that tick). Batch ``k`` of a node (``k`` = number of
+flushes before it) is what :meth:`ZenohCanBus.wait_for_batches` waits for. Pass
+``batch=False`` to publish every frame on its own (plain python-can semantics).
+
+Wire format (little endian, never pickle)::
+
+    header  "HZ" u8 version=1, u8 len(sender), u64 batch seq, u32 frame count, sender utf-8
+    frame   u32 arbitration id, u8 flags, u8 data length, i64 timestamp ns, data
+    flags   1 FD, 2 BRS, 4 extended id, 8 remote, 16 error frame, 32 ESI
+
+Received messages carry the sender's timestamp (``msg.timestamp = ns / 1e9``; the sender
+sends ``round(msg.timestamp * 1e9)``, so simulated times survive exactly). Receiving runs in
+a Zenoh callback that appends to an unbounded-by-default deque; with ``max_queue`` set, the
+oldest frames are dropped and counted in ``rx_overflow`` — nothing is dropped silently.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import itertools
+import os
+import socket
+import struct
+import threading
+import time
+from collections import deque
+from collections.abc import Iterable, Sequence
+from typing import Any
+
+import can
+import zenoh
+
+from bus import keys
+from bus.config import ZenohConfig
+from bus.errors import PeerTimeoutError, ProtocolError
+from bus.zenoh_session import close_session, open_session
+
+_HEADER = struct.Struct("<2sBBQI")
+_FRAME = struct.Struct("<IBBq")
+_MAGIC, _VERSION = b"HZ", 1
+F_FD, F_BRS, F_EXT, F_RTR, F_ERR, F_ESI = 1, 2, 4, 8, 16, 32
+_counter = itertools.count()
+
+
+def _endpoints(value: str | Iterable[str] | None) -> tuple[str, ...]:
+    if value is None:
+        return ()
+    if isinstance(value, str):
+        return tuple(e.strip() for e in value.split(",") if e.strip())
+    return tuple(value)
+
+
+def encode_batch(sender: str, seq: int, frames: Sequence[bytes]) -> bytes:
+    """One batch payload from already encoded frames (see :func:`encode_frame`)."""
+    name = sender.encode()
+    return b"".join((_HEADER.pack(_MAGIC, _VERSION, len(name), seq, len(frames)), name, *frames))
+
+
+def encode_frame(msg: can.Message, timestamp_ns: int) -> bytes:
+    flags = (
+        (F_FD if msg.is_fd else 0)
+        | (F_BRS if msg.bitrate_switch else 0)
+        | (F_EXT if msg.is_extended_id else 0)
+        | (F_RTR if msg.is_remote_frame else 0)
+        | (F_ERR if msg.is_error_frame else 0)
+        | (F_ESI if msg.error_state_indicator else 0)
+    )
+    data = bytes(msg.data)
+    length = msg.dlc if msg.is_remote_frame else len(data)
+    return _FRAME.pack(msg.arbitration_id, flags, length, timestamp_ns) + data
+
+
+def decode_batch(payload: bytes, channel: Any = None) -> tuple[str, int, list[can.Message]]:
+    """(sender, batch seq, messages) of one payload; raises ProtocolError if malformed."""
+    try:
+        magic, version, n_name, seq, count = _HEADER.unpack_from(payload, 0)
+        if magic != _MAGIC or version != _VERSION:
+            raise ProtocolError(f"not a hil_zenoh batch (magic {magic!r}, version {version})")
+        pos = _HEADER.size + n_name
+        sender = payload[_HEADER.size : pos].decode()
+        msgs = []
+        for _ in range(count):
+            fid, flags, length, ts = _FRAME.unpack_from(payload, pos)
+            pos += _FRAME.size
+            n_data = 0 if flags & F_RTR else length
+            data = payload[pos : pos + n_data]
+            if len(data) != n_data:
+                raise ProtocolError("hil_zenoh batch truncated")
+            pos += n_data
+            msgs.append(
+                can.Message(
+                    timestamp=ts / 1e9,
+                    arbitration_id=fid,
+                    is_extended_id=bool(flags & F_EXT),
+                    is_remote_frame=bool(flags & F_RTR),
+                    is_error_frame=bool(flags & F_ERR),
+                    channel=channel,
+                    dlc=length,
+                    data=data,
+                    is_fd=bool(flags & F_FD),
+                    is_rx=True,
+                    bitrate_switch=bool(flags & F_BRS),
+                    error_state_indicator=bool(flags & F_ESI),
+                )
+            )
+    except (struct.error, UnicodeDecodeError) as e:
+        raise ProtocolError(f"malformed hil_zenoh batch: {e}") from e
+    return sender, seq, msgs
+
+
+class ZenohCanBus(can.BusABC):
+    """One CAN bus shared over Zenoh by every node that opens the same ``channel``.
+
+    :param channel: bus name (the key is ``hil/<robot>/can/<channel>``)
+    :param robot: robot name of the key space
+    :param node: this sender's unique name on the bus (default: host-pid-counter)
+    :param session: an open ``zenoh.Session`` to share (not closed by :meth:`shutdown`);
+        otherwise a session of its own is opened from ``zenoh_config`` or
+        ``mode``/``listen``/``connect`` (endpoint lists or comma-separated strings)
+    :param fd: CAN FD bus (FD frames are refused on a classic bus)
+    :param batch: buffer frames until :meth:`flush_batch` (default) or publish each at once
+    :param receive_own_messages: also receive this node's own frames (looped back locally)
+    :param preserve_timestamps: carry ``msg.timestamp`` (default) or stamp with wall time
+    :param max_queue: receive queue bound (oldest dropped and counted); None: unbounded
+    """
+
+    def __init__(
+        self,
+        channel: Any,
+        can_filters: can.typechecking.CanFilters | None = None,
+        *,
+        robot: str = "rig",
+        node: str | None = None,
+        session: zenoh.Session | None = None,
+        zenoh_config: ZenohConfig | None = None,
+        mode: str = "peer",
+        listen: str | Iterable[str] | None = None,
+        connect: str | Iterable[str] | None = None,
+        fd: bool = True,
+        batch: bool = True,
+        receive_own_messages: bool = False,
+        preserve_timestamps: bool = True,
+        max_queue: int | None = None,
+        **kwargs: Any,
+    ) -> None:
+        self.channel = str(channel)
+        self.robot = robot
+        self.node = node or f"{socket.gethostname()}-{os.getpid()}-{next(_counter)}"
+        self.key = keys.can(robot, self.channel)
+        self._fd = bool(fd)
+        self._can_protocol = can.CanProtocol.CAN_FD if fd else can.CanProtocol.CAN_20
+        self._batch = batch
+        self.receive_own_messages = receive_own_messages
+        self.preserve_timestamps = preserve_timestamps
+        self._max_queue = max_queue
+        self.channel_info = f"hil_zenoh {self.key} as {self.node}"
+        self._owns_session = session is None
+        if session is None:
+            zcfg = zenoh_config or ZenohConfig(
+                mode=mode,  # type: ignore[arg-type]
+                listen=_endpoints(listen),
+                connect=_endpoints(connect),
+            )
+            session = open_session(zcfg)
+        self.session = session
+        self._cond = threading.Condition()
+        self._rx: deque[can.Message] = deque()
+        self._tx: list[bytes] = []
+        self._own: list[can.Message] = []
+        self.last_batch_seq: dict[str, int] = {}
+        self.peers: set[str] = set()  # other nodes on this bus, from liveliness tokens
+        self.batch_seq = 0  # number of flushes so far = seq of the next batch
+        self.frames_sent = 0
+        self.frames_received = 0
+        self.batches_received = 0
+        self.rx_overflow = 0
+        self.batch_gaps = 0
+        self.malformed_batches = 0
+        try:
+            self._pub = session.declare_publisher(
+                self.key, congestion_control=zenoh.CongestionControl.BLOCK, express=True
+            )
+            self._sub = session.declare_subscriber(self.key, self._on_sample)
+            # declared after the data subscriber: a peer that sees this token has seen it
+            self._token = session.liveliness().declare_token(
+                keys.can_node(robot, self.channel, self.node)
+            )
+            self._live = session.liveliness().declare_subscriber(
+                f"{self.key}/nodes/*", self._on_liveliness, history=True
+            )
+        except Exception:
+            if self._owns_session:
+                close_session(session)
+            raise
+        super().__init__(channel, can_filters=can_filters, **kwargs)
+
+    # ------------------------------------------------------------------ sending
+
+    def send(self, msg: can.Message, timeout: float | None = None) -> None:
+        if self._is_shutdown:
+            raise can.CanOperationError(f"{self.channel_info}: bus is shut down")
+        if msg.is_fd and not self._fd:
+            raise can.CanOperationError(f"{self.channel_info}: FD frame on a classic CAN bus")
+        ts = round(msg.timestamp * 1e9) if self.preserve_timestamps else time.time_ns()
+        self._tx.append(encode_frame(msg, ts))
+        if self.receive_own_messages:
+            self._own.append(_copy(msg, ts, self.channel))
+        self.frames_sent += 1
+        if not self._batch:
+            self.flush_batch()
+
+    def flush_batch(self) -> int:
+        """Publish the buffered frames as one sample (also when empty); returns its seq."""
+        seq = self.batch_seq
+        self._pub.put(encode_batch(self.node, seq, self._tx))
+        self._tx = []
+        self.batch_seq = seq + 1
+        if self._own:
+            with self._cond:
+                self._push(self._own)
+                self._cond.notify_all()
+            self._own = []
+        return seq
+
+    def flush_tx_buffer(self) -> None:
+        """Discard frames not yet flushed (python-can semantics of this method)."""
+        self._tx = []
+        self._own = []
+
+    # ------------------------------------------------------------------ receiving
+
+    def _on_sample(self, sample: zenoh.Sample) -> None:
+        try:
+            sender, seq, msgs = decode_batch(sample.payload.to_bytes(), self.channel)
+        except ProtocolError:
+            with self._cond:
+                self.malformed_batches += 1
+            return
+        if sender == self.node:
+            return
+        with self._cond:
+            last = self.last_batch_seq.get(sender)
+            if last is not None and seq > last + 1:
+                self.batch_gaps += seq - last - 1
+            self.last_batch_seq[sender] = seq
+            self.batches_received += 1
+            self._push(msgs)
+            self._cond.notify_all()
+
+    def _push(self, msgs: list[can.Message]) -> None:
+        self._rx.extend(msgs)
+        self.frames_received += len(msgs)
+        if self._max_queue is not None:
+            while len(self._rx) > self._max_queue:
+                self._rx.popleft()
+                self.rx_overflow += 1
+
+    def _recv_internal(self, timeout: float | None) -> tuple[can.Message | None, bool]:
+        try:
+            return self._rx.popleft(), False
+        except IndexError:
+            if timeout is not None and timeout <= 0:
+                return None, False
+        with self._cond:
+            self._cond.wait_for(lambda: bool(self._rx) or self._is_shutdown, timeout)
+            return (self._rx.popleft() if self._rx else None), False
+
+    @property
+    def pending(self) -> int:
+        """Frames received and not yet read."""
+        return len(self._rx)
+
+    def wait_for_batches(self, senders: Iterable[str], seq: int, timeout_s: float) -> None:
+        """Block until every node in ``senders`` has delivered a batch with seq ≥ ``seq``.
+
+        Raises PeerTimeoutError naming the missing peers and their last seq.
+        """
+        want = list(senders)
+
+        def done() -> bool:
+            return all(self.last_batch_seq.get(s, -1) >= seq for s in want)
+
+        with self._cond:
+            if self._cond.wait_for(done, timeout_s):
+                return
+            last = {s: self.last_batch_seq.get(s) for s in want}
+        missing = {s: v for s, v in last.items() if v is None or v < seq}
+        raise PeerTimeoutError(
+            f"CAN bus '{self.channel}' ({self.key}): no batch {seq} within {timeout_s:g} s from "
+            + ", ".join(f"'{s}' (last {'none' if v is None else v})" for s, v in missing.items())
+            + "; check that those node processes are running and connected"
+        )
+
+    def _on_liveliness(self, sample: zenoh.Sample) -> None:
+        node = keys.last_segment(str(sample.key_expr))
+        if node == self.node:
+            return
+        with self._cond:
+            if sample.kind == zenoh.SampleKind.PUT:
+                self.peers.add(node)
+            else:
+                self.peers.discard(node)
+            self._cond.notify_all()
+
+    def wait_for_nodes(self, nodes: Iterable[str], timeout_s: float = 10.0) -> None:
+        """Block until every node in ``nodes`` is on this bus. Call it before the first
+        flush: a batch published before a peer's subscription has arrived is lost."""
+        want = set(nodes) - {self.node}
+        with self._cond:
+            if self._cond.wait_for(lambda: want <= self.peers, timeout_s):
+                return
+            missing = sorted(want - self.peers)
+        raise PeerTimeoutError(
+            f"CAN bus '{self.channel}' ({self.key}): node(s) {', '.join(missing)} not present "
+            f"after {timeout_s:g} s; check that they run and their Zenoh endpoints connect"
+        )
+
+    def stats(self) -> dict[str, int]:
+        with self._cond:
+            return {
+                "frames_sent": self.frames_sent,
+                "frames_received": self.frames_received,
+                "batches_sent": self.batch_seq,
+                "batches_received": self.batches_received,
+                "rx_overflow": self.rx_overflow,
+                "batch_gaps": self.batch_gaps,
+                "malformed_batches": self.malformed_batches,
+            }
+
+    def shutdown(self) -> None:
+        if self._is_shutdown:
+            return
+        super().shutdown()
+        with self._cond:
+            self._cond.notify_all()
+        for entity in (self._live, self._token, self._sub, self._pub):
+            with contextlib.suppress(Exception):  # the session may be closed already
+                entity.undeclare()
+        if self._owns_session:
+            close_session(self.session)
+
+
+def _copy(msg: can.Message, ts_ns: int, channel: Any) -> can.Message:
+    return can.Message(
+        timestamp=ts_ns / 1e9,
+        arbitration_id=msg.arbitration_id,
+        is_extended_id=msg.is_extended_id,
+        is_remote_frame=msg.is_remote_frame,
+        is_error_frame=msg.is_error_frame,
+        channel=channel,
+        dlc=msg.dlc,
+        data=bytes(msg.data),
+        is_fd=msg.is_fd,
+        is_rx=True,
+        bitrate_switch=msg.bitrate_switch,
+        error_state_indicator=msg.error_state_indicator,
+    )

@@ -1,0 +1,128 @@
+"""``hil``: the lab bench's command line."""
+
+from __future__ import annotations
+
+import json
+from enum import Enum
+from pathlib import Path
+from typing import Any
+
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from bus.errors import HilError
+
+app = typer.Typer(add_completion=False, no_args_is_help=True, help=__doc__)
+experiment = typer.Typer(no_args_is_help=True, help="The paper's experiments.")
+app.add_typer(experiment, name="experiment")
+console = Console()
+
+
+class Runtime(str, Enum):
+    inprocess = "inprocess"
+    multiprocess = "multiprocess"
+
+
+class Rerun(str, Enum):
+    none = "none"
+    save = "save"
+    spawn = "spawn"
+    serve = "serve"
+
+
+def _fail(e: HilError) -> None:
+    console.print(f"[bold red]error:[/] {e}")
+    raise typer.Exit(2)
+
+
+def summary_table(title: str, rows: dict[str, Any]) -> Table:
+    t = Table(title=title, show_header=False)
+    for k, v in rows.items():
+        t.add_row(k, f"{v:.6g}" if isinstance(v, float) else str(v))
+    return t
+
+
+@app.command()
+def run(
+    config: Path = typer.Argument(..., help="scenario YAML, e.g. configs/single_joint.yaml"),
+    runtime: Runtime = typer.Option(Runtime.inprocess, help="lockstep runtime"),
+    duration: float | None = typer.Option(None, help="simulated seconds (default: the file's)"),
+    seed: int | None = typer.Option(None, help="run seed (default: the file's)"),
+    out: Path = typer.Option(Path("out/run"), help="output folder"),
+    rerun: Rerun = typer.Option(Rerun.none, help="telemetry: none, save (.rrd), spawn, serve"),
+) -> None:
+    """Run a scenario; writes OUT/metrics.json (and OUT/recording.rrd with --rerun save)."""
+    from hil.config import load_scenario
+    from hil.runtime import run_scenario
+
+    overrides: dict[str, Any] = {}
+    if duration is not None:
+        overrides["duration_s"] = duration
+    if seed is not None:
+        overrides["seed"] = seed
+    try:
+        scenario = load_scenario(config, **overrides)
+        result = run_scenario(scenario, runtime=runtime.value, out_dir=out, rerun=rerun.value)
+    except HilError as e:
+        _fail(e)
+        return
+    m = result.write(out)
+    rows = {k: m[k] for k in ("runtime", "seed", "sim_time_s", "wall_time_s", "rtf", "trace_sha256")}
+    for joint, v in m.get("rms_torque_error_nm", {}).items():
+        rows[f"rms torque error {joint} (N·m)"] = v
+    for joint, v in m.get("rms_position_error_rad", {}).items():
+        rows[f"rms position error {joint} (rad)"] = v
+    for joint, f in m["faults"].items():
+        rows[f"faults raised {joint}"] = ", ".join(f["ever"]) or "none"
+    if "bus_load_median" in m:
+        rows["bus load (median)"] = m["bus_load_median"]
+    console.print(summary_table(f"hil run {config}", rows))
+    console.print(f"wrote {out / 'metrics.json'}" + (f" and {out / 'recording.rrd'}" if rerun == Rerun.save else ""))
+
+
+@experiment.command("bode")
+def bode_cmd(
+    out: Path = typer.Option(Path("out/bode")),
+    quick: bool = typer.Option(False, help="fewer frequencies and periods"),
+) -> None:
+    """Closed-loop torque frequency response τ/τ_ref (paper Fig. 4a)."""
+    from hil.experiments.bode import run_bode
+
+    _print_summary(run_bode(out, quick=quick), "bode", out)
+
+
+@experiment.command("holding")
+def holding_cmd(out: Path = typer.Option(Path("out/holding"))) -> None:
+    """1 Hz tracking while a hand holds the link and lets go (paper Fig. 4b–c)."""
+    from hil.experiments.holding import run_holding
+
+    _print_summary(run_holding(out), "holding", out)
+
+
+@app.command()
+def identify(out: Path = typer.Option(Path("out/identify"))) -> None:
+    """Identify eq. 1 (k_t, R_m, J_m, τ_co, τ_v) by least squares (paper §II.A)."""
+    from hil.experiments.identify import run_identify
+
+    _print_summary(run_identify(out), "identification", out)
+
+
+@app.command()
+def bench(
+    out: Path = typer.Option(Path("out/bench")),
+    repeats: int = typer.Option(5, help="repeated runs per figure (medians)"),
+) -> None:
+    """Real-time factors, CAN frames/s and Zenoh round trips; writes OUT/bench.json."""
+    from hil.bench import run_bench
+
+    _print_summary(run_bench(out, repeats=repeats), "bench", out)
+
+
+def _print_summary(summary: dict[str, Any], name: str, out: Path) -> None:
+    console.print_json(json.dumps(summary, default=float))
+    console.print(f"{name}: wrote {out}")
+
+
+if __name__ == "__main__":
+    app()

@@ -1,0 +1,83 @@
+"""Shared pieces of the experiments: scenario variants, parallel runs, sinusoid fits."""
+
+from __future__ import annotations
+
+import json
+import math
+import multiprocessing as mp
+import os
+from collections.abc import Callable, Iterable, Sequence
+from pathlib import Path
+from typing import Any, TypeVar
+
+import numpy as np
+
+from hil.config import CONFIG_DIR, SingleJointScenario, load_scenario
+
+T = TypeVar("T")
+R = TypeVar("R")
+
+
+def base_scenario(name: str = "single_joint.yaml") -> SingleJointScenario:
+    return load_scenario(CONFIG_DIR / name)
+
+
+def deep_update(model: Any, changes: dict[str, Any]) -> Any:
+    """Copy a frozen pydantic model with nested ``{"a.b.c": value}`` changes, re-validated."""
+    data = model.model_dump()
+    for dotted, value in changes.items():
+        d = data
+        parts = dotted.split(".")
+        for p in parts[:-1]:
+            d = d[p]
+        d[parts[-1]] = value.model_dump() if hasattr(value, "model_dump") else value
+    return type(model).model_validate(data)
+
+
+def parallel_map(fn: Callable[[T], R], items: Sequence[T], workers: int | None = None) -> list[R]:
+    """Map over processes started with ``spawn`` (never fork: Zenoh/MuJoCo state)."""
+    n = workers or min(len(items), os.cpu_count() or 1)
+    if n <= 1 or len(items) <= 1:
+        return [fn(x) for x in items]
+    ctx = mp.get_context("spawn")
+    with ctx.Pool(n) as pool:
+        return pool.map(fn, items, chunksize=1)
+
+
+def fit_sinusoid(t_s: np.ndarray, x: np.ndarray, freq_hz: float) -> complex:
+    """Least-squares complex amplitude of ``x`` at ``freq_hz`` (with an offset term):
+    x ≈ c + Re(A e^{jωt}); returns A (its angle is the phase, rad)."""
+    w = 2 * math.pi * freq_hz
+    sel = np.isfinite(x)
+    M = np.column_stack([np.cos(w * t_s[sel]), -np.sin(w * t_s[sel]), np.ones(sel.sum())])
+    (a, b, _), *_ = np.linalg.lstsq(M, x[sel], rcond=None)
+    return complex(a, b)
+
+
+def lag_by_xcorr(t_s: np.ndarray, ref: np.ndarray, y: np.ndarray, max_lag_s: float = 0.2) -> float:
+    """Delay of ``y`` behind ``ref`` (s) from the peak of their cross-correlation."""
+    dt = float(t_s[1] - t_s[0])
+    r = np.nan_to_num(ref - np.nanmean(ref))
+    z = np.nan_to_num(y - np.nanmean(y))
+    n = int(max_lag_s / dt)
+    lags = np.arange(-n, n + 1)
+    cc = [float(np.dot(r[max(0, -L) : len(r) - max(0, L)], z[max(0, L) : len(z) - max(0, -L)])) for L in lags]
+    i = int(np.argmax(cc))
+    # parabolic refinement of the peak
+    if 0 < i < len(cc) - 1:
+        y0, y1, y2 = cc[i - 1], cc[i], cc[i + 1]
+        den = y0 - 2 * y1 + y2
+        frac = 0.5 * (y0 - y2) / den if den != 0 else 0.0
+    else:
+        frac = 0.0
+    return float((lags[i] + frac) * dt)
+
+
+def write_json(path: Path, data: Any) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(data, indent=2, sort_keys=True, default=float))
+
+
+def chunks(xs: Iterable[T], n: int) -> list[list[T]]:
+    xs = list(xs)
+    return [xs[i : i + n] for i in range(0, len(xs), n)]

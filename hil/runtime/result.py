@@ -1,0 +1,105 @@
+"""What a run leaves behind: the trace, timing and ``metrics.json``."""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from bus.messages import Fault
+from hil.trace import TraceRecorder
+
+
+@dataclass
+class RunResult:
+    runtime: str
+    seed: int
+    trace: TraceRecorder
+    sim_time_s: float
+    wall_time_s: float
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def rtf(self) -> float:
+        return self.sim_time_s / self.wall_time_s if self.wall_time_s > 0 else math.inf
+
+    def metrics(self) -> dict[str, Any]:
+        tr = self.trace
+        m: dict[str, Any] = {
+            "runtime": self.runtime,
+            "seed": self.seed,
+            "trace_sha256": tr.sha256,
+            "ticks": len(tr.ticks),
+            "sim_time_s": self.sim_time_s,
+            "wall_time_s": self.wall_time_s,
+            "rtf": self.rtf,
+        }
+        m.update(tracking_metrics(tr))
+        m["faults"] = fault_report(tr)
+        m["counters"] = {
+            n: tr.last(n)
+            for n in tr.names()
+            if any(w in n for w in ("count", "rejected", "trips", "frames", "lost", "late", "miss"))
+            or n.endswith(("stale_ticks", "seq_gaps", "saturations"))
+        }
+        m["bus"] = {n: tr.last(n) for n in tr.names() if n.startswith("can/")}
+        loads = [tr.column(n) for n in tr.names() if n.startswith("can/") and n.endswith("bus_load")]
+        if loads:
+            m["bus_load_median"] = float(np.nanmedian(np.concatenate(loads)))
+        m.update(self.extra)
+        return m
+
+    def write(self, out_dir: Path) -> dict[str, Any]:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        m = self.metrics()
+        (out_dir / "metrics.json").write_text(json.dumps(_finite(m), indent=2, sort_keys=True))
+        return m
+
+
+def _finite(x: Any) -> Any:
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    if isinstance(x, dict):
+        return {k: _finite(v) for k, v in x.items()}
+    if isinstance(x, list):
+        return [_finite(v) for v in x]
+    return x
+
+
+def _rms(x: np.ndarray) -> float:
+    x = x[np.isfinite(x)]
+    return float(np.sqrt(np.mean(x * x))) if x.size else math.nan
+
+
+def tracking_metrics(tr: TraceRecorder) -> dict[str, Any]:
+    """RMS torque error (board: τ_ref vs torque sensor) and position error (PC)."""
+    out: dict[str, Any] = {}
+    for n in tr.names():
+        if n.startswith("board/") and n.endswith("/tau_ref_nm"):
+            joint = n.split("/")[1]
+            tau = tr.column(f"board/{joint}/torque_nm")
+            out.setdefault("rms_torque_error_nm", {})[joint] = _rms(tr.column(n) - tau)
+        if n.startswith("pc/") and n.endswith("/q_ref_rad"):
+            joint = n.split("/")[1]
+            q = tr.column(f"pc/{joint}/status_motor_position_rad")
+            out.setdefault("rms_position_error_rad", {})[joint] = _rms(tr.column(n) - q)
+    return out
+
+
+def fault_report(tr: TraceRecorder) -> dict[str, Any]:
+    """Every fault bit that was ever raised, per board signal, with the tick it first rose."""
+    rep: dict[str, Any] = {}
+    for n in tr.names():
+        if n.startswith("board/") and n.endswith("/faults"):
+            col = np.nan_to_num(tr.column(n)).astype(np.int64)
+            seen = int(np.bitwise_or.reduce(col)) if col.size else 0
+            first = {}
+            for bit in Fault:
+                if bit and seen & bit:
+                    first[bit.name] = float(tr.ticks[int(np.argmax(col & bit != 0))] * tr.period_ns * 1e-9)
+            rep[n.split("/")[1]] = {"ever": first, "final": [b.name for b in Fault if b and int(col[-1]) & b]}
+    return rep

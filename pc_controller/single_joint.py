@@ -1,0 +1,144 @@
+"""The robot-PC controller of the single-joint bench (paper §V.A) as a component."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+
+from boards.torque_laws import JointFilter, TorqueMeasurement, make_torque_law
+from bus.clock import TickClock
+from bus.codec import encode_command, encode_enable
+from bus.component import Component
+from bus.messages import BoardState, CanFrame, Command, Enable, Mode, PcInputs, PcOutputs
+from pc_controller.config import PcControllerConfig
+from pc_controller.injection import Injector
+from pc_controller.joint_state import JointStateAssembler
+from pc_controller.outer_pid import PositionPid
+from pc_controller.trajectory import Reference, reference
+
+ENABLE_RETRY_NS = 100_000_000
+
+
+class _Joint:
+    """Per-joint PC state: outer loop, optional PC-side torque loop, last command."""
+
+    def __init__(self, cfg: PcControllerConfig, node_id: int, name: str, dt_s: float) -> None:
+        self.node_id, self.name = node_id, name
+        self.pid = PositionPid(cfg.outer_pid, dt_s)
+        self.law = make_torque_law(cfg.torque_law, dt_s)
+        self.filter = JointFilter(cfg.torque_law.velocity_filter_hz, dt_s)
+        self.seq = 0
+        self.last_enable_ns = -(1 << 62)
+        self.ref = Reference()
+        self.tau_ref_nm = 0.0
+        self.voltage_cmd_v = 0.0
+        self.commands_sent = 0
+
+
+class SingleJointController(Component[PcControllerConfig, PcInputs, PcOutputs]):
+    """Assembles joint state from STATUS, runs the outer PID and, in ``pc_loop`` mode, the
+    torque law on the PC; sends ENABLE and one command per joint per tick."""
+
+    name = "pc"
+
+    def reset(self, config: PcControllerConfig) -> None:
+        self.cfg = config
+        self.clock = TickClock(config.tick_hz)
+        dt = self.clock.period_s
+        self.assembler = JointStateAssembler(
+            [j.node_id for j in config.joints], round(config.stale_after_ms * 1e6)
+        )
+        self.joints = [_Joint(config, j.node_id, j.joint_name, dt) for j in config.joints]
+        self.injector = Injector(config.injections, self.clock.period_ns)
+        self._signals: dict[str, float] = {}
+
+    def step(self, t_ns: int, inputs: PcInputs) -> PcOutputs:
+        self.assembler.update(t_ns, inputs.frames)
+        t_s = t_ns * 1e-9
+        frames: list[CanFrame] = []
+        for j in self.joints:
+            frames.extend(self._joint_frames(j, t_ns, t_s))
+        frames.extend(self.injector.extra_frames(t_ns, self.joints[0].seq))
+        self._record()
+        return PcOutputs(tuple(frames))
+
+    def _joint_frames(self, j: _Joint, t_ns: int, t_s: float) -> list[CanFrame]:
+        js = self.assembler.joints[j.node_id]
+        st = js.status
+        out: list[CanFrame] = []
+        enabled = st is not None and st.state == BoardState.ENABLED
+        if self.injector.reenable_due(j.node_id, t_ns):
+            out.append(encode_enable(Enable(j.node_id, True, clear_faults=True), t_ns))
+            j.last_enable_ns = t_ns
+        elif (
+            not enabled
+            and (st is None or st.state in (BoardState.BOOT, BoardState.IDLE))
+            and t_ns - j.last_enable_ns >= ENABLE_RETRY_NS
+        ):
+            out.append(encode_enable(Enable(j.node_id, True), t_ns))
+            j.last_enable_ns = t_ns
+        j.ref = ref = reference(self.cfg.trajectory, t_s)
+        q = st.motor_position_rad if st is not None else math.nan
+        if st is not None:
+            j.filter.update(st.motor_position_rad, js.t_ns)
+        qd = js.velocity_rad_s
+        if self.cfg.trajectory.kind == "torque_sine":
+            j.tau_ref_nm = ref.torque_nm
+        else:
+            j.tau_ref_nm = j.pid.update(ref, q, qd) if st is not None else 0.0
+        if not enabled or self.injector.silenced(j.node_id, t_ns):
+            return out
+        mode = self.cfg.mode
+        if mode == "onboard":
+            cmd = Command(j.node_id, Mode.TORQUE, j.seq, j.tau_ref_nm, ref.accel_rad_s2)
+        elif mode == "voltage_pd":
+            pd = self.cfg.voltage_pd
+            v = pd.kp_v_rad * (ref.position_rad - q) + pd.kd_v_s_rad * (ref.velocity_rad_s - qd)
+            j.voltage_cmd_v = self._clamp_v(v)
+            cmd = Command(j.node_id, Mode.VOLTAGE, j.seq, j.voltage_cmd_v)
+        else:  # pc_loop: the same torque law as the board, behind the PC link
+            assert st is not None
+            meas = TorqueMeasurement(
+                velocity_rad_s=j.filter.velocity_rad_s,
+                accel_rad_s2=j.filter.accel_rad_s2,
+                torque_nm=st.torque_nm,
+                voltage_prev_v=st.voltage_v,
+            )
+            j.voltage_cmd_v = self._clamp_v(j.law.update(j.tau_ref_nm, ref.accel_rad_s2, meas))
+            cmd = Command(j.node_id, Mode.VOLTAGE, j.seq, j.voltage_cmd_v)
+        j.seq = (j.seq + 1) & 0xFF
+        j.commands_sent += 1
+        out.append(encode_command(cmd, t_ns))
+        return out
+
+    def _clamp_v(self, v: float) -> float:
+        lim = self.cfg.voltage_limit_v
+        return min(max(v, -lim), lim)
+
+    def _record(self) -> None:
+        s = self._signals
+        for j in self.joints:
+            js = self.assembler.joints[j.node_id]
+            st = js.status
+            p = f"pc/{j.name}/"
+            s[p + "q_ref_rad"] = j.ref.position_rad
+            s[p + "tau_ref_nm"] = j.tau_ref_nm
+            s[p + "accel_ref_rad_s2"] = j.ref.accel_rad_s2
+            s[p + "voltage_cmd_v"] = j.voltage_cmd_v
+            s[p + "status_motor_position_rad"] = st.motor_position_rad if st else math.nan
+            s[p + "status_link_position_rad"] = st.link_position_rad if st else math.nan
+            s[p + "status_torque_nm"] = st.torque_nm if st else math.nan
+            s[p + "status_current_a"] = st.current_a if st else math.nan
+            s[p + "status_voltage_v"] = st.voltage_v if st else math.nan
+            s[p + "status_faults"] = float(int(st.faults)) if st else 0.0
+            s[p + "status_state"] = float(int(st.state)) if st else -1.0
+            s[p + "status_seq_gaps"] = float(js.seq_gaps)
+            s[p + "commands_sent"] = float(j.commands_sent)
+        c = self.assembler.counters
+        s["pc/malformed_frames"] = float(c.malformed_frames)
+        s["pc/stale_ticks"] = float(c.stale_ticks)
+        s["pc/unknown_nodes"] = float(c.unknown_nodes)
+        s["pc/injected_frames"] = float(sum(self.injector.sent.values()))
+
+    def signals(self) -> Mapping[str, float]:
+        return self._signals

@@ -1,0 +1,102 @@
+"""The hot-path struct codecs are byte-identical to cantools on the DBC, both ways."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from bus import codec
+from bus.errors import FrameLengthError, UnknownIdError
+from bus.messages import Command, Mode, Status
+
+DB = codec.load_database()
+MESSAGES = sorted(DB.messages, key=lambda m: m.frame_id)
+
+
+def _raw_bounds(sig) -> tuple[int, int]:
+    """Raw range of a signal inside the DBC's [min, max], INVALID excluded."""
+    bits = sig.length
+    lo = -(1 << (bits - 1)) + 1 if sig.is_signed else 0
+    hi = (1 << (bits - 1)) - 1 if sig.is_signed else (1 << bits) - 1
+    if sig.minimum is not None:
+        lo = max(lo, math.ceil(round(sig.minimum / sig.scale, 6)))
+    if sig.maximum is not None:
+        hi = min(hi, math.floor(round(sig.maximum / sig.scale, 6)))
+    return lo, hi
+
+
+def _random_values(msg, rng: np.random.Generator, edge: str | None = None) -> dict[str, float]:
+    """Physical values on the raw grid (raw * scale), so both encoders see exact inputs."""
+    values = {}
+    for s in msg.signals:
+        if s.is_float:
+            values[s.name] = float(np.float32(rng.normal() * 10.0 ** rng.integers(-3, 6)))
+            continue
+        lo, hi = _raw_bounds(s)
+        raw = {"lo": lo, "hi": hi}.get(edge or "", None)
+        if raw is None:
+            raw = int(rng.integers(lo, hi, endpoint=True))
+        values[s.name] = raw * s.scale if s.scale != 1 else raw
+    return values
+
+
+@pytest.mark.parametrize("msg", MESSAGES, ids=lambda m: m.name)
+def test_encode_decode_byte_identical_to_cantools(msg) -> None:
+    rng = np.random.default_rng(msg.frame_id)
+    ours = codec.CODECS[msg.frame_id]
+    assert ours.length == msg.length
+    assert ours.is_fd == bool(msg.is_fd)
+    for i in range(60):
+        values = _random_values(msg, rng, edge={0: "lo", 1: "hi"}.get(i))
+        data = ours.pack(values)
+        assert data == DB.encode_message(msg.frame_id, values, strict=True), values
+        theirs = DB.decode_message(msg.frame_id, data, decode_choices=False)
+        mine = ours.unpack(data)
+        assert mine.keys() == theirs.keys()
+        for name, v in theirs.items():
+            assert mine[name] == pytest.approx(float(v), rel=0, abs=0), name
+            assert mine[name] == values[name] or ours.signals[0].is_float
+
+
+@pytest.mark.parametrize(
+    "msg",
+    [m for m in MESSAGES if any(s.is_signed and not s.is_float for s in m.signals)],
+    ids=lambda m: m.name,
+)
+def test_invalid_raw_decodes_to_nan(msg) -> None:
+    ours = codec.CODECS[msg.frame_id]
+    signed = [s for s in msg.signals if s.is_signed and not s.is_float]
+    raws = {s.name: -(1 << (s.length - 1)) for s in signed}
+    raws.update({s.name: 0 for s in msg.signals if s.name not in raws})
+    data = DB.encode_message(msg.frame_id, raws, scaling=False, strict=False)
+    decoded = ours.unpack(data)
+    for s in signed:
+        assert math.isnan(decoded[s.name]), s.name
+        named = DB.decode_message(msg.frame_id, data)[s.name]
+        assert str(named) == "INVALID"
+    # and NaN encodes to INVALID
+    nan_values = {s.name: (math.nan if s in signed else 0) for s in msg.signals}
+    assert ours.pack(nan_values) == data
+
+
+def test_status_roundtrip_through_decode_frame() -> None:
+    st = Status(3, 7, 2, Mode.TORQUE, 0, 1.25, -0.5, 2.0, 3.5, -1.0, 12.0, 1)
+    (frame,) = codec.encode_status(st, fd=True)
+    assert DB.decode_message(frame.arbitration_id, frame.data)["Torque"] == pytest.approx(3.5)
+    assert codec.decode_frame(frame.arbitration_id, frame.data) == st
+
+
+def test_wrong_length_raises_frame_length_error() -> None:
+    frame = codec.encode_command(Command(1, Mode.TORQUE, 1, 0.5, 0.0))
+    with pytest.raises(FrameLengthError, match="must be 8 bytes, got 7"):
+        codec.decode_frame(frame.arbitration_id, frame.data[:7])
+    with pytest.raises(FrameLengthError):
+        codec.decode_frame(frame.arbitration_id, frame.data + b"\x00")
+
+
+@pytest.mark.parametrize("fid", [0x7FF, 0x100, 0x189, 0x001])
+def test_unknown_id_raises_unknown_id_error(fid: int) -> None:
+    with pytest.raises(UnknownIdError, match=f"0x{fid:03X}"):
+        codec.decode_frame(fid, bytes(8))
