@@ -111,6 +111,7 @@ class Board:
         self.torque_nm = 0.0
         self.current_a = 0.0
         self.sample_voltage_v = 0.0  # the voltage that produced the current sample
+        self._sample_age = 2  # ticks between that voltage's output and now
         self._status = self._make_status()
 
     # ------------------------------------------------------------------ frame handlers
@@ -224,6 +225,7 @@ class Board:
             if math.isfinite(pos + link + tau + cur):
                 self.filter.update(pos, sensors.t_ns)
                 self.sample_voltage_v = self._voltage_during(sensors.t_ns)
+                self._sample_age = (t_ns - sensors.t_ns) // self._period_ns + 1
                 self.motor_position_rad, self.link_position_rad = pos, link
                 self.torque_nm, self.current_a = tau, cur
                 self.has_sample = fresh = True
@@ -273,7 +275,11 @@ class Board:
             if mode == Mode.TORQUE:
                 f = self.filter
                 meas = TorqueMeasurement(
-                    f.velocity_rad_s, f.accel_rad_s2, self.torque_nm, self.sample_voltage_v
+                    f.velocity_rad_s,
+                    f.accel_rad_s2,
+                    self.torque_nm,
+                    self.sample_voltage_v,
+                    self._sample_age,
                 )
                 v = self.law.update(self.value, self.accel_ref_rad_s2, meas)
                 self._law_saturated = self.law.saturated

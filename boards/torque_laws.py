@@ -47,18 +47,25 @@ __all__ = [
 ]
 
 
+_P_HISTORY = 64  # steps of P terms kept (v⁻ may be this old, e.g. behind a PC link)
+
+
 class TorqueMeasurement(msgspec.Struct, frozen=True):
     """What a torque law sees at one step (output side of the gear).
 
     ``velocity_rad_s`` θ̇ and ``accel_rad_s2`` θ̈ come from :class:`JointFilter` on the motor
     encoder; ``torque_nm`` is the torque sensor (τ of eq. 1); ``voltage_prev_v`` is v⁻ of
-    eq. 3, the voltage applied over the period that produced this sample (STATUS.voltage_v).
+    eq. 3, the voltage applied over the period that produced this sample (STATUS.voltage_v);
+    ``voltage_age_steps`` says how many law steps ago that voltage was output (1: the last
+    output; 2 on a board, whose samples are one period old). FF/FFP use it to take out the P
+    term that was inside v⁻.
     """
 
     velocity_rad_s: float
     accel_rad_s2: float
     torque_nm: float
     voltage_prev_v: float
+    voltage_age_steps: int = 1
 
 
 class TorqueLaw(ABC):
@@ -176,8 +183,9 @@ class FeedForwardLaw(TorqueLaw):
     ``v⁺ − v⁻ = R/(k_t N)(J(θ̈_ref − θ̈) + (τ_ref − τ)) + kp(e⁺ − e⁻)``: the voltage integrates
     torque and acceleration errors (integral gain R/(k_t N) per step, fixed by the model).
     The P term is added after the inversion (paper Fig. 1), so eq. 3 is applied to the
-    feed-forward part ``v⁻_ff = v⁻ − kp e⁻`` of the previous voltage; otherwise the
-    estimate would swallow the P term and turn it into a second integrator.
+    feed-forward part ``v⁻_ff = v⁻ − kp e⁻`` of v⁻ (``e⁻`` of the step that output v⁻,
+    ``voltage_age_steps`` back); otherwise the estimate would swallow the P term and the
+    loop would have no proportional action (it is unstable for kp > R/(k_t N)).
     ``c < 1`` makes the integrator leak by ``(1 − c) R/(k_t N) τ̂_co`` per step (the paper's
     "factor close to one … more stable against un-modeled effects").
     """
@@ -194,14 +202,17 @@ class FeedForwardLaw(TorqueLaw):
             self.coulomb_factor = config.coulomb_factor
 
     def _reset_state(self) -> None:
-        self.p_prev = 0.0
+        self._p_hist = [0.0] * _P_HISTORY  # the P term of each recent step, by step count
+        self._steps = 0
         self.coulomb_estimate_nm = 0.0
         self._friction = 0.0
 
     def _compute(self, tau_ref: float, accel_ref: float, meas: TorqueMeasurement) -> float:
         w = meas.velocity_rad_s
         tau = meas.torque_nm
-        v_ff_prev = meas.voltage_prev_v - self.p_prev
+        age, n = meas.voltage_age_steps, self._steps
+        p_prev = self._p_hist[(n - age) % _P_HISTORY] if 0 < age <= min(n, _P_HISTORY) else 0.0
+        v_ff_prev = meas.voltage_prev_v - p_prev
         tau_model = (v_ff_prev - self.ke_n * w) / self.g_v_per_nm
         co = tau_model - self.inertia * meas.accel_rad_s2 - tau - self.tau_v * w  # eq. 3
         self.coulomb_estimate_nm = co
@@ -209,7 +220,8 @@ class FeedForwardLaw(TorqueLaw):
         self._friction = fric
         v_ff = self.ke_n * w + self.g_v_per_nm * (fric + self.inertia * accel_ref + tau_ref)
         p = self.kp * (tau_ref - tau)
-        self.p_prev = p
+        self._p_hist[n % _P_HISTORY] = p
+        self._steps = n + 1
         return v_ff + p
 
     @property

@@ -48,6 +48,9 @@ _HEADER = struct.Struct("<2sBBQI")
 _FRAME = struct.Struct("<IBBq")
 _MAGIC, _VERSION = b"HZ", 1
 F_FD, F_BRS, F_EXT, F_RTR, F_ERR, F_ESI = 1, 2, 4, 8, 16, 32
+_FLAGS = [
+    tuple(bool(f & bit) for bit in (F_EXT, F_RTR, F_ERR, F_FD, F_BRS, F_ESI)) for f in range(64)
+]
 _counter = itertools.count()
 
 
@@ -96,20 +99,21 @@ def decode_batch(payload: bytes, channel: Any = None) -> tuple[str, int, list[ca
             if len(data) != n_data:
                 raise ProtocolError("hil_zenoh batch truncated")
             pos += n_data
+            ext, rtr, err, fd, brs, esi = _FLAGS[flags & 63]
             msgs.append(
                 can.Message(
                     timestamp=ts / 1e9,
                     arbitration_id=fid,
-                    is_extended_id=bool(flags & F_EXT),
-                    is_remote_frame=bool(flags & F_RTR),
-                    is_error_frame=bool(flags & F_ERR),
+                    is_extended_id=ext,
+                    is_remote_frame=rtr,
+                    is_error_frame=err,
                     channel=channel,
                     dlc=length,
                     data=data,
-                    is_fd=bool(flags & F_FD),
+                    is_fd=fd,
                     is_rx=True,
-                    bitrate_switch=bool(flags & F_BRS),
-                    error_state_indicator=bool(flags & F_ESI),
+                    bitrate_switch=brs,
+                    error_state_indicator=esi,
                 )
             )
     except (struct.error, UnicodeDecodeError) as e:
@@ -131,6 +135,7 @@ class ZenohCanBus(can.BusABC):
     :param receive_own_messages: also receive this node's own frames (looped back locally)
     :param preserve_timestamps: carry ``msg.timestamp`` (default) or stamp with wall time
     :param max_queue: receive queue bound (oldest dropped and counted); None: unbounded
+    :param express: send each sample at once instead of letting Zenoh batch (lower latency)
     """
 
     def __init__(
@@ -150,6 +155,7 @@ class ZenohCanBus(can.BusABC):
         receive_own_messages: bool = False,
         preserve_timestamps: bool = True,
         max_queue: int | None = None,
+        express: bool = True,
         **kwargs: Any,
     ) -> None:
         self.channel = str(channel)
@@ -187,7 +193,7 @@ class ZenohCanBus(can.BusABC):
         self.malformed_batches = 0
         try:
             self._pub = session.declare_publisher(
-                self.key, congestion_control=zenoh.CongestionControl.BLOCK, express=True
+                self.key, congestion_control=zenoh.CongestionControl.BLOCK, express=express
             )
             self._sub = session.declare_subscriber(self.key, self._on_sample)
             # declared after the data subscriber: a peer that sees this token has seen it

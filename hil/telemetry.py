@@ -38,6 +38,7 @@ class RerunSink:
         self._rr = rr
         self._rec = rr.RecordingStream(app_id, recording_id="humanoid-hil-run")
         if mode == "save":
+            out_dir.mkdir(parents=True, exist_ok=True)
             self._rec.save(str(self.path))
         elif mode == "spawn":
             self._rec.spawn()

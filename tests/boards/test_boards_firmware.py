@@ -118,7 +118,28 @@ def test_voltage_mode_applies_the_commanded_voltage() -> None:
     b = Bench()
     b.enable()
     st = b.tick(b.cmd(Mode.VOLTAGE, -7.25))
-    assert b.voltage == pytest.approx(-7.25) and st.voltage_v == pytest.approx(-7.25)
+    assert b.voltage == pytest.approx(-7.25) and st.voltage_v == 0.0
+    assert b.tick().voltage_v == 0.0
+    # STATUS pairs its (one period old) sample with the voltage that produced it: the output
+    # of two ticks before
+    assert b.tick().voltage_v == pytest.approx(-7.25)
+
+
+def test_each_sample_is_paired_with_the_voltage_that_produced_it() -> None:
+    host = BoardHost(BoardHostConfig(boards=(BoardConfig(node_id=1),)))
+    z = (0.0,)
+    host.step(0, BoardHostInputs(None, (encode_enable(Enable(1, True)),)))
+    host.step(MS, BoardHostInputs(None, (encode_enable(Enable(1, True)),)))
+    statuses = []
+    for k in range(2, 12):  # VOLTAGE k volts at tick k; the sensors arrive 2 ms old
+        sensors = PlantSensors((k - 2) * MS, k, z, z, z, z)
+        cmd = encode_command(Command(1, Mode.VOLTAGE, k, float(k)))
+        out = host.step(k * MS, BoardHostInputs(sensors, (cmd,)))
+        st = decode_frame(out.frames[0].arbitration_id, out.frames[0].data)
+        assert isinstance(st, Status) and out.voltages.voltage_v == (float(k),)
+        statuses.append(st.voltage_v)
+    # the sample of t − 2 ms was produced under the output of t − 3 ms
+    assert statuses[3:] == pytest.approx([float(k - 3) for k in range(5, 12)])
 
 
 def test_position_mode_is_a_pd_on_the_motor_position() -> None:
@@ -148,18 +169,18 @@ def test_torque_mode_runs_the_same_law_as_a_standalone_object() -> None:
     b.enable()
     twin = make_torque_law(law_cfg, 1e-3)  # what the PC would run on the same measurements
     b.velocity, b.tau = 0.3, 0.4
-    v_prev = 0.0
-    for k in range(30):
-        b.tick(b.cmd(Mode.TORQUE, 1.2, 2.0))
+    outputs = [b.voltage, b.voltage]
+    for _ in range(30):
+        st = b.tick(b.cmd(Mode.TORQUE, 1.2, 2.0))
+        assert st.voltage_v == pytest.approx(outputs[-2], abs=1e-3)  # v⁻: 2 ticks back
         f = b.board.filter
-        if k == 0:
-            twin.reset(law_cfg, 1e-3)  # the board resets its law on entering TORQUE
-        expect = twin.update(
-            1.2, 2.0, TorqueMeasurement(f.velocity_rad_s, f.accel_rad_s2, 0.4, v_prev)
+        meas = TorqueMeasurement(
+            f.velocity_rad_s, f.accel_rad_s2, 0.4, b.board.sample_voltage_v, voltage_age_steps=2
         )
-        assert b.voltage == pytest.approx(expect, abs=1e-12)
-        v_prev = b.voltage
+        assert b.voltage == pytest.approx(twin.update(1.2, 2.0, meas), abs=1e-12)
+        outputs.append(b.voltage)
     assert b.board.tau_ref_nm == pytest.approx(1.2)
+    assert len(set(outputs[2:])) > 5  # the law really ran
 
 
 # ----------------------------------------------------------------- validation

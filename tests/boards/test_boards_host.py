@@ -62,7 +62,11 @@ def test_host_drives_only_its_joints_and_reports_them() -> None:
     knee = sts[1]
     assert isinstance(knee, Status)
     assert knee.motor_position_rad == pytest.approx(0.2) and knee.current_a == pytest.approx(0.25)
-    assert knee.voltage_v == pytest.approx(-2.5) and knee.mode == Mode.VOLTAGE
+    assert knee.voltage_v == 0.0 and knee.mode == Mode.VOLTAGE  # sample voltage (2 ticks back)
+    host.step(3 * MS, BoardHostInputs(_sensors(2 * MS, 3), cmds))
+    out = host.step(4 * MS, BoardHostInputs(_sensors(3 * MS, 3), cmds))
+    knee = decode_frame(out.frames[1].arbitration_id, out.frames[1].data)
+    assert isinstance(knee, Status) and knee.voltage_v == pytest.approx(-2.5)
 
 
 def test_start_up_without_sensors_gives_zero_volts_and_still_sends_status() -> None:

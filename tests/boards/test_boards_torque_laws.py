@@ -138,18 +138,24 @@ def test_ff_inverts_eq1_exactly_once_the_friction_estimate_converges() -> None:
     assert np.allclose(fric[10:], MODEL.coulomb_friction_nm, atol=1e-6)  # τ̂_co → τ_co
 
 
-def test_ffp_satisfies_eq4_plus_the_p_term_difference() -> None:
+@pytest.mark.parametrize("age", [1, 2, 15])
+def test_ffp_satisfies_eq4_plus_the_p_term_difference(age: int) -> None:
+    """v⁺ − v⁻ = R/(k_t N)(J(θ̈_ref − θ̈) + (τ_ref − τ)) + kp(e⁺ − e⁻), where v⁻ is the voltage
+    the law output ``age`` steps before (1 ideal, 2 on a board, more behind a PC link)."""
     rng = np.random.default_rng(4)
     kp = 0.8
     law = FeedForwardPLaw(cfg("ffp", kp_v_per_nm=kp, coulomb_factor=1.0), DT, voltage_limit_v=1e6)
-    v_prev, e_prev = 0.0, 0.0
-    for _ in range(200):
+    outs, errs = [], []
+    for k in range(200):
         w, a, tau, ref, acc = rng.normal(0, [2.0, 50.0, 5.0, 5.0, 50.0])
-        v = law.update(ref, acc, TorqueMeasurement(w, a, tau, v_prev))
+        v_prev = outs[k - age] if k >= age else 0.0
+        e_prev = errs[k - age] if k >= age else 0.0
+        v = law.update(ref, acc, TorqueMeasurement(w, a, tau, v_prev, voltage_age_steps=age))
         e = ref - tau
         eq4 = G * (J * (acc - a) + e) + kp * (e - e_prev)
         assert v - v_prev == pytest.approx(eq4, abs=1e-9)
-        v_prev, e_prev = v, e
+        outs.append(v)
+        errs.append(e)
 
 
 def test_ffp_coulomb_factor_leaks_the_coulomb_estimate() -> None:

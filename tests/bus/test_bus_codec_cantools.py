@@ -35,7 +35,7 @@ def _random_values(msg, rng: np.random.Generator, edge: str | None = None) -> di
             values[s.name] = float(np.float32(rng.normal() * 10.0 ** rng.integers(-3, 6)))
             continue
         lo, hi = _raw_bounds(s)
-        raw = {"lo": lo, "hi": hi}.get(edge or "", None)
+        raw = {"lo": lo, "hi": hi}.get(edge or "")
         if raw is None:
             raw = int(rng.integers(lo, hi, endpoint=True))
         values[s.name] = raw * s.scale if s.scale != 1 else raw
@@ -56,8 +56,7 @@ def test_encode_decode_byte_identical_to_cantools(msg) -> None:
         mine = ours.unpack(data)
         assert mine.keys() == theirs.keys()
         for name, v in theirs.items():
-            assert mine[name] == pytest.approx(float(v), rel=0, abs=0), name
-            assert mine[name] == values[name] or ours.signals[0].is_float
+            assert mine[name] == float(v) == values[name], name
 
 
 @pytest.mark.parametrize(

@@ -1,0 +1,141 @@
+"""CanEndpoint semantics in simulated time (transport-independent parts)."""
+
+from __future__ import annotations
+
+import uuid
+from collections.abc import Iterator
+
+import bus_exchange_script as script
+import can
+import pytest
+
+from bus.can_endpoint import CanEndpoint
+from bus.can_transports import open_can_bus
+from bus.config import CanBusConfig, LinkConfig
+from bus.errors import ConfigError, FrameLengthError
+from bus.messages import CanFrame
+
+MS = 1_000_000
+
+
+@pytest.fixture
+def wires() -> Iterator[tuple[can.BusABC, can.BusABC]]:
+    a, b = script.memory_pair()
+    yield a, b
+    a.shutdown()
+    b.shutdown()
+
+
+def _pair(wires, cfg: CanBusConfig, seed: int = 1) -> tuple[CanEndpoint, CanEndpoint]:
+    a, b = wires
+    return CanEndpoint(a, cfg, "pc", seed, MS), CanEndpoint(b, cfg, "boards", seed, MS)
+
+
+def test_frame_of_tick_k_is_usable_at_k_plus_1(wires) -> None:
+    pc, boards = _pair(wires, CanBusConfig(name="b", pc_link=LinkConfig(latency_ns=0)))
+    cmd = CanFrame(0x201, bytes(8))
+    assert boards.receive(0) == ()
+    pc.send([cmd], 0)
+    assert boards.receive(0) == ()  # sent at this very tick: not yet
+    assert pc.receive(MS) == ()  # own frames never come back
+    got = boards.receive(MS)
+    assert got == (CanFrame(0x201, bytes(8), 0, True),)  # t_ns = the sender's send time
+    assert boards.receive(2 * MS) == ()
+    assert boards.counters["frames_received"] == boards.counters["frames_delivered"] == 1
+
+
+def test_link_latency_delays_to_the_next_receiver_tick(wires) -> None:
+    """7.5 ms link + 56.6 µs on the wire → usable at the 8 ms tick."""
+    cfg = CanBusConfig(name="b", pc_link=LinkConfig(latency_ns=7_500_000))
+    pc, boards = _pair(wires, cfg)
+    pc.send([CanFrame(0x201, bytes(8))], 0)
+    for k in range(1, 8):
+        assert boards.receive(k * MS) == (), k
+    assert len(boards.receive(8 * MS)) == 1
+
+
+def test_step_order_within_a_tick_does_not_matter() -> None:
+    for cfg_name in ("fd", "classic"):
+        ref = script.reference(cfg_name)
+        a, b = script.memory_pair()
+        other = script.run_pair(a, b, script.CFGS[cfg_name], order=("boards", "pc"))
+        a.shutdown()
+        b.shutdown()
+        assert other == ref
+
+
+def test_loss_is_counted_never_silent(wires) -> None:
+    cfg = CanBusConfig(name="b", pc_link=LinkConfig(latency_ns=0, loss_probability=0.5))
+    pc, boards = _pair(wires, cfg, seed=3)
+    for k in range(50):
+        boards.receive(k * MS)
+        pc.send([CanFrame(0x201, bytes(8)), CanFrame(0x202, bytes(8))], k * MS)
+    boards.receive(50 * MS)
+    c = boards.counters
+    assert c["frames_received"] == 100 == c["frames_lost"] + c["frames_delivered"]
+    assert 25 < c["frames_lost"] < 75
+
+
+def test_malformed_messages_are_counted_and_dropped(wires) -> None:
+    a, _ = wires
+    pc, boards = _pair(wires, CanBusConfig(name="b", pc_link=LinkConfig(latency_ns=0)))
+    for bad in (
+        can.Message(arbitration_id=0x1234567, is_extended_id=True, data=b"\x00", timestamp=0),
+        can.Message(is_error_frame=True, timestamp=0),
+        can.Message(arbitration_id=0x201, is_remote_frame=True, is_extended_id=False, dlc=8),
+    ):
+        a.send(bad)
+    pc.send([CanFrame(0x201, bytes(8))], 0)
+    got = boards.receive(MS)
+    assert [f.arbitration_id for f in got] == [0x201]
+    assert boards.counters["malformed"] == 3
+
+
+def test_classic_bus_refuses_an_fd_payload(wires) -> None:
+    pc, _ = _pair(wires, CanBusConfig(name="b", fd=False))
+    with pytest.raises(FrameLengthError, match="classic CAN"):
+        pc.send([CanFrame(0x181, bytes(20))], 0)
+
+
+def test_virtual_bus_must_preserve_timestamps() -> None:
+    bus = can.Bus(interface="virtual", channel=uuid.uuid4().hex, ignore_config=True)
+    try:
+        with pytest.raises(ConfigError, match="preserve_timestamps"):
+            CanEndpoint(bus, CanBusConfig(name="b"), "pc", 0, MS)
+    finally:
+        bus.shutdown()
+
+
+def test_virtual_transport_via_open_can_bus() -> None:
+    cfg = CanBusConfig(name="leg", pc_link=LinkConfig(latency_ns=0))
+    a = open_can_bus(cfg, "pc", namespace="run1")
+    b = open_can_bus(cfg, "boards", namespace="run1")
+    c = open_can_bus(cfg, "boards", namespace="run2")  # another run: another wire
+    try:
+        pc = CanEndpoint(a, cfg, "pc", 0, MS)
+        boards = CanEndpoint(b, cfg, "boards", 0, MS)
+        other = CanEndpoint(c, cfg, "boards", 0, MS)
+        pc.send([CanFrame(0x201, bytes(8))], 0)
+        assert len(boards.receive(MS)) == 1
+        assert other.receive(MS) == ()
+    finally:
+        for bus in (a, b, c):
+            bus.shutdown()
+
+
+def test_transports_without_sim_timestamps_assume_the_previous_tick(wires) -> None:
+    a, b = wires
+    cfg = CanBusConfig(name="b", pc_link=LinkConfig(latency_ns=0))
+    boards = CanEndpoint(b, cfg, "boards", 0, MS, sim_timestamps=False)
+    a.send(can.Message(arbitration_id=0x201, data=bytes(8), is_extended_id=False, timestamp=1e9))
+    (f,) = boards.receive(5 * MS)
+    assert f.t_ns == 4 * MS
+
+
+def test_bad_role_and_period() -> None:
+    a, _ = script.memory_pair()
+    with pytest.raises(ConfigError, match="role"):
+        CanEndpoint(a, CanBusConfig(name="b"), "plant", 0, MS)  # type: ignore[arg-type]
+    with pytest.raises(ConfigError, match="period"):
+        CanEndpoint(a, CanBusConfig(name="b"), "pc", 0, 0)
+    a.shutdown()
