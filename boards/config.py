@@ -33,7 +33,7 @@ class TorqueLawConfig(Frozen):
     * ``ffp``: eq. 2–4 plus a proportional term kp e; the Coulomb part of the estimate is
       scaled by ``coulomb_factor`` (≈ 1, the paper's stabilising factor).
     * ``le_tien``: eq. 2 with the friction from the momentum observer of Le Tien et al. 2008
-      (gain ``observer_gain_hz`` = L, the observer's bandwidth in rad/s), plus kp e.
+      (gain ``observer_gain_rad_s`` = L, the observer's bandwidth in rad/s), plus kp e.
     """
 
     law: Literal["pi", "ff", "ffp", "le_tien"] = "ffp"

@@ -1,8 +1,8 @@
 """Joint torque laws: pure objects shared by the board and the PC (with :class:`JointFilter`,
 re-exported here from :mod:`boards.joint_filter`).
 
-Paper §II (Faraji, Colasanto, Ijspeert: COMAN): the actuator model, written at the output side of the
-harmonic drive, is
+Paper §II (Faraji, Colasanto, Ijspeert; COMAN): the actuator model, written at the output
+side of the harmonic drive, is
 
     eq. 1   (v − k_e N θ̇) k_t N / R = τ_fric + J θ̈ + τ = τ_mot,   τ_fric = τ_co sign(θ̇) + τ_v θ̇
 

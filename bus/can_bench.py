@@ -24,8 +24,11 @@ from typing import Any
 import can
 
 from bus.config import ZenohConfig
+from bus.errors import PeerTimeoutError
 from bus.zenoh_can import ZenohCanBus
 from bus.zenoh_session import close_session, loopback_endpoint, open_session
+
+_STOP = b"stop"
 
 
 def send_rate(bus: can.BusABC, n_frames: int = 20_000, batch: int = 1, n_bytes: int = 8) -> float:
@@ -111,6 +114,7 @@ def bare_zenoh_round_trip(n: int = 1000, payload: int = 100, warmup: int = 50) -
                 raise TimeoutError("zenoh echo stopped answering")
             if i >= warmup:
                 times.append(time.perf_counter() - t0)
+        pub.put(_STOP)
         return _stats(times)
     finally:
         sub.undeclare()
@@ -134,9 +138,11 @@ def _can_echo(ep: str, channel: str) -> None:
         seq = 0
         while True:
             try:
-                bus.wait_for_batches(["ping"], seq, 3.0)
-            except Exception:  # the pinger is done
-                return
+                bus.wait_for_batches(["ping"], seq, 0.2)
+            except PeerTimeoutError:
+                if "ping" in bus.peers:
+                    continue
+                return  # the pinger has gone
             while (msg := bus.recv(timeout=0)) is not None:
                 bus.send(msg)
             bus.flush_batch()
@@ -148,16 +154,21 @@ def _can_echo(ep: str, channel: str) -> None:
 def _zenoh_echo(ep: str, channel: str) -> None:
     session = open_session(ZenohConfig(connect=(ep,)))
     pub = session.declare_publisher(f"bench/{channel}/pong")
+    done = threading.Event()
     last = [time.monotonic()]
 
     def on(sample: Any) -> None:
         last[0] = time.monotonic()
-        pub.put(sample.payload)
+        payload = sample.payload.to_bytes()
+        if payload == _STOP:
+            done.set()
+        else:
+            pub.put(payload)
 
     sub = session.declare_subscriber(f"bench/{channel}/ping", on)
     try:
-        while time.monotonic() - last[0] < 3.0:
-            time.sleep(0.1)
+        while not done.wait(0.1) and time.monotonic() - last[0] < 20.0:
+            pass
     finally:
         sub.undeclare()
         close_session(session)

@@ -175,7 +175,7 @@ class CanBusModel:
         """Send everything queued and report every cycle up to the last frame's end."""
         out: list[Delivery] = []
         while self.backlog:
-            nxt = max(self._free_ns, min(a[0] for a in self._arrivals) if self._arrivals else 0)
+            nxt = max(self._free_ns, self._arrivals[0][0] if self._arrivals else 0)
             out += self.advance(max(nxt, self._horizon) + 1)
         end = max(self._free_ns, self._horizon)
         self.advance(-(-end // self.period_ns) * self.period_ns)

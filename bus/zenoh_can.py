@@ -11,11 +11,11 @@ tells the peers the sender finished that tick). Batch ``k`` of a node (``k`` = n
 flushes before it) is what :meth:`ZenohCanBus.wait_for_batches` waits for. Pass
 ``batch=False`` to publish every frame on its own (plain python-can semantics).
 
-Wire format (little endian, never pickle)::
+Start-up: a batch published before a peer's subscription has reached this session is lost,
+so call :meth:`ZenohCanBus.wait_for_nodes` (liveliness tokens, one per node and bus) with
+the peers' node names before the first flush.
 
-    header  "HZ" u8 version=1, u8 len(sender), u64 batch seq, u32 frame count, sender utf-8
-    frame   u32 arbitration id, u8 flags, u8 data length, i64 timestamp ns, data
-    flags   1 FD, 2 BRS, 4 extended id, 8 remote, 16 error frame, 32 ESI
+Payloads use the compact binary format of :mod:`bus.can_wire` (never pickle).
 
 Received messages carry the sender's timestamp (``msg.timestamp = ns / 1e9``; the sender
 sends ``round(msg.timestamp * 1e9)``, so simulated times survive exactly). Receiving runs in
@@ -29,28 +29,21 @@ import contextlib
 import itertools
 import os
 import socket
-import struct
 import threading
 import time
 from collections import deque
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable
 from typing import Any
 
 import can
 import zenoh
 
 from bus import keys
+from bus.can_wire import decode_batch, encode_batch, encode_frame
 from bus.config import ZenohConfig
 from bus.errors import PeerTimeoutError, ProtocolError
 from bus.zenoh_session import close_session, open_session
 
-_HEADER = struct.Struct("<2sBBQI")
-_FRAME = struct.Struct("<IBBq")
-_MAGIC, _VERSION = b"HZ", 1
-F_FD, F_BRS, F_EXT, F_RTR, F_ERR, F_ESI = 1, 2, 4, 8, 16, 32
-_FLAGS = [
-    tuple(bool(f & bit) for bit in (F_EXT, F_RTR, F_ERR, F_FD, F_BRS, F_ESI)) for f in range(64)
-]
 _counter = itertools.count()
 
 
@@ -60,65 +53,6 @@ def _endpoints(value: str | Iterable[str] | None) -> tuple[str, ...]:
     if isinstance(value, str):
         return tuple(e.strip() for e in value.split(",") if e.strip())
     return tuple(value)
-
-
-def encode_batch(sender: str, seq: int, frames: Sequence[bytes]) -> bytes:
-    """One batch payload from already encoded frames (see :func:`encode_frame`)."""
-    name = sender.encode()
-    return b"".join((_HEADER.pack(_MAGIC, _VERSION, len(name), seq, len(frames)), name, *frames))
-
-
-def encode_frame(msg: can.Message, timestamp_ns: int) -> bytes:
-    flags = (
-        (F_FD if msg.is_fd else 0)
-        | (F_BRS if msg.bitrate_switch else 0)
-        | (F_EXT if msg.is_extended_id else 0)
-        | (F_RTR if msg.is_remote_frame else 0)
-        | (F_ERR if msg.is_error_frame else 0)
-        | (F_ESI if msg.error_state_indicator else 0)
-    )
-    data = bytes(msg.data)
-    length = msg.dlc if msg.is_remote_frame else len(data)
-    return _FRAME.pack(msg.arbitration_id, flags, length, timestamp_ns) + data
-
-
-def decode_batch(payload: bytes, channel: Any = None) -> tuple[str, int, list[can.Message]]:
-    """(sender, batch seq, messages) of one payload; raises ProtocolError if malformed."""
-    try:
-        magic, version, n_name, seq, count = _HEADER.unpack_from(payload, 0)
-        if magic != _MAGIC or version != _VERSION:
-            raise ProtocolError(f"not a hil_zenoh batch (magic {magic!r}, version {version})")
-        pos = _HEADER.size + n_name
-        sender = payload[_HEADER.size : pos].decode()
-        msgs = []
-        for _ in range(count):
-            fid, flags, length, ts = _FRAME.unpack_from(payload, pos)
-            pos += _FRAME.size
-            n_data = 0 if flags & F_RTR else length
-            data = payload[pos : pos + n_data]
-            if len(data) != n_data:
-                raise ProtocolError("hil_zenoh batch truncated")
-            pos += n_data
-            ext, rtr, err, fd, brs, esi = _FLAGS[flags & 63]
-            msgs.append(
-                can.Message(
-                    timestamp=ts / 1e9,
-                    arbitration_id=fid,
-                    is_extended_id=ext,
-                    is_remote_frame=rtr,
-                    is_error_frame=err,
-                    channel=channel,
-                    dlc=length,
-                    data=data,
-                    is_fd=fd,
-                    is_rx=True,
-                    bitrate_switch=brs,
-                    error_state_indicator=esi,
-                )
-            )
-    except (struct.error, UnicodeDecodeError) as e:
-        raise ProtocolError(f"malformed hil_zenoh batch: {e}") from e
-    return sender, seq, msgs
 
 
 class ZenohCanBus(can.BusABC):
@@ -162,6 +96,7 @@ class ZenohCanBus(can.BusABC):
         self.robot = robot
         self.node = node or f"{socket.gethostname()}-{os.getpid()}-{next(_counter)}"
         self.key = keys.can(robot, self.channel)
+        token_key = keys.can_node(robot, self.channel, self.node)  # validates the name
         self._fd = bool(fd)
         self._can_protocol = can.CanProtocol.CAN_FD if fd else can.CanProtocol.CAN_20
         self._batch = batch
@@ -197,9 +132,7 @@ class ZenohCanBus(can.BusABC):
             )
             self._sub = session.declare_subscriber(self.key, self._on_sample)
             # declared after the data subscriber: a peer that sees this token has seen it
-            self._token = session.liveliness().declare_token(
-                keys.can_node(robot, self.channel, self.node)
-            )
+            self._token = session.liveliness().declare_token(token_key)
             self._live = session.liveliness().declare_subscriber(
                 f"{self.key}/nodes/*", self._on_liveliness, history=True
             )

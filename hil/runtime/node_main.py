@@ -75,6 +75,7 @@ def build_node(role: str, scenario: SingleJointScenario, session) -> tuple[objec
     peer = "pc" if role == boards_name else boards_name.replace("/", ".")
 
     ep = CanEndpoint(bus, bus_cfg, "boards" if role == boards_name else "pc", scenario.seed, period)
+    bus.wait_for_nodes([peer], timeout_s=TICK_TIMEOUT_S)  # no batch may leave before its reader
 
     def wait_can(k: int) -> None:
         if k > 0:

@@ -8,9 +8,9 @@ import can
 import pytest
 
 from bus import keys
+from bus.can_wire import decode_batch, encode_batch, encode_frame
 from bus.config import ZenohConfig
 from bus.errors import ConfigError, ProtocolError, TransportError
-from bus.zenoh_can import decode_batch, encode_batch, encode_frame
 from bus.zenoh_session import (
     build_config,
     close_session,
