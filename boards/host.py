@@ -13,6 +13,10 @@ board (node-id order). Nothing raises out of :meth:`BoardHost.step` for a bad fr
 * STATUS frames (other boards' traffic) and frames for ``foreign_node_ids`` → ignored,
   counted in ``foreign_frames``;
 * an ESTOP with the wrong magic → CMD_RANGE on every board.
+
+STATUS.voltage_v is the voltage that produced the STATUS' sensor sample (see
+:mod:`boards.firmware`); the signal ``board/<joint>/voltage_v`` and ``MotorVoltages`` carry
+the present output. ``tau_ref_nm`` is NaN unless the board is ENABLED in TORQUE mode.
 """
 
 from __future__ import annotations

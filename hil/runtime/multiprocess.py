@@ -120,7 +120,7 @@ def _supervise(scenario, session, names, n_ticks, clock, procs, logs, out_dir, r
     robot = scenario.robot
     col = _Collector()
     sub = session.declare_subscriber(keys.ack_all(robot), col.on_ack)
-    pub_ack = session.declare_publisher(keys.ack(robot, SUPERVISOR))
+    pub_ack = session.declare_publisher(keys.ack(robot, SUPERVISOR), express=True)
     pub_go = session.declare_publisher(keys.clock(robot))
     trace = TraceRecorder(names, clock.period_ns)
     sink = RerunSink(rerun, out_dir or Path("."))

@@ -108,7 +108,7 @@ def main(argv: list[str] | None = None) -> int:
     robot = scenario.robot
     go = threading.Event()
     go_sub = session.declare_subscriber(keys.clock(robot), lambda s: go.set())
-    ack = session.declare_publisher(keys.ack(robot, a.role.replace("/", ".")))
+    ack = session.declare_publisher(keys.ack(robot, a.role.replace("/", ".")), express=True)
     node, wait = build_node(a.role, scenario, session)
     while not go.wait(0.1):
         ack.put(encode(TickRecord(a.role, -1, (), ())))

@@ -11,6 +11,8 @@ from abc import ABC, abstractmethod
 from collections.abc import Callable
 from typing import Any, Generic, TypeVar
 
+import zenoh
+
 from bus.errors import PeerTimeoutError
 from bus.messages import decode, encode
 
@@ -67,7 +69,7 @@ class ZenohPort(Port[M]):
         self._cv = threading.Condition()
         self._consumed = -1
         self.late = 0
-        self._pub = session.declare_publisher(key) if publish else None
+        self._pub = session.declare_publisher(key, express=True, congestion_control=zenoh.CongestionControl.BLOCK) if publish else None
         self._sub = session.declare_subscriber(key, self._on_sample) if subscribe else None
 
     def _on_sample(self, sample: Any) -> None:
