@@ -90,7 +90,8 @@ class Board:
         clock = TickClock(tick_hz)
         self.dt_s = clock.period_s
         self._period_ns = clock.period_ns
-        self._hist: list[tuple[int, float]] = [(-1, 0.0)] * _HISTORY
+        self._hist: list[tuple[int, float, int]] = [(-1, 0.0, -1)] * _HISTORY
+        self.cmd_seq = -1  # seq of the last accepted command in force
         self.state = BoardState.BOOT
         self.mode = Mode.NONE
         self.faults = Fault.NONE
@@ -111,6 +112,7 @@ class Board:
         self.torque_nm = 0.0
         self.current_a = 0.0
         self.sample_voltage_v = 0.0  # the voltage that produced the current sample
+        self.sample_cmd_seq = -1  # the command in force when that voltage was output
         self._sample_age = 2  # ticks between that voltage's output and now
         self._status = self._make_status()
 
@@ -140,6 +142,7 @@ class Board:
         if self.state != BoardState.ENABLED:
             return
         self._last_cmd_ns = t_ns
+        self.cmd_seq = cmd.seq
         if mode != self.mode and mode == Mode.TORQUE:
             self.law.reset(c.torque_law, self.dt_s, c.voltage_limit_v)
         self.mode = mode
@@ -250,7 +253,7 @@ class Board:
         elif self._law_saturated:
             self.counters.saturations += 1
         self.voltage_v = v
-        self._hist[(t_ns // self._period_ns) % _HISTORY] = (t_ns, v)
+        self._hist[(t_ns // self._period_ns) % _HISTORY] = (t_ns, v, self.cmd_seq)
         self._status = self._make_status()
         if self.state == BoardState.BOOT:
             self.state = BoardState.IDLE
@@ -261,8 +264,9 @@ class Board:
         """The voltage applied over the period that ended at ``sample_t_ns``: the output of
         the tick one period earlier (0 V before the first output)."""
         t = sample_t_ns - self._period_ns
-        stored_t, v = self._hist[(t // self._period_ns) % _HISTORY]
+        stored_t, v, seq = self._hist[(t // self._period_ns) % _HISTORY]
         if stored_t == t:
+            self.sample_cmd_seq = seq
             return v
         return 0.0 if self._ticks == 0 or t < 0 else self.voltage_v
 
@@ -332,4 +336,5 @@ class Board:
             current_a=cur,
             voltage_v=self.sample_voltage_v,
             rejected_count=self.counters.rejected,
+            cmd_seq=self.sample_cmd_seq,
         )

@@ -195,7 +195,7 @@ def encode_status(st: Status, fd: bool = True, t_ns: int = 0) -> tuple[CanFrame,
         "StateMode": (int(st.state) << 4) | int(st.mode),
         "Seq": st.seq & 0xFF,
         "Rejected": min(st.rejected_count, 255),
-        "Reserved": 0,
+        "CmdSeq": st.cmd_seq & 0xFF,
     }
     if fd:
         return (_frame(FC_STATUS, st.node_id, values, t_ns),)
@@ -273,4 +273,5 @@ def _status(node: int, v: dict[str, float], velocity: float) -> Status:
         current_a=v["Current"],
         voltage_v=v["Voltage"],
         rejected_count=int(v.get("Rejected", 0)),
+        cmd_seq=int(v.get("CmdSeq", -1)),
     )

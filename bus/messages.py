@@ -76,7 +76,10 @@ class Command(msgspec.Struct, frozen=True):
 class Status(msgspec.Struct, frozen=True):
     """Board → PC, once per CAN cycle. Positions and velocity are motor side after the gear
     (θ of eq. 1), link position after the spring; torque is the torque sensor reading.
-    ``motor_velocity_rad_s`` is NaN on classic CAN (STATUS_A/B carry no velocity)."""
+    ``motor_velocity_rad_s`` is NaN on classic CAN (STATUS_A/B carry no velocity).
+    ``voltage_v`` is the voltage applied over the interval that produced this sample, so
+    voltage, current, position and torque of one STATUS belong together (eq. 3's v⁻);
+    ``cmd_seq`` echoes the last accepted command's seq, so the PC knows how old v⁻ is."""
 
     node_id: int
     seq: int
@@ -90,6 +93,7 @@ class Status(msgspec.Struct, frozen=True):
     current_a: float
     voltage_v: float
     rejected_count: int = 0
+    cmd_seq: int = 0  # seq of the last accepted command (FD STATUS only; -1 on classic CAN)
 
 
 class Enable(msgspec.Struct, frozen=True):

@@ -32,7 +32,7 @@ board:
   watchdog_timeout_ms: 20
   torque_law:
     law: ffp
-    kp_v_per_nm: 0.3
+    kp_v_per_nm: 4.0
     coulomb_factor: 0.95
 
 pc:

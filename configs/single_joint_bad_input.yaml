@@ -11,7 +11,7 @@ board:
   node_id: 1
   joint_name: joint
   watchdog_timeout_ms: 20
-  torque_law: {law: ffp, kp_v_per_nm: 0.3, coulomb_factor: 0.95}
+  torque_law: {law: ffp, kp_v_per_nm: 4.0, coulomb_factor: 0.95}
 pc:
   mode: onboard
   trajectory: {kind: sine, amplitude: 0.2, frequency_hz: 1.0}

@@ -103,6 +103,7 @@ class SingleJointController(Component[PcControllerConfig, PcInputs, PcOutputs]):
                 accel_rad_s2=j.filter.accel_rad_s2,
                 torque_nm=st.torque_nm,
                 voltage_prev_v=st.voltage_v,
+                voltage_age_steps=self._voltage_age(j, st.cmd_seq),
             )
             j.voltage_cmd_v = self._clamp_v(j.law.update(j.tau_ref_nm, ref.accel_rad_s2, meas))
             cmd = Command(j.node_id, Mode.VOLTAGE, j.seq, j.voltage_cmd_v)
@@ -110,6 +111,14 @@ class SingleJointController(Component[PcControllerConfig, PcInputs, PcOutputs]):
         j.commands_sent += 1
         out.append(encode_command(cmd, t_ns))
         return out
+
+    @staticmethod
+    def _voltage_age(j: _Joint, cmd_seq: int) -> int:
+        """How many PC law steps ago the command behind STATUS.voltage_v was output (from the
+        board's CmdSeq echo); 1 when the bus does not carry the echo (classic CAN)."""
+        if cmd_seq < 0:
+            return 1
+        return max(1, (j.seq - cmd_seq) & 0xFF)
 
     def _clamp_v(self, v: float) -> float:
         lim = self.cfg.voltage_limit_v

@@ -30,7 +30,7 @@ PC_LINK_ONE_WAY_NS = 7_000_000  # + the 1 ms CAN cycle each way = 16 ms round tr
 # The PI sweep (documented): kp in V/N·m, ki in V/(N·m·s).
 PI_KP = (0.2, 0.5, 1.0, 2.0)
 PI_KI = (5.0, 20.0, 60.0)
-FFP_KP = 0.3
+FFP_KP = 4.0
 PC_FFP_KP = 0.05
 PC_COULOMB_FACTOR = 0.9
 

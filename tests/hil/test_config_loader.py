@@ -21,7 +21,7 @@ def test_shipped_scenarios_validate(path: Path) -> None:
 
 def test_bad_field_names_file_field_and_expectation(tmp_path: Path) -> None:
     bad = tmp_path / "bad.yaml"
-    bad.write_text((CONFIG_DIR / "single_joint.yaml").read_text().replace("kp_v_per_nm: 0.3", "kp_v_per_nm: -1"))
+    bad.write_text((CONFIG_DIR / "single_joint.yaml").read_text().replace("kp_v_per_nm: 4.0", "kp_v_per_nm: -1"))
     (tmp_path / "actuators.yaml").write_text((CONFIG_DIR / "actuators.yaml").read_text())
     with pytest.raises(ConfigError) as e:
         load_scenario(bad)
