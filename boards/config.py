@@ -55,7 +55,7 @@ class BoardConfig(Frozen):
     watchdog_timeout_ms: float = Field(20.0, gt=0)
     torque_limit_nm: float = Field(30.0, gt=0)
     voltage_limit_v: float = Field(24.0, gt=0)
-    accel_limit_rad_s2: float = Field(300.0, gt=0)
+    accel_limit_rad_s2: float = Field(3000.0, gt=0)
     position_min_rad: float = -3.0
     position_max_rad: float = 3.0
     current_limit_a: float = Field(

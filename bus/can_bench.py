@@ -1,11 +1,14 @@
 """Throughput and latency of the CAN transports (for ``hil bench`` and the notes).
 
 * :func:`send_rate` — frames/s through ``send`` (+ ``flush_batch`` every ``batch`` frames).
+* :func:`through_rate` — frames/s from one bus object to another, every frame received.
 * :func:`zenoh_can_round_trip` — a batch of frames to an echo node in another OS process
   and back, over ``hil_zenoh``, each way one Zenoh sample (what one lockstep tick costs).
 * :func:`bare_zenoh_round_trip` — the same ping-pong with bare ``put``/subscriber, for
   comparison.
 
+Both round trips receive with a callback (Zenoh's callback thread) or, ``polled=True``, in
+the measuring thread itself (:mod:`bus.zenoh_poll`; what the multi-process runtime does).
 The echo nodes run as ``python -m bus.can_bench {can-echo,zenoh-echo} --connect EP``
 (started with ``subprocess``: never fork a process that has opened Zenoh).
 """
@@ -26,6 +29,7 @@ import can
 from bus.config import ZenohConfig
 from bus.errors import PeerTimeoutError
 from bus.zenoh_can import ZenohCanBus
+from bus.zenoh_poll import PolledSubscriber
 from bus.zenoh_session import close_session, loopback_endpoint, open_session
 
 _STOP = b"stop"
@@ -44,6 +48,46 @@ def send_rate(bus: can.BusABC, n_frames: int = 20_000, batch: int = 1, n_bytes: 
     return n_frames / (time.perf_counter() - t0)
 
 
+def through_rate(
+    tx: can.BusABC,
+    rx: can.BusABC,
+    n_frames: int = 20_000,
+    batch: int = 1,
+    n_bytes: int = 8,
+    timeout_s: float = 30.0,
+) -> float:
+    """Frames per second from ``tx`` to ``rx``: ``n_frames`` sent (flushed every ``batch``
+    if the bus batches), the clock stops when ``rx`` has received the last one."""
+    flush = getattr(tx, "flush_batch", None)
+    drain = getattr(rx, "drain_received", None)
+    msg = can.Message(arbitration_id=0x201, data=bytes(n_bytes), is_extended_id=False,
+                      is_fd=n_bytes > 8, timestamp=0.0)  # fmt: skip
+
+    def take() -> int:
+        if drain is not None:
+            return len(drain())
+        n = 0
+        while rx.recv(timeout=0) is not None:
+            n += 1
+        return n
+
+    got = 0
+    t0 = time.perf_counter()
+    for i in range(n_frames):
+        tx.send(msg)
+        if (i + 1) % batch == 0 or i + 1 == n_frames:
+            if flush is not None:
+                flush()
+            got += take()
+    deadline = time.monotonic() + timeout_s
+    while got < n_frames:
+        m = rx.recv(timeout=max(deadline - time.monotonic(), 0.0))
+        if m is None:
+            raise PeerTimeoutError(f"through_rate: {got} of {n_frames} frames arrived")
+        got += 1 + take()
+    return n_frames / (time.perf_counter() - t0)
+
+
 def _stats(samples_s: list[float]) -> dict[str, float]:
     us = sorted(s * 1e6 for s in samples_s)
     return {
@@ -53,18 +97,19 @@ def _stats(samples_s: list[float]) -> dict[str, float]:
     }
 
 
-def _spawn(kind: str, ep: str, channel: str) -> subprocess.Popen[str]:
+def _spawn(kind: str, ep: str, channel: str, polled: bool) -> subprocess.Popen[str]:
     cmd = [sys.executable, "-m", "bus.can_bench", kind, "--connect", ep, "--channel", channel]
+    cmd += ["--polled"] if polled else []
     return subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
 
 
 def zenoh_can_round_trip(
-    n: int = 1000, frames_per_batch: int = 6, warmup: int = 50
+    n: int = 1000, frames_per_batch: int = 6, warmup: int = 50, polled: bool = False
 ) -> dict[str, float]:
     """Median/p99 of one batched round trip to an echo process over ``hil_zenoh``."""
     ep, channel = loopback_endpoint(), f"bench{uuid.uuid4().hex[:8]}"
-    bus = ZenohCanBus(channel, node="ping", zenoh_config=ZenohConfig(listen=(ep,)))
-    child = _spawn("can-echo", ep, channel)
+    bus = ZenohCanBus(channel, node="ping", zenoh_config=ZenohConfig(listen=(ep,)), polled=polled)
+    child = _spawn("can-echo", ep, channel, polled)
     try:
         bus.wait_for_nodes(["echo"], 20.0)
         msg = can.Message(arbitration_id=0x201, data=bytes(8), is_extended_id=False)
@@ -87,37 +132,71 @@ def zenoh_can_round_trip(
         _stop(child)
 
 
-def bare_zenoh_round_trip(n: int = 1000, payload: int = 100, warmup: int = 50) -> dict[str, float]:
+class _Inbox:
+    """The pong side of a bare ping-pong: a callback setting an event, or polled."""
+
+    def __init__(self, session: Any, key: str, polled: bool) -> None:
+        self._poll = PolledSubscriber(session, key) if polled else None
+        self._got = threading.Event()
+        self._sub = None if polled else session.declare_subscriber(key, self._on)
+
+    def _on(self, sample: Any) -> None:
+        self._got.set()
+
+    def wait(self, timeout_s: float) -> bool:
+        """One sample arrived within ``timeout_s`` (then it is consumed)."""
+        if self._poll is not None:
+            return self._poll.recv(timeout_s) is not None
+        ok = self._got.wait(timeout_s)
+        self._got.clear()
+        return ok
+
+    def flush(self) -> None:
+        if self._poll is not None:
+            while self._poll.try_recv() is not None:
+                pass
+        self._got.clear()
+
+    def close(self) -> None:
+        if self._poll is not None:
+            self._poll.close()
+        if self._sub is not None:
+            self._sub.undeclare()
+
+
+def bare_zenoh_round_trip(
+    n: int = 1000, payload: int = 100, warmup: int = 50, polled: bool = False
+) -> dict[str, float]:
     """Median/p99 of a bare Zenoh put → echo process → put back."""
     ep, channel = loopback_endpoint(), f"bench{uuid.uuid4().hex[:8]}"
     session = open_session(ZenohConfig(listen=(ep,)))
-    child = _spawn("zenoh-echo", ep, channel)
-    got = threading.Event()
-    sub = session.declare_subscriber(f"bench/{channel}/pong", lambda s: got.set())
-    pub = session.declare_publisher(f"bench/{channel}/ping")
+    child = _spawn("zenoh-echo", ep, channel, polled)
+    inbox = _Inbox(session, f"bench/{channel}/pong", polled)
+    pub = session.declare_publisher(f"bench/{channel}/ping", express=True)
     try:
         deadline = time.monotonic() + 20.0
         while True:  # until the echo answers
-            got.clear()
             pub.put(b"hello")
-            if got.wait(0.05):
+            if inbox.wait(0.05):
                 break
             if time.monotonic() > deadline:
                 raise TimeoutError("zenoh echo process did not answer")
         time.sleep(0.1)  # let the answers to extra hellos arrive before measuring
+        inbox.flush()
         data, times = bytes(payload), []
         for i in range(warmup + n):
-            got.clear()
             t0 = time.perf_counter()
             pub.put(data)
-            if not got.wait(5.0):
+            if not inbox.wait(5.0):
                 raise TimeoutError("zenoh echo stopped answering")
             if i >= warmup:
                 times.append(time.perf_counter() - t0)
         pub.put(_STOP)
-        return _stats(times)
+        out = _stats(times)
+        out["payload_bytes"] = payload
+        return out
     finally:
-        sub.undeclare()
+        inbox.close()
         pub.undeclare()
         close_session(session)
         _stop(child)
@@ -131,8 +210,8 @@ def _stop(child: subprocess.Popen[str]) -> None:
         child.wait()
 
 
-def _can_echo(ep: str, channel: str) -> None:
-    bus = ZenohCanBus(channel, node="echo", zenoh_config=ZenohConfig(connect=(ep,)))
+def _can_echo(ep: str, channel: str, polled: bool) -> None:
+    bus = ZenohCanBus(channel, node="echo", zenoh_config=ZenohConfig(connect=(ep,)), polled=polled)
     try:
         bus.wait_for_nodes(["ping"], 20.0)
         seq = 0
@@ -143,7 +222,7 @@ def _can_echo(ep: str, channel: str) -> None:
                 if "ping" in bus.peers:
                     continue
                 return  # the pinger has gone
-            while (msg := bus.recv(timeout=0)) is not None:
+            for msg in bus.drain_received():
                 bus.send(msg)
             bus.flush_batch()
             seq += 1
@@ -151,26 +230,36 @@ def _can_echo(ep: str, channel: str) -> None:
         bus.shutdown()
 
 
-def _zenoh_echo(ep: str, channel: str) -> None:
+def _zenoh_echo(ep: str, channel: str, polled: bool) -> None:
     session = open_session(ZenohConfig(connect=(ep,)))
-    pub = session.declare_publisher(f"bench/{channel}/pong")
-    done = threading.Event()
-    last = [time.monotonic()]
-
-    def on(sample: Any) -> None:
-        last[0] = time.monotonic()
-        payload = sample.payload.to_bytes()
-        if payload == _STOP:
-            done.set()
-        else:
-            pub.put(payload)
-
-    sub = session.declare_subscriber(f"bench/{channel}/ping", on)
+    pub = session.declare_publisher(f"bench/{channel}/pong", express=True)
+    key = f"bench/{channel}/ping"
     try:
+        if polled:
+            sub = PolledSubscriber(session, key)
+            while (sample := sub.recv(20.0)) is not None:
+                payload = sample.payload.to_bytes()
+                if payload == _STOP:
+                    break
+                pub.put(payload)
+            sub.close()
+            return
+        done = threading.Event()
+        last = [time.monotonic()]
+
+        def on(sample: Any) -> None:
+            last[0] = time.monotonic()
+            payload = sample.payload.to_bytes()
+            if payload == _STOP:
+                done.set()
+            else:
+                pub.put(payload)
+
+        cb = session.declare_subscriber(key, on)
         while not done.wait(0.1) and time.monotonic() - last[0] < 20.0:
             pass
+        cb.undeclare()
     finally:
-        sub.undeclare()
         close_session(session)
 
 
@@ -179,8 +268,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("kind", choices=["can-echo", "zenoh-echo"])
     p.add_argument("--connect", required=True)
     p.add_argument("--channel", required=True)
+    p.add_argument("--polled", action="store_true", help="receive in the main thread")
     a = p.parse_args(argv)
-    (_can_echo if a.kind == "can-echo" else _zenoh_echo)(a.connect, a.channel)
+    (_can_echo if a.kind == "can-echo" else _zenoh_echo)(a.connect, a.channel, a.polled)
     return 0
 
 

@@ -23,20 +23,18 @@ order breaks ties, so callers insert the frames of one instant in a canonical or
 from __future__ import annotations
 
 import heapq
-from collections.abc import Iterable, Sequence
-from dataclasses import dataclass, field
-from typing import Any
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any, NamedTuple
 
-from bus.can_timing import frame_time_ns
+from bus.can_timing import cycle_capacity_check, cycle_time_ns, frame_time_ns
 from bus.config import CanBusConfig
-from bus.errors import BusCapacityError
 from bus.messages import CanFrame
 
 NS_PER_S = 1_000_000_000
 
 
-@dataclass(frozen=True)
-class Delivery:
+class Delivery(NamedTuple):
     """A frame's schedule: queued, start and end (delivery) of its transmission, ns."""
 
     tag: Any
@@ -48,8 +46,7 @@ class Delivery:
     late: bool
 
 
-@dataclass(frozen=True)
-class CycleReport:
+class CycleReport(NamedTuple):
     """One finished cycle ``[start_ns, start_ns + period)``."""
 
     cycle: int
@@ -60,7 +57,7 @@ class CycleReport:
     late_frames: int
 
 
-@dataclass
+@dataclass(slots=True)
 class _Acc:
     busy: int = 0
     frames: int = 0
@@ -68,12 +65,9 @@ class _Acc:
     uncommitted: int = 0
 
 
-@dataclass(order=True)
-class _Pending:
-    key: tuple[int, int, int]
-    queued_ns: int = field(compare=False)
-    n_bytes: int = field(compare=False)
-    tag: Any = field(compare=False)
+# A queued frame: (arbitration id, queued ns, insertion seq, n_bytes, tag). Tuples order in C
+# by (id, queued, seq) — unique, so n_bytes and tag are never compared.
+_Pending = tuple[int, int, int, int, Any]
 
 
 class CanBusModel:
@@ -95,7 +89,7 @@ class CanBusModel:
         self.period_ns = round(NS_PER_S / cycle_hz)
         self.keep_reports = keep_reports
         self.reports: list[CycleReport] = []
-        self.last_report: CycleReport | None = None
+        self._last: tuple[int, int, int, float, int, int] | None = None  # the last report's fields
         # counters (cumulative)
         self.frames = 0
         self.late_frames = 0
@@ -106,7 +100,8 @@ class CanBusModel:
         self.busy_ns_total = 0
         # state
         self._arrivals: list[tuple[int, int, _Pending]] = []  # (queued, seq, p)
-        self._ready: list[_Pending] = []  # by (id, queued, seq)
+        self._ready: list[_Pending] = []  # heap by (id, queued, seq)
+        self._frame_ns: dict[int, int] = {}  # wire time by data length
         self._seq = 0
         self._free_ns = 0  # the bus is idle from here on
         self._horizon = 0  # everything that starts before this is decided
@@ -125,7 +120,11 @@ class CanBusModel:
         )
 
     def frame_time_ns(self, n_bytes: int) -> int:
-        return frame_time_ns(n_bytes, self.fd, self.fd, self.nominal_bps, self.data_bps)
+        t = self._frame_ns.get(n_bytes)
+        if t is None:
+            t = frame_time_ns(n_bytes, self.fd, self.fd, self.nominal_bps, self.data_bps)
+            self._frame_ns[n_bytes] = t
+        return t
 
     @property
     def backlog(self) -> int:
@@ -139,12 +138,16 @@ class CanBusModel:
         if t_ns < self._horizon:
             self.late_arrivals += 1
             t_ns = self._horizon
-        self.frame_time_ns(n_bytes)  # validates the length now, not at arbitration time
-        p = _Pending((arbitration_id, t_ns, self._seq), t_ns, n_bytes, tag)
-        heapq.heappush(self._arrivals, (t_ns, self._seq, p))
-        self._seq += 1
+        if n_bytes not in self._frame_ns:
+            self.frame_time_ns(n_bytes)  # validates the length now, not at arbitration time
+        seq = self._seq
+        heapq.heappush(self._arrivals, (t_ns, seq, (arbitration_id, t_ns, seq, n_bytes, tag)))
+        self._seq = seq + 1
         self.frames += 1
-        acc = self._cycle(t_ns // self.period_ns)
+        c = t_ns // self.period_ns
+        acc = self._acc.get(c)
+        if acc is None:
+            acc = self._acc[c] = _Acc()
         acc.frames += 1
         acc.uncommitted += 1
 
@@ -157,18 +160,26 @@ class CanBusModel:
         if horizon_ns <= self._horizon:
             return out
         self._horizon = horizon_ns
+        arr, ready = self._arrivals, self._ready
+        push, pop = heapq.heappush, heapq.heappop
+        free = self._free_ns  # the start of the next frame on the wire
         while True:
-            self._admit(self._free_ns)
-            if not self._ready:
-                if not self._arrivals:
+            while arr and arr[0][0] <= free:  # admit what was queued by then
+                push(ready, pop(arr)[2])
+            if not ready:
+                if not arr:
                     break
-                self._free_ns = max(self._free_ns, self._arrivals[0][0])
-                self._admit(self._free_ns)
-            start = self._free_ns
-            if start >= horizon_ns:
+                free = max(free, arr[0][0])
+                while arr and arr[0][0] <= free:
+                    push(ready, pop(arr)[2])
+            if free >= horizon_ns:
                 break
-            out.append(self._commit(heapq.heappop(self._ready), start))
-        self._finalize(horizon_ns)
+            d = self._commit(pop(ready), free)
+            free = d.end_ns
+            out.append(d)
+        self._free_ns = free
+        if horizon_ns // self.period_ns > self._next_final:
+            self._finalize(horizon_ns)
         return out
 
     def drain(self) -> list[Delivery]:
@@ -202,19 +213,28 @@ class CanBusModel:
             heapq.heappush(self._ready, heapq.heappop(arr)[2])
 
     def _commit(self, p: _Pending, start: int) -> Delivery:
-        end = start + self.frame_time_ns(p.n_bytes)
+        arbitration_id, queued_ns, _, n_bytes, tag = p
+        T = self.period_ns
+        end = start + (self._frame_ns.get(n_bytes) or self.frame_time_ns(n_bytes))
         self._free_ns = end
-        c = p.queued_ns // self.period_ns
-        late = end > (c + 1) * self.period_ns
+        c = queued_ns // T
+        late = end > (c + 1) * T
+        accs = self._acc
         if c >= self._next_final:
-            acc = self._acc[c]
+            acc = accs[c]
             acc.uncommitted -= 1
             acc.late += late
-        T = self.period_ns
-        for k in range(start // T, (end - 1) // T + 1):
-            self._cycle(k).busy += min(end, (k + 1) * T) - max(start, k * T)
+        k0, k1 = start // T, (end - 1) // T
+        if k0 == k1:  # the frame lies within one cycle
+            cyc = accs.get(k0)
+            if cyc is None:
+                cyc = accs[k0] = _Acc()
+            cyc.busy += end - start
+        else:
+            for k in range(k0, k1 + 1):
+                self._cycle(k).busy += min(end, (k + 1) * T) - max(start, k * T)
         self.busy_ns_total += end - start
-        return Delivery(p.tag, p.key[0], p.n_bytes, p.queued_ns, start, end, late)
+        return Delivery(tag, arbitration_id, n_bytes, queued_ns, start, end, late)
 
     def _cycle(self, c: int) -> _Acc:
         acc = self._acc.get(c)
@@ -229,7 +249,7 @@ class CanBusModel:
             if not self._acc and not self.keep_reports:  # idle: skip to the end
                 self._next_final = last
                 self.bus_load = 0.0
-                self.last_report = CycleReport(last - 1, (last - 1) * T, 0, 0.0, 0, 0)
+                self._last = (last - 1, (last - 1) * T, 0, 0.0, 0, 0)
                 break
             c = self._next_final
             acc = self._acc.pop(c, None) or _Acc()
@@ -238,11 +258,15 @@ class CanBusModel:
             self.deadline_misses += late > 0
             self.bus_load = acc.busy / T
             self.bus_load_max = max(self.bus_load_max, self.bus_load)
-            report = CycleReport(c, c * T, acc.busy, self.bus_load, acc.frames, late)
-            self.last_report = report
+            self._last = (c, c * T, acc.busy, self.bus_load, acc.frames, late)
             if self.keep_reports:
-                self.reports.append(report)
+                self.reports.append(CycleReport(*self._last))
             self._next_final = c + 1
+
+    @property
+    def last_report(self) -> CycleReport | None:
+        """The last finished cycle (None before the first)."""
+        return None if self._last is None else CycleReport(*self._last)
 
     @property
     def counters(self) -> dict[str, float]:
@@ -257,38 +281,4 @@ class CanBusModel:
         }
 
 
-def cycle_time_ns(frames_per_cycle: Iterable[tuple[int, int]], cfg: CanBusConfig) -> int:
-    """Worst-case wire time of one cycle given as ``(data bytes, count)`` pairs."""
-    return sum(
-        count * frame_time_ns(n_bytes, cfg.fd, cfg.fd, cfg.arbitration_bitrate, cfg.data_bitrate)
-        for n_bytes, count in frames_per_cycle
-    )
-
-
-def cycle_capacity_check(frames_per_cycle: Iterable[tuple[int, int]], cfg: CanBusConfig) -> int:
-    """Raise BusCapacityError if one nominal cycle does not fit on ``cfg``'s bus.
-
-    ``frames_per_cycle``: ``(data bytes, count)`` pairs, e.g. ``[(8, 6), (20, 6)]`` for six
-    joints with an 8-byte command and a 20-byte status. Returns the needed time (ns).
-    """
-    spec = list(frames_per_cycle)
-    needed = cycle_time_ns(spec, cfg)
-    period = round(NS_PER_S / cfg.cycle_hz)
-    if needed > period:
-        kind = (
-            f"CAN FD {cfg.arbitration_bitrate / 1e6:g}/{cfg.data_bitrate / 1e6:g} Mbit/s"
-            if cfg.fd
-            else f"classic CAN {cfg.arbitration_bitrate / 1e6:g} Mbit/s"
-        )
-        hint = (
-            "put fewer joints on this bus or raise the data bit rate"
-            if cfg.fd
-            else "use CAN FD (fd: true, e.g. 1/5 Mbit/s) or put fewer joints on this bus"
-        )
-        frames = ", ".join(f"{c} x {n} B" for n, c in spec)
-        raise BusCapacityError(
-            f"CAN bus '{cfg.name}' ({kind}): one {cfg.cycle_hz:g} Hz cycle needs "
-            f"{needed / 1e3:.1f} µs on the wire with worst-case stuffing ({frames}) but the "
-            f"cycle is {period / 1e3:.1f} µs; {hint}"
-        )
-    return needed
+__all__ = ["CanBusModel", "CycleReport", "Delivery", "cycle_capacity_check", "cycle_time_ns"]

@@ -15,7 +15,8 @@ or later that have already arrived are kept for later, so a fast peer changes no
 
 ``receive(t)``:
 
-1. drains the bus (``recv(timeout=0)`` until empty); a message that is not a valid 11-bit
+1. drains the bus (``recv(timeout=0)`` until empty, or in one call where the bus has
+   ``drain_received()``: ``memory``, ``hil_zenoh``); a message that is not a valid 11-bit
    data frame (extended id, remote or error frame, too long) is dropped and counted as
    ``malformed``;
 2. queues every frame — own and received — with send time ``< t`` into the bus model in
@@ -37,7 +38,6 @@ from __future__ import annotations
 
 import heapq
 import math
-from collections import Counter
 from collections.abc import Sequence
 from typing import Literal
 
@@ -93,10 +93,15 @@ class CanEndpoint:
             cfg.pc_link, run_seed, f"can/{cfg.name}/{self.other}->{role}"
         )
         self._flush = getattr(bus, "flush_batch", None)
+        self._drain_all = getattr(bus, "drain_received", None)  # all pending at once
         self._own: list[CanFrame] = []  # sent, not yet in the bus model
         self._rx: list[CanFrame] = []  # received, not yet in the bus model
         self._bad: list[int] = []  # send times of malformed messages, counted once due
         self._usable: list[tuple[int, _Key, int, CanFrame]] = []  # heap by usable time
+        self._sources = (  # (frames, theirs, rank in the canonical order)
+            (self._own, False, ROLES.index(self.role)),
+            (self._rx, True, ROLES.index(self.other)),
+        )
         self._n = 0  # heap tie-break
         self.frames_sent = 0
         self.frames_received = 0
@@ -108,24 +113,26 @@ class CanEndpoint:
 
     def send(self, frames: Sequence[CanFrame], t_ns: int, flush: bool = True) -> None:
         """Put ``frames`` on the bus at simulated time ``t_ns`` (then flush the batch)."""
-        fd = self.cfg.fd
+        fd, send, own, max_len = self.cfg.fd, self.bus.send, self._own, self._max_len
+        ts = t_ns / 1e9
         for f in frames:
             data = bytes(f.data)
-            if len(data) > self._max_len:
+            if len(data) > max_len:
                 raise FrameLengthError(
                     f"bus {self.cfg.name}: {len(data)}-byte frame 0x{f.arbitration_id:03X} "
-                    f"exceeds the {self._max_len} bytes of {'CAN FD' if fd else 'classic CAN'}"
+                    f"exceeds the {max_len} bytes of {'CAN FD' if fd else 'classic CAN'}"
                 )
-            msg = can.Message(
-                arbitration_id=f.arbitration_id,
-                data=data,
-                is_fd=fd,
-                bitrate_switch=fd,
-                is_extended_id=False,
-                timestamp=t_ns / 1e9,
+            send(
+                can.Message(
+                    arbitration_id=f.arbitration_id,
+                    data=data,
+                    is_fd=fd,
+                    bitrate_switch=fd,
+                    is_extended_id=False,
+                    timestamp=ts,
+                )
             )
-            self.bus.send(msg)
-            self._own.append(CanFrame(f.arbitration_id, data, t_ns, fd))
+            own.append(CanFrame(f.arbitration_id, data, t_ns, fd))
             self.frames_sent += 1
         if flush and self._flush is not None:
             self._flush()
@@ -142,8 +149,10 @@ class CanEndpoint:
     def receive(self, t_ns: int) -> tuple[CanFrame, ...]:
         """The frames of the other role usable at tick ``t_ns`` (see the module doc)."""
         self._drain(t_ns)
-        self._queue_due(t_ns)
+        if self._own or self._rx or self._bad:
+            self._queue_due(t_ns)
         P = self.rx_period_ns
+        usable = self._usable
         for d in self.model.advance(t_ns):
             key, frame, theirs = d.tag
             if not theirs:
@@ -153,59 +162,87 @@ class CanEndpoint:
                 self.frames_lost += 1
                 continue
             ready = max(frame.t_ns + P, d.end_ns + delay)
-            heapq.heappush(self._usable, (-(-ready // P) * P, key, self._n, frame))
+            heapq.heappush(usable, (-(-ready // P) * P, key, self._n, frame))
             self._n += 1
+        if not usable or usable[0][0] > t_ns:
+            return ()
         out: list[tuple[_Key, CanFrame]] = []
-        while self._usable and self._usable[0][0] <= t_ns:
-            _, key, _, frame = heapq.heappop(self._usable)
+        while usable and usable[0][0] <= t_ns:
+            _, key, _, frame = heapq.heappop(usable)
             out.append((key, frame))
-        out.sort(key=lambda kf: kf[0])
+        out.sort()  # keys are unique (see _queue_due): frames are never compared
         self.frames_delivered += len(out)
         return tuple(f for _, f in out)
 
-    def _drain(self, t_ns: int) -> None:
-        recv = self.bus.recv
+    def _messages(self) -> list[can.Message]:
+        if self._drain_all is not None:
+            return self._drain_all()  # type: ignore[no-any-return]
+        recv, out = self.bus.recv, []
         while (msg := recv(timeout=0)) is not None:
+            out.append(msg)
+        return out
+
+    def _drain(self, t_ns: int) -> None:
+        msgs = self._messages()
+        if not msgs:
+            return
+        sim, max_len, rx = self.sim_timestamps, self._max_len, self._rx
+        isfinite = math.isfinite
+        for msg in msgs:
             ts = msg.timestamp
-            if self.sim_timestamps and math.isfinite(ts):
-                t = round(ts * 1e9)
-            else:
-                t = t_ns - self.rx_period_ns
+            t = round(ts * 1e9) if sim and isfinite(ts) else t_ns - self.rx_period_ns
             data = bytes(msg.data)
             if (
                 msg.is_extended_id
                 or msg.is_error_frame
                 or msg.is_remote_frame
-                or len(data) > self._max_len
+                or len(data) > max_len
                 or not 0 <= msg.arbitration_id <= 0x7FF
             ):
                 self._bad.append(t)
                 continue
-            self._rx.append(CanFrame(msg.arbitration_id, data, t, bool(msg.is_fd)))
+            rx.append(CanFrame(msg.arbitration_id, data, t, bool(msg.is_fd)))
 
     def _queue_due(self, t_ns: int) -> None:
+        """Move the frames sent before ``t_ns`` into the bus model, in canonical order.
+
+        The canonical key ``(t_ns, id, k, data, role rank)`` is unique: ``k`` counts a
+        sender's frames of the same time and id, and the rank tells the two senders apart.
+        """
         keyed: list[tuple[_Key, CanFrame, bool]] = []
-        for frames, theirs in ((self._own, False), (self._rx, True)):
-            rank = ROLES.index(self.other if theirs else self.role)
-            seen: Counter[tuple[int, int]] = Counter()
-            keep = []
-            for f in frames:
-                if f.t_ns >= t_ns:
-                    keep.append(f)
-                    continue
-                k = seen[(f.t_ns, f.arbitration_id)]
-                seen[(f.t_ns, f.arbitration_id)] = k + 1
-                keyed.append(((f.t_ns, f.arbitration_id, k, f.data, rank), f, theirs))
-            frames[:] = keep
+        for frames, theirs, rank in self._sources:
+            if not frames:
+                continue
+            n_due = 0
+            if len(frames) == 1:  # the common case: one frame per tick
+                f = frames[0]
+                if f.t_ns < t_ns:
+                    keyed.append(((f.t_ns, f.arbitration_id, 0, f.data, rank), f, theirs))
+                    frames.clear()
+                    n_due = 1
+            else:
+                seen: dict[tuple[int, int], int] = {}
+                keep = []
+                for f in frames:
+                    if f.t_ns >= t_ns:
+                        keep.append(f)
+                        continue
+                    tid = (f.t_ns, f.arbitration_id)
+                    k = seen.get(tid, 0)
+                    seen[tid] = k + 1
+                    keyed.append(((f.t_ns, f.arbitration_id, k, f.data, rank), f, theirs))
+                    n_due += 1
+                frames[:] = keep
             if theirs:
-                self.frames_received += sum(seen.values())
+                self.frames_received += n_due
         if self._bad:
             due = [t for t in self._bad if t < t_ns]
             self.malformed += len(due)
             self._bad = [t for t in self._bad if t >= t_ns]
-        keyed.sort(key=lambda e: e[0])
+        keyed.sort()  # unique keys: frames are never compared
+        queue = self.model.queue
         for key, f, theirs in keyed:
-            self.model.queue(f.t_ns, f.arbitration_id, len(f.data), tag=(key, f, theirs))
+            queue(f.t_ns, f.arbitration_id, len(f.data), (key, f, theirs))
 
     # ------------------------------------------------------------------ metrics
 
@@ -214,19 +251,38 @@ class CanEndpoint:
         """Frames of the other role received or on the wire and not yet usable."""
         return len(self._rx) + len(self._usable)
 
+    COUNTERS = (
+        "frames_sent",
+        "frames_received",
+        "frames_delivered",
+        "frames_lost",
+        "late_frames",
+        "deadline_misses",
+        "bus_load",
+        "bus_load_max",
+        "malformed",
+        "late_arrivals",
+        "backlog_frames",
+    )
+    """The names of :meth:`counter_values`, in order."""
+
+    def counter_values(self) -> tuple[float, ...]:
+        """The counters of :attr:`COUNTERS` (cheap: for a per-tick trace)."""
+        m = self.model
+        return (
+            self.frames_sent,
+            self.frames_received,
+            self.frames_delivered,
+            self.frames_lost,
+            m.late_frames,
+            m.deadline_misses,
+            m.bus_load,
+            m.bus_load_max,
+            self.malformed,
+            m.late_arrivals,
+            m.backlog,
+        )
+
     @property
     def counters(self) -> dict[str, float]:
-        m = self.model
-        return {
-            "frames_sent": self.frames_sent,
-            "frames_received": self.frames_received,
-            "frames_delivered": self.frames_delivered,
-            "frames_lost": self.frames_lost,
-            "late_frames": m.late_frames,
-            "deadline_misses": m.deadline_misses,
-            "bus_load": m.bus_load,
-            "bus_load_max": m.bus_load_max,
-            "malformed": self.malformed,
-            "late_arrivals": m.late_arrivals,
-            "backlog_frames": m.backlog,
-        }
+        return dict(zip(self.COUNTERS, self.counter_values(), strict=True))

@@ -34,10 +34,12 @@ CAN FD base frame, FBFF (§10.4.2, Fig. 13)
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass
 from functools import lru_cache
 
-from bus.errors import FrameLengthError
+from bus.config import CanBusConfig
+from bus.errors import BusCapacityError, FrameLengthError
 
 NS_PER_S = 1_000_000_000
 FD_SIZES = (0, 1, 2, 3, 4, 5, 6, 7, 8, 12, 16, 20, 24, 32, 48, 64)
@@ -129,3 +131,40 @@ def frame_time_ns(
     num = NS_PER_S * (bits.nominal * rate + bits.data * nominal_bps)
     den = nominal_bps * rate
     return -(-num // den)
+
+
+def cycle_time_ns(frames_per_cycle: Iterable[tuple[int, int]], cfg: CanBusConfig) -> int:
+    """Worst-case wire time of one cycle given as ``(data bytes, count)`` pairs."""
+    return sum(
+        count * frame_time_ns(n_bytes, cfg.fd, cfg.fd, cfg.arbitration_bitrate, cfg.data_bitrate)
+        for n_bytes, count in frames_per_cycle
+    )
+
+
+def cycle_capacity_check(frames_per_cycle: Iterable[tuple[int, int]], cfg: CanBusConfig) -> int:
+    """Raise BusCapacityError if one nominal cycle does not fit on ``cfg``'s bus.
+
+    ``frames_per_cycle``: ``(data bytes, count)`` pairs, e.g. ``[(8, 6), (20, 6)]`` for six
+    joints with an 8-byte command and a 20-byte status. Returns the needed time (ns).
+    """
+    spec = list(frames_per_cycle)
+    needed = cycle_time_ns(spec, cfg)
+    period = round(NS_PER_S / cfg.cycle_hz)
+    if needed > period:
+        kind = (
+            f"CAN FD {cfg.arbitration_bitrate / 1e6:g}/{cfg.data_bitrate / 1e6:g} Mbit/s"
+            if cfg.fd
+            else f"classic CAN {cfg.arbitration_bitrate / 1e6:g} Mbit/s"
+        )
+        hint = (
+            "put fewer joints on this bus or raise the data bit rate"
+            if cfg.fd
+            else "use CAN FD (fd: true, e.g. 1/5 Mbit/s) or put fewer joints on this bus"
+        )
+        frames = ", ".join(f"{c} x {n} B" for n, c in spec)
+        raise BusCapacityError(
+            f"CAN bus '{cfg.name}' ({kind}): one {cfg.cycle_hz:g} Hz cycle needs "
+            f"{needed / 1e3:.1f} µs on the wire with worst-case stuffing ({frames}) but the "
+            f"cycle is {period / 1e3:.1f} µs; {hint}"
+        )
+    return needed

@@ -5,6 +5,10 @@
     simulated send time travels in ``msg.timestamp``. Channels are process-global: shut a
     bus down before a second run in the same process opens the same channel, or give each
     run its own ``namespace``.
+``memory``
+    :class:`bus.can_memory.MemoryCanBus`: like ``virtual`` (in-process, channels
+    process-global, ``namespace`` applies) but without a deep copy per frame and receiver;
+    the in-process runtime's default.
 ``hil_zenoh``
     this project's Zenoh interface (:class:`bus.zenoh_can.ZenohCanBus`) through python-can's
     ``can.interface`` entry point. Pass an open Zenoh session to share it (one per process
@@ -60,14 +64,16 @@ def open_can_bus(
     robot: str | None = None,
     *,
     namespace: str = "",
+    polled: bool = False,
 ) -> can.BusABC:
     """A python-can bus for ``cfg`` as seen by ``node`` (its sender name on ``hil_zenoh``).
 
     ``zenoh``: an open ``zenoh.Session`` (shared, not closed with the bus), a ZenohConfig
     (the bus opens and owns a session) or None (a loopback-private session: only buses of
     the same session can meet). ``robot``: the key space; default ``zenoh.robot`` or "rig".
-    ``namespace``: prefixes the channel of ``virtual`` buses so that concurrent runs in one
-    process do not share wires.
+    ``namespace``: prefixes the channel of ``virtual`` and ``memory`` buses so that concurrent
+    runs in one process do not share wires. ``polled`` (``hil_zenoh`` only): decode received batches
+    in the thread that reads the bus, with no receive thread (see :mod:`bus.zenoh_can_rx`).
     """
     channel = cfg.channel or cfg.name
     if cfg.interface == "virtual":
@@ -79,8 +85,12 @@ def open_can_bus(
             protocol=can.CanProtocol.CAN_FD if cfg.fd else can.CanProtocol.CAN_20,
             ignore_config=True,
         )
+    if cfg.interface == "memory":
+        from bus.can_memory import MemoryCanBus
+
+        return MemoryCanBus(f"{namespace}/{channel}" if namespace else channel, fd=cfg.fd)
     if cfg.interface == "hil_zenoh":
-        kwargs: dict[str, Any] = {"node": node, "fd": cfg.fd}
+        kwargs: dict[str, Any] = {"node": node, "fd": cfg.fd, "polled": polled}
         if isinstance(zenoh, ZenohConfig):
             kwargs["zenoh_config"] = zenoh
             kwargs["robot"] = robot or zenoh.robot

@@ -48,6 +48,17 @@ def encode_frame(msg: can.Message, timestamp_ns: int) -> bytes:
     return _FRAME.pack(msg.arbitration_id, flags, length, timestamp_ns) + data
 
 
+def batch_sender(payload: bytes) -> str:
+    """The sender of a batch, from its header alone; raises ProtocolError if malformed."""
+    try:
+        magic, version, n_name, _, _ = _HEADER.unpack_from(payload, 0)
+        if magic != _MAGIC or version != _VERSION:
+            raise ProtocolError(f"not a hil_zenoh batch (magic {magic!r}, version {version})")
+        return bytes(payload[_HEADER.size : _HEADER.size + n_name]).decode()
+    except (struct.error, UnicodeDecodeError) as e:
+        raise ProtocolError(f"malformed hil_zenoh batch: {e}") from e
+
+
 def decode_batch(payload: bytes, channel: Any = None) -> tuple[str, int, list[can.Message]]:
     """(sender, batch seq, messages) of one payload; raises ProtocolError if malformed."""
     try:

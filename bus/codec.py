@@ -1,8 +1,9 @@
 """Hot-path codecs for the board protocol, compiled from ``protocol/humanoid_hil.dbc``.
 
 The DBC is the single definition: at import the file is read with cantools and every message
-becomes a precompiled :class:`struct.Struct` plus per-signal scales. Tests prove encode/decode
-byte-identical to cantools. Fixed-point conventions (see the DBC comment):
+becomes a precompiled :class:`struct.Struct` with generated pack/unpack functions
+(:mod:`bus.codec_compile`). Tests prove encode/decode byte-identical to cantools.
+Fixed-point conventions (see the DBC comment):
 
 * a signed signal's most negative raw value is ``INVALID``: NaN encodes to it, and it decodes
   back to NaN (the board rejects such a command and counts it);
@@ -13,13 +14,12 @@ byte-identical to cantools. Fixed-point conventions (see the DBC comment):
 from __future__ import annotations
 
 import math
-import struct
-from dataclasses import dataclass
 from importlib import resources
-from typing import cast
+from typing import TypeVar, cast
 
 import cantools
 
+from bus.codec_compile import MessageCodec, compile_database
 from bus.errors import FrameLengthError, UnknownIdError
 from bus.messages import (
     BoardState,
@@ -33,6 +33,8 @@ from bus.messages import (
     Status,
     Sync,
 )
+
+E = TypeVar("E", BoardState, Mode, Fault)
 
 DBC_PATH = str(resources.files("bus") / "protocol" / "humanoid_hil.dbc")
 MAX_NODE_ID = 8
@@ -67,81 +69,12 @@ def split_id(arbitration_id: int) -> tuple[int, int]:
     return (arbitration_id >> 7) & 0xF, arbitration_id & 0x7F
 
 
-@dataclass(frozen=True)
-class _Sig:
-    name: str
-    scale: float
-    signed: bool
-    bits: int
-    is_float: bool
-
-    def to_raw(self, value: float) -> int | float:
-        if self.is_float:
-            return float(value)
-        if self.scale == 1 and not self.signed:
-            return int(value)
-        if math.isnan(value):
-            return -(1 << (self.bits - 1))
-        raw = round(value / self.scale)
-        hi = (1 << (self.bits - 1)) - 1 if self.signed else (1 << self.bits) - 1
-        lo = -hi if self.signed else 0
-        return min(max(raw, lo), hi)
-
-    def to_phys(self, raw: int | float) -> float:
-        if self.is_float:
-            return float(raw)
-        if self.signed and raw == -(1 << (self.bits - 1)):
-            return math.nan
-        return raw * self.scale
-
-
-@dataclass(frozen=True)
-class MessageCodec:
-    """One DBC message: a struct layout and its signals in byte order."""
-
-    name: str
-    length: int
-    is_fd: bool
-    layout: struct.Struct
-    signals: tuple[_Sig, ...]
-
-    def pack(self, values: dict[str, float]) -> bytes:
-        return self.layout.pack(*(s.to_raw(values.get(s.name, 0)) for s in self.signals))
-
-    def unpack(self, data: bytes) -> dict[str, float]:
-        raws = self.layout.unpack(data)
-        return {s.name: s.to_phys(r) for s, r in zip(self.signals, raws, strict=True)}
-
-
-_FMT = {(8, False): "B", (16, False): "H", (32, False): "I", (8, True): "b", (16, True): "h"}
-_FMT[(32, True)] = "i"
-
-
-def _compile(db: cantools.database.Database) -> dict[int, MessageCodec]:
-    """Byte-aligned little-endian signals only: the DBC is written that way on purpose."""
-    table: dict[int, MessageCodec] = {}
-    for m in db.messages:
-        fmt, sigs, pos = "<", [], 0
-        for s in sorted(m.signals, key=lambda s: s.start):
-            if s.start != pos or s.byte_order != "little_endian" or s.length % 8:
-                raise ValueError(f"{m.name}.{s.name}: codec needs byte-aligned little-endian")
-            fmt += "f" if s.is_float else _FMT[(s.length, s.is_signed)]
-            sigs.append(_Sig(s.name, float(s.scale), s.is_signed, s.length, s.is_float))
-            pos += s.length
-        if pos != 8 * m.length:
-            raise ValueError(f"{m.name}: signals cover {pos} bits of {8 * m.length}")
-        table[m.frame_id] = MessageCodec(
-            m.name, m.length, bool(m.is_fd), struct.Struct(fmt), tuple(sigs)
-        )
-    return table
-
-
 def load_database() -> cantools.database.Database:
     """The protocol as cantools sees it (for tools, captures and tests)."""
     return cast(cantools.database.Database, cantools.database.load_file(DBC_PATH))
 
 
-CODECS: dict[int, MessageCodec] = _compile(load_database())
+CODECS: dict[int, MessageCodec] = compile_database(load_database())
 
 
 def _codec(arbitration_id: int, length: int) -> MessageCodec:
@@ -172,7 +105,7 @@ def _frame(fc: int, node_id: int, values: dict[str, float], t_ns: int) -> CanFra
 
 def encode_command(cmd: Command, t_ns: int = 0) -> CanFrame:
     values: dict[str, float] = {"Seq": cmd.seq & 0xFF, "Flags": 0}
-    mode = Mode(cmd.mode)
+    mode = _enum_of(_MODES, Mode, cmd.mode)
     if mode in _VALUE_SIGNAL:
         values[_VALUE_SIGNAL[mode]] = cmd.value
     if mode == Mode.TORQUE:
@@ -258,14 +191,27 @@ def merge_classic_status(node_id: int, a: dict[str, float], b: dict[str, float])
     return _status(node_id, {**b, **a}, math.nan)
 
 
+_STATES = {int(m): m for m in BoardState}
+_MODES = {int(m): m for m in Mode}
+_FAULTS: dict[int, Fault] = {}  # memo of Fault(raw): enum construction is slow
+
+
+def _enum_of(memo: dict[int, E], cls: type[E], raw: int) -> E:
+    """``cls(raw)`` (ValueError for an invalid value, as the enum raises), memoised."""
+    m = memo.get(raw)
+    if m is None:
+        m = memo[raw] = cls(raw)
+    return m
+
+
 def _status(node: int, v: dict[str, float], velocity: float) -> Status:
     sm = int(v["StateMode"])
     return Status(
         node_id=node,
         seq=int(v["Seq"]),
-        state=BoardState(sm >> 4),
-        mode=Mode(sm & 0xF),
-        faults=Fault(int(v["Faults"])),
+        state=_enum_of(_STATES, BoardState, sm >> 4),
+        mode=_enum_of(_MODES, Mode, sm & 0xF),
+        faults=_enum_of(_FAULTS, Fault, int(v["Faults"])),
         motor_position_rad=v["MotorPosition"],
         link_position_rad=v["LinkPosition"],
         motor_velocity_rad_s=velocity,

@@ -27,7 +27,7 @@ class CanBusConfig(Frozen):
     """One CAN bus. ``fd``: CAN FD with bit-rate switch, else classic CAN 2.0A."""
 
     name: str = Field(pattern=r"^[a-z][a-z0-9_]*$")
-    interface: Literal["virtual", "hil_zenoh", "socketcan"] = "virtual"
+    interface: Literal["virtual", "memory", "hil_zenoh", "socketcan"] = "virtual"
     channel: str | None = Field(None, description="python-can channel; default: the bus name")
     fd: bool = True
     arbitration_bitrate: int = Field(1_000_000, gt=0)

@@ -193,13 +193,27 @@ class PcOutputs(msgspec.Struct, frozen=True):
 # ----------------------------------------------------------------- runtime bookkeeping
 
 
-class TickRecord(msgspec.Struct, frozen=True):
-    """A node's ack of one tick, carrying the signals it logged (for trace hash and telemetry)."""
+class TraceChunk(msgspec.Struct, frozen=True, tag=True):
+    """The signals one node logged over ticks ``[tick, tick + count)`` (trace and telemetry).
+
+    ``values``: ``count × len(names)`` little-endian float64, tick by tick. ``schema``
+    numbers the node's successive lists of signal names; ``names`` travels with the first
+    chunk of each schema only (None otherwise), so names are not resent every tick.
+    """
 
     node: str
     tick: int
-    names: tuple[str, ...]
-    values: tuple[float, ...]
+    count: int
+    schema: int
+    names: tuple[str, ...] | None
+    values: bytes
+
+
+class Ack(msgspec.Struct, frozen=True, tag=True):
+    """``node`` has finished every tick ``< tick``; ``tick = -1``: ready to start."""
+
+    node: str
+    tick: int
 
 
 T = TypeVar("T")

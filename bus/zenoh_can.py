@@ -18,9 +18,11 @@ the peers' node names before the first flush.
 Payloads use the compact binary format of :mod:`bus.can_wire` (never pickle).
 
 Received messages carry the sender's timestamp (``msg.timestamp = ns / 1e9``; the sender
-sends ``round(msg.timestamp * 1e9)``, so simulated times survive exactly). Receiving runs in
-a Zenoh callback that appends to an unbounded-by-default deque; with ``max_queue`` set, the
-oldest frames are dropped and counted in ``rx_overflow`` — nothing is dropped silently.
+sends ``round(msg.timestamp * 1e9)``, so simulated times survive exactly). Receiving
+(:mod:`bus.zenoh_can_rx`) runs in a Zenoh callback, or with ``polled=True`` in the thread
+that reads the bus (no receive thread: faster; one reading thread at a time); frames go to
+an unbounded-by-default queue; with ``max_queue`` set, the oldest frames are dropped and
+counted in ``rx_overflow`` — nothing is dropped silently.
 """
 
 from __future__ import annotations
@@ -31,7 +33,6 @@ import os
 import socket
 import threading
 import time
-from collections import deque
 from collections.abc import Iterable
 from typing import Any
 
@@ -39,9 +40,10 @@ import can
 import zenoh
 
 from bus import keys
-from bus.can_wire import decode_batch, encode_batch, encode_frame
+from bus.can_wire import encode_batch, encode_frame
 from bus.config import ZenohConfig
-from bus.errors import PeerTimeoutError, ProtocolError
+from bus.errors import PeerTimeoutError
+from bus.zenoh_can_rx import BatchReceiver
 from bus.zenoh_session import close_session, open_session
 
 _counter = itertools.count()
@@ -70,6 +72,7 @@ class ZenohCanBus(can.BusABC):
     :param preserve_timestamps: carry ``msg.timestamp`` (default) or stamp with wall time
     :param max_queue: receive queue bound (oldest dropped and counted); None: unbounded
     :param express: send each sample at once instead of letting Zenoh batch (lower latency)
+    :param polled: decode received batches in the reading thread instead of a callback
     """
 
     def __init__(
@@ -90,6 +93,7 @@ class ZenohCanBus(can.BusABC):
         preserve_timestamps: bool = True,
         max_queue: int | None = None,
         express: bool = True,
+        polled: bool = False,
         **kwargs: Any,
     ) -> None:
         self.channel = str(channel)
@@ -102,7 +106,6 @@ class ZenohCanBus(can.BusABC):
         self._batch = batch
         self.receive_own_messages = receive_own_messages
         self.preserve_timestamps = preserve_timestamps
-        self._max_queue = max_queue
         self.channel_info = f"hil_zenoh {self.key} as {self.node}"
         self._owns_session = session is None
         if session is None:
@@ -113,24 +116,19 @@ class ZenohCanBus(can.BusABC):
             )
             session = open_session(zcfg)
         self.session = session
-        self._cond = threading.Condition()
-        self._rx: deque[can.Message] = deque()
+        self._cond = threading.Condition()  # guards peers
         self._tx: list[bytes] = []
         self._own: list[can.Message] = []
-        self.last_batch_seq: dict[str, int] = {}
         self.peers: set[str] = set()  # other nodes on this bus, from liveliness tokens
         self.batch_seq = 0  # number of flushes so far = seq of the next batch
         self.frames_sent = 0
-        self.frames_received = 0
-        self.batches_received = 0
-        self.rx_overflow = 0
-        self.batch_gaps = 0
-        self.malformed_batches = 0
         try:
             self._pub = session.declare_publisher(
                 self.key, congestion_control=zenoh.CongestionControl.BLOCK, express=express
             )
-            self._sub = session.declare_subscriber(self.key, self._on_sample)
+            self._in = BatchReceiver(
+                session, self.key, self.node, self.channel, polled=polled, max_queue=max_queue
+            )
             # declared after the data subscriber: a peer that sees this token has seen it
             self._token = session.liveliness().declare_token(token_key)
             self._live = session.liveliness().declare_subscriber(
@@ -164,9 +162,9 @@ class ZenohCanBus(can.BusABC):
         self._tx = []
         self.batch_seq = seq + 1
         if self._own:
-            with self._cond:
-                self._push(self._own)
-                self._cond.notify_all()
+            with self._in.cond:
+                self._in.push(self._own)
+                self._in.cond.notify_all()
             self._own = []
         return seq
 
@@ -177,46 +175,29 @@ class ZenohCanBus(can.BusABC):
 
     # ------------------------------------------------------------------ receiving
 
-    def _on_sample(self, sample: zenoh.Sample) -> None:
-        try:
-            sender, seq, msgs = decode_batch(sample.payload.to_bytes(), self.channel)
-        except ProtocolError:
-            with self._cond:
-                self.malformed_batches += 1
-            return
-        if sender == self.node:
-            return
-        with self._cond:
-            last = self.last_batch_seq.get(sender)
-            if last is not None and seq > last + 1:
-                self.batch_gaps += seq - last - 1
-            self.last_batch_seq[sender] = seq
-            self.batches_received += 1
-            self._push(msgs)
-            self._cond.notify_all()
-
-    def _push(self, msgs: list[can.Message]) -> None:
-        self._rx.extend(msgs)
-        self.frames_received += len(msgs)
-        if self._max_queue is not None:
-            while len(self._rx) > self._max_queue:
-                self._rx.popleft()
-                self.rx_overflow += 1
-
     def _recv_internal(self, timeout: float | None) -> tuple[can.Message | None, bool]:
-        try:
-            return self._rx.popleft(), False
-        except IndexError:
-            if timeout is not None and timeout <= 0:
-                return None, False
-        with self._cond:
-            self._cond.wait_for(lambda: bool(self._rx) or self._is_shutdown, timeout)
-            return (self._rx.popleft() if self._rx else None), False
+        msg = self._in.pop(timeout, lambda: self._is_shutdown)
+        if msg is None and self._is_shutdown:
+            raise can.CanOperationError(f"{self.channel_info}: bus is shut down")
+        return msg, False
+
+    def drain_received(self) -> list[can.Message]:
+        """Every frame received and not yet read, in order (filters applied)."""
+        out = self._in.drain()
+        if self._filters is not None:
+            out = [m for m in out if self._matches_filters(m)]
+        return out
 
     @property
     def pending(self) -> int:
         """Frames received and not yet read."""
-        return len(self._rx)
+        self._in.pump(0.0)
+        return len(self._in.rx)
+
+    @property
+    def last_batch_seq(self) -> dict[str, int]:
+        """The seq of the last batch received from each other node."""
+        return self._in.last_batch_seq
 
     def wait_for_batches(self, senders: Iterable[str], seq: int, timeout_s: float) -> None:
         """Block until every node in ``senders`` has delivered a batch with seq ≥ ``seq``.
@@ -224,14 +205,15 @@ class ZenohCanBus(can.BusABC):
         Raises PeerTimeoutError naming the missing peers and their last seq.
         """
         want = list(senders)
+        seqs = self._in.last_batch_seq
 
         def done() -> bool:
-            return all(self.last_batch_seq.get(s, -1) >= seq for s in want)
+            return all(seqs.get(s, -1) >= seq for s in want)
 
-        with self._cond:
-            if self._cond.wait_for(done, timeout_s):
-                return
-            last = {s: self.last_batch_seq.get(s) for s in want}
+        if self._in.wait_until(done, timeout_s):
+            return
+        with self._in.cond:
+            last = {s: seqs.get(s) for s in want}
         missing = {s: v for s, v in last.items() if v is None or v < seq}
         raise PeerTimeoutError(
             f"CAN bus '{self.channel}' ({self.key}): no batch {seq} within {timeout_s:g} s from "
@@ -264,16 +246,8 @@ class ZenohCanBus(can.BusABC):
         )
 
     def stats(self) -> dict[str, int]:
-        with self._cond:
-            return {
-                "frames_sent": self.frames_sent,
-                "frames_received": self.frames_received,
-                "batches_sent": self.batch_seq,
-                "batches_received": self.batches_received,
-                "rx_overflow": self.rx_overflow,
-                "batch_gaps": self.batch_gaps,
-                "malformed_batches": self.malformed_batches,
-            }
+        rx = self._in.stats()
+        return {"frames_sent": self.frames_sent, "batches_sent": self.batch_seq, **rx}
 
     def shutdown(self) -> None:
         if self._is_shutdown:
@@ -281,7 +255,8 @@ class ZenohCanBus(can.BusABC):
         super().shutdown()
         with self._cond:
             self._cond.notify_all()
-        for entity in (self._live, self._token, self._sub, self._pub):
+        self._in.close()
+        for entity in (self._live, self._token, self._pub):
             with contextlib.suppress(Exception):  # the session may be closed already
                 entity.undeclare()
         if self._owns_session:

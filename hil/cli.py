@@ -24,6 +24,11 @@ class Runtime(str, Enum):
     multiprocess = "multiprocess"
 
 
+class InProcessCan(str, Enum):
+    memory = "memory"
+    virtual = "virtual"
+
+
 class Rerun(str, Enum):
     none = "none"
     save = "save"
@@ -51,6 +56,9 @@ def run(
     seed: int | None = typer.Option(None, help="run seed (default: the file's)"),
     out: Path = typer.Option(Path("out/run"), help="output folder"),
     rerun: Rerun = typer.Option(Rerun.none, help="telemetry: none, save (.rrd), spawn, serve"),
+    can: InProcessCan = typer.Option(
+        InProcessCan.memory, help="in-process CAN bus: memory, or python-can's virtual"
+    ),
 ) -> None:
     """Run a scenario; writes OUT/metrics.json (and OUT/recording.rrd with --rerun save)."""
     from hil.config import load_scenario
@@ -63,12 +71,20 @@ def run(
         overrides["seed"] = seed
     try:
         scenario = load_scenario(config, **overrides)
-        result = run_scenario(scenario, runtime=runtime.value, out_dir=out, rerun=rerun.value)
+        result = run_scenario(
+            scenario,
+            runtime=runtime.value,
+            out_dir=out,
+            rerun=rerun.value,
+            can_interface=can.value,
+        )
     except HilError as e:
         _fail(e)
         return
     m = result.write(out)
-    rows = {k: m[k] for k in ("runtime", "seed", "sim_time_s", "wall_time_s", "rtf", "trace_sha256")}
+    rows = {
+        k: m[k] for k in ("runtime", "seed", "sim_time_s", "wall_time_s", "rtf", "trace_sha256")
+    }
     for joint, v in m.get("rms_torque_error_nm", {}).items():
         rows[f"rms torque error {joint} (N·m)"] = v
     for joint, v in m.get("rms_position_error_rad", {}).items():
@@ -78,7 +94,10 @@ def run(
     if "bus_load_median" in m:
         rows["bus load (median)"] = m["bus_load_median"]
     console.print(summary_table(f"hil run {config}", rows))
-    console.print(f"wrote {out / 'metrics.json'}" + (f" and {out / 'recording.rrd'}" if rerun == Rerun.save else ""))
+    console.print(
+        f"wrote {out / 'metrics.json'}"
+        + (f" and {out / 'recording.rrd'}" if rerun == Rerun.save else "")
+    )
 
 
 @experiment.command("bode")
@@ -113,10 +132,20 @@ def bench(
     out: Path = typer.Option(Path("out/bench")),
     repeats: int = typer.Option(5, help="repeated runs per figure (medians)"),
 ) -> None:
-    """Real-time factors, CAN frames/s and Zenoh round trips; writes OUT/bench.json."""
-    from hil.bench import run_bench
+    """Real-time factors, per-node costs, CAN frames/s and Zenoh round trips; writes
+    OUT/bench.json."""
+    from hil.bench import run_bench, tables
 
-    _print_summary(run_bench(out, repeats=repeats), "bench", out)
+    summary = run_bench(out, repeats=repeats)
+    for t in tables(summary):
+        console.print(t)
+    m = summary["machine"]
+    console.print(
+        f"traces identical across runs and runtimes: {summary['traces_identical']}; "
+        f"load average {m['load_avg_1min_before']:.2f} → {m['load_avg_1min_after']:.2f} "
+        f"on {m['cpus']} CPUs"
+    )
+    console.print(f"bench: wrote {out / 'bench.json'}")
 
 
 def _print_summary(summary: dict[str, Any], name: str, out: Path) -> None:

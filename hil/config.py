@@ -35,6 +35,7 @@ class RatesConfig(Frozen):
 
 class PcSection(Frozen):
     mode: Literal["onboard", "pc_loop", "voltage_pd"] = "onboard"
+    accel_feedforward: bool = True
     trajectory: TrajectoryConfig = Field(default_factory=TrajectoryConfig)
     outer_pid: OuterPidConfig = Field(default_factory=OuterPidConfig)
     voltage_pd: VoltagePdConfig = Field(default_factory=VoltagePdConfig)
@@ -100,6 +101,7 @@ class SingleJointScenario(Frozen):
             voltage_pd=self.pc.voltage_pd,
             torque_law=self.board.torque_law,
             voltage_limit_v=self.board.voltage_limit_v,
+            accel_feedforward=self.pc.accel_feedforward,
             injections=self.pc.injections,
         )
 

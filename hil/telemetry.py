@@ -55,7 +55,7 @@ class RerunSink:
         t = np.asarray(trace.ticks[lo:hi], dtype=np.int64) * trace.period_ns
         times = rr.TimeColumn("sim_time", duration=t.astype(np.float64) * 1e-9)
         for name in signals or trace.names():
-            vals = trace.column(name)[lo:hi]
+            vals = trace.column(name, lo, hi)
             self._rec.send_columns(
                 entity_path(name), indexes=[times], columns=rr.Scalars.columns(scalars=vals)
             )

@@ -24,6 +24,13 @@ class TrajectoryConfig(Frozen):
     hold_s: float = Field(0.5, ge=0)
     start_s: float = Field(0.05, ge=0, description="reference starts after the boards enable")
     fade_in_s: float = Field(0.5, ge=0, description="amplitude ramps in over this time")
+    torque_accel_model: Literal["none", "held_spring", "free_link"] = Field(
+        "none",
+        description="torque_sine only: the θ̈_ref sent with τ_ref. held_spring: the rotor must "
+        "move τ̈_ref/k_s to wind a spring on a held link; free_link: τ_ref/I + τ̈_ref/k_s",
+    )
+    model_spring_stiffness_nm_rad: float = Field(200.0, gt=0, description="data-sheet k_s")
+    model_link_inertia_kg_m2: float = Field(0.1, gt=0, description="link inertia about the axis")
 
 
 class OuterPidConfig(Frozen):
@@ -86,6 +93,9 @@ class PcControllerConfig(Frozen):
     voltage_pd: VoltagePdConfig = Field(default_factory=VoltagePdConfig)
     torque_law: TorqueLawConfig = Field(default_factory=TorqueLawConfig)
     voltage_limit_v: float = Field(24.0, gt=0)
+    accel_feedforward: bool = Field(
+        True, description="send θ̈_ref (the reference's acceleration) to the torque loop, as §V.A"
+    )
     stale_after_ms: float = Field(5.0, gt=0, description="a joint with no STATUS this long is stale")
     injections: tuple[InjectionConfig, ...] = ()
 

@@ -15,6 +15,7 @@ central differences with a zero-phase moving average (offline, so no lag).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -68,42 +69,54 @@ def _lstsq(A: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, float]:
     return sol, float(np.sqrt(np.mean(r * r)))
 
 
+def _columns(
+    d: IdentificationData, lag: int, smooth_ticks: int, v_min: float, trim: int
+) -> tuple[np.ndarray, ...]:
+    """Smoothed, differentiated columns of one run, restricted to usable samples."""
+    dt = d.dt_s
+    pos = smooth(np.asarray(d.motor_position_rad, float), smooth_ticks)
+    vel = smooth(derivative(pos, dt), smooth_ticks)
+    acc = smooth(derivative(vel, dt), smooth_ticks)
+    cur = smooth(np.asarray(d.current_a, float), smooth_ticks)
+    dcur = smooth(derivative(cur, dt), smooth_ticks)
+    tau = smooth(np.asarray(d.torque_nm, float), smooth_ticks)
+    volt = smooth(np.roll(np.asarray(d.voltage_v, float), lag), smooth_ticks)
+    n = len(pos)
+    sel = np.zeros(n, bool)
+    sel[trim + lag : n - trim] = True
+    sel &= np.abs(vel) > v_min
+    sel &= np.isfinite(volt) & np.isfinite(cur) & np.isfinite(tau) & np.isfinite(acc)
+    return volt[sel], cur[sel], dcur[sel], vel[sel], acc[sel], tau[sel]
+
+
 def fit_motor_model(
-    data: IdentificationData,
+    data: IdentificationData | Sequence[IdentificationData],
     *,
     smooth_ticks: int = 9,
     velocity_threshold_rad_s: float = 0.05,
     max_lag_ticks: int = 3,
     trim_ticks: int = 20,
 ) -> FittedModel:
-    """Fit eq. 1 as described in the module docstring. ``lag_ticks``: the voltage column is
-    shifted by the lag (0..max) that leaves the smallest electrical residual, since the board
-    reports the voltage it applies next while the sensors are one cycle old."""
-    dt, N = data.dt_s, data.gear_ratio
-    pos = smooth(np.asarray(data.motor_position_rad, float), smooth_ticks)
-    vel = smooth(derivative(pos, dt), smooth_ticks)
-    acc = smooth(derivative(vel, dt), smooth_ticks)
-    cur = smooth(np.asarray(data.current_a, float), smooth_ticks)
-    dcur = smooth(derivative(cur, dt), smooth_ticks)
-    tau = smooth(np.asarray(data.torque_nm, float), smooth_ticks)
-    volt_raw = np.asarray(data.voltage_v, float)
-    n = len(pos)
-    best: tuple[float, int, np.ndarray, np.ndarray] | None = None
+    """Fit eq. 1 as described in the module docstring, over one run or several (each run is
+    smoothed and differentiated on its own, then all samples form one least-squares problem).
+    ``lag_ticks``: the voltage column is shifted by the lag (0..max) that leaves the smallest
+    electrical residual, in case voltage and sensor samples are not aligned."""
+    runs = [data] if isinstance(data, IdentificationData) else list(data)
+    N = runs[0].gear_ratio
+    best: tuple[float, int, np.ndarray, list[np.ndarray]] | None = None
     for lag in range(max_lag_ticks + 1):
-        volt = smooth(np.roll(volt_raw, lag), smooth_ticks)
-        sel = np.zeros(n, bool)
-        sel[trim_ticks + lag : n - trim_ticks] = True
-        sel &= np.abs(vel) > velocity_threshold_rad_s
-        sel &= np.isfinite(volt) & np.isfinite(cur) & np.isfinite(tau)
-        A = np.column_stack([cur[sel], N * vel[sel], dcur[sel]])
-        sol, rms = _lstsq(A, volt[sel])
+        parts = [_columns(d, lag, smooth_ticks, velocity_threshold_rad_s, trim_ticks) for d in runs]
+        cols = [np.concatenate([p[i] for p in parts]) for i in range(6)]
+        volt, cur, dcur, vel = cols[:4]
+        A = np.column_stack([cur, N * vel, dcur])
+        sol, rms = _lstsq(A, volt)
         if best is None or rms < best[0]:
-            best = (rms, lag, sol, sel)
+            best = (rms, lag, sol, cols)
     assert best is not None
-    e_rms, lag, (R, ke, L), sel = best
+    e_rms, lag, (R, ke, L), (_, cur, _, vel, acc, tau) = best
     # mechanical: τ = k_t N i − τ_co sign(θ̇) − τ_v θ̇ − J_m N² θ̈
-    A = np.column_stack([N * cur[sel], -np.sign(vel[sel]), -vel[sel], -(N**2) * acc[sel]])
-    (kt, tco, tv, jm), m_rms = _lstsq(A, tau[sel])
+    A = np.column_stack([N * cur, -np.sign(vel), -vel, -(N**2) * acc])
+    (kt, tco, tv, jm), m_rms = _lstsq(A, tau)
     return FittedModel(
         torque_constant_nm_a=float(kt),
         back_emf_v_s_rad=float(ke),
@@ -113,7 +126,7 @@ def fit_motor_model(
         coulomb_friction_nm=float(tco),
         viscous_friction_nm_s_rad=float(tv),
         lag_ticks=lag,
-        samples=int(sel.sum()),
+        samples=len(vel),
         electrical_rms_v=e_rms,
         mechanical_rms_nm=m_rms,
     )

@@ -78,6 +78,7 @@ class SingleJointController(Component[PcControllerConfig, PcInputs, PcOutputs]):
             out.append(encode_enable(Enable(j.node_id, True), t_ns))
             j.last_enable_ns = t_ns
         j.ref = ref = reference(self.cfg.trajectory, t_s)
+        accel_ref = ref.accel_rad_s2 if self.cfg.accel_feedforward else 0.0
         q = st.motor_position_rad if st is not None else math.nan
         if st is not None:
             j.filter.update(st.motor_position_rad, js.t_ns)
@@ -90,7 +91,7 @@ class SingleJointController(Component[PcControllerConfig, PcInputs, PcOutputs]):
             return out
         mode = self.cfg.mode
         if mode == "onboard":
-            cmd = Command(j.node_id, Mode.TORQUE, j.seq, j.tau_ref_nm, ref.accel_rad_s2)
+            cmd = Command(j.node_id, Mode.TORQUE, j.seq, j.tau_ref_nm, accel_ref)
         elif mode == "voltage_pd":
             pd = self.cfg.voltage_pd
             v = pd.kp_v_rad * (ref.position_rad - q) + pd.kd_v_s_rad * (ref.velocity_rad_s - qd)
@@ -105,7 +106,7 @@ class SingleJointController(Component[PcControllerConfig, PcInputs, PcOutputs]):
                 voltage_prev_v=st.voltage_v,
                 voltage_age_steps=self._voltage_age(j, st.cmd_seq),
             )
-            j.voltage_cmd_v = self._clamp_v(j.law.update(j.tau_ref_nm, ref.accel_rad_s2, meas))
+            j.voltage_cmd_v = self._clamp_v(j.law.update(j.tau_ref_nm, accel_ref, meas))
             cmd = Command(j.node_id, Mode.VOLTAGE, j.seq, j.voltage_cmd_v)
         j.seq = (j.seq + 1) & 0xFF
         j.commands_sent += 1

@@ -72,5 +72,11 @@ def reference(cfg: TrajectoryConfig, t_s: float) -> Reference:
     # envelope: y = e x, y' = e' x + e x', y'' = e'' x + 2 e' x' + e x''
     y, dy, ddy = e * x, de * x + e * dx, dde * x + 2 * de * dx + e * ddx
     if cfg.kind == "torque_sine":
-        return Reference(torque_nm=cfg.offset + y)
+        tau = cfg.offset + y
+        acc = 0.0
+        if cfg.torque_accel_model == "held_spring":
+            acc = ddy / cfg.model_spring_stiffness_nm_rad
+        elif cfg.torque_accel_model == "free_link":
+            acc = tau / cfg.model_link_inertia_kg_m2 + ddy / cfg.model_spring_stiffness_nm_rad
+        return Reference(accel_rad_s2=acc, torque_nm=tau)
     return Reference(cfg.offset + y, dy, ddy)

@@ -1,12 +1,20 @@
 """Closed-loop torque frequency response τ/τ_ref, paper Fig. 4a.
 
-Load: the link is held by the hand for the whole run (a spring-damper of ``HOLD_STIFFNESS``
-to its initial position), so the torque loop works against the series spring, the rotor
-inertia and friction — the spring/rotor resonance is in the result. τ_ref is a sine of
-``AMPLITUDE_NM`` at each frequency (stepped sine, one run per frequency); gain and phase
-come from a least-squares fit at the excitation frequency over whole periods after the
-transient. Phase lag is taken where the loop sees it: τ_ref and τ on the board for the
-on-board loops, on the PC (τ from STATUS after the link's return trip) for the PC loop.
+Stepped sine: one run per frequency, τ_ref a sine of ``AMPLITUDE_NM``; gain and phase come from
+a least-squares fit at the excitation frequency over whole periods after the transient. Phase
+lag is taken where the loop sees it: τ_ref and τ on the board for the on-board loops, on the PC
+(τ from STATUS after the link's return trip) for the PC loop. Two loads, stated in the summary:
+
+* ``held`` (the primary result): the hand holds the link (``HOLD_STIFFNESS``, ``HOLD_DAMPING``
+  to q = 0), so the loop works against the series spring, rotor inertia and friction with the
+  motor nearly still — the spring/rotor resonance is in the result;
+* ``free`` (full runs only): the link free with its inertia, moving as when the paper tracks
+  trajectories; the motor's back-EMF now matters. The PC's inverse dynamics sends
+  θ̈_ref = τ_ref/I + τ̈_ref/k_s (data-sheet link inertia and spring) with τ_ref.
+
+With the held link θ̈_ref = τ̈_ref/k_s. The model-based laws use θ̈_ref; the PI ignores it.
+The PI and the on-board FF+P gains are each the best of a documented sweep: the highest −3 dB
+bandwidth whose resonance peak stays ≤ +3 dB (ties: the better gain at 1 Hz).
 """
 
 from __future__ import annotations
@@ -20,19 +28,24 @@ from typing import Any
 import numpy as np
 
 from hil.config import SingleJointScenario
-from hil.experiments.common import base_scenario, deep_update, fit_sinusoid, parallel_map, write_json
+from hil.experiments.common import (
+    base_scenario,
+    deep_update,
+    fit_sinusoid,
+    parallel_map,
+    write_json,
+)
 from hil.runtime import run_scenario
 
-AMPLITUDE_NM = 3.0
-HOLD_STIFFNESS = 1000.0
-HOLD_DAMPING = 5.0
+AMPLITUDE_NM = {"held": 3.0, "free": 1.0}
+HOLD_STIFFNESS, HOLD_DAMPING = 1000.0, 5.0
 PC_LINK_ONE_WAY_NS = 7_000_000  # + the 1 ms CAN cycle each way = 16 ms round trip on the wire
-# The PI sweep (documented): kp in V/N·m, ki in V/(N·m·s).
-PI_KP = (0.2, 0.5, 1.0, 2.0)
-PI_KI = (5.0, 20.0, 60.0)
-FFP_KP = 4.0
+# The documented sweeps: kp in V/N·m, ki in V/(N·m·s).
+PI_SWEEP = tuple((kp, ki) for kp in (1.0, 2.0, 4.0, 8.0) for ki in (30.0, 100.0, 300.0, 1000.0))
+FFP_SWEEP = (2.0, 4.0, 8.0)
 PC_FFP_KP = 0.05
 PC_COULOMB_FACTOR = 0.9
+PEAK_LIMIT_DB = 3.0
 
 
 @dataclass(frozen=True)
@@ -42,11 +55,23 @@ class Controller:
     pc_loop: bool = False
 
 
-def controllers(pi_kp: float, pi_ki: float) -> list[Controller]:
+def pi(kp: float, ki: float, key: str | None = None) -> Controller:
+    return Controller(
+        key or f"pi_{kp:g}_{ki:g}", {"law": "pi", "kp_v_per_nm": kp, "ki_v_per_nm_s": ki}
+    )
+
+
+def ffp(kp: float, key: str | None = None) -> Controller:
+    return Controller(
+        key or f"ffp_{kp:g}", {"law": "ffp", "kp_v_per_nm": kp, "coulomb_factor": 0.95}
+    )
+
+
+def controllers(pi_gains: tuple[float, float], ffp_kp: float) -> list[Controller]:
     return [
-        Controller("pi_onboard", {"law": "pi", "kp_v_per_nm": pi_kp, "ki_v_per_nm_s": pi_ki}),
+        pi(*pi_gains, key="pi_onboard"),
         Controller("ff_onboard", {"law": "ff"}),
-        Controller("ffp_onboard", {"law": "ffp", "kp_v_per_nm": FFP_KP, "coulomb_factor": 0.95}),
+        ffp(ffp_kp, key="ffp_onboard"),
         Controller(
             "ffp_pc_15ms",
             {"law": "ffp", "kp_v_per_nm": PC_FFP_KP, "coulomb_factor": PC_COULOMB_FACTOR},
@@ -62,33 +87,43 @@ def frequencies(quick: bool) -> list[float]:
     return sorted(f)
 
 
-def scenario_for(base: SingleJointScenario, c: Controller, freq: float, quick: bool) -> SingleJointScenario:
-    settle = max(0.4, 2.0 / freq) if not quick else max(0.3, 1.0 / freq)
-    measure = max(1.0, 3.0 / freq) if not quick else max(0.5, 2.0 / freq)
+def _timing(freq: float, quick: bool) -> tuple[float, float]:
+    """(settle, measure) seconds for one stepped-sine run."""
+    if quick:
+        return max(0.3, 1.0 / freq), max(0.5, 2.0 / freq)
+    return max(0.4, 2.0 / freq), max(1.0, 3.0 / freq)
+
+
+def scenario_for(
+    base: SingleJointScenario, c: Controller, freq: float, quick: bool, load: str = "held"
+) -> SingleJointScenario:
+    settle, measure = _timing(freq, quick)
     duration = settle + measure
     law = {**base.board.torque_law.model_dump(), **c.law}
+    k_s = base.actuators.actuator.spring_stiffness_nm_rad  # the data sheet's, as the PC knows it
+    inertia = base.rig.link_inertia_kg_m2 + base.rig.link_mass_kg * base.rig.link_length_m**2
+    hand = [{"start_s": 0.0, "end_s": duration + 1.0, "stiffness_nm_rad": HOLD_STIFFNESS,
+             "damping_nm_s_rad": HOLD_DAMPING, "hold_position_rad": 0.0}]  # fmt: skip
     changes: dict[str, Any] = {
         "duration_s": duration,
-        "rig.hand": [
-            {"start_s": 0.0, "end_s": duration + 1.0, "stiffness_nm_rad": HOLD_STIFFNESS,
-             "damping_nm_s_rad": HOLD_DAMPING, "hold_position_rad": 0.0}
-        ],
+        "rig.hand": hand if load == "held" else [],
         "board.torque_law": law,
         "pc.mode": "pc_loop" if c.pc_loop else "onboard",
-        "pc.trajectory": {"kind": "torque_sine", "amplitude": AMPLITUDE_NM, "frequency_hz": freq,
-                          "start_s": 0.02, "fade_in_s": min(0.2, settle / 2)},
+        "pc.trajectory": {"kind": "torque_sine", "amplitude": AMPLITUDE_NM[load], "frequency_hz": freq,
+                          "start_s": 0.02, "fade_in_s": min(0.2, settle / 2),
+                          "torque_accel_model": "held_spring" if load == "held" else "free_link",
+                          "model_spring_stiffness_nm_rad": k_s, "model_link_inertia_kg_m2": inertia},
         "pc.injections": [],
         "bus.pc_link.latency_ns": PC_LINK_ONE_WAY_NS if c.pc_loop else 0,
     }  # fmt: skip
-    s = deep_update(base, changes)
-    return s.model_copy(update={"duration_s": duration})
+    return deep_update(base, changes)
 
 
-def _measure(job: tuple[str, str, float, float]) -> complex:
-    scenario_json, key, freq, settle_s = job
+def _measure(job: tuple[str, bool, float, float]) -> complex:
+    scenario_json, pc_loop, freq, settle_s = job
     s = SingleJointScenario.model_validate_json(scenario_json)
     tr = run_scenario(s).trace
-    side = "pc" if key == "ffp_pc_15ms" else "board"
+    side = "pc" if pc_loop else "board"
     ref = tr.column(f"{side}/joint/tau_ref_nm")
     tau = tr.column("pc/joint/status_torque_nm" if side == "pc" else "board/joint/torque_nm")
     t = tr.time_s()
@@ -101,27 +136,29 @@ def _measure(job: tuple[str, str, float, float]) -> complex:
 
 
 def response(
-    base: SingleJointScenario, cs: list[Controller], freqs: list[float], quick: bool
+    base: SingleJointScenario, cs: list[Controller], freqs: list[float], quick: bool, load: str
 ) -> dict[str, np.ndarray]:
     jobs = []
     for c in cs:
         for f in freqs:
-            s = scenario_for(base, c, f, quick)
-            settle = s.duration_s - (max(1.0, 3.0 / f) if not quick else max(0.5, 2.0 / f))
-            jobs.append((s.model_dump_json(), c.key, f, settle))
+            s = scenario_for(base, c, f, quick, load)
+            jobs.append((s.model_dump_json(), c.pc_loop, f, _timing(f, quick)[0]))
     h = parallel_map(_measure, jobs)
     return {c.key: np.asarray(h[i * len(freqs) : (i + 1) * len(freqs)]) for i, c in enumerate(cs)}
 
 
 def bandwidth_hz(freqs: list[float], h: np.ndarray) -> tuple[float, bool]:
-    """First −3 dB crossing (log-interpolated); (top frequency, False) if never crossed."""
+    """The −3 dB bandwidth against the ideal τ = τ_ref (0 dB): the first frequency, from the
+    lowest up, where the gain falls below −3 dB (log-interpolated). Returns (frequency, True),
+    or (top frequency, False) if it never falls; a loop already below −3 dB at the lowest
+    frequency gets that frequency."""
     g = 20 * np.log10(np.abs(h))
-    for i in range(1, len(freqs)):
-        if g[i] < -3.0 <= g[i - 1]:
-            lf = np.interp(-3.0, [g[i], g[i - 1]], [math.log10(freqs[i]), math.log10(freqs[i - 1])])
-            return float(10**lf), True
     if g[0] < -3.0:
         return float(freqs[0]), True
+    for i in range(1, len(freqs)):
+        if g[i] < -3.0:
+            lf = np.interp(-3.0, [g[i], g[i - 1]], [math.log10(freqs[i]), math.log10(freqs[i - 1])])
+            return float(10**lf), True
     return float(freqs[-1]), False
 
 
@@ -138,40 +175,71 @@ def summarise(freqs: list[float], h: np.ndarray) -> dict[str, Any]:
     }
 
 
-def pi_sweep(base: SingleJointScenario, freqs: list[float], quick: bool) -> list[dict[str, Any]]:
-    kps, kis = (PI_KP[1:3], PI_KI[:2]) if quick else (PI_KP, PI_KI)
-    cs = [Controller(f"pi_{kp}_{ki}", {"law": "pi", "kp_v_per_nm": kp, "ki_v_per_nm_s": ki})
-          for kp in kps for ki in kis]  # fmt: skip
-    hs = response(base, cs, freqs, quick)
-    rows = []
-    for c in cs:
-        s = summarise(freqs, hs[c.key])
-        rows.append({"kp_v_per_nm": c.law["kp_v_per_nm"], "ki_v_per_nm_s": c.law["ki_v_per_nm_s"], **s})
-    return rows
+def best_of(rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """Highest bandwidth with peak ≤ PEAK_LIMIT_DB (ties: better gain at 1 Hz)."""
+    ok = [r for r in rows if r["peak_gain_db"] <= PEAK_LIMIT_DB] or rows
+    return max(ok, key=lambda r: (r["bandwidth_hz"], r["gain_db_at_1hz"]))
+
+
+def sweep(
+    base: SingleJointScenario, cs: list[Controller], freqs: list[float], quick: bool, load: str
+) -> list[dict[str, Any]]:
+    hs = response(base, cs, freqs, quick, load)
+    return [{**c.law, **summarise(freqs, hs[c.key])} for c in cs]
+
+
+def run_load(
+    base: SingleJointScenario, freqs: list[float], quick: bool, load: str
+) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+    pi_rows = sweep(base, [pi(kp, ki) for kp, ki in PI_SWEEP], freqs, quick, load)
+    ffp_rows = sweep(base, [ffp(kp) for kp in FFP_SWEEP], freqs, quick, load)
+    best_pi, best_ffp = best_of(pi_rows), best_of(ffp_rows)
+    cs = controllers((best_pi["kp_v_per_nm"], best_pi["ki_v_per_nm_s"]), best_ffp["kp_v_per_nm"])
+    hs = response(base, cs, freqs, quick, load)
+    s: dict[str, Any] = {c.key: summarise(freqs, hs[c.key]) for c in cs}
+    crit = f"highest -3 dB bandwidth with peak <= +{PEAK_LIMIT_DB:g} dB"
+    s["pi_sweep"] = {
+        "criterion": crit,
+        "rows": pi_rows,
+        "chosen": {
+            "kp_v_per_nm": best_pi["kp_v_per_nm"],
+            "ki_v_per_nm_s": best_pi["ki_v_per_nm_s"],
+        },
+    }
+    s["ffp_sweep"] = {"criterion": crit, "rows": ffp_rows, "chosen": {"kp_v_per_nm": best_ffp["kp_v_per_nm"]}}  # fmt: skip
+    s["bandwidth_ratio_ffp_over_pi"] = (
+        s["ffp_onboard"]["bandwidth_hz"] / s["pi_onboard"]["bandwidth_hz"]
+    )
+    s["pc_minus_onboard_lag_ms"] = (
+        s["ffp_pc_15ms"]["phase_lag_ms_at_1hz"] - s["ffp_onboard"]["phase_lag_ms_at_1hz"]
+    )
+    s["claims"] = {
+        "ffp_onboard_lag_at_most_5ms": s["ffp_onboard"]["phase_lag_ms_at_1hz"] <= 5.0,
+        "pc_loop_lags_15ms_and_12ms_more": s["ffp_pc_15ms"]["phase_lag_ms_at_1hz"] >= 15.0
+        and s["pc_minus_onboard_lag_ms"] >= 12.0,
+        "ffp_bandwidth_above_pi": s["bandwidth_ratio_ffp_over_pi"] > 1.0,
+    }
+    return s, hs
 
 
 def run_bode(out: Path, quick: bool = False) -> dict[str, Any]:
     base = base_scenario()
     freqs = frequencies(quick)
-    sweep = pi_sweep(base, freqs, quick)
-    ok = [r for r in sweep if r["peak_gain_db"] <= 3.0] or sweep
-    best = max(ok, key=lambda r: r["bandwidth_hz"])
-    cs = controllers(best["kp_v_per_nm"], best["ki_v_per_nm_s"])
-    hs = response(base, cs, freqs, quick)
-    summary: dict[str, Any] = {c.key: summarise(freqs, hs[c.key]) for c in cs}
+    loads = ("held",) if quick else ("held", "free")
     out.mkdir(parents=True, exist_ok=True)
-    _write_csv(out / "bode.csv", freqs, hs)
-    _plot(out / "bode.png", freqs, hs)
-    s = summary
-    summary["pi_sweep"] = {"criterion": "highest -3 dB bandwidth with peak <= +3 dB", "rows": sweep,
-                           "chosen": {"kp_v_per_nm": best["kp_v_per_nm"], "ki_v_per_nm_s": best["ki_v_per_nm_s"]}}  # fmt: skip
-    summary["bandwidth_ratio_ffp_over_pi"] = s["ffp_onboard"]["bandwidth_hz"] / s["pi_onboard"]["bandwidth_hz"]
-    summary["pc_minus_onboard_lag_ms"] = (
-        s["ffp_pc_15ms"]["phase_lag_ms_at_1hz"] - s["ffp_onboard"]["phase_lag_ms_at_1hz"]
-    )
+    per_load = {}
+    for load in loads:
+        s, hs = run_load(base, freqs, quick, load)
+        per_load[load] = s
+        _write_csv(out / ("bode.csv" if load == "held" else f"bode_{load}.csv"), freqs, hs)
+        _plot(out / ("bode.png" if load == "held" else f"bode_{load}.png"), freqs, hs, load)
+    summary: dict[str, Any] = dict(per_load["held"])
+    summary["loads"] = {k: v for k, v in per_load.items() if k != "held"}
     summary["setup"] = {
-        "load": f"link held by the hand: {HOLD_STIFFNESS} N·m/rad, {HOLD_DAMPING} N·m·s/rad to q = 0",
-        "reference": f"torque sine {AMPLITUDE_NM} N·m, stepped over {len(freqs)} frequencies",
+        "load": f"held: the hand holds the link ({HOLD_STIFFNESS:g} N·m/rad, {HOLD_DAMPING:g} N·m·s/rad to q = 0)"
+        + ("; free: link free with its inertia (0.1 kg m²), in loads.free" if not quick else ""),
+        "reference_amplitude_nm": AMPLITUDE_NM,
+        "frequencies_hz": freqs,
         "pc_link_one_way_ms": PC_LINK_ONE_WAY_NS / 1e6,
         "spring_stiffness_nm_rad": base.actuators.actuator.spring_stiffness_nm_rad,
         "reflected_rotor_inertia_kg_m2": base.actuators.actuator.rotor_inertia_kg_m2
@@ -191,7 +259,7 @@ def _write_csv(path: Path, freqs: list[float], hs: dict[str, np.ndarray]) -> Non
                 w.writerow([key, fr, 20 * math.log10(abs(x)), math.degrees(np.angle(x))])
 
 
-def _plot(path: Path, freqs: list[float], hs: dict[str, np.ndarray]) -> None:
+def _plot(path: Path, freqs: list[float], hs: dict[str, np.ndarray], load: str) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -208,7 +276,7 @@ def _plot(path: Path, freqs: list[float], hs: dict[str, np.ndarray]) -> None:
     ax1.legend()
     ax1.grid(True, which="both", alpha=0.3)
     ax2.grid(True, which="both", alpha=0.3)
-    fig.suptitle("Closed-loop torque tracking (link held), cf. paper Fig. 4a")
+    fig.suptitle(f"Closed-loop torque tracking (link {load}), cf. paper Fig. 4a")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

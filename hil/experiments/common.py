@@ -61,7 +61,10 @@ def lag_by_xcorr(t_s: np.ndarray, ref: np.ndarray, y: np.ndarray, max_lag_s: flo
     z = np.nan_to_num(y - np.nanmean(y))
     n = int(max_lag_s / dt)
     lags = np.arange(-n, n + 1)
-    cc = [float(np.dot(r[max(0, -L) : len(r) - max(0, L)], z[max(0, L) : len(z) - max(0, -L)])) for L in lags]
+    cc = [
+        float(np.dot(r[max(0, -L) : len(r) - max(0, L)], z[max(0, L) : len(z) - max(0, -L)]))
+        for L in lags
+    ]
     i = int(np.argmax(cc))
     # parabolic refinement of the peak
     if 0 < i < len(cc) - 1:

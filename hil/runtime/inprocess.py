@@ -1,15 +1,21 @@
-"""The in-process lockstep runtime: every node in one process, deterministic, fast."""
+"""The in-process lockstep runtime: every node in one process, deterministic, fast.
+
+CAN runs over the ``memory`` bus by default (no copy per frame); ``can_interface="virtual"``
+selects python-can's own in-process bus instead — the trace is the same either way.
+"""
 
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from pathlib import Path
-
-
+from typing import Any, Literal, TypeVar
 
 from bus.can_endpoint import CanEndpoint
 from bus.can_transports import open_can_bus
 from bus.clock import TickClock
+from bus.errors import ConfigError
+from bus.messages import MotorVoltages, PlantSensors
 from hil.config import SingleJointScenario
 from hil.runtime.nodes import BoardsNode, PcNode, PlantNode
 from hil.runtime.ports import MemoryPort
@@ -18,6 +24,8 @@ from hil.telemetry import RerunMode, RerunSink
 from hil.trace import TraceRecorder
 
 CHUNK_TICKS = 500
+InProcessCan = Literal["memory", "virtual"]
+R = TypeVar("R")
 
 
 def run_inprocess(
@@ -25,12 +33,20 @@ def run_inprocess(
     *,
     out_dir: Path | None = None,
     rerun: RerunMode = "none",
+    can_interface: InProcessCan = "memory",
+    timings: dict[str, list[float]] | None = None,
 ) -> RunResult:
-    """Run ``scenario`` for ``scenario.duration_s`` in lockstep; returns the trace and timing."""
+    """Run ``scenario`` for ``scenario.duration_s`` in lockstep; returns the trace and timing.
+
+    ``timings``: if given, filled with each node's (and the trace's) wall time per tick, s.
+    """
+    if can_interface not in ("memory", "virtual"):
+        raise ConfigError(f"in-process CAN must be 'memory' or 'virtual', got {can_interface!r}")
     clock = TickClock(scenario.rates.control_hz)
-    bus_cfg = scenario.bus.model_copy(update={"interface": "virtual"})
+    bus_cfg = scenario.bus.model_copy(update={"interface": can_interface})
     ns = f"inprocess-{id(scenario)}-{time.monotonic_ns()}"
-    sensors, voltages = MemoryPort(), MemoryPort()
+    sensors: MemoryPort[PlantSensors] = MemoryPort()
+    voltages: MemoryPort[MotorVoltages] = MemoryPort()
     bus_boards = open_can_bus(bus_cfg, node=f"boards/{bus_cfg.name}", namespace=ns)
     bus_pc = open_can_bus(bus_cfg, node="pc", namespace=ns)
     try:
@@ -41,27 +57,44 @@ def run_inprocess(
             BoardsNode(scenario, sensors, voltages, ep_boards),
             PcNode(scenario, ep_pc),
         ]
-        return _loop(scenario, clock, nodes, out_dir, rerun)
+        return _loop(scenario, clock, nodes, out_dir, rerun, timings)
     finally:
         for b in (bus_boards, bus_pc):
             b.shutdown()
 
 
-def _loop(scenario, clock, nodes, out_dir, rerun) -> RunResult:  # type: ignore[no-untyped-def]
+def _timed(fn: Callable[..., R], into: list[float]) -> Callable[..., R]:
+    """``fn``, appending the wall time of each call to ``into`` (s)."""
+    clock = time.perf_counter
+
+    def timed(*args: Any) -> R:
+        t0 = clock()
+        out = fn(*args)
+        into.append(clock() - t0)
+        return out
+
+    return timed
+
+
+def _loop(scenario, clock, nodes, out_dir, rerun, timings) -> RunResult:  # type: ignore[no-untyped-def]
     trace = TraceRecorder([n.name for n in nodes], clock.period_ns)
     sink = RerunSink(rerun, out_dir or Path("."))
     n_ticks = clock.ticks_for(scenario.duration_s)
+    ticks = [n.tick for n in nodes]
+    add = trace.add_rows
+    if timings is not None:
+        ticks = [
+            _timed(t, timings.setdefault(n.name, [])) for t, n in zip(ticks, nodes, strict=True)
+        ]
+        add = _timed(add, timings.setdefault("trace", []))
     t0 = time.perf_counter()
     for k in range(n_ticks):
-        recs = {}
-        for node in nodes:
-            sig = node.tick(k)
-            recs[node.name] = (tuple(sig), tuple(float(v) for v in sig.values()))
-        trace.add_tick(k, recs)
+        add(k, [tick(k) for tick in ticks])
         if (k + 1) % CHUNK_TICKS == 0:
             sink.flush(trace)
-    wall = time.perf_counter() - t0
     sink.flush(trace)
+    trace.sha256  # noqa: B018 - the last chunk is hashed inside the timed run
+    wall = time.perf_counter() - t0
     sink.close()
     return RunResult("inprocess", scenario.seed, trace, n_ticks * clock.period_s, wall)
 

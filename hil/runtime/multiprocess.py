@@ -3,37 +3,45 @@
 Topology: every node process listens on its own loopback TCP port and connects to every other
 one (a full mesh, multicast scouting off). Plant ↔ board host over Zenoh keys
 (``plant/sensors``, ``plant/voltages``), board host ↔ PC over CAN carried by the project's
-``hil_zenoh`` python-can interface. Each node acks every tick on ``ack/<node>`` with the
-signals it logged; this supervisor hashes them in (tick, node, signal) order — the same order
-as the in-process runtime — and streams them to Rerun.
+``hil_zenoh`` python-can interface.
 
-Lockstep: a node computes tick k from its peers' tick k−1 messages; the plant additionally waits
-for every node's ack of k−1 (and the supervisor's of k−LAG), so no node runs away.
+Lockstep, by the data itself: a node computes tick k only from its peers' tick k−1 messages
+and waits for them (the plant for the voltages of k−1, the board host for the sensors and the
+PC's CAN batch of k−1, the PC for the board host's CAN batch of k−1), so no node can be more
+than two ticks ahead of another and nothing depends on timing: one barrier per tick, no
+extra round trip. The signals each node logs travel in chunks of ticks on ``ack/<node>``
+(:mod:`hil.runtime.trace_link`); this supervisor hashes them in (tick, node, signal) order —
+the same bytes as the in-process runtime — streams them to Rerun, and acks the ticks it has
+hashed on ``ack/supervisor``; the plant never runs more than ``SUPERVISOR_LAG_TICKS`` ahead.
 Nodes are started with ``subprocess`` (never ``fork`` after opening Zenoh).
 """
 
 from __future__ import annotations
 
+import json
 import os
 import subprocess
 import sys
 import tempfile
-import threading
 import time
 from pathlib import Path
 
+import zenoh
+
+from bus import keys
 from bus.clock import TickClock
 from bus.errors import PeerTimeoutError, TransportError
-from bus.messages import TickRecord, decode
-from bus import keys
+from bus.messages import Ack, encode
 from bus.zenoh_session import free_tcp_port, open_session
 from hil.config import SingleJointScenario
 from hil.runtime.result import RunResult
+from hil.runtime.trace_link import ChunkCollector
 from hil.telemetry import RerunMode, RerunSink
 from hil.trace import TraceRecorder
 
 SUPERVISOR = "supervisor"
-SUPERVISOR_LAG_TICKS = 50
+SUPERVISOR_LAG_TICKS = 1000  # the plant may run this far ahead of the hashed trace
+SINK_TICKS = 500  # telemetry flush period
 START_TIMEOUT_S = 60.0
 TICK_TIMEOUT_S = 20.0
 
@@ -79,12 +87,19 @@ def run_multiprocess(
                 cmd = [
                     sys.executable, "-m", "hil.runtime.node_main", n,
                     "--scenario", str(spec), "--ticks", str(n_ticks),
-                    "--listen", endpoints[n], *sum((["--connect", e] for e in others), []),
+                    "--listen", endpoints[n], *[a for e in others for a in ("--connect", e)],
+                    "--stats", str(_stats_path(tmp, n)),
                 ]  # fmt: skip
                 with logs[n].open("wb") as log:
-                    procs[n] = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=node_env())
+                    procs[n] = subprocess.Popen(
+                        cmd, stdout=log, stderr=subprocess.STDOUT, env=node_env()
+                    )
             session = open_session(zcfg)
-            return _supervise(scenario, session, names, n_ticks, clock, procs, logs, out_dir, rerun)
+            result = _supervise(
+                scenario, session, names, n_ticks, clock, procs, logs, out_dir, rerun
+            )
+            result.extra["nodes"] = {n: _read_stats(_stats_path(tmp, n)) for n in names}
+            return result
         finally:
             for p in procs.values():
                 if p.poll() is None:
@@ -98,34 +113,38 @@ def run_multiprocess(
                 session.close()
 
 
-class _Collector:
-    """Ack subscriber: stores TickRecords by tick; never blocks the Zenoh session."""
+def _stats_path(tmp: str, node: str) -> Path:
+    return Path(tmp) / (node.replace("/", "_") + ".stats.json")
 
-    def __init__(self) -> None:
-        self.cv = threading.Condition()
-        self.by_tick: dict[int, dict[str, TickRecord]] = {}
-        self.ready: set[str] = set()
 
-    def on_ack(self, sample) -> None:  # type: ignore[no-untyped-def]
-        rec = decode(bytes(sample.payload.to_bytes()), TickRecord)
-        with self.cv:
-            if rec.tick < 0:
-                self.ready.add(rec.node)
-            else:
-                self.by_tick.setdefault(rec.tick, {})[rec.node] = rec
-            self.cv.notify_all()
+def _read_stats(path: Path) -> dict[str, float]:
+    """A node's NodeStats as per-tick figures (µs), or {} if it wrote none."""
+    if not path.exists():
+        return {}
+    s = json.loads(path.read_text())
+    n = max(int(s["ticks"]), 1)
+    return {
+        "wall_us_per_tick": s["wall_s"] / n * 1e6,
+        "cpu_us_per_tick": s["process_cpu_s"] / n * 1e6,
+        "main_thread_cpu_us_per_tick": s["main_thread_cpu_s"] / n * 1e6,
+    }
 
 
 def _supervise(scenario, session, names, n_ticks, clock, procs, logs, out_dir, rerun) -> RunResult:  # type: ignore[no-untyped-def]
     robot = scenario.robot
-    col = _Collector()
-    sub = session.declare_subscriber(keys.ack_all(robot), col.on_ack)
-    pub_ack = session.declare_publisher(keys.ack(robot, SUPERVISOR), express=True)
-    pub_go = session.declare_publisher(keys.clock(robot))
+    col = ChunkCollector(names)
+    sub = session.declare_subscriber(keys.ack_all(robot), col.on_sample)
+    block = zenoh.CongestionControl.BLOCK  # never drop the start or an ack
+    pub_ack = session.declare_publisher(
+        keys.ack(robot, SUPERVISOR), express=True, congestion_control=block
+    )
+    pub_go = session.declare_publisher(keys.clock(robot), congestion_control=block)
     trace = TraceRecorder(names, clock.period_ns)
     sink = RerunSink(rerun, out_dir or Path("."))
 
-    def check_alive() -> None:
+    def check() -> None:
+        if col.errors:
+            raise TransportError("; ".join(col.errors))
         for n, p in procs.items():
             if p.poll() is not None:
                 tail = logs[n].read_text(errors="replace")[-3000:]
@@ -135,29 +154,31 @@ def _supervise(scenario, session, names, n_ticks, clock, procs, logs, out_dir, r
     with col.cv:
         while not set(names) <= col.ready:
             col.cv.wait(timeout=0.2)
-            check_alive()
+            check()
             if time.monotonic() > deadline:
                 raise PeerTimeoutError(f"nodes not ready: {sorted(set(names) - col.ready)}")
     time.sleep(0.2)  # let late subscription declarations settle across the mesh
-    from bus.messages import encode
-
-    pub_go.put(encode(TickRecord(SUPERVISOR, -1, (), ())))
+    pub_go.put(encode(Ack(SUPERVISOR, -1)))
     t0 = time.perf_counter()
-    for k in range(n_ticks):
+    done = 0
+    while done < n_ticks:
         with col.cv:
             last = time.monotonic()
-            while len(col.by_tick.get(k, {})) < len(names):
+            while col.available() <= done and not col.errors:
                 col.cv.wait(timeout=0.5)
                 if time.monotonic() - last > TICK_TIMEOUT_S:
-                    missing = sorted(set(names) - set(col.by_tick.get(k, {})))
-                    raise PeerTimeoutError(f"tick {k}: no ack from {missing}")
+                    raise PeerTimeoutError(f"no trace of tick {done} within {TICK_TIMEOUT_S} s")
                 if time.monotonic() - last > 1.0:
-                    check_alive()
-            recs = col.by_tick.pop(k)
-        trace.add_tick(k, {n: (recs[n].names, recs[n].values) for n in names})
-        pub_ack.put(encode(TickRecord(SUPERVISOR, k, (), ())))
-        if (k + 1) % 500 == 0:
+                    check()
+            upto = min(col.available(), n_ticks)
+        check()
+        for k, rows in col.take(upto):
+            trace.add_rows(k, rows)
+        pub_ack.put(encode(Ack(SUPERVISOR, upto)))
+        if upto // SINK_TICKS > done // SINK_TICKS:
             sink.flush(trace)
+        done = upto
+    trace.sha256  # noqa: B018 - the last chunk is hashed inside the timed run
     wall = time.perf_counter() - t0
     sink.flush(trace)
     sink.close()

@@ -9,72 +9,97 @@ from __future__ import annotations
 import argparse
 import threading
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable
+from pathlib import Path
 
+import msgspec
+import zenoh
+
+from bus import keys
 from bus.can_endpoint import CanEndpoint
 from bus.can_transports import open_can_bus
 from bus.clock import TickClock
 from bus.config import ZenohConfig
 from bus.errors import PeerTimeoutError
-from bus.messages import MotorVoltages, PlantSensors, TickRecord, decode, encode
-from bus import keys
+from bus.messages import Ack, MotorVoltages, PlantSensors, decode, encode
+from bus.zenoh_can import ZenohCanBus
 from bus.zenoh_session import open_session
 from hil.config import SingleJointScenario
 from hil.runtime.multiprocess import SUPERVISOR, SUPERVISOR_LAG_TICKS, TICK_TIMEOUT_S, node_names
-from hil.runtime.nodes import BoardsNode, PcNode, PlantNode
+from hil.runtime.nodes import BoardsNode, PcNode, PlantNode, Signals
 from hil.runtime.ports import ZenohPort
+from hil.runtime.trace_link import CHUNK_TICKS, ChunkWriter
 
 
-class AckWaiter:
-    """The plant's side of the lockstep: waits until every node has acked tick k−1."""
+class SupervisorGate:
+    """The plant's pacing: it may run at most ``lag`` ticks ahead of the hashed trace."""
 
-    def __init__(self, session, robot: str, nodes: list[str]) -> None:  # type: ignore[no-untyped-def]
+    def __init__(self, session, robot: str, lag: int) -> None:  # type: ignore[no-untyped-def]
         self.cv = threading.Condition()
-        self.last = {n: -1 for n in nodes}
-        self.sub = session.declare_subscriber(keys.ack_all(robot), self._on)
+        self.done = 0
+        self.lag = lag
+        self.sub = session.declare_subscriber(keys.ack(robot, SUPERVISOR), self._on)
 
     def _on(self, sample) -> None:  # type: ignore[no-untyped-def]
-        rec = decode(bytes(sample.payload.to_bytes()), TickRecord)
+        ack = decode(sample.payload.to_bytes(), Ack)
         with self.cv:
-            if rec.node in self.last and rec.tick > self.last[rec.node]:
-                self.last[rec.node] = rec.tick
-                self.cv.notify_all()
+            self.done = max(self.done, ack.tick)
+            self.cv.notify_all()
 
     def wait(self, k: int) -> None:
-        def done() -> bool:
-            return all(
-                t >= (k - SUPERVISOR_LAG_TICKS if n == SUPERVISOR else k - 1)
-                for n, t in self.last.items()
-            )
-
         with self.cv:
-            if not self.cv.wait_for(done, timeout=TICK_TIMEOUT_S):
-                late = [n for n, t in self.last.items() if t < k - 1]
-                raise PeerTimeoutError(f"plant at tick {k}: no ack of tick {k - 1} from {late}")
+            if not self.cv.wait_for(lambda: self.done >= k - self.lag, timeout=TICK_TIMEOUT_S):
+                raise PeerTimeoutError(
+                    f"plant at tick {k}: the supervisor has hashed only {self.done} ticks"
+                )
 
 
-def build_node(role: str, scenario: SingleJointScenario, session) -> tuple[object, Callable[[int], None]]:  # type: ignore[no-untyped-def]
+Node = Callable[[int], Signals]
+
+
+class NodeStats(msgspec.Struct, frozen=True):
+    """One node process over its tick loop: wall time, CPU of all its threads (Zenoh's
+    included) and of its main thread (the node's own work), seconds."""
+
+    role: str
+    ticks: int
+    wall_s: float
+    process_cpu_s: float
+    main_thread_cpu_s: float
+
+
+def build_node(
+    role: str, scenario: SingleJointScenario, session
+) -> tuple[Node, Callable[[int], None]]:  # type: ignore[no-untyped-def]
+    """The node's tick function and what it waits for before tick k (beyond its ports)."""
     robot = scenario.robot
     period = TickClock(scenario.rates.control_hz).period_ns
     names = node_names(scenario)
     boards_name = names[1]
 
-    def nowait(k: int) -> None:
-        return None
-
     if role == "plant":
-        sensors = ZenohPort(session, keys.plant_sensors(robot), PlantSensors, publish=True, subscribe=False)
+        sensors = ZenohPort(
+            session, keys.plant_sensors(robot), PlantSensors, publish=True, subscribe=False
+        )
         volts = ZenohPort(
             session, keys.plant_voltages(robot), MotorVoltages, publish=False, subscribe=True,
             peer=boards_name, timeout_s=TICK_TIMEOUT_S,
         )  # fmt: skip
-        waiter = AckWaiter(session, robot, [n for n in names if n != "plant"] + [SUPERVISOR])
-        return PlantNode(scenario, sensors, volts), lambda k: waiter.wait(k) if k > 0 else None
+        gate = SupervisorGate(session, robot, SUPERVISOR_LAG_TICKS)
+
+        def pace(k: int) -> None:
+            if k % CHUNK_TICKS == 0:
+                gate.wait(k)
+
+        return PlantNode(scenario, sensors, volts).tick, pace
     bus_cfg = scenario.bus.model_copy(update={"interface": "hil_zenoh"})
-    bus = open_can_bus(bus_cfg, node=role.replace("/", "."), zenoh=session, robot=robot)
+    bus = open_can_bus(
+        bus_cfg, node=role.replace("/", "."), zenoh=session, robot=robot, polled=True
+    )
     peer = "pc" if role == boards_name else boards_name.replace("/", ".")
 
     ep = CanEndpoint(bus, bus_cfg, "boards" if role == boards_name else "pc", scenario.seed, period)
+    assert isinstance(bus, ZenohCanBus)
     bus.wait_for_nodes([peer], timeout_s=TICK_TIMEOUT_S)  # no batch may leave before its reader
 
     def wait_can(k: int) -> None:
@@ -86,10 +111,12 @@ def build_node(role: str, scenario: SingleJointScenario, session) -> tuple[objec
             session, keys.plant_sensors(robot), PlantSensors, publish=False, subscribe=True,
             peer="plant", timeout_s=TICK_TIMEOUT_S,
         )  # fmt: skip
-        volts = ZenohPort(session, keys.plant_voltages(robot), MotorVoltages, publish=True, subscribe=False)
-        return BoardsNode(scenario, sensors, volts, ep), wait_can
+        volts = ZenohPort(
+            session, keys.plant_voltages(robot), MotorVoltages, publish=True, subscribe=False
+        )
+        return BoardsNode(scenario, sensors, volts, ep).tick, wait_can
     if role == "pc":
-        return PcNode(scenario, ep), wait_can
+        return PcNode(scenario, ep).tick, wait_can
     raise SystemExit(f"unknown role {role!r}; expected one of {names}")
 
 
@@ -100,6 +127,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--ticks", type=int, required=True)
     ap.add_argument("--listen", action="append", default=[])
     ap.add_argument("--connect", action="append", default=[])
+    ap.add_argument("--stats", help="write this node's timing (JSON) to this file at the end")
     a = ap.parse_args(argv)
     with open(a.scenario) as f:
         scenario = SingleJointScenario.model_validate_json(f.read())
@@ -108,15 +136,28 @@ def main(argv: list[str] | None = None) -> int:
     robot = scenario.robot
     go = threading.Event()
     go_sub = session.declare_subscriber(keys.clock(robot), lambda s: go.set())
-    ack = session.declare_publisher(keys.ack(robot, a.role.replace("/", ".")), express=True)
-    node, wait = build_node(a.role, scenario, session)
+    ack = session.declare_publisher(  # trace chunks: never dropped
+        keys.ack(robot, a.role.replace("/", ".")), congestion_control=zenoh.CongestionControl.BLOCK
+    )
+    tick, wait = build_node(a.role, scenario, session)
     while not go.wait(0.1):
-        ack.put(encode(TickRecord(a.role, -1, (), ())))
-    tick: Callable[[int], Mapping[str, float]] = node.tick  # type: ignore[attr-defined]
+        ack.put(encode(Ack(a.role, -1)))
+    trace = ChunkWriter(ack.put, a.role)
+    t0, cpu0, main0 = time.perf_counter(), time.process_time(), time.thread_time()
     for k in range(a.ticks):
         wait(k)
-        sig = tick(k)
-        ack.put(encode(TickRecord(a.role, k, tuple(sig), tuple(float(v) for v in sig.values()))))
+        names, values = tick(k)
+        trace.add(k, names, values)
+    trace.flush()
+    if a.stats:
+        stats = NodeStats(
+            a.role,
+            a.ticks,
+            time.perf_counter() - t0,
+            time.process_time() - cpu0,
+            time.thread_time() - main0,
+        )
+        Path(a.stats).write_bytes(msgspec.json.encode(stats))
     time.sleep(0.2)  # let the last samples leave before the session closes
     go_sub.undeclare()
     session.close()

@@ -1,9 +1,10 @@
 """The nodes of the single-joint bench: a component wrapped with its ports and CAN endpoint.
 
-The same node code runs in the in-process runtime (memory ports, python-can ``virtual``)
-and in the multi-process runtime (Zenoh ports, the ``hil_zenoh`` CAN interface): only the
-transports differ, which is what makes the traces of both bit-identical.
-At tick ``k`` every node consumes what the others produced at tick ``k−1``.
+The same node code runs in the in-process runtime (memory ports, the ``memory`` or python-can
+``virtual`` CAN bus) and in the multi-process runtime (Zenoh ports, the ``hil_zenoh`` CAN
+interface): only the transports differ, which is what makes the traces of both bit-identical.
+At tick ``k`` every node consumes what the others produced at tick ``k−1``; ``tick(k)``
+returns the node's logged signals as ``(names, values)``.
 """
 
 from __future__ import annotations
@@ -19,25 +20,30 @@ from hil.runtime.ports import Port
 from pc_controller import SingleJointController
 from plant import SingleJointPlant
 
+Signals = tuple[tuple[str, ...], tuple[float, ...]]
+"""What a node logs per tick: signal names and values, in the node's declared order."""
 
-def _endpoint_signals(prefix: str, ep: CanEndpoint) -> dict[str, float]:
-    return {f"{prefix}{k}": float(v) for k, v in ep.counters.items()}
+
+def _split(sig: Mapping[str, float]) -> Signals:
+    return tuple(sig), tuple(sig.values())
 
 
 class PlantNode:
     name = "plant"
 
-    def __init__(self, scenario: Any, sensors_out: Port[PlantSensors], voltages_in: Port[MotorVoltages]):
+    def __init__(
+        self, scenario: Any, sensors_out: Port[PlantSensors], voltages_in: Port[MotorVoltages]
+    ):
         self.plant = SingleJointPlant()
         self.plant.reset(scenario.plant_config())
-        self.clock = TickClock(scenario.rates.control_hz)
+        self.period_ns = TickClock(scenario.rates.control_hz).period_ns
         self.sensors_out, self.voltages_in = sensors_out, voltages_in
 
-    def tick(self, k: int) -> Mapping[str, float]:
+    def tick(self, k: int) -> Signals:
         v = self.voltages_in.get(k - 1)
-        out = self.plant.step(self.clock.t_ns(k), PlantInputs(v))
+        out = self.plant.step(k * self.period_ns, PlantInputs(v))
         self.sensors_out.put(k, out.sensors)
-        return self.plant.signals()
+        return _split(self.plant.signals())
 
 
 class BoardsNode:
@@ -52,17 +58,17 @@ class BoardsNode:
         self.name = f"boards/{cfg.bus}"
         self.host = BoardHost()
         self.host.reset(cfg)
-        self.clock = TickClock(cfg.tick_hz)
+        self.period_ns = TickClock(cfg.tick_hz).period_ns
         self.sensors_in, self.voltages_out, self.can = sensors_in, voltages_out, can
 
-    def tick(self, k: int) -> Mapping[str, float]:
-        t = self.clock.t_ns(k)
+    def tick(self, k: int) -> Signals:
+        t = k * self.period_ns
         sensors = self.sensors_in.get(k - 1)
         frames = self.can.receive(t)
         out = self.host.step(t, BoardHostInputs(sensors, frames))
         self.voltages_out.put(k, out.voltages)
         self.can.send(out.frames, t)
-        return self.host.signals()
+        return _split(self.host.signals())
 
 
 class PcNode:
@@ -71,15 +77,15 @@ class PcNode:
     def __init__(self, scenario: Any, can: CanEndpoint):
         self.pc = SingleJointController()
         self.pc.reset(scenario.pc_config())
-        self.clock = TickClock(scenario.rates.control_hz)
+        self.period_ns = TickClock(scenario.rates.control_hz).period_ns
         self.can = can
-        self.bus_prefix = f"can/{scenario.bus.name}/"
+        prefix = f"can/{scenario.bus.name}/"
+        self.can_names = tuple(prefix + n for n in can.COUNTERS)
 
-    def tick(self, k: int) -> Mapping[str, float]:
-        t = self.clock.t_ns(k)
+    def tick(self, k: int) -> Signals:
+        t = k * self.period_ns
         frames = self.can.receive(t)
         out = self.pc.step(t, PcInputs(frames))
         self.can.send(out.frames, t)
-        sig = dict(self.pc.signals())
-        sig.update(_endpoint_signals(self.bus_prefix, self.can))
-        return sig
+        sig = self.pc.signals()
+        return tuple(sig) + self.can_names, tuple(sig.values()) + self.can.counter_values()

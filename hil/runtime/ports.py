@@ -6,7 +6,7 @@ of tick ``k``; over Zenoh it waits for it (the lockstep), with a timeout that na
 
 from __future__ import annotations
 
-import threading
+import time
 from abc import ABC, abstractmethod
 from collections.abc import Callable
 from typing import Any, Generic, TypeVar
@@ -15,6 +15,7 @@ import zenoh
 
 from bus.errors import PeerTimeoutError
 from bus.messages import decode, encode
+from bus.zenoh_poll import PolledSubscriber
 
 M = TypeVar("M")
 
@@ -26,7 +27,7 @@ class Port(ABC, Generic[M]):
     @abstractmethod
     def get(self, tick: int) -> M | None: ...
 
-    def close(self) -> None:  # noqa: B027 - optional hook
+    def close(self) -> None:
         pass
 
 
@@ -47,8 +48,9 @@ class MemoryPort(Port[M]):
 class ZenohPort(Port[M]):
     """One Zenoh key. The publishing side calls ``put``; the subscribing side ``get``.
 
-    The subscriber callback stores samples by tick (nothing is dropped: a sample whose tick
-    was already consumed is counted in ``late``); ``get`` waits on a condition variable.
+    The subscriber is read by the caller of ``get`` (:class:`bus.zenoh_poll.PolledSubscriber`:
+    no callback thread): samples are decoded and kept by tick until asked for; one whose
+    tick was already consumed is counted in ``late``, never dropped silently.
     """
 
     def __init__(
@@ -66,21 +68,24 @@ class ZenohPort(Port[M]):
         self.key, self.type_, self.timeout_s, self.peer = key, type_, timeout_s, peer
         self._tick_of = tick_of
         self._msgs: dict[int, M] = {}
-        self._cv = threading.Condition()
         self._consumed = -1
         self.late = 0
-        self._pub = session.declare_publisher(key, express=True, congestion_control=zenoh.CongestionControl.BLOCK) if publish else None
-        self._sub = session.declare_subscriber(key, self._on_sample) if subscribe else None
+        self._pub = (
+            session.declare_publisher(
+                key, express=True, congestion_control=zenoh.CongestionControl.BLOCK
+            )
+            if publish
+            else None
+        )
+        self._sub = PolledSubscriber(session, key) if subscribe else None
 
-    def _on_sample(self, sample: Any) -> None:
-        msg = decode(bytes(sample.payload.to_bytes()), self.type_)
+    def _take(self, sample: Any) -> None:
+        msg = decode(sample.payload.to_bytes(), self.type_)
         k = self._tick_of(msg)
-        with self._cv:
-            if k <= self._consumed:
-                self.late += 1
-                return
+        if k <= self._consumed:
+            self.late += 1
+        else:
             self._msgs[k] = msg
-            self._cv.notify_all()
 
     def put(self, tick: int, msg: M) -> None:
         assert self._pub is not None
@@ -89,20 +94,25 @@ class ZenohPort(Port[M]):
     def get(self, tick: int) -> M | None:
         if tick < 0:
             return None
-        with self._cv:
-            ok = self._cv.wait_for(lambda: tick in self._msgs, timeout=self.timeout_s)
-            if not ok:
+        assert self._sub is not None
+        msgs = self._msgs
+        deadline = time.monotonic() + self.timeout_s
+        while tick not in msgs:
+            sample = self._sub.recv(max(deadline - time.monotonic(), 0.0))
+            if sample is None:
                 raise PeerTimeoutError(
                     f"no message of tick {tick} on '{self.key}' from {self.peer} within "
                     f"{self.timeout_s} s: is that node running?"
                 )
-            msg = self._msgs.pop(tick)
-            self._consumed = tick
-            for old in [t for t in self._msgs if t < tick]:
-                del self._msgs[old]
-            return msg
+            self._take(sample)
+        msg = msgs.pop(tick)
+        self._consumed = tick
+        for old in [t for t in msgs if t < tick]:
+            del msgs[old]
+        return msg
 
     def close(self) -> None:
-        for h in (self._sub, self._pub):
-            if h is not None:
-                h.undeclare()
+        if self._sub is not None:
+            self._sub.close()
+        if self._pub is not None:
+            self._pub.undeclare()

@@ -47,7 +47,9 @@ class RunResult:
             or n.endswith(("stale_ticks", "seq_gaps", "saturations"))
         }
         m["bus"] = {n: tr.last(n) for n in tr.names() if n.startswith("can/")}
-        loads = [tr.column(n) for n in tr.names() if n.startswith("can/") and n.endswith("bus_load")]
+        loads = [
+            tr.column(n) for n in tr.names() if n.startswith("can/") and n.endswith("bus_load")
+        ]
         if loads:
             m["bus_load_median"] = float(np.nanmedian(np.concatenate(loads)))
         m.update(self.extra)
@@ -100,6 +102,11 @@ def fault_report(tr: TraceRecorder) -> dict[str, Any]:
             first = {}
             for bit in Fault:
                 if bit and seen & bit:
-                    first[bit.name] = float(tr.ticks[int(np.argmax(col & bit != 0))] * tr.period_ns * 1e-9)
-            rep[n.split("/")[1]] = {"ever": first, "final": [b.name for b in Fault if b and int(col[-1]) & b]}
+                    first[bit.name] = float(
+                        tr.ticks[int(np.argmax(col & bit != 0))] * tr.period_ns * 1e-9
+                    )
+            rep[n.split("/")[1]] = {
+                "ever": first,
+                "final": [b.name for b in Fault if b and int(col[-1]) & b],
+            }
     return rep

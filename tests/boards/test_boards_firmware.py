@@ -211,7 +211,7 @@ def test_nan_command_is_rejected_counted_flagged_and_the_old_command_stays() -> 
     [
         (Mode.TORQUE, 31.0, 0.0),
         (Mode.TORQUE, 60.0, 0.0),  # beyond the wire range: saturates there, still rejected
-        (Mode.TORQUE, 1.0, 310.0),
+        (Mode.TORQUE, 1.0, 3100.0),
         (Mode.VOLTAGE, -24.5, 0.0),
         (Mode.POSITION, 3.2, 0.0),
     ],

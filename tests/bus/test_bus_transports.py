@@ -1,4 +1,5 @@
-"""One suite over every CAN transport: virtual, hil_zenoh (Zenoh over loopback), socketcan.
+"""One suite over every CAN transport: virtual, memory, hil_zenoh (Zenoh over loopback; with
+callback or polled receiving), socketcan.
 
 The last tests are the determinism property: CanEndpoints over any transport — and across
 two OS processes — give exactly the frames, at exactly the ticks, of a transport-free
@@ -24,7 +25,7 @@ from bus.errors import PeerTimeoutError
 from bus.zenoh_can import ZenohCanBus
 from bus.zenoh_session import loopback_endpoint
 
-TRANSPORTS = ["virtual", "hil_zenoh", "socketcan"]
+TRANSPORTS = ["virtual", "memory", "hil_zenoh", "hil_zenoh_polled", "socketcan"]
 OpenPair = Callable[[CanBusConfig], tuple[can.BusABC, can.BusABC]]
 
 
@@ -40,12 +41,14 @@ def open_pair(request: pytest.FixtureRequest) -> Iterator[OpenPair]:
 
     def factory(cfg: CanBusConfig) -> tuple[can.BusABC, can.BusABC]:
         channel = "vcan0" if kind == "socketcan" else f"t{uuid.uuid4().hex[:10]}"
-        cfg = cfg.model_copy(update={"interface": kind, "channel": channel})
-        if kind == "hil_zenoh":
+        polled = kind == "hil_zenoh_polled"
+        interface = "hil_zenoh" if polled else kind
+        cfg = cfg.model_copy(update={"interface": interface, "channel": channel})
+        if interface == "hil_zenoh":
             ep = loopback_endpoint()
-            pc = open_can_bus(cfg, "pc", ZenohConfig(listen=(ep,)), "rig")
+            pc = open_can_bus(cfg, "pc", ZenohConfig(listen=(ep,)), "rig", polled=polled)
             opened.append(pc)
-            boards = open_can_bus(cfg, "boards", ZenohConfig(connect=(ep,)), "rig")
+            boards = open_can_bus(cfg, "boards", ZenohConfig(connect=(ep,)), "rig", polled=polled)
             opened.append(boards)
             assert isinstance(pc, ZenohCanBus) and isinstance(boards, ZenohCanBus)
             pc.wait_for_nodes(["boards"], 10)

@@ -1,0 +1,157 @@
+"""The receive side of a ``hil_zenoh`` bus: batches in, frames queued, batch seqs tracked.
+
+Two ways to be fed, same results:
+
+* callback (default): a Zenoh callback thread decodes each sample as it arrives;
+* polled: samples wait in a FIFO (:class:`bus.zenoh_poll.PolledSubscriber`) and whoever
+  reads the bus — ``recv``, ``drain``, ``wait_until`` — decodes them in its own thread: no
+  receive thread, no GIL hand-over per sample (the multi-process runtime's choice).
+
+A node's own batches come back through the session and are skipped on their header alone.
+Queue bound: with ``max_queue`` the oldest frames are dropped and counted in
+``rx_overflow`` — nothing is dropped silently.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import threading
+import time
+from collections import deque
+from collections.abc import Callable
+from typing import Any
+
+import can
+
+from bus.can_wire import batch_sender, decode_batch
+from bus.errors import ProtocolError
+from bus.zenoh_poll import PolledSubscriber
+
+
+class BatchReceiver:
+    """Frames of the other nodes on ``key``, for the bus of ``node``."""
+
+    def __init__(
+        self,
+        session: Any,
+        key: str,
+        node: str,
+        channel: Any,
+        *,
+        polled: bool = False,
+        max_queue: int | None = None,
+    ) -> None:
+        self.node, self.channel, self.max_queue = node, channel, max_queue
+        self.cond = threading.Condition()
+        self.rx: deque[can.Message] = deque()
+        self.last_batch_seq: dict[str, int] = {}
+        self.frames_received = 0
+        self.batches_received = 0
+        self.rx_overflow = 0
+        self.batch_gaps = 0
+        self.malformed_batches = 0
+        self._poll = PolledSubscriber(session, key) if polled else None
+        self._sub = None if polled else session.declare_subscriber(key, self._on_sample)
+
+    # ------------------------------------------------------------------ feeding
+
+    def _on_sample(self, sample: Any) -> None:
+        self.on_payload(sample.payload.to_bytes())
+
+    def on_payload(self, payload: bytes) -> None:
+        if not payload:  # a reader's wake-up (bus.zenoh_poll), not a batch
+            return
+        try:
+            if batch_sender(payload) == self.node:
+                return
+            sender, seq, msgs = decode_batch(payload, self.channel)
+        except ProtocolError:
+            with self.cond:
+                self.malformed_batches += 1
+            return
+        with self.cond:
+            last = self.last_batch_seq.get(sender)
+            if last is not None and seq > last + 1:
+                self.batch_gaps += seq - last - 1
+            self.last_batch_seq[sender] = seq
+            self.batches_received += 1
+            self.push(msgs)
+            self.cond.notify_all()
+
+    def push(self, msgs: list[can.Message]) -> None:
+        """Queue ``msgs`` (call with ``cond`` held)."""
+        self.rx.extend(msgs)
+        self.frames_received += len(msgs)
+        if self.max_queue is not None:
+            while len(self.rx) > self.max_queue:
+                self.rx.popleft()
+                self.rx_overflow += 1
+
+    def pump(self, timeout_s: float | None = 0.0) -> None:
+        """Polled mode: decode what has arrived; wait up to ``timeout_s`` for a first sample."""
+        poll = self._poll
+        if poll is None:
+            return
+        with poll.lock:
+            s = poll.try_recv()
+            if s is None and timeout_s != 0.0:
+                s = poll.recv(timeout_s)
+            while s is not None:
+                self.on_payload(s.payload.to_bytes())
+                s = poll.try_recv()
+
+    # ------------------------------------------------------------------ reading
+
+    def wait_until(self, done: Callable[[], bool], timeout_s: float | None) -> bool:
+        """Block until ``done()`` (evaluated with ``cond`` held); False on timeout."""
+        if self._poll is None:
+            with self.cond:
+                return self.cond.wait_for(done, timeout_s)
+        deadline = None if timeout_s is None else time.monotonic() + timeout_s
+        while True:
+            self.pump(0.0)
+            with self.cond:
+                if done():
+                    return True
+            left = None if deadline is None else deadline - time.monotonic()
+            if left is not None and left <= 0:
+                return False
+            self.pump(left)
+
+    def pop(self, timeout_s: float | None, shut: Callable[[], bool]) -> can.Message | None:
+        """The next frame; None after ``timeout_s`` or when ``shut()``."""
+        try:
+            return self.rx.popleft()
+        except IndexError:
+            if timeout_s is not None and timeout_s <= 0:
+                self.pump(0.0)
+                return self.rx.popleft() if self.rx else None
+        self.wait_until(lambda: bool(self.rx) or shut(), timeout_s)
+        return self.rx.popleft() if self.rx else None
+
+    def drain(self) -> list[can.Message]:
+        """Every frame received and not yet read, in order."""
+        self.pump(0.0)
+        with self.cond:
+            out = list(self.rx)
+            self.rx.clear()
+        return out
+
+    def stats(self) -> dict[str, int]:
+        with self.cond:
+            return {
+                "frames_received": self.frames_received,
+                "batches_received": self.batches_received,
+                "rx_overflow": self.rx_overflow,
+                "batch_gaps": self.batch_gaps,
+                "malformed_batches": self.malformed_batches,
+            }
+
+    def close(self) -> None:
+        with self.cond:
+            self.cond.notify_all()
+        if self._poll is not None:
+            self._poll.close()
+        if self._sub is not None:
+            with contextlib.suppress(Exception):  # the session may be closed already
+                self._sub.undeclare()

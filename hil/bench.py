@@ -1,0 +1,219 @@
+"""``hil bench``: how fast the bench runs here, measured in one invocation.
+
+* real-time factor of the in-process (``memory`` CAN, and python-can ``virtual``) and the
+  multi-process lockstep runtime on ``configs/single_joint.yaml``: median, min and max over
+  ``repeats`` runs of ``sim_s`` simulated seconds each (every run must give the same
+  ``trace_sha256``: checked and reported);
+* per-node cost per tick: in-process wall time of each node's tick and of the trace (median
+  µs over every tick of every run); multi-process CPU per tick of each node process (all
+  its threads, and its main thread alone) and wall time per tick (medians over the runs);
+* frames/s through each CAN transport, from one bus object to another with every frame
+  received (``virtual``, ``memory``, ``hil_zenoh`` over loopback TCP with one Zenoh sample
+  per ``frames_per_batch`` frames; ``socketcan`` where the kernel has it, else skipped with
+  the reason);
+* round trip across OS processes of the project's transport (a ``hil_zenoh`` batch to an
+  echo process and back, callback and polled receiving) beside a bare Zenoh put/subscriber
+  ping-pong (same two ways) measured in the same run: median and p99.
+
+Wall-clock figures depend on the machine and on what else runs on it: the 1-minute load
+average before and after is recorded with them.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import platform
+import statistics
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from rich.table import Table
+
+from bus.can_bench import bare_zenoh_round_trip, through_rate, zenoh_can_round_trip
+from bus.can_transports import open_can_bus, socketcan_status
+from bus.config import CanBusConfig, ZenohConfig
+from bus.zenoh_session import loopback_endpoint
+from hil.config import CONFIG_DIR, SingleJointScenario, load_scenario
+from hil.runtime.inprocess import run_inprocess
+from hil.runtime.multiprocess import run_multiprocess
+
+TARGETS = {"inprocess_rtf": 20.0, "multiprocess_rtf": 1.0}
+TRANSPORTS = ("virtual", "memory", "hil_zenoh", "socketcan")
+
+
+def _spread(xs: list[float]) -> dict[str, Any]:
+    return {"median": statistics.median(xs), "min": min(xs), "max": max(xs), "runs": xs}
+
+
+def _rtf(
+    run: Callable[[], Any], repeats: int, hashes: set[str]
+) -> tuple[dict[str, Any], list[Any]]:
+    results = [run() for _ in range(repeats)]
+    hashes.update(r.trace.sha256 for r in results)
+    return _spread([r.rtf for r in results]), results
+
+
+def runtimes(scenario: SingleJointScenario, repeats: int) -> dict[str, Any]:
+    """Real-time factors and per-node costs of both lockstep runtimes (see the module doc)."""
+    hashes: set[str] = set()
+    timings: dict[str, list[float]] = {}
+    ip, _ = _rtf(lambda: run_inprocess(scenario, timings=timings), repeats, hashes)
+    ipv, _ = _rtf(lambda: run_inprocess(scenario, can_interface="virtual"), repeats, hashes)
+    mp, mp_runs = _rtf(lambda: run_multiprocess(scenario), repeats, hashes)
+    per_tick = {n: statistics.median(ts) * 1e6 for n, ts in timings.items()}
+    per_tick["total"] = sum(per_tick.values())
+    nodes: dict[str, dict[str, float]] = {}
+    for node in mp_runs[0].extra.get("nodes", {}):
+        figures = [r.extra["nodes"][node] for r in mp_runs if r.extra["nodes"].get(node)]
+        nodes[node] = {k: statistics.median(f[k] for f in figures) for k in figures[0]}
+    return {
+        "rtf": {"inprocess": ip, "inprocess_virtual_can": ipv, "multiprocess": mp},
+        "inprocess_us_per_tick": per_tick,
+        "multiprocess_us_per_tick": nodes,
+        "trace_sha256": sorted(hashes),
+        "traces_identical": len(hashes) == 1,
+    }
+
+
+def _pair(kind: str, channel: str) -> tuple[Any, Any]:
+    if kind == "socketcan":
+        channel = "vcan0"
+    cfg = CanBusConfig(name="bench", interface=kind, channel=channel)  # type: ignore[arg-type]
+    if kind != "hil_zenoh":
+        return open_can_bus(cfg, "tx", namespace=channel), open_can_bus(
+            cfg, "rx", namespace=channel
+        )
+    ep = loopback_endpoint()
+    tx = open_can_bus(cfg, "tx", ZenohConfig(listen=(ep,)), "bench")
+    rx = open_can_bus(cfg, "rx", ZenohConfig(connect=(ep,)), "bench", polled=True)
+    tx.wait_for_nodes(["rx"], 20.0)  # type: ignore[attr-defined]
+    rx.wait_for_nodes(["tx"], 20.0)  # type: ignore[attr-defined]
+    return tx, rx
+
+
+def transports(n_frames: int, frames_per_batch: int) -> dict[str, Any]:
+    """Frames/s from one bus object to another, per transport (see the module doc)."""
+    out: dict[str, Any] = {}
+    for kind in TRANSPORTS:
+        if kind == "socketcan":
+            ok, reason = socketcan_status("vcan0")
+            if not ok:
+                out[kind] = {"skipped": reason}
+                continue
+        tx, rx = _pair(kind, f"bench{os.getpid()}{kind}")
+        try:
+            batch = frames_per_batch if kind == "hil_zenoh" else 1
+            rate = through_rate(tx, rx, n_frames, batch=batch)
+            out[kind] = {"frames_per_s": rate, "frames": n_frames, "frames_per_batch": batch}
+        finally:
+            tx.shutdown()
+            rx.shutdown()
+    return out
+
+
+def round_trips(n: int, frames_per_batch: int) -> dict[str, Any]:
+    """The project's transport beside bare Zenoh, across processes (see the module doc)."""
+    warmup = max(5, n // 20)
+    return {
+        "hil_zenoh_batch": zenoh_can_round_trip(n, frames_per_batch, warmup),
+        "hil_zenoh_batch_polled": zenoh_can_round_trip(n, frames_per_batch, warmup, polled=True),
+        "bare_zenoh": bare_zenoh_round_trip(n, warmup=warmup),
+        "bare_zenoh_polled": bare_zenoh_round_trip(n, warmup=warmup, polled=True),
+    }
+
+
+def run_bench(
+    out: Path,
+    repeats: int = 5,
+    *,
+    sim_s: float = 3.0,
+    config: Path = CONFIG_DIR / "single_joint.yaml",
+    n_frames: int = 20_000,
+    frames_per_batch: int = 6,
+    round_trip_n: int = 1000,
+) -> dict[str, Any]:
+    """Measure everything of the module doc; write ``out/bench.json``; return the summary."""
+    if repeats < 1:
+        raise ValueError(f"repeats must be at least 1, got {repeats}")
+    scenario = load_scenario(config, duration_s=sim_s)
+    load0 = os.getloadavg()[0]
+    t0 = time.perf_counter()
+    summary: dict[str, Any] = {
+        "machine": {
+            "cpus": os.cpu_count(),
+            "python": platform.python_version(),
+            "load_avg_1min_before": load0,
+        },
+        "config": str(config),
+        "sim_s": sim_s,
+        "repeats": repeats,
+    }
+    summary.update(runtimes(scenario, repeats))
+    summary["can_frames_per_s"] = transports(n_frames, frames_per_batch)
+    summary["round_trip_us"] = round_trips(round_trip_n, frames_per_batch)
+    rtf = summary["rtf"]
+    summary["targets"] = {
+        "inprocess_rtf_min": TARGETS["inprocess_rtf"],
+        "inprocess_met": rtf["inprocess"]["median"] >= TARGETS["inprocess_rtf"],
+        "multiprocess_rtf_min": TARGETS["multiprocess_rtf"],
+        "multiprocess_met": rtf["multiprocess"]["median"] >= TARGETS["multiprocess_rtf"],
+    }
+    summary["machine"]["load_avg_1min_after"] = os.getloadavg()[0]
+    summary["bench_wall_s"] = time.perf_counter() - t0
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "bench.json").write_text(json.dumps(_finite(summary), indent=2))
+    return summary
+
+
+def tables(summary: dict[str, Any]) -> list[Table]:
+    """The summary as rich tables (what ``hil bench`` prints)."""
+    rtf = Table(title=f"real-time factor, {summary['sim_s']:g} s sim × {summary['repeats']} runs")
+    for col in ("runtime", "median", "min", "max", "target"):
+        rtf.add_column(col, justify="right" if col != "runtime" else "left")
+    targets = {"inprocess": TARGETS["inprocess_rtf"], "multiprocess": TARGETS["multiprocess_rtf"]}
+    for name, r in summary["rtf"].items():
+        t = targets.get(name)
+        rtf.add_row(name, f"{r['median']:.2f}", f"{r['min']:.2f}", f"{r['max']:.2f}",
+                    "—" if t is None else f"≥ {t:g}")  # fmt: skip
+    nodes = Table(title="cost per tick (µs, medians)")
+    for col in ("node", "in-process wall", "multi-process CPU", "of which main thread",
+                "multi-process wall"):  # fmt: skip
+        nodes.add_column(col, justify="right" if col != "node" else "left")
+    mp = summary["multiprocess_us_per_tick"]
+    for name, us in summary["inprocess_us_per_tick"].items():
+        m = mp.get(name, {})
+        cells = [
+            m.get(k) for k in ("cpu_us_per_tick", "main_thread_cpu_us_per_tick", "wall_us_per_tick")
+        ]
+        nodes.add_row(name, f"{us:.1f}", *("" if c is None else f"{c:.1f}" for c in cells))
+    can_t = Table(title="CAN frames/s, bus object to bus object")
+    can_t.add_column("transport")
+    can_t.add_column("frames/s", justify="right")
+    can_t.add_column("note")
+    for name, r in summary["can_frames_per_s"].items():
+        if "skipped" in r:
+            can_t.add_row(name, "skipped", r["skipped"])
+        else:
+            can_t.add_row(
+                name, f"{r['frames_per_s']:,.0f}", f"{r['frames_per_batch']} frame(s) per flush"
+            )
+    rt = Table(title="round trip across processes (µs)")
+    for col in ("path", "median", "p99", "n"):
+        rt.add_column(col, justify="right" if col != "path" else "left")
+    for name, r in summary["round_trip_us"].items():
+        rt.add_row(name, f"{r['median_us']:.0f}", f"{r['p99_us']:.0f}", str(r["n"]))
+    return [rtf, nodes, can_t, rt]
+
+
+def _finite(x: Any) -> Any:
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    if isinstance(x, dict):
+        return {k: _finite(v) for k, v in x.items()}
+    if isinstance(x, list):
+        return [_finite(v) for v in x]
+    return x

@@ -1,0 +1,69 @@
+"""The generated pack/unpack functions mean exactly the per-signal reference semantics."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from bus import codec
+from bus.codec_compile import MessageCodec
+
+CODECS = sorted(codec.CODECS.values(), key=lambda c: c.name)
+
+
+def _values(c: MessageCodec, rng: np.random.Generator) -> dict[str, float]:
+    """Hard physical values: off-grid, exact halves of the raw step, out of range, NaN."""
+    out: dict[str, float] = {}
+    for s in c.signals:
+        if s.is_float:
+            out[s.name] = float(rng.normal() * 1e3)
+        elif s.plain_int:
+            out[s.name] = int(rng.integers(0, 1 << s.bits))
+        else:
+            lo, hi = s.raw_bounds
+            kind = rng.integers(0, 5)
+            raw = float(rng.integers(lo, hi + 1))
+            if kind == 0:
+                out[s.name] = (raw + 0.5) * s.scale  # a tie: round half to even
+            elif kind == 1:
+                out[s.name] = float(rng.uniform(lo, hi)) * s.scale
+            elif kind == 2:
+                out[s.name] = (hi + 10.0 ** rng.integers(0, 6)) * s.scale * rng.choice([-1, 1])
+            elif kind == 3 and s.signed:
+                out[s.name] = math.nan
+            else:
+                out[s.name] = raw * s.scale
+    return out
+
+
+@pytest.mark.parametrize("c", CODECS, ids=lambda c: c.name)
+def test_generated_code_equals_the_reference(c: MessageCodec) -> None:
+    rng = np.random.default_rng(len(c.name) * 7919 + c.length)
+    for _ in range(200):
+        values = _values(c, rng)
+        data = c.pack(values)
+        assert data == c.pack_reference(values), values
+        mine, ref = c.unpack(data), c.unpack_reference(data)
+        assert list(mine) == list(ref)
+        for name, v in ref.items():
+            assert (math.isnan(v) and math.isnan(mine[name])) or mine[name] == v, name
+
+
+@pytest.mark.parametrize("c", CODECS, ids=lambda c: c.name)
+def test_missing_signals_encode_as_zero(c: MessageCodec) -> None:
+    assert c.pack({}) == c.pack_reference({}) == bytes(c.length)
+
+
+def test_infinite_value_raises_like_the_reference() -> None:
+    status = codec.CODECS[0x181]
+    for fn in (status.pack, status.pack_reference):
+        with pytest.raises(OverflowError):
+            fn({"Torque": math.inf})
+
+
+def test_generated_source_is_kept_for_inspection() -> None:
+    status = codec.CODECS[0x181]
+    assert "def pack(values):" in status.source and "def unpack(data):" in status.source
+    assert "MotorPosition" in status.source

@@ -1,0 +1,66 @@
+"""``hil bench`` with tiny settings: the JSON's structure and that every figure is real.
+
+Behaviour only: the figures must exist, be finite and positive, never meet a speed."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+from hil.bench import TRANSPORTS, run_bench, tables
+
+
+def _positive(x: Any) -> bool:
+    return isinstance(x, int | float) and math.isfinite(x) and x > 0
+
+
+def test_bench_writes_a_complete_summary(tmp_path: Path) -> None:
+    summary = run_bench(tmp_path, repeats=1, sim_s=0.2, n_frames=300, round_trip_n=20)
+    on_disk = json.loads((tmp_path / "bench.json").read_text())
+    assert on_disk.keys() == summary.keys()
+    for key in ("rtf", "inprocess_us_per_tick", "multiprocess_us_per_tick",
+                "can_frames_per_s", "round_trip_us", "targets", "machine"):  # fmt: skip
+        assert key in on_disk, key
+
+    for name in ("inprocess", "inprocess_virtual_can", "multiprocess"):
+        r = on_disk["rtf"][name]
+        assert len(r["runs"]) == 1 and all(_positive(r[k]) for k in ("median", "min", "max"))
+        assert r["min"] <= r["median"] <= r["max"]
+    assert on_disk["traces_identical"] is True and len(on_disk["trace_sha256"]) == 1
+
+    per_tick = on_disk["inprocess_us_per_tick"]
+    assert set(per_tick) == {"plant", "boards/rig", "pc", "trace", "total"}
+    assert all(_positive(v) for v in per_tick.values())
+    assert per_tick["total"] >= max(v for k, v in per_tick.items() if k != "total")
+    mp = on_disk["multiprocess_us_per_tick"]
+    assert set(mp) == {"plant", "boards/rig", "pc"}
+    for figures in mp.values():
+        assert figures.keys() == {
+            "wall_us_per_tick",
+            "cpu_us_per_tick",
+            "main_thread_cpu_us_per_tick",
+        }
+        assert all(_positive(v) for v in figures.values())
+
+    can = on_disk["can_frames_per_s"]
+    assert set(can) == set(TRANSPORTS)
+    for name, r in can.items():
+        if "skipped" in r:
+            assert name == "socketcan" and r["skipped"]  # a reason, never a fake figure
+        else:
+            assert _positive(r["frames_per_s"]) and r["frames"] == 300
+
+    rt = on_disk["round_trip_us"]
+    assert set(rt) == {
+        "hil_zenoh_batch",
+        "hil_zenoh_batch_polled",
+        "bare_zenoh",
+        "bare_zenoh_polled",
+    }
+    for r in rt.values():
+        assert r["n"] == 20 and _positive(r["median_us"]) and r["median_us"] <= r["p99_us"]
+
+    assert isinstance(on_disk["targets"]["inprocess_met"], bool)
+    assert len(tables(summary)) == 4

@@ -1,0 +1,139 @@
+"""The trace hash is over one fixed byte sequence, however rows are given or chunked."""
+
+from __future__ import annotations
+
+import hashlib
+import math
+
+import numpy as np
+import pytest
+
+from bus.messages import Ack, TraceChunk, encode
+from hil.runtime.trace_link import ChunkCollector, ChunkWriter
+from hil.trace import TraceRecorder
+
+NODES = ("plant", "boards/rig", "pc")
+
+
+def _ticks(n: int = 700) -> list[list[tuple[tuple[str, ...], tuple[float, ...]]]]:
+    """Rows of three nodes; the pc's names change at tick 300 (a new signal appears)."""
+    rng = np.random.default_rng(5)
+    out = []
+    for k in range(n):
+        pc_names = ("pc/a", "pc/b") if k < 300 else ("pc/a", "pc/b", "pc/c")
+        vals = rng.normal(size=2 + len(pc_names)).tolist()
+        if k % 50 == 0:
+            vals[0] = math.nan
+        out.append([
+            (("plant/x",), (vals[0],)),
+            (("boards/y",), (int(k),)),  # an int: hashed as float(k)
+            (pc_names, tuple(vals[2:])),
+        ])  # fmt: skip
+    return out
+
+
+def _reference_sha(ticks) -> str:  # type: ignore[no-untyped-def]
+    """The documented byte sequence, tick by tick (what the trace must hash)."""
+    h, schema = hashlib.sha256(), {}
+    for k, rows in enumerate(ticks):
+        h.update(k.to_bytes(8, "little", signed=True))
+        for node, (names, values) in zip(NODES, rows, strict=True):
+            if schema.get(node) != names:
+                schema[node] = names
+                h.update(("\x00schema\x00" + node + "\x00" + "\x00".join(names)).encode())
+            h.update(np.asarray([float(v) for v in values], dtype="<f8").tobytes())
+    return h.hexdigest()
+
+
+@pytest.mark.parametrize("chunk", [1, 7, 1024])
+def test_chunked_hash_is_the_tick_by_tick_hash(chunk: int) -> None:
+    ticks = _ticks()
+    tr = TraceRecorder(NODES, 1_000_000, chunk_ticks=chunk)
+    for k, rows in enumerate(ticks):
+        tr.add_rows(k, rows)
+    assert tr.sha256 == _reference_sha(ticks)
+    assert tr.sha256 == _reference_sha(ticks)  # reading does not change it
+
+
+def test_bytes_rows_and_the_mapping_api_hash_the_same() -> None:
+    ticks = _ticks(120)
+    a, b = TraceRecorder(NODES, 1), TraceRecorder(NODES, 1)
+    for k, rows in enumerate(ticks):
+        a.add_tick(k, {n: r for n, r in zip(NODES, rows, strict=True)})
+        b.add_rows(k, [(n, np.asarray(v, dtype="<f8").tobytes()) for n, v in rows])
+    assert a.sha256 == b.sha256 == _reference_sha(ticks)
+
+
+def test_columns_names_and_last() -> None:
+    ticks = _ticks(400)
+    tr = TraceRecorder(NODES, 2_000_000, chunk_ticks=64)
+    for k, rows in enumerate(ticks):
+        tr.add_rows(k, rows)
+    assert tr.names() == ["plant/x", "boards/y", "pc/a", "pc/b", "pc/c"]
+    c = tr.column("pc/c")
+    assert np.isnan(c[:300]).all() and not np.isnan(c[300:]).any()
+    np.testing.assert_array_equal(tr.column("boards/y"), np.arange(400.0))
+    np.testing.assert_array_equal(tr.column("boards/y", 10, 13), [10.0, 11.0, 12.0])
+    assert tr.last("pc/b") == ticks[-1][2][1][1]
+    assert math.isnan(tr.last("nope"))
+    np.testing.assert_allclose(tr.time_s()[:3], [0.0, 0.002, 0.004])
+    with pytest.raises(KeyError):
+        tr.column("nope")
+
+
+def test_wrong_number_of_values_is_refused_before_hashing() -> None:
+    tr = TraceRecorder(NODES, 1)
+    good = _ticks(1)[0]
+    tr.add_rows(0, good)
+    before = tr.sha256
+    bad = [good[0], (("boards/y",), (1.0, 2.0)), good[2]]
+    with pytest.raises(ValueError, match="boards/rig gave 2 values for 1 names"):
+        tr.add_rows(1, bad)
+    assert tr.sha256 == before and len(tr.ticks) == 1
+
+
+class _Sample:
+    def __init__(self, key: str, payload: bytes) -> None:
+        self.key_expr, self._p = key, payload
+
+    @property
+    def payload(self):  # type: ignore[no-untyped-def]
+        return self
+
+    def to_bytes(self) -> bytes:
+        return self._p
+
+
+def test_chunks_over_the_wire_give_the_same_trace() -> None:
+    """Node-side ChunkWriters → supervisor-side ChunkCollector → the same hash and columns."""
+    ticks = _ticks()
+    col = ChunkCollector(NODES)
+    writers = [
+        ChunkWriter(lambda b, n=n: col.on_sample(_Sample(f"ack/{n}", b)), n, chunk_ticks=64)
+        for n in NODES
+    ]
+    for n in NODES:
+        col.on_sample(_Sample(f"ack/{n}", encode(Ack(n, -1))))
+    col.on_sample(_Sample("ack/supervisor", encode(Ack("supervisor", 5))))  # ignored
+    assert col.ready == set(NODES)
+    tr = TraceRecorder(NODES, 1)
+    for k, rows in enumerate(ticks):
+        for w, (names, values) in zip(writers, rows, strict=True):
+            w.add(k, names, values)
+        if k % 97 == 0:
+            for tick, r in col.take(col.available()):
+                tr.add_rows(tick, r)
+    for w in writers:
+        w.flush()
+    for tick, r in col.take(col.available()):
+        tr.add_rows(tick, r)
+    assert not col.errors
+    assert len(tr.ticks) == len(ticks)
+    assert tr.sha256 == _reference_sha(ticks)
+
+
+def test_a_chunk_out_of_order_is_an_error_not_a_wrong_trace() -> None:
+    col = ChunkCollector(NODES)
+    chunk = TraceChunk("pc", 5, 1, 0, ("pc/a",), np.zeros(1).tobytes())
+    col.on_sample(_Sample("ack/pc", encode(chunk)))
+    assert col.errors and "expected 0" in col.errors[0]
