@@ -64,13 +64,8 @@ def run(
     from hil.config import load_scenario
     from hil.runtime import run_scenario
 
-    overrides: dict[str, Any] = {}
-    if duration is not None:
-        overrides["duration_s"] = duration
-    if seed is not None:
-        overrides["seed"] = seed
     try:
-        scenario = load_scenario(config, **overrides)
+        scenario = load_scenario(config, **_overrides(duration, seed))
         result = run_scenario(
             scenario,
             runtime=runtime.value,
@@ -98,6 +93,69 @@ def run(
         f"wrote {out / 'metrics.json'}"
         + (f" and {out / 'recording.rrd'}" if rerun == Rerun.save else "")
     )
+
+
+@app.command()
+def node(
+    role: str = typer.Argument(..., help="plant, boards/<bus> or pc"),
+    config: Path = typer.Option(..., help="scenario YAML (the same file for every node)"),
+    connect: list[str] = typer.Option([], help="Zenoh endpoint(s) to connect to"),
+    listen: list[str] = typer.Option([], help="Zenoh endpoint(s) to listen on"),
+    duration: float | None = typer.Option(None, help="simulated seconds (same for all nodes)"),
+    seed: int | None = typer.Option(None, help="run seed (same for all nodes)"),
+) -> None:
+    """Run one node of the multi-process lockstep (one container each in docker compose)."""
+    from bus.clock import TickClock
+    from hil.config import load_scenario
+    from hil.runtime.node_main import run_node
+
+    try:
+        s = load_scenario(config, **_overrides(duration, seed))
+        ticks = TickClock(s.rates.control_hz).ticks_for(s.duration_s)
+        code = run_node(role, s, ticks, listen=tuple(listen), connect=tuple(connect))
+    except HilError as e:
+        _fail(e)
+        return
+    raise typer.Exit(code)
+
+
+@app.command()
+def supervise(
+    config: Path = typer.Argument(..., help="scenario YAML (the nodes' file)"),
+    connect: list[str] = typer.Option([], help="Zenoh endpoint(s), e.g. the router"),
+    listen: list[str] = typer.Option([], help="Zenoh endpoint(s) to listen on"),
+    duration: float | None = typer.Option(None),
+    seed: int | None = typer.Option(None),
+    out: Path = typer.Option(Path("out/run")),
+    rerun: Rerun = typer.Option(Rerun.none),
+) -> None:
+    """Supervise nodes started with ``hil node``: release tick 0, hash, write metrics.json."""
+    from hil.config import load_scenario
+    from hil.runtime.multiprocess import supervise_external
+
+    try:
+        s = load_scenario(config, **_overrides(duration, seed))
+        r = supervise_external(
+            s, listen=tuple(listen), connect=tuple(connect), out_dir=out, rerun=rerun.value
+        )
+    except HilError as e:
+        _fail(e)
+        return
+    m = r.write(out)
+    console.print(
+        summary_table(
+            f"hil supervise {config}", {k: m[k] for k in ("sim_time_s", "rtf", "trace_sha256")}
+        )
+    )
+
+
+def _overrides(duration: float | None, seed: int | None) -> dict[str, Any]:
+    o: dict[str, Any] = {}
+    if duration is not None:
+        o["duration_s"] = duration
+    if seed is not None:
+        o["seed"] = seed
+    return o
 
 
 @experiment.command("bode")

@@ -95,7 +95,9 @@ class SingleJointScenario(Frozen):
             tick_hz=self.rates.control_hz,
             bus_fd=self.bus.fd,
             mode=self.pc.mode,
-            joints=(JointControlConfig(node_id=self.board.node_id, joint_name=self.board.joint_name),),
+            joints=(
+                JointControlConfig(node_id=self.board.node_id, joint_name=self.board.joint_name),
+            ),
             trajectory=self.pc.trajectory,
             outer_pid=self.pc.outer_pid,
             voltage_pd=self.pc.voltage_pd,

@@ -96,7 +96,9 @@ class PcControllerConfig(Frozen):
     accel_feedforward: bool = Field(
         True, description="send θ̈_ref (the reference's acceleration) to the torque loop, as §V.A"
     )
-    stale_after_ms: float = Field(5.0, gt=0, description="a joint with no STATUS this long is stale")
+    stale_after_ms: float = Field(
+        5.0, gt=0, description="a joint with no STATUS this long is stale"
+    )
     injections: tuple[InjectionConfig, ...] = ()
 
     @model_validator(mode="after")

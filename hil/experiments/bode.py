@@ -109,10 +109,16 @@ def scenario_for(
         "rig.hand": hand if load == "held" else [],
         "board.torque_law": law,
         "pc.mode": "pc_loop" if c.pc_loop else "onboard",
-        "pc.trajectory": {"kind": "torque_sine", "amplitude": AMPLITUDE_NM[load], "frequency_hz": freq,
-                          "start_s": 0.02, "fade_in_s": min(0.2, settle / 2),
-                          "torque_accel_model": "held_spring" if load == "held" else "free_link",
-                          "model_spring_stiffness_nm_rad": k_s, "model_link_inertia_kg_m2": inertia},
+        "pc.trajectory": {
+            "kind": "torque_sine",
+            "amplitude": AMPLITUDE_NM[load],
+            "frequency_hz": freq,
+            "start_s": 0.02,
+            "fade_in_s": min(0.2, settle / 2),
+            "torque_accel_model": "held_spring" if load == "held" else "free_link",
+            "model_spring_stiffness_nm_rad": k_s,
+            "model_link_inertia_kg_m2": inertia,
+        },
         "pc.injections": [],
         "bus.pc_link.latency_ns": PC_LINK_ONE_WAY_NS if c.pc_loop else 0,
     }  # fmt: skip
@@ -206,7 +212,11 @@ def run_load(
             "ki_v_per_nm_s": best_pi["ki_v_per_nm_s"],
         },
     }
-    s["ffp_sweep"] = {"criterion": crit, "rows": ffp_rows, "chosen": {"kp_v_per_nm": best_ffp["kp_v_per_nm"]}}  # fmt: skip
+    s["ffp_sweep"] = {
+        "criterion": crit,
+        "rows": ffp_rows,
+        "chosen": {"kp_v_per_nm": best_ffp["kp_v_per_nm"]},
+    }
     s["bandwidth_ratio_ffp_over_pi"] = (
         s["ffp_onboard"]["bandwidth_hz"] / s["pi_onboard"]["bandwidth_hz"]
     )
@@ -236,7 +246,8 @@ def run_bode(out: Path, quick: bool = False) -> dict[str, Any]:
     summary: dict[str, Any] = dict(per_load["held"])
     summary["loads"] = {k: v for k, v in per_load.items() if k != "held"}
     summary["setup"] = {
-        "load": f"held: the hand holds the link ({HOLD_STIFFNESS:g} N·m/rad, {HOLD_DAMPING:g} N·m·s/rad to q = 0)"
+        "load": "held: the hand holds the link "
+        f"({HOLD_STIFFNESS:g} N·m/rad, {HOLD_DAMPING:g} N·m·s/rad to q = 0)"
         + ("; free: link free with its inertia (0.1 kg m²), in loads.free" if not quick else ""),
         "reference_amplitude_nm": AMPLITUDE_NM,
         "frequencies_hz": freqs,

@@ -60,11 +60,9 @@ def lag_by_xcorr(t_s: np.ndarray, ref: np.ndarray, y: np.ndarray, max_lag_s: flo
     r = np.nan_to_num(ref - np.nanmean(ref))
     z = np.nan_to_num(y - np.nanmean(y))
     n = int(max_lag_s / dt)
-    lags = np.arange(-n, n + 1)
-    cc = [
-        float(np.dot(r[max(0, -L) : len(r) - max(0, L)], z[max(0, L) : len(z) - max(0, -L)]))
-        for L in lags
-    ]
+    lags = list(range(-n, n + 1))
+    m = len(r)
+    cc = [float(np.dot(r[max(0, -L) : m - max(0, L)], z[max(0, L) : m - max(0, -L)])) for L in lags]
     i = int(np.argmax(cc))
     # parabolic refinement of the peak
     if 0 < i < len(cc) - 1:

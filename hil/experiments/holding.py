@@ -64,7 +64,7 @@ def scenario(
 
 def _phase_lag_ms(t: np.ndarray, ref: np.ndarray, tau: np.ndarray) -> float:
     """Delay of τ's 1 Hz component behind τ_ref's (ms), from their fitted phases."""
-    f = TRAJECTORY["frequency_hz"]
+    f = float(TRAJECTORY["frequency_hz"])  # type: ignore[arg-type]
     h = fit_sinusoid(t, tau, f) / fit_sinusoid(t, ref, f)
     return float(-np.angle(h) / (2 * np.pi * f) * 1e3)
 
@@ -139,7 +139,8 @@ def run_holding(out: Path) -> dict[str, Any]:
         / paper["rms_torque_error_nm"],
     }
     summary["setup"] = {
-        "hand": f"{HOLD_STIFFNESS} N·m/rad, {HOLD_DAMPING} N·m·s/rad from {HOLD_START_S} s to {HOLD_END_S} s",
+        "hand": f"{HOLD_STIFFNESS} N·m/rad, {HOLD_DAMPING} N·m·s/rad "
+        f"from {HOLD_START_S} s to {HOLD_END_S} s",
         "trajectory": TRAJECTORY,
         "outer_pid": OUTER,
     }

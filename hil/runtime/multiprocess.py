@@ -57,6 +57,28 @@ def node_env() -> dict[str, str]:
     return env
 
 
+def supervise_external(
+    scenario: SingleJointScenario,
+    *,
+    listen: tuple[str, ...] = (),
+    connect: tuple[str, ...] = (),
+    out_dir: Path | None = None,
+    rerun: RerunMode = "none",
+) -> RunResult:
+    """Supervise nodes started elsewhere (``hil node``, e.g. one container each): wait for
+    them, release tick 0, hash the trace. ``listen``/``connect``: this session's endpoints
+    (a Zenoh router, or a hub the nodes connect to)."""
+    names = node_names(scenario)
+    clock = TickClock(scenario.rates.control_hz)
+    n_ticks = clock.ticks_for(scenario.duration_s)
+    zcfg = scenario.zenoh.model_copy(update={"listen": listen, "connect": connect})
+    session = open_session(zcfg)
+    try:
+        return _supervise(scenario, session, names, n_ticks, clock, {}, {}, out_dir, rerun)
+    finally:
+        session.close()
+
+
 def run_multiprocess(
     scenario: SingleJointScenario,
     *,

@@ -120,6 +120,49 @@ def build_node(
     raise SystemExit(f"unknown role {role!r}; expected one of {names}")
 
 
+def run_node(
+    role: str,
+    scenario: SingleJointScenario,
+    ticks: int,
+    *,
+    listen: tuple[str, ...] = (),
+    connect: tuple[str, ...] = (),
+    stats_path: str | None = None,
+) -> int:
+    """Run one node of the multi-process lockstep until ``ticks`` are done (0 on success)."""
+    zcfg = ZenohConfig(listen=listen, connect=connect, robot=scenario.robot)
+    session = open_session(zcfg)
+    robot = scenario.robot
+    go = threading.Event()
+    go_sub = session.declare_subscriber(keys.clock(robot), lambda s: go.set())
+    ack = session.declare_publisher(  # trace chunks: never dropped
+        keys.ack(robot, role.replace("/", ".")), congestion_control=zenoh.CongestionControl.BLOCK
+    )
+    tick, wait = build_node(role, scenario, session)
+    while not go.wait(0.1):
+        ack.put(encode(Ack(role, -1)))
+    trace = ChunkWriter(ack.put, role)
+    t0, cpu0, main0 = time.perf_counter(), time.process_time(), time.thread_time()
+    for k in range(ticks):
+        wait(k)
+        names, values = tick(k)
+        trace.add(k, names, values)
+    trace.flush()
+    if stats_path:
+        stats = NodeStats(
+            role,
+            ticks,
+            time.perf_counter() - t0,
+            time.process_time() - cpu0,
+            time.thread_time() - main0,
+        )
+        Path(stats_path).write_bytes(msgspec.json.encode(stats))
+    time.sleep(0.2)  # let the last samples leave before the session closes
+    go_sub.undeclare()
+    session.close()
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="hil-node", description=__doc__)
     ap.add_argument("role")
@@ -131,37 +174,14 @@ def main(argv: list[str] | None = None) -> int:
     a = ap.parse_args(argv)
     with open(a.scenario) as f:
         scenario = SingleJointScenario.model_validate_json(f.read())
-    zcfg = ZenohConfig(listen=tuple(a.listen), connect=tuple(a.connect), robot=scenario.robot)
-    session = open_session(zcfg)
-    robot = scenario.robot
-    go = threading.Event()
-    go_sub = session.declare_subscriber(keys.clock(robot), lambda s: go.set())
-    ack = session.declare_publisher(  # trace chunks: never dropped
-        keys.ack(robot, a.role.replace("/", ".")), congestion_control=zenoh.CongestionControl.BLOCK
+    return run_node(
+        a.role,
+        scenario,
+        a.ticks,
+        listen=tuple(a.listen),
+        connect=tuple(a.connect),
+        stats_path=a.stats,
     )
-    tick, wait = build_node(a.role, scenario, session)
-    while not go.wait(0.1):
-        ack.put(encode(Ack(a.role, -1)))
-    trace = ChunkWriter(ack.put, a.role)
-    t0, cpu0, main0 = time.perf_counter(), time.process_time(), time.thread_time()
-    for k in range(a.ticks):
-        wait(k)
-        names, values = tick(k)
-        trace.add(k, names, values)
-    trace.flush()
-    if a.stats:
-        stats = NodeStats(
-            a.role,
-            a.ticks,
-            time.perf_counter() - t0,
-            time.process_time() - cpu0,
-            time.thread_time() - main0,
-        )
-        Path(a.stats).write_bytes(msgspec.json.encode(stats))
-    time.sleep(0.2)  # let the last samples leave before the session closes
-    go_sub.undeclare()
-    session.close()
-    return 0
 
 
 if __name__ == "__main__":

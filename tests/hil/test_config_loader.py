@@ -21,18 +21,26 @@ def test_shipped_scenarios_validate(path: Path) -> None:
 
 def test_bad_field_names_file_field_and_expectation(tmp_path: Path) -> None:
     bad = tmp_path / "bad.yaml"
-    bad.write_text((CONFIG_DIR / "single_joint.yaml").read_text().replace("kp_v_per_nm: 4.0", "kp_v_per_nm: -1"))
+    bad.write_text(
+        (CONFIG_DIR / "single_joint.yaml")
+        .read_text()
+        .replace("kp_v_per_nm: 4.0", "kp_v_per_nm: -1")
+    )
     (tmp_path / "actuators.yaml").write_text((CONFIG_DIR / "actuators.yaml").read_text())
     with pytest.raises(ConfigError) as e:
         load_scenario(bad)
     msg = str(e.value)
-    assert str(bad) in msg and "board.torque_law.kp_v_per_nm" in msg and "greater than or equal to 0" in msg
+    assert (
+        str(bad) in msg
+        and "board.torque_law.kp_v_per_nm" in msg
+        and "greater than or equal to 0" in msg
+    )
 
 
 def test_unknown_key_and_bad_include(tmp_path: Path) -> None:
     f = tmp_path / "s.yaml"
     f.write_text("kind: single_joint\nactuators: missing.yaml\n")
-    with pytest.raises(ConfigError, match="missing.yaml: cannot read"):
+    with pytest.raises(ConfigError, match=r"missing\.yaml: cannot read"):
         load_scenario(f)
     (tmp_path / "a.yaml").write_text("actuator: {resistance_ohm: zero}\n")
     f.write_text("kind: single_joint\nactuators: a.yaml\nbogus: 1\n")

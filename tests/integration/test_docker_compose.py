@@ -52,7 +52,7 @@ def test_compose_commands_run_the_lockstep_bit_identically(tmp_path: Path) -> No
     sup_cmd[sup_cmd.index("--connect")] = "--listen"
     procs = [subprocess.Popen(sup_cmd, cwd=ROOT, env=env)]
     try:
-        for name, s in spec["services"].items():
+        for s in spec["services"].values():
             if s.get("command", [None])[0] == "node":
                 procs.append(subprocess.Popen(localise(s["command"]), cwd=ROOT, env=env))
         assert procs[0].wait(timeout=120) == 0

@@ -22,7 +22,7 @@ def bode(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict]:
 
 
 def test_bode_writes_its_files(bode) -> None:
-    out, summary = bode
+    out, _ = bode
     on_disk = json.loads((out / "summary.json").read_text())
     for key in CONTROLLERS:
         for field in ("bandwidth_hz", "phase_lag_ms_at_1hz", "gain_db_at_1hz"):
@@ -37,7 +37,10 @@ def test_bode_lags_match_the_paper(bode) -> None:
     onboard, pc = s["ffp_onboard"]["phase_lag_ms_at_1hz"], s["ffp_pc_15ms"]["phase_lag_ms_at_1hz"]
     assert abs(onboard) <= 5.0
     assert pc >= 15.0 and pc - onboard >= 12.0
-    assert s["claims"]["ffp_onboard_lag_at_most_5ms"] and s["claims"]["pc_loop_lags_15ms_and_12ms_more"]
+    assert (
+        s["claims"]["ffp_onboard_lag_at_most_5ms"]
+        and s["claims"]["pc_loop_lags_15ms_and_12ms_more"]
+    )
 
 
 def test_bode_gains_are_best_of_documented_sweeps(bode) -> None:
