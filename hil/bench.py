@@ -22,7 +22,6 @@ average before and after is recorded with them.
 from __future__ import annotations
 
 import json
-import math
 import os
 import platform
 import statistics
@@ -40,6 +39,7 @@ from bus.zenoh_session import loopback_endpoint
 from hil.config import CONFIG_DIR, SingleJointScenario, load_scenario
 from hil.runtime.inprocess import run_inprocess
 from hil.runtime.multiprocess import run_multiprocess
+from hil.runtime.result import json_safe
 
 TARGETS = {"inprocess_rtf": 20.0, "multiprocess_rtf": 1.0}
 TRANSPORTS = ("virtual", "memory", "hil_zenoh", "socketcan")
@@ -165,7 +165,7 @@ def run_bench(
     summary["machine"]["load_avg_1min_after"] = os.getloadavg()[0]
     summary["bench_wall_s"] = time.perf_counter() - t0
     out.mkdir(parents=True, exist_ok=True)
-    (out / "bench.json").write_text(json.dumps(_finite(summary), indent=2))
+    (out / "bench.json").write_text(json.dumps(json_safe(summary), indent=2))
     return summary
 
 
@@ -207,13 +207,3 @@ def tables(summary: dict[str, Any]) -> list[Table]:
     for name, r in summary["round_trip_us"].items():
         rt.add_row(name, f"{r['median_us']:.0f}", f"{r['p99_us']:.0f}", str(r["n"]))
     return [rtf, nodes, can_t, rt]
-
-
-def _finite(x: Any) -> Any:
-    if isinstance(x, float) and not math.isfinite(x):
-        return None
-    if isinstance(x, dict):
-        return {k: _finite(v) for k, v in x.items()}
-    if isinstance(x, list):
-        return [_finite(v) for v in x]
-    return x

@@ -58,17 +58,18 @@ class RunResult:
     def write(self, out_dir: Path) -> dict[str, Any]:
         out_dir.mkdir(parents=True, exist_ok=True)
         m = self.metrics()
-        (out_dir / "metrics.json").write_text(json.dumps(_finite(m), indent=2, sort_keys=True))
+        (out_dir / "metrics.json").write_text(json.dumps(json_safe(m), indent=2, sort_keys=True))
         return m
 
 
-def _finite(x: Any) -> Any:
+def json_safe(x: Any) -> Any:
+    """``x`` with every non-finite float replaced by None (strict JSON has no NaN/inf)."""
     if isinstance(x, float) and not math.isfinite(x):
         return None
     if isinstance(x, dict):
-        return {k: _finite(v) for k, v in x.items()}
+        return {k: json_safe(v) for k, v in x.items()}
     if isinstance(x, list):
-        return [_finite(v) for v in x]
+        return [json_safe(v) for v in x]
     return x
 
 
