@@ -106,3 +106,13 @@ def test_rerun_recording_holds_the_signals(tmp_path: Path) -> None:
         assert len(got) == 700, signal
         np.testing.assert_array_equal(got, r.trace.column(signal))
     assert np.max(series["/signals/can/rig/bus_load"]) > 0
+
+
+def test_rerun_serve_mode_serves_the_web_viewer(tmp_path: Path) -> None:
+    import urllib.request
+
+    s = load_scenario(CONFIG_DIR / "single_joint.yaml", duration_s=0.2)
+    run_scenario(s, out_dir=tmp_path, rerun="serve")
+    with urllib.request.urlopen("http://127.0.0.1:9090/", timeout=10) as resp:
+        assert resp.status == 200
+        assert b"<html" in resp.read(4096).lower()
