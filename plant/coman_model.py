@@ -24,6 +24,15 @@ PARAMS = Path(__file__).resolve().parent.parent / "configs" / "robots" / "coman_
 MODEL = Path(__file__).resolve().parent / "models" / "coman.xml"
 
 
+# The soft sole: a 5 mm pad whose contact is compliant (MuJoCo solref: time constant 40 ms,
+# damping ratio 1; MuJoCo's default is 20 ms), so the foot tilts and rolls when the CoP
+# reaches an edge (paper Fig. 3, 5).
+SOLE_HALF_THICKNESS_M = 0.0025
+SOLE_SOLREF = (0.04, 1.0)
+SOLE_SOLIMP = (0.9, 0.95, 0.001)
+FT_SITES = ("l_ankle", "r_ankle", "l_wrist", "r_wrist")
+
+
 def rpy_to_quat(rpy: list[float]) -> tuple[float, float, float, float]:
     """URDF roll-pitch-yaw (fixed axes x, y, z) → MuJoCo quaternion (w, x, y, z)."""
     r, p, y = (0.5 * a for a in rpy)
@@ -62,7 +71,21 @@ def _inertial(link: dict[str, Any]) -> str:
 
 
 def build_mjcf(params: dict[str, Any]) -> str:
-    links, joints = params["links"], params["joints"]
+    links, joints, imu = params["links"], params["joints"], params["imu"]
+    corners = params["sole_frames"]["support_polygon_corners_in_sole"]
+    xs, ys = [c[0] for c in corners], [c[1] for c in corners]
+
+    def sole_geom(name: str, sole_pos: list[float], pad: str) -> str:
+        """Box over the support polygon, its bottom face on the sole frame; soft contact."""
+        half = [(max(xs) - min(xs)) / 2, (max(ys) - min(ys)) / 2, SOLE_HALF_THICKNESS_M]
+        centre = [sole_pos[0] + (max(xs) + min(xs)) / 2, sole_pos[1] + (max(ys) + min(ys)) / 2,
+                  sole_pos[2] + SOLE_HALF_THICKNESS_M]  # fmt: skip
+        return (
+            f'{pad}<geom name="{name}_pad" type="box" size="{_f(half)}" pos="{_f(centre)}" '
+            f'solref="{_f(SOLE_SOLREF)}" solimp="{_f(SOLE_SOLIMP)}" friction="1 0.005 0.0001" '
+            'group="2"/>'
+        )
+
     children: dict[str, list[dict[str, Any]]] = {}
     for j in joints:
         children.setdefault(j["parent"], []).append(j)
@@ -89,6 +112,11 @@ def build_mjcf(params: dict[str, Any]) -> str:
             f'{pad}  <geom name="{name}_geom" type="sphere" size="0.03" pos="{com}" '
             'contype="0" conaffinity="0" group="1"/>'
         )
+        if name == imu["parent"]:
+            out.append(
+                f'{pad}  <site name="imu" pos="{_f(imu["xyz"])}" '
+                f'quat="{_f(rpy_to_quat(imu["rpy"]))}" size="0.01"/>'
+            )
         for c in children.get(name, []):
             if c["child"] in links:
                 out += body(c["child"], c, depth + 1)
@@ -99,7 +127,10 @@ def build_mjcf(params: dict[str, Any]) -> str:
 
     def sites(j: dict[str, Any], depth: int, offset: list[float]) -> list[str]:
         pos = [a + b for a, b in zip(offset, j["xyz"], strict=True)]
-        out = [f'{"  " * depth}<site name="{j["child"]}" pos="{_f(pos)}" size="0.01"/>']
+        pad = "  " * depth
+        out = [f'{pad}<site name="{j["child"]}" pos="{_f(pos)}" size="0.01"/>']
+        if j["child"].endswith("_sole"):  # the foot's soft sole: a thin compliant box
+            out.append(sole_geom(j["child"], pos, pad))
         for c in children.get(j["child"], []):
             out += sites(c, depth, pos)
         return out
@@ -114,6 +145,15 @@ def build_mjcf(params: dict[str, Any]) -> str:
         '    <geom name="floor" type="plane" size="5 5 0.1"/>',
         *body("Waist", None, 2),
         "  </worldbody>",
+        "  <sensor>",
+        '    <accelerometer name="imu_accel" site="imu"/>',
+        '    <gyro name="imu_gyro" site="imu"/>',
+        '    <framequat name="imu_quat" objtype="site" objname="imu"/>',
+        *(
+            f'    <force name="{s}_force" site="{s}"/>\n    <torque name="{s}_torque" site="{s}"/>'
+            for s in FT_SITES
+        ),
+        "  </sensor>",
         "</mujoco>",
     ]
     return "\n".join(lines) + "\n"

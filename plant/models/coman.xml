@@ -8,6 +8,7 @@
       <freejoint name="base"/>
       <inertial pos="-0.026391145 -0.00058216364 0.052632312" mass="1.8008695" fullinertia="0.0051032982 0.006241636 0.0024517762 -5.7170981e-05 0.0016920543 1.7225949e-05"/>
       <geom name="Waist_geom" type="sphere" size="0.03" pos="-0.026391145 -0.00058216364 0.052632312" contype="0" conaffinity="0" group="1"/>
+      <site name="imu" pos="-0.072 -0.0068 0.044" quat="0.5 0.5 0.5 0.5" size="0.01"/>
       <body name="DWS" pos="0.020281504 0 0.11912053">
         <joint name="WaistSag" type="hinge" axis="0.939692608 0 0.3420201433" range="-0.5236 0.5235"/>
         <inertial pos="0.00042999707 -0.0097650317 0.033011157" mass="0.54588774" fullinertia="0.00097126578 0.00074686706 0.00062196235 -7.2101244e-07 1.1440119e-06 -0.00017450917"/>
@@ -101,6 +102,7 @@
                   <geom name="RFoot_geom" type="sphere" size="0.03" pos="0.00969210464 -0.0090460227 -0.043062308" contype="0" conaffinity="0" group="1"/>
                   <site name="r_ankle" pos="0 0 0" size="0.01"/>
                   <site name="r_sole" pos="0 0 -0.09" size="0.01"/>
+                  <geom name="r_sole_pad" type="box" size="0.1 0.05 0.0025" pos="0.03 0 -0.0875" solref="0.04 1" solimp="0.9 0.95 0.001" friction="1 0.005 0.0001" group="2"/>
                   <site name="r_toe" pos="0.13 0 -0.09" size="0.01"/>
                 </body>
               </body>
@@ -134,6 +136,7 @@
                   <geom name="LFoot_geom" type="sphere" size="0.03" pos="0.0096921046 0.0090460227 -0.043062308" contype="0" conaffinity="0" group="1"/>
                   <site name="l_ankle" pos="0 0 0" size="0.01"/>
                   <site name="l_sole" pos="0 0 -0.09" size="0.01"/>
+                  <geom name="l_sole_pad" type="box" size="0.1 0.05 0.0025" pos="0.03 0 -0.0875" solref="0.04 1" solimp="0.9 0.95 0.001" friction="1 0.005 0.0001" group="2"/>
                   <site name="l_toe" pos="0.13 0 -0.09" size="0.01"/>
                 </body>
               </body>
@@ -143,4 +146,17 @@
       </body>
     </body>
   </worldbody>
+  <sensor>
+    <accelerometer name="imu_accel" site="imu"/>
+    <gyro name="imu_gyro" site="imu"/>
+    <framequat name="imu_quat" objtype="site" objname="imu"/>
+    <force name="l_ankle_force" site="l_ankle"/>
+    <torque name="l_ankle_torque" site="l_ankle"/>
+    <force name="r_ankle_force" site="r_ankle"/>
+    <torque name="r_ankle_torque" site="r_ankle"/>
+    <force name="l_wrist_force" site="l_wrist"/>
+    <torque name="l_wrist_torque" site="l_wrist"/>
+    <force name="r_wrist_force" site="r_wrist"/>
+    <torque name="r_wrist_torque" site="r_wrist"/>
+  </sensor>
 </mujoco>

@@ -39,3 +39,22 @@ def test_sole_sites_are_where_the_reference_puts_them() -> None:
     lsole = d.site_xpos[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "l_sole")]
     rsole = d.site_xpos[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "r_sole")]
     assert lsole[1] - rsole[1] == pytest.approx(0.1452, abs=1e-4)
+
+
+def test_imu_ft_sensors_and_soft_soles() -> None:
+    m = mujoco.MjModel.from_xml_path(str(MODEL))
+    d = mujoco.MjData(m)
+    sensors = {mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_SENSOR, i) for i in range(m.nsensor)}
+    assert {"imu_accel", "imu_gyro", "imu_quat"} <= sensors
+    for s in ("l_ankle", "r_ankle", "l_wrist", "r_wrist"):
+        assert {f"{s}_force", f"{s}_torque"} <= sensors
+    d.qpos[2] -= 0.001  # 1 mm into the floor
+    mujoco.mj_forward(m, d)
+    # standing straight, only the two sole pads touch the floor, over the 0.20 × 0.10 m polygon
+    floor = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "floor")
+    pads = {mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"{s}_sole_pad") for s in ("l", "r")}
+    touching = {int(c.geom2 if c.geom1 == floor else c.geom1) for c in d.contact[: d.ncon]}
+    assert d.ncon > 0 and touching == pads
+    for g in pads:
+        assert 2 * m.geom_size[g][:2] == pytest.approx([0.20, 0.10])
+        assert m.geom_solref[g][0] > 0.02  # softer than MuJoCo's default contact
