@@ -8,6 +8,13 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from bus.floating_base import (
+    q_mujoco_to_pinocchio,
+    q_pinocchio_to_mujoco,
+    v_mujoco_to_pinocchio,
+    v_pinocchio_to_mujoco,
+    velocity_map,
+)
 from plant.coman_model import MODEL
 
 
@@ -31,10 +38,7 @@ def _configs(m, n: int = 5):
 
 
 def to_pinocchio(q_mj: np.ndarray) -> np.ndarray:
-    """MuJoCo free joint (x y z, w x y z) → Pinocchio free-flyer (x y z, x y z w)."""
-    q = q_mj.copy()
-    q[3:7] = [q_mj[4], q_mj[5], q_mj[6], q_mj[3]]
-    return q
+    return q_mujoco_to_pinocchio(q_mj)
 
 
 def test_same_joint_order_and_total_mass(models) -> None:
@@ -63,3 +67,29 @@ def test_com_mass_matrix_and_placements_agree(models) -> None:
             name = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, b)
             fid = p.getFrameId(name)
             assert pd.oMf[fid].translation == pytest.approx(d.xpos[b], abs=1e-9), name
+
+
+def test_floating_base_conversion_maps_mass_matrix_and_momentum(models) -> None:
+    m, d, p, pd = models
+    rng = np.random.default_rng(11)
+    for q in _configs(m, 4):
+        assert q_pinocchio_to_mujoco(q_mujoco_to_pinocchio(q)) == pytest.approx(q)
+        v_mj = rng.normal(size=m.nv)
+        v_pin = v_mujoco_to_pinocchio(q, v_mj)
+        assert v_pinocchio_to_mujoco(q, v_pin) == pytest.approx(v_mj)
+        d.qpos[:], d.qvel[:] = q, v_mj
+        mujoco.mj_forward(m, d)
+        M_mj = np.zeros((m.nv, m.nv))
+        mujoco.mj_fullM(m, d, M_mj)
+        qp = q_mujoco_to_pinocchio(q)
+        M_pin = pin.crba(p, pd, qp)
+        M_pin = np.triu(M_pin) + np.triu(M_pin, 1).T
+        T = velocity_map(q, m.nv)
+        assert np.allclose(M_pin, T.T @ M_mj @ T, atol=1e-9)
+        # the same motion has the same kinetic energy in both conventions
+        assert 0.5 * v_pin @ M_pin @ v_pin == pytest.approx(0.5 * v_mj @ M_mj @ v_mj, rel=1e-9)
+        # and the same linear momentum of the whole robot
+        pin.computeCentroidalMomentum(p, pd, qp, v_pin)
+        com_vel_pin = pd.hg.linear / pin.computeTotalMass(p)
+        mujoco.mj_subtreeVel(m, d)
+        assert com_vel_pin == pytest.approx(d.subtree_linvel[1], abs=1e-9)
