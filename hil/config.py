@@ -121,7 +121,7 @@ def model_from_actuator(a: ActuatorParams) -> MotorModel:
     )
 
 
-def _read_yaml(path: Path) -> dict[str, Any]:
+def read_yaml(path: Path) -> dict[str, Any]:
     try:
         text = path.read_text()
     except OSError as e:
@@ -151,11 +151,11 @@ def load_scenario(path: str | Path, **overrides: Any) -> SingleJointScenario:
     """Load a scenario file. ``actuators:`` may name another YAML file (relative to this one).
     A board torque law without ``model:`` gets the data-sheet model of the actuator."""
     p = Path(path)
-    data = _read_yaml(p)
+    data = read_yaml(p)
     act = data.get("actuators", "actuators.yaml")
     if isinstance(act, str):
         act_path = (p.parent / act) if not Path(act).is_absolute() else Path(act)
-        act_data = _read_yaml(act_path)
+        act_data = read_yaml(act_path)
         try:
             actuators = ActuatorsFile.model_validate(act_data)
         except ValidationError as e:
