@@ -12,7 +12,7 @@ from pydantic import Field, ValidationError
 from bus.can_timing import cycle_capacity_check
 from bus.config import CanBusConfig, Frozen
 from bus.errors import BusCapacityError, ConfigError
-from hil.config import read_yaml, format_validation_error
+from hil.config import format_validation_error, read_yaml
 
 COMMAND_BYTES, STATUS_FD_BYTES, STATUS_CLASSIC_BYTES = 8, 20, 8
 
