@@ -145,6 +145,21 @@ class MotorVoltages(msgspec.Struct, frozen=True):
     voltage_v: tuple[float, ...]
 
 
+class ImuReading(msgspec.Struct, frozen=True):
+    """One IMU sample (``hil/<robot>/imu``), sensor frame = base frame.
+
+    ``orientation_wxyz``: the IMU's fused attitude — roll and pitch good, yaw drifting and
+    disturbed by magnetic fields; ``gyro_rad_s``: angular rate with bias and noise;
+    ``accel_m_s2``: specific force with noise. ``t_ns``: the sample time.
+    """
+
+    t_ns: int
+    seq: int
+    orientation_wxyz: tuple[float, float, float, float]
+    gyro_rad_s: tuple[float, float, float]
+    accel_m_s2: tuple[float, float, float]
+
+
 class JointTruth(msgspec.Struct, frozen=True):
     """Ground truth for telemetry and scoring only (``hil/<robot>/truth/**``)."""
 

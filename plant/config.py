@@ -108,3 +108,25 @@ class PlantConfig(Frozen):
     sensors: SensorParams = Field(default_factory=SensorParams)
     rig: RigConfig = Field(default_factory=RigConfig)
     initial_position_rad: float = 0.0
+
+
+class MagneticDisturbance(Frozen):
+    """A yaw error the magnetometer fusion picks up near iron or motors (rad), ramped in/out."""
+
+    start_s: float = Field(ge=0)
+    end_s: float = Field(gt=0)
+    yaw_offset_rad: float
+    ramp_s: float = Field(0.2, ge=0)
+
+
+class ImuParams(Frozen):
+    """IMU on the waist (ARCHITECTURE.md §6): slower rate, good roll/pitch, drifting yaw."""
+
+    rate_hz: float = Field(200.0, gt=0)
+    gyro_noise_std_rad_s: float = Field(0.005, ge=0)
+    gyro_bias_walk_rad_s_sqrt_s: float = Field(2e-4, ge=0, description="bias random walk")
+    accel_noise_std_m_s2: float = Field(0.05, ge=0)
+    roll_pitch_noise_std_rad: float = Field(0.002, ge=0)
+    yaw_drift_rad_s: float = Field(0.01, description="constant yaw drift of the fusion")
+    yaw_noise_std_rad: float = Field(0.005, ge=0)
+    magnetic: tuple[MagneticDisturbance, ...] = ()
