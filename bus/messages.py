@@ -160,6 +160,18 @@ class ImuReading(msgspec.Struct, frozen=True):
     accel_m_s2: tuple[float, float, float]
 
 
+class Push(msgspec.Struct, frozen=True):
+    """An external push (``hil/<robot>/push``, or scripted): a force on ``body`` at ``point``
+    (body frame, m) in world ``direction``, ``force_n`` for ``duration_s`` from ``at_s``."""
+
+    at_s: float
+    duration_s: float
+    force_n: float
+    direction: tuple[float, float, float] = (1.0, 0.0, 0.0)
+    body: str = "Waist"
+    point_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+
 class JointTruth(msgspec.Struct, frozen=True):
     """Ground truth for telemetry and scoring only (``hil/<robot>/truth/**``)."""
 
