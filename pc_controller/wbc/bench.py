@@ -63,9 +63,10 @@ def time_wbc(
     unconstrained_shortcut: bool | None = None,
     seed: int = 0,
 ) -> dict[str, float]:
-    """Median and p99 (ms) of the model update, the build (task PD + eq. 13 arrays), the solve
-    and build + solve, over ``n`` cycles after 50 warm-up cycles. ``unconstrained_shortcut``:
-    override :class:`QpSolverConfig` (None: its default)."""
+    """Median and p99 (ms) of the model update (``update``, not in the build), the task PD laws
+    (``task_pd``, eq. 14–16), the eq. 13 arrays (``build_qp``), ``build`` = both, the
+    ``solve`` (checks + piqp) and ``build_solve``, over ``n`` cycles after 50 warm-up
+    cycles. ``unconstrained_shortcut``: override :class:`QpSolverConfig` (None: default)."""
     robot = RobotModel(mjcf_path)
     solver_cfg = QpSolverConfig()
     if unconstrained_shortcut is not None:
@@ -76,7 +77,7 @@ def time_wbc(
     robot.update(q, np.zeros(robot.nv))
     refs = standing_references(robot, config)
     rng = np.random.default_rng(seed)
-    upd, bld, slv, tot, piqp_used = [], [], [], [], 0
+    upd, pd, qp, bld, slv, tot, piqp_used = [], [], [], [], [], [], 0
     failures = 0
     for i in range(n + 50):
         v = rng.normal(0.0, 0.01, robot.nv)
@@ -84,6 +85,7 @@ def time_wbc(
         robot.update(q, v)
         t1 = time.perf_counter()
         acc = wbc.task_accelerations(refs)
+        t1b = time.perf_counter()
         problem = build_qp(wbc.layout, acc)
         t2 = time.perf_counter()
         result = wbc.solver.solve(problem)
@@ -93,6 +95,8 @@ def time_wbc(
         failures += not result.ok
         piqp_used += result.used_piqp
         upd.append(t1 - t0)
+        pd.append(t1b - t1)
+        qp.append(t2 - t1b)
         bld.append(t2 - t1)
         slv.append(t3 - t2)
         tot.append(t3 - t1)
@@ -101,7 +105,15 @@ def time_wbc(
         "failures": float(failures),
         "piqp_fraction": piqp_used / n,
     }
-    for name, xs in (("update", upd), ("build", bld), ("solve", slv), ("build_solve", tot)):
+    series = (
+        ("update", upd),
+        ("task_pd", pd),
+        ("build_qp", qp),
+        ("build", bld),
+        ("solve", slv),
+        ("build_solve", tot),
+    )
+    for name, xs in series:
         arr = np.array(xs) * 1e3
         out[f"{name}_median_ms"] = float(np.median(arr))
         out[f"{name}_p99_ms"] = float(np.percentile(arr, 99))
