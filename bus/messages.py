@@ -255,3 +255,70 @@ def encode(msg: msgspec.Struct) -> bytes:
 def decode(data: bytes, type_: type[T]) -> T:
     """Decode and validate a payload written by :func:`encode`."""
     return msgspec.msgpack.decode(data, type=type_)
+
+
+# ----------------------------------------------------------------- whole-body plant (COMAN)
+
+
+class FtReading(msgspec.Struct, frozen=True):
+    """One 6-axis force/torque sensor sample in the sensor SITE frame (noisy).
+
+    Convention (MuJoCo's ``force``/``torque`` sensors): the wrench that the body carrying the
+    site (the foot at an ankle, the forearm side at a wrist) receives from its parent side,
+    about the site origin. Standing still, an ankle's ``force_n`` z is the weight carried by
+    that leg minus the foot's own weight, negative up (the leg pushes the foot down).
+    """
+
+    t_ns: int
+    name: str
+    force_n: tuple[float, float, float]
+    torque_nm: tuple[float, float, float]
+
+
+class BodyTruth(msgspec.Struct, frozen=True):
+    """Whole-body ground truth for telemetry and scoring only (``hil/<robot>/truth/**``).
+
+    Joint tuples in the robot's actuated joint order (the MJCF's, = Pinocchio's). Base = the
+    free-floating ``Waist`` body frame; velocities in the WORLD frame (MuJoCo's free joint gives
+    the angular one in the body frame: converted). ``floor_contact_bodies``: the bodies with a
+    geom touching the floor, in body order. ``cop_in_world_m``: per foot (``foot_bodies``
+    order) the centre of pressure of its floor contacts (NaN when the foot carries nothing).
+    """
+
+    t_ns: int
+    base_position_in_world_m: tuple[float, float, float]
+    base_orientation_wxyz: tuple[float, float, float, float]
+    base_linear_velocity_in_world_m_s: tuple[float, float, float]
+    base_angular_velocity_in_world_rad_s: tuple[float, float, float]
+    com_position_in_world_m: tuple[float, float, float]
+    com_velocity_in_world_m_s: tuple[float, float, float]
+    joint_position_rad: tuple[float, ...]
+    joint_velocity_rad_s: tuple[float, ...]
+    motor_position_rad: tuple[float, ...]
+    motor_velocity_rad_s: tuple[float, ...]
+    spring_torque_nm: tuple[float, ...]
+    motor_current_a: tuple[float, ...]
+    applied_voltage_v: tuple[float, ...]
+    sole_position_in_world_m: tuple[tuple[float, float, float], ...]
+    sole_orientation_wxyz: tuple[tuple[float, float, float, float], ...]
+    floor_contact_bodies: tuple[str, ...]
+    cop_in_world_m: tuple[tuple[float, float, float], ...]
+    push_active: bool = False
+
+
+class BodyPlantInputs(msgspec.Struct, frozen=True):
+    """One tick of the whole-body plant: the boards' voltages (held when None) and live
+    pushes (``hil/<robot>/push``; ``at_s`` in simulated time)."""
+
+    voltages: MotorVoltages | None = None
+    pushes: tuple[Push, ...] = ()
+
+
+class BodyPlantOutputs(msgspec.Struct, frozen=True):
+    """Raw joint sensors (23 joints), the IMU reading when the IMU ticked, F/T samples (one per
+    sensor, in the config's order) and ground truth."""
+
+    sensors: PlantSensors
+    imu: ImuReading | None
+    ft: tuple[FtReading, ...]
+    truth: BodyTruth

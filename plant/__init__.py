@@ -6,6 +6,16 @@ Knows about ``bus`` only (never ``boards``, ``pc_controller`` or ``hil``).
 from __future__ import annotations
 
 from plant.actuator import ActuatorModel
+from plant.actuator_array import ActuatorArray
+from plant.body_config import (
+    ActuatorGroup,
+    BodyActuatorsConfig,
+    ComanPlantConfig,
+    FtParams,
+    InitialState,
+    PushConfig,
+)
+from plant.coman_plant import ComanPlant, JointSensorArray
 from plant.config import ActuatorParams, HandPhase, PlantConfig, RigConfig, SensorParams
 from plant.errors import PlantInputError
 from plant.hand import Hand
@@ -16,13 +26,22 @@ from plant.single_joint import SIGNALS, SingleJointPlant
 __all__ = [
     "MODEL_PATH",
     "SIGNALS",
+    "ActuatorArray",
+    "ActuatorGroup",
     "ActuatorModel",
     "ActuatorParams",
+    "BodyActuatorsConfig",
+    "ComanPlant",
+    "ComanPlantConfig",
+    "FtParams",
     "Hand",
     "HandPhase",
+    "InitialState",
+    "JointSensorArray",
     "JointSensors",
     "PlantConfig",
     "PlantInputError",
+    "PushConfig",
     "RigConfig",
     "SensorParams",
     "SingleJointPlant",

@@ -31,6 +31,15 @@ SOLE_HALF_THICKNESS_M = 0.0025
 SOLE_SOLREF = (0.04, 1.0)
 SOLE_SOLIMP = (0.9, 0.95, 0.001)
 FT_SITES = ("l_ankle", "r_ankle", "l_wrist", "r_wrist")
+# Link collision capsules: from each link's origin to each child link's origin at least
+# LINK_CAPSULE_MIN_LENGTH_M away (a leaf link, the forearm, to twice its CoM): torso, upper
+# arms, forearms, thighs, shanks; the short motor links are left out (cheaper collision), so
+# that a fallen robot lands on its knees, hips, torso or hands instead of sinking through the
+# floor. They collide with the floor and the sole pads only (contype 0, conaffinity 1: never
+# with each other), carry no mass (inertiafromgeom is off) and are hidden in group 3. The
+# soles stay the only geoms touching the floor standing.
+LINK_CAPSULE_RADIUS_M = 0.03
+LINK_CAPSULE_MIN_LENGTH_M = 0.08
 
 
 def rpy_to_quat(rpy: list[float]) -> tuple[float, float, float, float]:
@@ -112,6 +121,18 @@ def build_mjcf(params: dict[str, Any]) -> str:
             f'{pad}  <geom name="{name}_geom" type="sphere" size="0.03" pos="{com}" '
             'contype="0" conaffinity="0" group="1"/>'
         )
+        link_children = [c for c in children.get(name, []) if c["child"] in links]
+        ends = [c["xyz"] for c in link_children]
+        if not link_children and not name.endswith("Foot"):
+            ends = [[2.0 * x for x in links[name]["com"]]]
+        for k, end in enumerate(
+            e for e in ends if math.dist(e, (0, 0, 0)) >= LINK_CAPSULE_MIN_LENGTH_M
+        ):
+            out.append(
+                f'{pad}  <geom name="{name}_collision{k}" type="capsule" '
+                f'size="{LINK_CAPSULE_RADIUS_M:.10g}" fromto="0 0 0 {_f(end)}" contype="0" '
+                'conaffinity="1" group="3"/>'
+            )
         if name == imu["parent"]:
             out.append(
                 f'{pad}  <site name="imu" pos="{_f(imu["xyz"])}" '

@@ -8,6 +8,7 @@
       <freejoint name="base"/>
       <inertial pos="-0.026391145 -0.00058216364 0.052632312" mass="1.8008695" fullinertia="0.0051032982 0.006241636 0.0024517762 -5.7170981e-05 0.0016920543 1.7225949e-05"/>
       <geom name="Waist_geom" type="sphere" size="0.03" pos="-0.026391145 -0.00058216364 0.052632312" contype="0" conaffinity="0" group="1"/>
+      <geom name="Waist_collision0" type="capsule" size="0.03" fromto="0 0 0 0.020281504 0 0.11912053" contype="0" conaffinity="1" group="3"/>
       <site name="imu" pos="-0.072 -0.0068 0.044" quat="0.5 0.5 0.5 0.5" size="0.01"/>
       <body name="DWS" pos="0.020281504 0 0.11912053">
         <joint name="WaistSag" type="hinge" axis="0.939692608 0 0.3420201433" range="-0.5236 0.5235"/>
@@ -21,6 +22,8 @@
             <joint name="WaistYaw" type="hinge" axis="0 0 1" range="-1.3963 1.3962"/>
             <inertial pos="-0.0358501 1.8286043e-05 0.117557148" mass="6.3617175" fullinertia="0.034089342 0.030117357 0.025296582 -9.8308572e-06 -0.0007564929 6.2443771e-06"/>
             <geom name="DWYTorso_geom" type="sphere" size="0.03" pos="-0.0358501 1.8286043e-05 0.117557148" contype="0" conaffinity="0" group="1"/>
+            <geom name="DWYTorso_collision0" type="capsule" size="0.03" fromto="0 0 0 -0.014976504 -0.0825 0.15770847" contype="0" conaffinity="1" group="3"/>
+            <geom name="DWYTorso_collision1" type="capsule" size="0.03" fromto="0 0 0 -0.014976504 0.0825 0.15770847" contype="0" conaffinity="1" group="3"/>
             <site name="torso" pos="-0.014976504 0 0.15770847" size="0.01"/>
             <site name="gaze" pos="-0.014976504 0 0.25770847" size="0.01"/>
             <body name="RShp" pos="-0.014976504 -0.0825 0.15770847">
@@ -35,6 +38,7 @@
                   <joint name="RShYaw" type="hinge" axis="0 0 1" range="-1.5708 1.5708"/>
                   <inertial pos="0.0022714213 -0.0071091517 -0.057455221" mass="1.0462304" fullinertia="0.0030934574 0.0029181573 0.00080830389 6.6702837e-05 0.00030222291 -0.00052663661"/>
                   <geom name="RShy_geom" type="sphere" size="0.03" pos="0.0022714213 -0.0071091517 -0.057455221" contype="0" conaffinity="0" group="1"/>
+                  <geom name="RShy_collision0" type="capsule" size="0.03" fromto="0 0 0 0.015 0 -0.13519153" contype="0" conaffinity="1" group="3"/>
                   <body name="RElb" pos="0.015 0 -0.13519153">
                     <joint name="RElbj" type="hinge" axis="0 1 0" range="-2.3562 0"/>
                     <inertial pos="-0.00065553403 -0.00093464748 -0.00093101289" mass="0.63306933" fullinertia="0.00022599075 0.00027781302 0.00021878992 -2.637647e-07 -9.8007285e-06 -2.0435288e-06"/>
@@ -42,6 +46,7 @@
                     <body name="RForearm" pos="-0.015 0 -0.05">
                       <inertial pos="0 0 -0.085" mass="0.263" fullinertia="0.0006913 0.0006913 4.0425e-05 0 0 0"/>
                       <geom name="RForearm_geom" type="sphere" size="0.03" pos="0 0 -0.085" contype="0" conaffinity="0" group="1"/>
+                      <geom name="RForearm_collision0" type="capsule" size="0.03" fromto="0 0 0 0 0 -0.17" contype="0" conaffinity="1" group="3"/>
                     </body>
                     <site name="r_wrist" pos="-0.015 0 -0.22" size="0.01"/>
                   </body>
@@ -60,6 +65,7 @@
                   <joint name="LShYaw" type="hinge" axis="0 0 1" range="-1.5708 1.5708"/>
                   <inertial pos="0.0022714213 0.0071091517 -0.057455221" mass="1.0462304" fullinertia="0.0030934574 0.0029181573 0.00080830389 -6.6702837e-05 0.00030222291 0.00052663661"/>
                   <geom name="LShy_geom" type="sphere" size="0.03" pos="0.0022714213 0.0071091517 -0.057455221" contype="0" conaffinity="0" group="1"/>
+                  <geom name="LShy_collision0" type="capsule" size="0.03" fromto="0 0 0 0.015 0 -0.13519153" contype="0" conaffinity="1" group="3"/>
                   <body name="LElb" pos="0.015 0 -0.13519153">
                     <joint name="LElbj" type="hinge" axis="0 1 0" range="-2.3562 0"/>
                     <inertial pos="-0.00065553403 0.00093464748 -0.00093101289" mass="0.63306933" fullinertia="0.00022599075 0.00027781302 0.00021878992 2.637647e-07 -9.8007285e-06 2.0435288e-06"/>
@@ -67,6 +73,7 @@
                     <body name="LForearm" pos="-0.015 0 -0.05">
                       <inertial pos="0 0 -0.085" mass="0.263" fullinertia="0.0006913 0.0006913 4.0425e-05 0 0 0"/>
                       <geom name="LForearm_geom" type="sphere" size="0.03" pos="0 0 -0.085" contype="0" conaffinity="0" group="1"/>
+                      <geom name="LForearm_collision0" type="capsule" size="0.03" fromto="0 0 0 0 0 -0.17" contype="0" conaffinity="1" group="3"/>
                     </body>
                     <site name="l_wrist" pos="-0.015 0 -0.22" size="0.01"/>
                   </body>
@@ -84,14 +91,17 @@
           <joint name="RHipLat" type="hinge" axis="1 0 0" range="-1.0472 0.4363"/>
           <inertial pos="0.0012591632 -0.016896372 -0.058903336" mass="1.0246101" fullinertia="0.0009165719 0.00104849584 0.00068637197 -1.4449904e-06 -1.6685011e-05 2.5492874e-05"/>
           <geom name="RThighUpLeg_geom" type="sphere" size="0.03" pos="0.0012591632 -0.016896372 -0.058903336" contype="0" conaffinity="0" group="1"/>
+          <geom name="RThighUpLeg_collision0" type="capsule" size="0.03" fromto="0 0 0 0 0 -0.1024" contype="0" conaffinity="1" group="3"/>
           <body name="RThighLowLeg" pos="0 0 -0.1024">
             <joint name="RHipYaw" type="hinge" axis="0 0 1" range="-0.8727 0.8727"/>
             <inertial pos="0.00098720058 0.00067037262 -0.075716843" mass="1.7001134" fullinertia="0.0038979546 0.0039360845 0.00090218711 1.7802399e-06 2.6403262e-05 4.522711e-05"/>
             <geom name="RThighLowLeg_geom" type="sphere" size="0.03" pos="0.00098720058 0.00067037262 -0.075716843" contype="0" conaffinity="0" group="1"/>
+            <geom name="RThighLowLeg_collision0" type="capsule" size="0.03" fromto="0 0 0 0 0 -0.1234" contype="0" conaffinity="1" group="3"/>
             <body name="RLowLeg" pos="0 0 -0.1234">
               <joint name="RKneeSag" type="hinge" axis="0 1 0" range="-0.1745 1.9199"/>
               <inertial pos="0.0024612666 -0.0053099614 -0.08598948" mass="1.4098179" fullinertia="0.0040604004 0.004005652855 0.0012414054 1.1227206e-05 1.2260973e-05 0.00051899176"/>
               <geom name="RLowLeg_geom" type="sphere" size="0.03" pos="0.0024612666 -0.0053099614 -0.08598948" contype="0" conaffinity="0" group="1"/>
+              <geom name="RLowLeg_collision0" type="capsule" size="0.03" fromto="0 0 0 0 0 -0.201" contype="0" conaffinity="1" group="3"/>
               <body name="RFootmot" pos="0 0 -0.201">
                 <joint name="RAnkLat" type="hinge" axis="1 0 0" range="-0.6109 0.6109"/>
                 <inertial pos="0.00088067281 -0.00092224881 0.00023038476" mass="0.72992131" fullinertia="0.00032034425 0.00036584358 0.00036065156 7.6346303e-06 2.5430158e-07 -3.6889276e-06"/>
@@ -118,14 +128,17 @@
           <joint name="LHipLat" type="hinge" axis="1 0 0" range="-0.4363 1.0472"/>
           <inertial pos="0.0012591632 0.016896372 -0.058903336" mass="1.0246101" fullinertia="0.0009165719 0.00104849584 0.00068637197 1.4449904e-06 -1.6685011e-05 -2.5492874e-05"/>
           <geom name="LThighUpLeg_geom" type="sphere" size="0.03" pos="0.0012591632 0.016896372 -0.058903336" contype="0" conaffinity="0" group="1"/>
+          <geom name="LThighUpLeg_collision0" type="capsule" size="0.03" fromto="0 0 0 0 0 -0.1024" contype="0" conaffinity="1" group="3"/>
           <body name="LThighLowLeg" pos="0 0 -0.1024">
             <joint name="LHipYaw" type="hinge" axis="0 0 1" range="-0.8727 0.8727"/>
             <inertial pos="0.00098720058 -0.00067037262 -0.075716843" mass="1.7001134" fullinertia="0.0038979546 0.0039360845 0.00090218711 -1.7802399e-06 2.6403262e-05 -4.522711e-05"/>
             <geom name="LThighLowLeg_geom" type="sphere" size="0.03" pos="0.00098720058 -0.00067037262 -0.075716843" contype="0" conaffinity="0" group="1"/>
+            <geom name="LThighLowLeg_collision0" type="capsule" size="0.03" fromto="0 0 0 0 0 -0.1234" contype="0" conaffinity="1" group="3"/>
             <body name="LLowLeg" pos="0 0 -0.1234">
               <joint name="LKneeSag" type="hinge" axis="0 1 0" range="-0.1745 1.9199"/>
               <inertial pos="0.0024612666 0.0053099614 -0.085989484" mass="1.4098179" fullinertia="0.0040604004 0.004005652855 0.0012414054 -1.1227206e-05 1.2260973e-05 -0.00051899176"/>
               <geom name="LLowLeg_geom" type="sphere" size="0.03" pos="0.0024612666 0.0053099614 -0.085989484" contype="0" conaffinity="0" group="1"/>
+              <geom name="LLowLeg_collision0" type="capsule" size="0.03" fromto="0 0 0 0 0 -0.201" contype="0" conaffinity="1" group="3"/>
               <body name="LFootmot" pos="0 0 -0.201">
                 <joint name="LAnkLat" type="hinge" axis="1 0 0" range="-0.6109 0.6109"/>
                 <inertial pos="0.00088067281 0.00092224881 0.00023038476" mass="0.72992131" fullinertia="0.00032034425 0.00036584358 0.00036065156 -7.6346303e-06 2.5430158e-07 3.6889276e-06"/>

@@ -1,0 +1,795 @@
+"""The whole COMAN body as a component: MuJoCo + 23 series-elastic actuators + raw sensors.
+
+Time semantics (the same as :class:`plant.single_joint.SingleJointPlant`): ``step(t_ns,
+inputs)`` brings the plant TO ``t_ns``. It integrates ``[t_ns - tick_period, t_ns]`` in
+``physics_hz / tick_hz`` substeps under the voltages of ``inputs`` (held: a step without
+voltages keeps the last ones; zeros before any arrive), then samples sensors and ground truth
+at ``t_ns``. The first step after ``reset`` must be ``t_ns == 0``: it integrates nothing and
+returns the initial readings; every later step must be exactly one tick period after the
+previous one.
+
+Per substep (``dt = 1/physics_hz``), in this order (as in ``single_joint.py``):
+
+1. ``τ_s = k_s (θ - q) + d_s (θ̇ - q̇)`` of every joint from the state at the start of the
+   substep; pushes active at the substep's start time into ``xfrc_applied``;
+2. ``qfrc_applied = τ_s`` on the 23 joint dofs; MuJoCo steps (``mj_forward`` + ``mj_Euler``,
+   which is ``mj_step`` for the Euler integrator, split so that the forward pass of the FIRST
+   substep of a tick is the one the previous tick's sample already made: the sensors read at
+   ``t_ns`` are those of the state and forces at ``t_ns``, at no extra cost);
+3. the actuators advance (current exactly, rotor semi-implicitly) with the same ``τ_s``
+   (:class:`plant.actuator_array.ActuatorArray`).
+
+The only joint damping is the actuator's (spring damping, rotor friction, back-EMF): the MJCF's
+joints have none, and the plant adds none.
+
+Voltages: one per joint in the MJCF's actuated joint order (:attr:`ComanPlant.joint_names`,
+Pinocchio's order too); a wrong number raises :class:`PlantInputError`; a NaN is applied as
+0 V and counted (``plant/<joint>/nan_voltage_count``); ±inf saturates at ±supply.
+
+Sensors: per joint motor/link encoders, torque sensor and current sense with exactly the
+semantics and seeding of :class:`plant.sensors.JointSensors` (vectorised, same noise stream
+per ``(seed, joint)``); the waist IMU (:class:`plant.imu.ImuModel`) on its own ticks, in the
+base (``Waist``) frame; 6-axis F/T at the ankles and wrists every tick, in the site frame.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+import numpy.typing as npt
+
+from bus.clock import TickClock, substeps
+from bus.component import Component
+from bus.errors import ConfigError
+from bus.messages import (
+    BodyPlantInputs,
+    BodyPlantOutputs,
+    BodyTruth,
+    FtReading,
+    MotorVoltages,
+    PlantSensors,
+    Push,
+)
+from bus.seeds import rng_for
+from plant.actuator_array import ActuatorArray
+from plant.body_config import ComanPlantConfig, FtParams
+from plant.config import ActuatorParams, SensorParams
+from plant.errors import PlantInputError
+from plant.imu import ImuModel
+from plant.push import PushApplier
+
+Array = npt.NDArray[np.float64]
+
+JOINT_SIGNALS = (
+    "motor_position_rad",
+    "motor_velocity_rad_s",
+    "link_position_rad",
+    "link_velocity_rad_s",
+    "spring_torque_nm",
+    "current_a",
+    "voltage_v",
+    "voltage_cmd_v",
+    "nan_voltage_count",
+    "measured_torque_nm",
+)
+"""Per-joint trace signals, keyed ``plant/<joint>/<signal>``, joint by joint in this order;
+then :data:`BODY_SIGNALS`."""
+
+BODY_SIGNALS = (
+    "plant/base/position_x_m",
+    "plant/base/position_y_m",
+    "plant/base/position_z_m",
+    "plant/base/orientation_w",
+    "plant/base/orientation_x",
+    "plant/base/orientation_y",
+    "plant/base/orientation_z",
+    "plant/com/position_x_m",
+    "plant/com/position_y_m",
+    "plant/com/position_z_m",
+    "plant/contact/other_bodies_count",
+    "plant/push_active",
+    "plant/nan_voltage_count",
+)
+"""Whole-body signals after the per-joint ones; foot contact flags
+``plant/contact/<foot>`` (1.0 touching) come between ``com`` and ``other_bodies_count``."""
+
+STABILITY_LIMIT = 1.0
+"""Largest ω·dt allowed for the explicit spring coupling (the symplectic step is unstable at
+2; 1 keeps a margin, as in ``single_joint.py``)."""
+
+_BLOCK = 1024  # ticks of sensor noise drawn at once
+
+
+# ---------------------------------------------------------------------- sensors
+
+
+class JointSensorArray:
+    """:class:`plant.sensors.JointSensors` of ``n`` joints at once, identical readings.
+
+    Each joint's noise comes from its own ``rng_for(seed, f"sensor/{joint}")``, drawn in blocks
+    of ``2 × 1024`` normals (torque, current, torque, current, ...) exactly like JointSensors.
+    """
+
+    def __init__(
+        self,
+        params: Sequence[SensorParams],
+        gear_ratios: Sequence[float],
+        seed: int,
+        joints: Sequence[str],
+    ) -> None:
+        two_pi = 2.0 * math.pi
+        self.motor_step_rad = np.array(
+            [
+                two_pi / (p.motor_encoder_counts_per_rev * g)
+                for p, g in zip(params, gear_ratios, strict=True)
+            ]
+        )
+        self.link_step_rad = np.array([two_pi / p.link_encoder_counts_per_rev for p in params])
+        self.torque_step_nm = np.array([p.torque_resolution_nm for p in params])
+        self.current_step_a = np.array([p.current_resolution_a for p in params])
+        self.torque_std = np.array([p.torque_noise_std_nm for p in params])
+        self.current_std = np.array([p.current_noise_std_a for p in params])
+        self._rngs = [rng_for(seed, f"sensor/{j}") for j in joints]
+        self._noise = np.empty((0, 2, len(joints)))
+        self._k = 0
+
+    def _refill(self) -> None:
+        block = np.stack([r.standard_normal(2 * _BLOCK) for r in self._rngs])  # (n, 2·B)
+        self._noise = np.ascontiguousarray(
+            block.reshape(len(self._rngs), _BLOCK, 2).transpose(1, 2, 0)
+        )
+        self._k = 0
+
+    def read(
+        self, theta_rad: Array, q_rad: Array, spring_torque_nm: Array, current_a: Array
+    ) -> tuple[Array, Array, Array, Array]:
+        """One sample of every joint: (motor position rad, link position rad, torque N·m,
+        current A), as new arrays."""
+        if self._k >= len(self._noise):
+            self._refill()
+        noise = self._noise[self._k]
+        self._k += 1
+        torque = spring_torque_nm + self.torque_std * noise[0]
+        current = current_a + self.current_std * noise[1]
+        ms, ls, ts, cs = (
+            self.motor_step_rad,
+            self.link_step_rad,
+            self.torque_step_nm,
+            self.current_step_a,
+        )
+        return (
+            np.floor(theta_rad / ms) * ms,
+            np.floor(q_rad / ls) * ls,
+            np.floor(torque / ts + 0.5) * ts,
+            np.floor(current / cs + 0.5) * cs,
+        )
+
+
+class FtSensors:
+    """The 6-axis F/T sensors of the MJCF (``<site>_force`` and ``<site>_torque``), noisy."""
+
+    def __init__(self, model: mujoco.MjModel, params: FtParams, seed: int) -> None:
+        self.names = tuple(params.sites)
+        adr = []
+        for s in self.names:
+            ids = [
+                mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, f"{s}_{k}")
+                for k in ("force", "torque")
+            ]
+            if min(ids) < 0:
+                raise ConfigError(
+                    f"plant.ft.sites: the MJCF has no sensors '{s}_force' and '{s}_torque'"
+                )
+            adr.append((int(model.sensor_adr[ids[0]]), int(model.sensor_adr[ids[1]])))
+        self._idx = np.array(
+            [[f + i for i in range(3)] + [t + i for i in range(3)] for f, t in adr], dtype=np.intp
+        )
+        self._std = np.array([params.force_noise_std_n] * 3 + [params.torque_noise_std_nm] * 3)
+        self._rngs = [rng_for(seed, f"sensor/ft/{s}") for s in self.names]
+        self._noise = np.empty((0, len(self.names), 6))
+        self._k = 0
+
+    def true_wrenches(self, data: mujoco.MjData) -> Array:
+        """(n_sensors, 6): force N, torque N·m in each site frame, noise-free."""
+        return data.sensordata[self._idx]
+
+    def read(self, t_ns: int, data: mujoco.MjData) -> tuple[FtReading, ...]:
+        if self._k >= len(self._noise):
+            block = np.stack([r.standard_normal((_BLOCK, 6)) for r in self._rngs])  # (n, B, 6)
+            self._noise = np.ascontiguousarray(block.transpose(1, 0, 2))
+            self._k = 0
+        w = (data.sensordata[self._idx] + self._std * self._noise[self._k]).tolist()
+        self._k += 1
+        return tuple(
+            FtReading(t_ns, name, (r[0], r[1], r[2]), (r[3], r[4], r[5]))
+            for name, r in zip(self.names, w, strict=True)
+        )
+
+
+# ---------------------------------------------------------------------- the component
+
+
+class ComanPlant(Component[ComanPlantConfig, BodyPlantInputs, BodyPlantOutputs]):
+    """The COMAN body of ARCHITECTURE.md §6; ``reset(config)`` before the first step."""
+
+    name = "plant"
+
+    def __init__(self, config: ComanPlantConfig | None = None) -> None:
+        self._config: ComanPlantConfig | None = None
+        if config is not None:
+            self.reset(config)
+
+    # ------------------------------------------------------------------ setup
+
+    def reset(self, config: ComanPlantConfig) -> None:
+        tick = TickClock(config.tick_hz)
+        physics = TickClock(config.physics_hz)
+        n_sub = substeps(tick, physics)
+        dt = physics.period_s
+        model = _load_model(config)
+        model.opt.timestep = dt
+        names, qadr, dofadr = _actuated_joints(model)
+        acts = config.actuators
+        missing = [j for j in names if j not in acts.joints]
+        extra = sorted(set(acts.joints) - set(names))
+        if missing or extra:
+            raise ConfigError(
+                f"plant.actuators.joints must map every actuated joint of the MJCF to a group: "
+                f"missing {missing}, not in the model {extra}"
+            )
+        params = [acts.actuator(j) for j in names]
+        ids = _ids(model, config)
+        imu_period_ns = round(1e9 / config.imu.rate_hz)
+        if imu_period_ns % tick.period_ns:
+            raise ConfigError(
+                f"plant.imu.rate_hz={config.imu.rate_hz}: the IMU period must be a whole number "
+                f"of plant ticks ({config.tick_hz} Hz)"
+            )
+        data = mujoco.MjData(model)
+        _set_initial_pose(model, data, config, names, qadr)
+        q0 = data.qpos[qadr].copy()
+        _check_stability(model, data, names, dofadr, params, dt)  # before any state changes
+        tau_g = (
+            _static_torques(model, data, ids.feet, ids.sole_sites, dofadr)
+            if config.initial.relax_springs and config.initial.sole_height_m <= 0.0
+            else np.zeros(len(names))
+        )
+        if config.initial.sole_height_m <= 0.0:
+            _settle_into_floor(model, data, dofadr, tau_g)
+        # every check done: adopt the new state
+        self._config = config
+        self._model, self._data = model, data
+        self._n_sub = n_sub
+        self._period_ns = tick.period_ns
+        self._dt_ns = physics.period_ns
+        self.joint_names: tuple[str, ...] = names
+        self.n_joints = n = len(names)
+        q_lo, q_hi = int(qadr[0]), int(qadr[-1]) + 1
+        d_lo, d_hi = int(dofadr[0]), int(dofadr[-1]) + 1
+        self._q = data.qpos[q_lo:q_hi]  # views into MjData (contiguous: checked)
+        self._qd = data.qvel[d_lo:d_hi]
+        self._qfrc = data.qfrc_applied[d_lo:d_hi]
+        self.actuator = ActuatorArray(params, dt)
+        self.actuator.reset(q0 + tau_g / self.actuator.k_s)
+        self.gravity_torque_nm = tau_g
+        self.sensors = JointSensorArray(
+            [acts.sensors(j) for j in names], [p.gear_ratio for p in params], config.seed, names
+        )
+        self.ft = FtSensors(model, config.ft, config.seed)
+        self.imu = ImuModel(config.imu, config.seed)
+        self._imu_period_ns = imu_period_ns
+        self.pushes = PushApplier(model, [p.message() for p in config.pushes])
+        self._push_active = False
+        self._ids = ids
+        R_base = data.xmat[ids.base].reshape(3, 3)
+        R_site = data.site_xmat[ids.imu_site].reshape(3, 3)
+        self._R_site_in_base = R_base.T @ R_site
+        self._imu_adr = (
+            _sensor_adr(model, "imu_gyro"),
+            _sensor_adr(model, "imu_accel"),
+        )
+        self._geom_body_list: list[int] = model.geom_bodyid.tolist()
+        self._floor = ids.floor
+        self._body_names = tuple(
+            mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, b) or f"body{b}"
+            for b in range(model.nbody)
+        )
+        self._foot_ids = ids.feet
+        self._foot_slot = {b: k for k, b in enumerate(self._foot_ids)}
+        self._no_cops = tuple((math.nan, math.nan, math.nan) for _ in self._foot_ids)
+        self._foot_names = tuple(config.foot_bodies)
+        self._sole_sites = ids.sole_sites
+
+        self._t_ns: int | None = None
+        self._seq = 0
+        self._v_cmd = np.zeros(n)
+        self._v_buf = np.zeros(n)
+        self._tau = np.zeros(n)
+        self.nan_voltage_counts = np.zeros(n)
+        self._force6 = np.zeros(6)
+        self._prepare(0)  # the forward pass at t = 0 (sensors of the first sample)
+
+        joint_keys = tuple(f"plant/{j}/{s}" for j in names for s in JOINT_SIGNALS)
+        contact_keys = tuple(f"plant/contact/{f}" for f in config.foot_bodies)
+        self._keys = (*joint_keys, *BODY_SIGNALS[:10], *contact_keys, *BODY_SIGNALS[10:])
+        self._per_joint = np.zeros((len(JOINT_SIGNALS), n))
+        self._body_values: list[float] = [0.0] * (len(self._keys) - self._per_joint.size)
+
+    @property
+    def config(self) -> ComanPlantConfig:
+        self._require_reset()
+        assert self._config is not None
+        return self._config
+
+    def _require_reset(self) -> None:
+        if self._config is None:
+            raise PlantInputError("ComanPlant: call reset(config) before using it")
+
+    @property
+    def model(self) -> mujoco.MjModel:
+        """The compiled MuJoCo model (for telemetry: the 3D view)."""
+        self._require_reset()
+        return self._model
+
+    @property
+    def data(self) -> mujoco.MjData:
+        self._require_reset()
+        return self._data
+
+    @property
+    def tick_period_ns(self) -> int:
+        self._require_reset()
+        return self._period_ns
+
+    @property
+    def substeps_per_tick(self) -> int:
+        self._require_reset()
+        return self._n_sub
+
+    # ------------------------------------------------------------------ stepping
+
+    def step(self, t_ns: int, inputs: BodyPlantInputs) -> BodyPlantOutputs:
+        self._require_reset()
+        last = self._t_ns
+        expected = 0 if last is None else last + self._period_ns
+        if t_ns != expected:
+            raise PlantInputError(
+                f"plant.step: expected t_ns={expected} (the next tick of {self._period_ns} ns), "
+                f"got {t_ns}; the plant only advances one tick at a time"
+            )
+        if inputs.voltages is not None:
+            self._take_voltages(inputs.voltages)
+        if inputs.pushes:
+            self._take_pushes(inputs.pushes, 0 if last is None else last)
+        if last is not None:
+            self._integrate(last)
+        self._t_ns = t_ns
+        return self._sample(t_ns)
+
+    def _take_voltages(self, msg: MotorVoltages) -> None:
+        volts = msg.voltage_v
+        if len(volts) != self.n_joints:
+            raise PlantInputError(
+                f"plant: MotorVoltages carries {len(volts)} voltages, expected {self.n_joints} "
+                f"(one per joint, in the order {list(self.joint_names)})"
+            )
+        v = np.array(volts, dtype=np.float64)
+        nan = np.isnan(v)
+        if nan.any():
+            self.nan_voltage_counts += nan
+            v[nan] = 0.0
+        self._v_cmd = v
+
+    def _take_pushes(self, pushes: Sequence[Push], t_last_ns: int) -> None:
+        for p in pushes:
+            self.pushes.add(p)  # raises PlantInputError for a bad one
+        if self._t_ns is not None:
+            self._prepare(t_last_ns)  # the next substep's forward pass must see them
+
+    def _prepare(self, t_ns: int) -> None:
+        """Spring torques and pushes of the state at ``t_ns`` into MuJoCo, then its forward
+        pass (accelerations, contacts, sensors at ``t_ns``)."""
+        self.actuator.spring_torque(self._q, self._qd, out=self._tau)
+        self._qfrc[:] = self._tau
+        if self.pushes.pushes:
+            self._push_active = self.pushes.apply(t_ns * 1e-9, self._data)
+        mujoco.mj_forward(self._model, self._data)
+
+    def _integrate(self, t0_ns: int) -> None:
+        model, data = self._model, self._data
+        act = self.actuator
+        v = self._v_cmd
+        tau = self._tau
+        euler = mujoco.mj_Euler
+        dt_ns = self._dt_ns
+        for k in range(self._n_sub):
+            if k:
+                self._prepare(t0_ns + k * dt_ns)
+            euler(model, data)
+            act.substep(v, tau)
+        self._prepare(t0_ns + self._n_sub * dt_ns)
+
+    def _sample(self, t_ns: int) -> BodyPlantOutputs:
+        model, data, act, ids = self._model, self._data, self.actuator, self._ids
+        q = self._q.copy()
+        qd = self._qd.copy()
+        tau = self._tau.copy()  # spring torques at t_ns (set by the last _prepare)
+        theta = act.theta.copy()
+        w = act.theta_dot.copy()
+        cur = act.current.copy()
+        volt = act.voltage.copy()
+        m_pos, l_pos, m_tau, m_cur = self.sensors.read(theta, q, tau, cur)
+        seq = self._seq
+        self._seq = seq + 1
+        sensors = PlantSensors(
+            t_ns, seq, tuple(m_pos.tolist()), tuple(l_pos.tolist()), tuple(m_tau.tolist()),
+            tuple(m_cur.tolist()),
+        )  # fmt: skip
+
+        base = ids.base
+        R_base = data.xmat[base].reshape(3, 3)
+        imu = None
+        if t_ns % self._imu_period_ns == 0:
+            g, a = self._imu_adr
+            Rsb = self._R_site_in_base
+            imu = self.imu.sample(
+                t_ns, R_base, Rsb @ data.sensordata[g : g + 3], Rsb @ data.sensordata[a : a + 3]
+            )
+        ft = self.ft.read(t_ns, data)
+
+        # ground truth
+        qpos, qvel = data.qpos, data.qvel
+        pos = qpos[0:3].tolist()
+        quat = qpos[3:7].tolist()
+        lin = qvel[0:3].tolist()
+        ang = (R_base @ qvel[3:6]).tolist()
+        com = data.subtree_com[base].tolist()
+        mujoco.mj_subtreeVel(model, data)
+        com_vel = data.subtree_linvel[base].tolist()
+        touching, cops = self._contacts()
+        soles = tuple(tuple(data.site_xpos[s].tolist()) for s in self._sole_sites)
+        sole_quats = []
+        qbuf = np.empty(4)
+        for s in self._sole_sites:
+            mujoco.mju_mat2Quat(qbuf, data.site_xmat[s])
+            sole_quats.append(tuple(qbuf.tolist()))
+        touch_set = set(touching)
+        foot_flags = [1.0 if f in touch_set else 0.0 for f in self._foot_names]
+        truth = BodyTruth(
+            t_ns=t_ns,
+            base_position_in_world_m=(pos[0], pos[1], pos[2]),
+            base_orientation_wxyz=(quat[0], quat[1], quat[2], quat[3]),
+            base_linear_velocity_in_world_m_s=(lin[0], lin[1], lin[2]),
+            base_angular_velocity_in_world_rad_s=(ang[0], ang[1], ang[2]),
+            com_position_in_world_m=(com[0], com[1], com[2]),
+            com_velocity_in_world_m_s=(com_vel[0], com_vel[1], com_vel[2]),
+            joint_position_rad=tuple(q.tolist()),
+            joint_velocity_rad_s=tuple(qd.tolist()),
+            motor_position_rad=tuple(theta.tolist()),
+            motor_velocity_rad_s=tuple(w.tolist()),
+            spring_torque_nm=tuple(tau.tolist()),
+            motor_current_a=tuple(cur.tolist()),
+            applied_voltage_v=tuple(volt.tolist()),
+            sole_position_in_world_m=soles,  # type: ignore[arg-type]
+            sole_orientation_wxyz=tuple(sole_quats),  # type: ignore[arg-type]
+            floor_contact_bodies=touching,
+            cop_in_world_m=cops,
+            push_active=self._push_active,
+        )
+        # trace values, assembled only when signals() asks (joint-major, then the body's)
+        pj = self._per_joint
+        pj[0], pj[1], pj[2], pj[3], pj[4] = theta, w, q, qd, tau
+        pj[5], pj[6], pj[7], pj[8], pj[9] = cur, volt, self._v_cmd, self.nan_voltage_counts, m_tau
+        others = len(touching) - int(sum(foot_flags))
+        self._body_values = [
+            *pos,
+            *quat,
+            *com,
+            *foot_flags,
+            float(others),
+            1.0 if self._push_active else 0.0,
+            float(self.nan_voltage_counts.sum()),
+        ]
+        return BodyPlantOutputs(sensors=sensors, imu=imu, ft=ft, truth=truth)
+
+    def _contacts(self) -> tuple[tuple[str, ...], tuple[tuple[float, float, float], ...]]:
+        """Bodies touching the floor (body order) and each foot's CoP in the world frame: the
+        mean of its floor contact points weighted by their normal forces (NaN if none)."""
+        data = self._data
+        ncon = data.ncon
+        nan3 = (math.nan, math.nan, math.nan)
+        if ncon == 0:
+            return (), self._no_cops
+        contact = data.contact
+        floor = self._floor
+        geom_body = self._geom_body_list
+        foot_slot = self._foot_slot
+        bodies: set[int] = set()
+        sums = [[0.0, 0.0, 0.0, 0.0] for _ in self._foot_ids]  # Σ f_n, Σ f_n x, y, z
+        pos = None
+        f6 = self._force6
+        for i, (g1, g2) in enumerate(contact.geom.tolist()):
+            if g1 == floor:
+                body = geom_body[g2]
+            elif g2 == floor:
+                body = geom_body[g1]
+            else:
+                continue
+            bodies.add(body)
+            slot = foot_slot.get(body)
+            if slot is None:
+                continue
+            if pos is None:
+                pos = contact.pos.tolist()
+            mujoco.mj_contactForce(self._model, data, i, f6)
+            fn = float(f6[0])
+            acc = sums[slot]
+            x, y, z = pos[i]
+            acc[0] += fn
+            acc[1] += fn * x
+            acc[2] += fn * y
+            acc[3] += fn * z
+        names = self._body_names
+        touching = tuple(names[b] for b in sorted(bodies))
+        cops = tuple((a[1] / a[0], a[2] / a[0], a[3] / a[0]) if a[0] > 0.0 else nan3 for a in sums)
+        return touching, cops
+
+    def signals(self) -> Mapping[str, float]:
+        """The last step's values: ``plant/<joint>/<signal>`` for every joint (joint order,
+        :data:`JOINT_SIGNALS` order), then base pose, CoM, foot contact flags, other bodies'
+        contact count, push flag and the total NaN-voltage count (:data:`BODY_SIGNALS`)."""
+        self._require_reset()
+        values = self._per_joint.T.ravel().tolist()
+        values += self._body_values
+        return dict(zip(self._keys, values, strict=True))
+
+    @property
+    def signal_names(self) -> tuple[str, ...]:
+        """The keys of :meth:`signals`, in order (fixed after ``reset``)."""
+        self._require_reset()
+        return self._keys
+
+
+# ---------------------------------------------------------------------- helpers
+
+
+def _load_model(config: ComanPlantConfig) -> mujoco.MjModel:
+    try:
+        if config.mjcf_xml is not None:
+            return mujoco.MjModel.from_xml_string(config.mjcf_xml)
+        assert config.mjcf_path is not None
+        return mujoco.MjModel.from_xml_path(config.mjcf_path)
+    except ValueError as e:  # MuJoCo's parse/compile errors
+        raise ConfigError(f"plant.mjcf: MuJoCo cannot load the model: {e}") from e
+
+
+def _actuated_joints(
+    model: mujoco.MjModel,
+) -> tuple[tuple[str, ...], npt.NDArray[np.intp], npt.NDArray[np.intp]]:
+    """Names, qpos and dof addresses of the hinge joints, in model order; the model must be
+    one free joint (the base) and hinges, so that both address lists are contiguous."""
+    free = mujoco.mjtJoint.mjJNT_FREE
+    hinge = mujoco.mjtJoint.mjJNT_HINGE
+    types = model.jnt_type.tolist()
+    if types.count(free) != 1 or types[0] != free or any(t not in (free, hinge) for t in types):
+        raise ConfigError(
+            "plant.mjcf: the whole-body plant needs one free joint (the base, first) and "
+            "hinge joints only"
+        )
+    idx = [i for i, t in enumerate(types) if t == hinge]
+    names = tuple(mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, i) or "" for i in idx)
+    qadr = model.jnt_qposadr[idx].astype(np.intp)
+    dofadr = model.jnt_dofadr[idx].astype(np.intp)
+    return names, qadr, dofadr
+
+
+@dataclass(frozen=True)
+class _Ids:
+    """MuJoCo ids of the named parts the plant reads."""
+
+    base: int
+    imu_site: int
+    feet: tuple[int, ...]
+    sole_sites: tuple[int, ...]
+    floor: int
+
+
+def _ids(model: mujoco.MjModel, config: ComanPlantConfig) -> _Ids:
+    def one(kind: mujoco.mjtObj, name: str, field: str) -> int:
+        i = mujoco.mj_name2id(model, kind, name)
+        if i < 0:
+            raise ConfigError(f"plant.{field}: {name!r} is not in the MJCF")
+        return int(i)
+
+    B, S, G = mujoco.mjtObj.mjOBJ_BODY, mujoco.mjtObj.mjOBJ_SITE, mujoco.mjtObj.mjOBJ_GEOM
+    for s in ("imu_gyro", "imu_accel"):
+        one(mujoco.mjtObj.mjOBJ_SENSOR, s, "imu_site (sensor)")
+    return _Ids(
+        base=one(B, config.base_body, "base_body"),
+        imu_site=one(S, config.imu_site, "imu_site"),
+        feet=tuple(one(B, f, "foot_bodies") for f in config.foot_bodies),
+        sole_sites=tuple(one(S, s, "sole_sites") for s in config.sole_sites),
+        floor=one(G, config.floor_geom, "floor_geom"),
+    )
+
+
+def _sensor_adr(model: mujoco.MjModel, name: str) -> int:
+    return int(model.sensor_adr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, name)])
+
+
+def _set_initial_pose(
+    model: mujoco.MjModel,
+    data: mujoco.MjData,
+    config: ComanPlantConfig,
+    names: tuple[str, ...],
+    qadr: npt.NDArray[np.intp],
+) -> None:
+    """Joint angles, base yaw and x-y, base height so that the robot's lowest colliding point
+    is ``sole_height_m`` above the floor; at rest."""
+    init = config.initial
+    index = {n: int(a) for n, a in zip(names, qadr.tolist(), strict=True)}
+    unknown = sorted(set(init.joint_positions_rad) - set(index))
+    if unknown:
+        raise ConfigError(f"plant.initial.joint_positions_rad: unknown joints {unknown}")
+    mujoco.mj_resetData(model, data)
+    for n, v in init.joint_positions_rad.items():
+        data.qpos[index[n]] = v
+    data.qpos[0:3] = (init.base_xy_m[0], init.base_xy_m[1], 0.0)
+    data.qpos[3:7] = (math.cos(init.base_yaw_rad / 2), 0.0, 0.0, math.sin(init.base_yaw_rad / 2))
+    data.qvel[:] = 0.0
+    mujoco.mj_kinematics(model, data)
+    data.qpos[2] = init.sole_height_m - _lowest_point_z(model, data)
+    mujoco.mj_forward(model, data)
+
+
+def _lowest_point_z(model: mujoco.MjModel, data: mujoco.MjData) -> float:
+    """Lowest world z of the robot's colliding geoms (boxes, capsules, spheres)."""
+    lowest = math.inf
+    for g in range(model.ngeom):
+        if model.geom_bodyid[g] == 0 or (model.geom_contype[g] | model.geom_conaffinity[g]) == 0:
+            continue
+        size = model.geom_size[g]
+        R = data.geom_xmat[g].reshape(3, 3)
+        c = data.geom_xpos[g]
+        t = model.geom_type[g]
+        if t == mujoco.mjtGeom.mjGEOM_BOX:
+            z = c[2] - float(np.abs(R[2]) @ size)
+        elif t == mujoco.mjtGeom.mjGEOM_CAPSULE:
+            z = c[2] - abs(R[2, 2]) * size[1] - size[0]
+        elif t == mujoco.mjtGeom.mjGEOM_SPHERE:
+            z = c[2] - size[0]
+        else:
+            z = c[2] - float(model.geom_rbound[g])
+        lowest = min(lowest, float(z))
+    if not math.isfinite(lowest):
+        raise ConfigError("plant.mjcf: the robot has no colliding geom to stand on")
+    return lowest
+
+
+def _static_torques(
+    model: mujoco.MjModel,
+    data: mujoco.MjData,
+    feet: Sequence[int],
+    soles: Sequence[int],
+    dofadr: npt.NDArray[np.intp],
+) -> Array:
+    """Joint torques holding the pose at rest with both feet carrying the robot (N·m).
+
+    Static equilibrium ``g(q) = S^T τ + J_c^T w`` with ``w`` the feet's wrenches at the sole
+    sites: the base rows ``g_b = J_cb^T w`` fix ``w`` up to the internal forces between the
+    feet; the minimum-norm ``w`` is taken (symmetric for a symmetric pose), then
+    ``τ = g_j - J_cj^T w``.
+    """
+    data.qvel[:] = 0.0
+    mujoco.mj_forward(model, data)
+    g = data.qfrc_bias.copy()  # gravity only, at rest
+    rows = []
+    jacp = np.zeros((3, model.nv))
+    jacr = np.zeros((3, model.nv))
+    for body, site in zip(feet, soles, strict=True):
+        mujoco.mj_jac(model, data, jacp, jacr, data.site_xpos[site], body)
+        rows += [jacp.copy(), jacr.copy()]
+    Jc = np.vstack(rows)  # (6 · feet, nv)
+    w = np.linalg.pinv(Jc[:, :6].T) @ g[:6]
+    return np.asarray(g[dofadr] - Jc[:, dofadr].T @ w, dtype=np.float64)
+
+
+def _settle_into_floor(
+    model: mujoco.MjModel, data: mujoco.MjData, dofadr: npt.NDArray[np.intp], tau_nm: Array
+) -> None:
+    """Lower the base into the soft floor until, with the joint torques ``tau_nm`` applied and
+    everything at rest, the base's vertical acceleration vanishes (the contacts' static
+    deflection, a few mm with the soft soles): the robot then does not drop at t = 0.
+    Bisection over 0 .. 2 cm of sinking."""
+    z_touch = float(data.qpos[2])
+    data.qfrc_applied[:] = 0.0
+    data.qfrc_applied[dofadr] = tau_nm
+
+    def base_accel_z(sink: float) -> float:
+        data.qpos[2] = z_touch - sink
+        mujoco.mj_forward(model, data)
+        return float(data.qacc[2])
+
+    lo, hi = 0.0, 0.02
+    if base_accel_z(hi) < 0.0:  # even 2 cm deep the floor does not carry it: leave it touching
+        base_accel_z(0.0)
+        data.qfrc_applied[:] = 0.0
+        return
+    for _ in range(40):
+        mid = 0.5 * (lo + hi)
+        if base_accel_z(mid) < 0.0:
+            lo = mid
+        else:
+            hi = mid
+    base_accel_z(0.5 * (lo + hi))
+    data.qfrc_applied[:] = 0.0
+
+
+def _check_stability(
+    model: mujoco.MjModel,
+    data: mujoco.MjData,
+    names: tuple[str, ...],
+    dofadr: npt.NDArray[np.intp],
+    params: Sequence[ActuatorParams],
+    dt: float,
+) -> None:
+    """Refuse springs too stiff (or spring damping too strong) for the physics rate.
+
+    The spring couples the rotor (``J_m N²``) and the link explicitly; the link's inertia is
+    the smallest one the joint can see, ``1/(M⁻¹)_jj`` at the initial pose (every other joint
+    free). Per joint ``ω² = k_s (1/J_m N² + (M⁻¹)_jj)`` and ``d_s dt (1/J_m N² + (M⁻¹)_jj)``
+    must stay within :data:`STABILITY_LIMIT`; then the coupled system (all springs, all
+    rotors, the floating body) is checked by its highest mode, named after the joint whose
+    spring carries most of that mode's energy.
+    """
+    nv = model.nv
+    M = np.zeros((nv, nv))
+    mujoco.mj_fullM(model, data, M)
+    Minv = np.linalg.inv(M)
+    for name, dof, p in zip(names, dofadr.tolist(), params, strict=True):
+        j_rot = p.rotor_inertia_kg_m2 * p.gear_ratio**2
+        mobility = 1.0 / j_rot + Minv[dof, dof]
+        w = math.sqrt(p.spring_stiffness_nm_rad * mobility)
+        damp = p.spring_damping_nm_s_rad * dt * mobility
+        if w * dt > STABILITY_LIMIT or damp > STABILITY_LIMIT:
+            raise ConfigError(
+                f"plant.actuators: joint {name}: spring {p.spring_stiffness_nm_rad} N·m/rad, "
+                f"damping {p.spring_damping_nm_s_rad} N·m·s/rad with rotor {j_rot:.4g} kg m² "
+                f"and link {1.0 / Minv[dof, dof]:.4g} kg m² (effective, at the initial pose) "
+                f"oscillate at {w:.0f} rad/s (ω·dt = {w * dt:.2f}, damping·dt/I = {damp:.2f}), "
+                f"too fast for physics at {1.0 / dt:.0f} Hz (need <= {STABILITY_LIMIT}); "
+                "soften that joint's spring (overrides) or raise physics_hz"
+            )
+    # coupled modes: coordinates (link dofs, rotor angles), K from the springs
+    n = len(names)
+    K = np.zeros((nv + n, nv + n))
+    Mt = np.zeros((nv + n, nv + n))
+    Mt[:nv, :nv] = M
+    for j, (dof, p) in enumerate(zip(dofadr.tolist(), params, strict=True)):
+        r = nv + j
+        k = p.spring_stiffness_nm_rad
+        K[dof, dof] += k
+        K[r, r] += k
+        K[dof, r] -= k
+        K[r, dof] -= k
+        Mt[r, r] = p.rotor_inertia_kg_m2 * p.gear_ratio**2
+    L = np.linalg.cholesky(Mt)
+    Linv = np.linalg.inv(L)
+    lam, vec = np.linalg.eigh(Linv @ K @ Linv.T)
+    w_max = math.sqrt(max(float(lam[-1]), 0.0))
+    if w_max * dt > STABILITY_LIMIT:
+        x = Linv.T @ vec[:, -1]  # the mode in (q, θ) coordinates
+        energy = [
+            p.spring_stiffness_nm_rad * (x[nv + j] - x[dof]) ** 2
+            for j, (dof, p) in enumerate(zip(dofadr.tolist(), params, strict=True))
+        ]
+        worst = names[int(np.argmax(energy))]
+        raise ConfigError(
+            f"plant.actuators: joint {worst}: the springs' fastest coupled mode oscillates at "
+            f"{w_max:.0f} rad/s (ω·dt = {w_max * dt:.2f} > {STABILITY_LIMIT}), mostly in the "
+            f"spring of {worst}; soften it (overrides) or raise physics_hz"
+        )

@@ -1,0 +1,283 @@
+"""The whole-body COMAN plant on real MuJoCo: standing, collapsing, sensors, pushes, errors."""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Callable
+from typing import Any
+
+import mujoco
+import numpy as np
+import pytest
+import yaml
+
+from bus.errors import ConfigError
+from bus.messages import BodyPlantInputs, BodyPlantOutputs, MotorVoltages, Push
+from plant.body_config import ComanPlantConfig
+from plant.coman_model import MODEL
+from plant.coman_plant import JOINT_SIGNALS, ComanPlant, JointSensorArray
+from plant.config import SensorParams
+from plant.errors import PlantInputError
+from plant.sensors import JointSensors
+
+ACTUATORS = yaml.safe_load((MODEL.parents[2] / "configs/robots/coman_actuators.yaml").read_text())
+G = 9.81
+MS = 1_000_000
+
+
+def make_config(**fields: Any) -> ComanPlantConfig:
+    return ComanPlantConfig.model_validate(
+        {"actuators": ACTUATORS, "mjcf_path": str(MODEL), **fields}
+    )
+
+
+Controller = Callable[[ComanPlant, BodyPlantOutputs], np.ndarray]
+
+
+def hold(plant: ComanPlant, out: BodyPlantOutputs) -> np.ndarray:
+    """Voltages that hold every rotor at its initial angle: the motor torque is the spring
+    torque (feed-forward) plus a PD on the motor angle, inverted through the motor model
+    (``v = R i + k_e N θ̇``), computed from the truth."""
+    a = plant.actuator
+    tr = out.truth
+    th = np.array(tr.motor_position_rad)
+    w = np.array(tr.motor_velocity_rad_s)
+    tau = np.array(tr.spring_torque_nm) + 200.0 * (plant.theta0 - th) - 5.0 * w
+    r = np.array([p.resistance_ohm for p in a.params])
+    return np.asarray(r * tau / a.kt_n + a.ke_n * w)
+
+
+def zero(plant: ComanPlant, out: BodyPlantOutputs) -> np.ndarray:
+    return np.zeros(plant.n_joints)
+
+
+def run(
+    plant: ComanPlant,
+    seconds: float,
+    controller: Controller = zero,
+    pushes: dict[int, tuple[Push, ...]] | None = None,
+) -> list[BodyPlantOutputs]:
+    """Step a freshly reset plant from t = 0; voltages from ``controller`` each tick."""
+    out = plant.step(0, BodyPlantInputs())
+    plant.theta0 = np.array(out.truth.motor_position_rad)  # type: ignore[attr-defined]
+    outs = [out]
+    for k in range(1, round(seconds * 1000) + 1):
+        v = controller(plant, out)
+        msg = MotorVoltages(k * MS, k, tuple(v.tolist()))
+        out = plant.step(k * MS, BodyPlantInputs(msg, (pushes or {}).get(k, ())))
+        outs.append(out)
+    return outs
+
+
+@pytest.fixture(scope="module")
+def standing() -> tuple[ComanPlant, list[BodyPlantOutputs]]:
+    plant = ComanPlant(make_config())
+    return plant, run(plant, 1.5, hold)
+
+
+def test_joints_are_the_mjcf_hinges_and_the_mjcf_adds_no_damping() -> None:
+    plant = ComanPlant(make_config())
+    m = plant.model
+    hinges = [
+        mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, i)
+        for i in range(m.njnt)
+        if m.jnt_type[i] == mujoco.mjtJoint.mjJNT_HINGE
+    ]
+    assert list(plant.joint_names) == hinges and len(hinges) == 23
+    assert not m.dof_damping.any() and not m.dof_armature.any()
+    assert not m.dof_frictionloss.any()
+
+
+def test_springs_balance_gravity_at_t0_and_the_robot_does_not_drop() -> None:
+    relaxed = ComanPlant(make_config())
+    out = relaxed.step(0, BodyPlantInputs())
+    tau = np.array(out.truth.spring_torque_nm)
+    assert tau == pytest.approx(relaxed.gravity_torque_nm, abs=1e-9)
+    knee = relaxed.joint_names.index("RKneeSag")
+    assert abs(tau[knee]) > 2.0  # the knees carry real load
+    # at rest and at the contacts' static deflection: (almost) no acceleration anywhere
+    assert abs(relaxed.data.qacc[2]) < 0.05  # base vertical, m/s²
+    assert np.abs(relaxed.data.qacc[6:]).max() < 10.0  # joints, rad/s²
+    relaxed.reset(relaxed.config)
+    outs = run(relaxed, 0.02, hold)
+    drop = outs[0].truth.base_position_in_world_m[2] - outs[-1].truth.base_position_in_world_m[2]
+    assert abs(drop) < 1e-4
+    # the same pose with unloaded springs sags at once
+    loose = ComanPlant(make_config(initial={"relax_springs": False}))
+    outs = run(loose, 0.02, hold)
+    drop = outs[0].truth.base_position_in_world_m[2] - outs[-1].truth.base_position_in_world_m[2]
+    assert drop > 5e-4
+
+
+def test_held_robot_stands_with_both_feet_on_the_floor(
+    standing: tuple[ComanPlant, list[BodyPlantOutputs]],
+) -> None:
+    _, outs = standing
+    z0 = outs[0].truth.base_position_in_world_m[2]
+    q0 = np.array(outs[0].truth.joint_position_rad)
+    for out in outs[::10]:
+        tr = out.truth
+        assert abs(tr.base_position_in_world_m[2] - z0) < 1e-3
+        assert set(tr.floor_contact_bodies) == {"LFoot", "RFoot"}
+        assert np.abs(np.array(tr.joint_position_rad) - q0).max() < 0.01
+        _, x, y, _ = tr.base_orientation_wxyz
+        assert 2 * math.asin(min(1.0, math.hypot(x, y))) < 0.01  # upright
+    # each foot's centre of pressure lies under that foot
+    for cop, sole in zip(
+        outs[-1].truth.cop_in_world_m, outs[-1].truth.sole_position_in_world_m, strict=True
+    ):
+        assert -0.07 < cop[0] - sole[0] < 0.13 and abs(cop[1] - sole[1]) < 0.05
+
+
+def test_zero_voltage_collapses_onto_other_bodies() -> None:
+    """Sanity that the actuators carry the robot: unpowered (back-EMF braking and friction
+    only), it sinks and lands on bodies other than the feet, reported as floor contacts."""
+    plant = ComanPlant(make_config())
+    outs = run(plant, 2.5, zero)
+    z0 = outs[0].truth.base_position_in_world_m[2]
+    assert z0 - outs[-1].truth.base_position_in_world_m[2] > 0.2
+    others = set(outs[-1].truth.floor_contact_bodies) - {"LFoot", "RFoot"}
+    assert others, outs[-1].truth.floor_contact_bodies
+    names = plant.signal_names
+    assert plant.signals()["plant/contact/other_bodies_count"] == len(others)
+    assert "plant/contact/LFoot" in names
+
+
+def test_ankle_ft_carries_the_weight_standing_still(
+    standing: tuple[ComanPlant, list[BodyPlantOutputs]],
+) -> None:
+    plant, outs = standing
+    m = plant.model
+    feet = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, f) for f in ("LFoot", "RFoot")]
+    above_ankles = float(m.body_subtreemass[1] - sum(m.body_subtreemass[f] for f in feet))
+    fz = np.mean([[r.force_n[2] for r in o.ft[:2]] for o in outs[-200:]], axis=0)
+    assert [r.name for r in outs[-1].ft] == ["l_ankle", "r_ankle", "l_wrist", "r_wrist"]
+    assert -fz.sum() == pytest.approx(above_ankles * G, rel=0.01)
+    assert fz[0] == pytest.approx(fz[1], rel=0.1)  # symmetric stance
+    # noise: seeded, per axis
+    assert np.std([o.ft[0].force_n[0] for o in outs[-200:]]) > 0.1
+
+
+def test_imu_arrives_at_its_own_rate(standing: tuple[ComanPlant, list[BodyPlantOutputs]]) -> None:
+    _, outs = standing
+    ticks = [k for k, o in enumerate(outs) if o.imu is not None]
+    assert ticks[:4] == [0, 5, 10, 15] and all(b - a == 5 for a, b in itertools.pairwise(ticks))
+    seqs = [outs[k].imu.seq for k in ticks]  # type: ignore[union-attr]
+    assert seqs == list(range(len(ticks)))
+    imu = outs[ticks[-1]].imu
+    assert imu is not None and imu.t_ns == outs[ticks[-1]].truth.t_ns
+    # standing still: the accelerometer reads +g up in the (upright) base frame
+    assert imu.accel_m_s2[2] == pytest.approx(G, abs=0.3)
+    assert abs(imu.orientation_wxyz[0]) > 0.99
+
+
+def _airborne_push(runtime: bool) -> tuple[float, np.ndarray]:
+    force, duration, at = 40.0, 0.1, 0.05
+    push = Push(at_s=at, duration_s=duration, force_n=force, direction=(0.0, 1.0, 0.0))
+    scripted = () if runtime else ({"at_s": at, "duration_s": duration, "force_n": force,
+                                     "direction": (0.0, 1.0, 0.0)},)  # fmt: skip
+    plant = ComanPlant(make_config(initial={"sole_height_m": 1.0}, pushes=scripted))
+    mass = float(plant.model.body_subtreemass[1])
+    outs = run(plant, 0.2, zero, {1: (push,)} if runtime else None)
+    p = np.array([o.truth.com_velocity_in_world_m_s for o in outs]) * mass
+    assert not any(o.truth.floor_contact_bodies for o in outs)  # free flight
+    assert any(o.truth.push_active for o in outs) and not outs[-1].truth.push_active
+    return mass, p[-1] - p[0]
+
+
+@pytest.mark.parametrize("runtime", [False, True], ids=["scripted", "runtime"])
+def test_push_changes_the_momentum_by_force_times_duration(runtime: bool) -> None:
+    mass, dp = _airborne_push(runtime)
+    assert dp[1] == pytest.approx(40.0 * 0.1, rel=0.02)  # the push, N·s
+    assert dp[2] == pytest.approx(-mass * G * 0.2, rel=0.01)  # gravity over 0.2 s
+    assert abs(dp[0]) < 0.02
+
+
+def test_bad_voltages() -> None:
+    plant = ComanPlant(make_config())
+    plant.step(0, BodyPlantInputs())
+    with pytest.raises(PlantInputError, match="carries 3 voltages, expected 23"):
+        plant.step(MS, BodyPlantInputs(MotorVoltages(0, 0, (0.0, 0.0, 0.0))))
+    v = [0.0] * 23
+    v[4] = math.nan
+    out = plant.step(MS, BodyPlantInputs(MotorVoltages(0, 0, tuple(v))))
+    assert out.truth.applied_voltage_v[4] == 0.0
+    sig = plant.signals()
+    assert sig[f"plant/{plant.joint_names[4]}/nan_voltage_count"] == 1.0
+    assert sig["plant/nan_voltage_count"] == 1.0
+    with pytest.raises(PlantInputError, match="expected t_ns=2000000"):
+        plant.step(5 * MS, BodyPlantInputs())
+    with pytest.raises(PlantInputError, match="reset"):
+        ComanPlant().step(0, BodyPlantInputs())
+
+
+def test_same_seed_same_outputs_other_seed_other_noise() -> None:
+    def trace(seed: int) -> tuple[list[BodyPlantOutputs], list[list[float]]]:
+        plant = ComanPlant(make_config(seed=seed, pushes=({"at_s": 0.02, "duration_s": 0.02,
+                                                          "force_n": 30.0},)))  # fmt: skip
+        rng = np.random.default_rng(3)
+        outs, sigs = [plant.step(0, BodyPlantInputs())], []
+        for k in range(1, 60):
+            v = tuple(rng.normal(0.0, 2.0, 23).tolist())
+            outs.append(plant.step(k * MS, BodyPlantInputs(MotorVoltages(k * MS, k, v))))
+            sigs.append(list(plant.signals().values()))
+        return outs, sigs
+
+    a, sa = trace(11)
+    b, sb = trace(11)
+    c, _ = trace(12)
+    assert a == b and sa == sb
+    assert [o.truth for o in a] == [o.truth for o in c]  # physics does not depend on the seed
+    assert [o.sensors.torque_nm for o in a] != [o.sensors.torque_nm for o in c]
+
+
+def test_signals_have_a_fixed_order() -> None:
+    plant = ComanPlant(make_config())
+    plant.step(0, BodyPlantInputs())
+    keys = list(plant.signals())
+    assert keys == list(plant.signal_names)
+    assert keys[: len(JOINT_SIGNALS)] == [f"plant/WaistSag/{s}" for s in JOINT_SIGNALS]
+    assert len(keys) == 23 * len(JOINT_SIGNALS) + 15
+    assert all(isinstance(v, float) for v in plant.signals().values())
+
+
+def test_stability_check_names_the_too_stiff_joint() -> None:
+    cfg = make_config(
+        actuators={**ACTUATORS, "overrides": {"RShYaw": {"spring_stiffness_nm_rad": 2.0e4}}}
+    )
+    with pytest.raises(ConfigError, match=r"joint RShYaw: spring 20000"):
+        ComanPlant(cfg)
+    # at the same stiffness a 10 kHz physics would do (ω·dt scales with dt)
+    ComanPlant(cfg.model_copy(update={"physics_hz": 10000.0, "tick_hz": 1000.0}))
+
+
+def test_config_errors() -> None:
+    missing = {
+        **ACTUATORS,
+        "joints": {k: v for k, v in ACTUATORS["joints"].items() if k != "LElbj"},
+    }
+    with pytest.raises(ConfigError, match=r"missing \['LElbj'\]"):
+        ComanPlant(make_config(actuators=missing))
+    with pytest.raises(ValueError, match="unknown actuator fields"):
+        make_config(actuators={**ACTUATORS, "overrides": {"LElbj": {"stiffness": 1.0}}})
+    with pytest.raises(ValueError, match="exactly one of mjcf_path and mjcf_xml"):
+        ComanPlantConfig.model_validate({"actuators": ACTUATORS})
+    with pytest.raises(ConfigError, match="unknown joints"):
+        ComanPlant(make_config(initial={"joint_positions_rad": {"Knee": 0.3}}))
+    xml = MODEL.read_text()
+    assert ComanPlant(make_config(mjcf_path=None, mjcf_xml=xml)).n_joints == 23
+
+
+def test_joint_sensor_array_reads_like_joint_sensors() -> None:
+    rng = np.random.default_rng(5)
+    params = [SensorParams(torque_noise_std_nm=0.05 * (j + 1)) for j in range(3)]
+    names = ("a", "b", "c")
+    gears = [100.0, 80.0, 120.0]
+    vec = JointSensorArray(params, gears, 9, names)
+    single = [JointSensors(p, g, 9, n) for p, g, n in zip(params, gears, names, strict=True)]
+    for _ in range(2100):  # past two noise blocks
+        x = rng.normal(0, 1, (4, 3))
+        got = vec.read(*x)
+        for j, s in enumerate(single):
+            assert s.read(*x[:, j]) == tuple(float(g[j]) for g in got)
