@@ -102,10 +102,9 @@ class WholeBodyId:
             else tuple(int(j) for j in stiff_joints)
         )
         self._active = tuple(c.name for c in self.config.contacts)
+        self._tasks = tuple(t.name for t in self.config.tasks)
         self._anchors: dict[str, tuple[np.ndarray, np.ndarray]] = {}
-        self.layout = QpLayout(
-            robot, self.config, active_contacts=self._active, stiff_joints=self._stiff
-        )
+        self.layout = self._layout()
         self.last_safe_torque_nm = np.zeros(robot.n_joints)
         self.qp_failures = 0
         self.fault = False
@@ -125,19 +124,34 @@ class WholeBodyId:
     def set_stiff_joints(self, joints: Iterable[int | str]) -> None:
         """Joints in stiff position control from now on (indices into the joints or names)."""
         idx = tuple(self.robot.joint_index(j) if isinstance(j, str) else int(j) for j in joints)
-        self.layout = QpLayout(
-            self.robot, self.config, active_contacts=self._active, stiff_joints=idx
-        )
         self._stiff = idx
+        self.layout = self._layout()
+
+    def _layout(self) -> QpLayout:
+        return QpLayout(
+            self.robot,
+            self.config,
+            active_contacts=self._active,
+            stiff_joints=self._stiff,
+            active_tasks=self._tasks,
+        )
+
+    @property
+    def active_tasks(self) -> tuple[str, ...]:
+        return self._tasks
+
+    def set_active_tasks(self, names: Iterable[str]) -> None:
+        """Floating tasks of eq. 13 from now on (a subset of ``config.tasks``, by name): e.g.
+        a lifted foot's pose task while it is not a contact."""
+        self._tasks = tuple(names)
+        self.layout = self._layout()
 
     def set_active_contacts(self, names: Iterable[str]) -> None:
         """Contacts of eq. 13 from now on (a subset of ``config.contacts``, by name). A new
         contact is anchored where its frame is at the next step."""
         active = tuple(names)
-        self.layout = QpLayout(
-            self.robot, self.config, active_contacts=active, stiff_joints=self._stiff
-        )
         self._active = active
+        self.layout = self._layout()
         self._anchors = {k: v for k, v in self._anchors.items() if k in active}
 
     # ---------------------------------------------------------------- control
@@ -147,7 +161,7 @@ class WholeBodyId:
         eq. 15–16 (orientations); world axes."""
         r = self.robot
         out: dict[str, np.ndarray] = {}
-        for t in self.config.tasks:
+        for t in self.layout.tasks:
             ref = references.get(t.name)
             if ref is None:
                 raise ConfigError(f"wbc: no reference for task {t.name!r}")
@@ -232,9 +246,14 @@ class WholeBodyId:
         return mask
 
     def step(
-        self, q: np.ndarray, v: np.ndarray, references: Mapping[str, TaskReference]
+        self,
+        q: np.ndarray,
+        v: np.ndarray,
+        references: Mapping[str, TaskReference],
+        posture_acceleration: np.ndarray | None = None,
     ) -> WbcOutput:
-        """One control cycle at the estimated state ``(q, v)`` (Pinocchio convention)."""
+        """One control cycle at the estimated state ``(q, v)`` (Pinocchio convention);
+        ``posture_acceleration``: q̈_j,des of the joints for the Q_q term (see ``build_qp``)."""
         t0 = time.perf_counter()
         r = self.robot
         q, v = np.asarray(q, dtype=float), np.asarray(v, dtype=float)
@@ -247,7 +266,9 @@ class WholeBodyId:
         try:
             r.update(q, v)
             task_acc = self.task_accelerations(references)
-            problem = build_qp(self.layout, task_acc, self._contact_accelerations())
+            problem = build_qp(
+                self.layout, task_acc, self._contact_accelerations(), posture_acceleration
+            )
             build_ms = (time.perf_counter() - t0) * 1e3
             result = self.solver.solve(problem)
         except (HilError, np.linalg.LinAlgError, ValueError, FloatingPointError) as e:

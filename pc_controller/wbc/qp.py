@@ -167,6 +167,7 @@ class QpLayout:
         *,
         active_contacts: tuple[str, ...] | None = None,
         stiff_joints: tuple[int, ...] | None = None,
+        active_tasks: tuple[str, ...] | None = None,
     ) -> None:
         self.robot, self.config = robot, config
         w = config.weights
@@ -176,7 +177,12 @@ class QpLayout:
         if unknown:
             raise ConfigError(f"wbc: unknown contacts {unknown}; configured: {list(by_name)}")
         self.contacts: tuple[ContactConfig, ...] = tuple(by_name[n] for n in names)
-        self.tasks: tuple[TaskConfig, ...] = config.tasks
+        tasks_by_name = {t.name: t for t in config.tasks}
+        task_names = tuple(tasks_by_name) if active_tasks is None else tuple(active_tasks)
+        unknown = [n for n in task_names if n not in tasks_by_name]
+        if unknown:
+            raise ConfigError(f"wbc: unknown tasks {unknown}; configured: {list(tasks_by_name)}")
+        self.tasks: tuple[TaskConfig, ...] = tuple(tasks_by_name[n] for n in task_names)
         frames = [c.frame for c in self.contacts] + [t.frame for t in self.tasks if t.frame]
         for frame in frames:
             robot.frame_id(frame)  # ConfigError naming the known frames if absent
@@ -301,12 +307,16 @@ def build_qp(
     layout: QpLayout,
     task_acceleration: Mapping[str, np.ndarray],
     contact_acceleration: Mapping[str, np.ndarray] | None = None,
+    posture_acceleration: np.ndarray | None = None,
 ) -> QpProblem:
     """Eq. 13 at the robot model's current state (call ``robot.update(q, v)`` first).
 
     ``task_acceleration[name]``: ẍ_e of each floating task (world axes; CoM/position m/s²,
     orientation rad/s², pose both); ``contact_acceleration[name]``: the desired acceleration
-    of a contact (default 0: the contact holds). A missing floating task raises ConfigError."""
+    of a contact (default 0: the contact holds); ``posture_acceleration``: q̈_j,des of every
+    joint (rad/s²), turning the Q_q term into ``Q_q‖q̈_j − q̈_j,des‖²`` (a joint-space posture
+    task in the null space of the weighted tasks; default 0, the paper's ``Q_q‖q̈‖²``). A
+    missing floating task raises ConfigError."""
     robot = layout.robot
     model, data = robot.model, robot.data
     M, h = robot.mass_matrix, robot.nonlinear_effects
@@ -378,6 +388,12 @@ def build_qp(
     np.multiply(JE, layout.sqrt_task_weight_col, out=K[s_s])
     np.multiply(e_b, layout.sqrt_qq, out=k[s_e])
     np.multiply(t_free, layout.sqrt_qtau, out=k[s_t])
+    rows_j = slice(6, 6 + n_qdd)
+    if posture_acceleration is None:
+        k[rows_j] = 0.0
+    else:
+        ref = posture_acceleration[layout.free_joints] if stiff else posture_acceleration
+        np.multiply(ref, -layout.sqrt_qq, out=k[rows_j])
     np.multiply(r_vec, layout.sqrt_task_weight, out=k[s_s])
     P = K.T @ K  # syrk: exactly symmetric
     P += layout.lambda_cost
