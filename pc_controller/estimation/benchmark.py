@@ -75,7 +75,11 @@ def time_estimators(
 ) -> dict[str, dict[str, float]]:
     """Median and p99 wall time (ms) of each estimator's ``step`` on a standing COMAN at
     ``tick_hz`` with an IMU at 200 Hz (new sample every 5th tick at 1 kHz) and sensor noise.
-    Returns ``{"kinematic": {"median_ms", "p99_ms"}, "staged": {...}}``."""
+
+    Returns ``{"kinematic": {"median_ms", "p99_ms"}, "staged": {...},
+    "staged_shortcut": {...}}``: ``staged`` with the default config (piqp every tick),
+    ``staged_shortcut`` with ``stage1.skip_solver_when_inactive`` (standing, the CoPs are
+    inside the feet, so piqp is skipped on most ticks)."""
     robot = RobotModel(mjcf_path or DEFAULT_MJCF)
     config = EstimatorConfig()
     q = standing_configuration(robot)
@@ -113,13 +117,22 @@ def time_estimators(
                 imu,
             )
         )
+    shortcut = config.model_copy(
+        update={"stage1": config.stage1.model_copy(update={"skip_solver_when_inactive": True})}
+    )
     result: dict[str, dict[str, float]] = {}
-    for name, cls in (("kinematic", KinematicEstimator), ("staged", StagedEstimator)):
+    runs: tuple[tuple[str, type[KinematicEstimator] | type[StagedEstimator], EstimatorConfig], ...]
+    runs = (
+        ("kinematic", KinematicEstimator, config),
+        ("staged", StagedEstimator, config),
+        ("staged_shortcut", StagedEstimator, shortcut),
+    )
+    for name, cls, cfg in runs:
         est = cls(robot)
-        est.reset(config, q)
+        est.reset(cfg, q)
         for x in inputs[: min(50, n)]:
             est.step(x)  # warm up (first piqp setup, caches)
-        est.reset(config, q)
+        est.reset(cfg, q)
         times = np.empty(n)
         for i, x in enumerate(inputs):
             t0 = time.perf_counter()

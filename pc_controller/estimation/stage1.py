@@ -15,8 +15,9 @@ The problem has 3 + 2K variables and box constraints only: piqp's dense solver i
 once and updated every tick. The Hessian is an arrow: a diagonal ẏ block coupled to one 2×2
 block per contact, so the *unconstrained* minimiser has a cheap closed form (Schur
 complement on ẏ). When it lies inside the boxes it is the QP's solution (a convex QP whose
-constraints are inactive), and with ``skip_solver_when_inactive`` the piqp call is skipped;
-when any CoP reaches the edge of its foot — the paper's rolling case — piqp solves the QP.
+constraints are inactive): with the opt-in ``skip_solver_when_inactive`` the piqp call is
+then skipped, and piqp only runs when a CoP reaches the edge of its foot (the paper's rolling
+case). By default piqp solves every tick.
 """
 
 from __future__ import annotations
@@ -38,7 +39,7 @@ class VelocityQp:
         cop_bounds_m: tuple[tuple[float, float], ...],
         weights: Stage1Weights,
         v_max: float,
-        skip_solver_when_inactive: bool = True,
+        skip_solver_when_inactive: bool = False,
     ) -> None:
         self.n_contacts = len(cop_bounds_m)
         self.n = n = 3 + 2 * self.n_contacts
