@@ -96,7 +96,9 @@ class ActuatorArray:
         self._a_plus_c_inv_eps = self.a_lin + self._c_inv_eps
         self._inv_a = 1.0 / self.a_lin
         self._inv_c = np.divide(1.0, dt_t_co, out=np.zeros(n), where=dt_t_co > 0.0)
-        self._thr = self._tol_abs * self._eps  # s² threshold of the fast solver
+        self._thr = self._tol_abs * self._eps
+        self._ke_n_over_r = self.ke_n * self.inv_r
+        self._v_over_r = np.zeros(n)  # s² threshold of the fast solver
 
         self.theta = np.zeros(n)
         self.theta_dot = np.zeros(n)
@@ -132,6 +134,7 @@ class ActuatorArray:
         self.theta_dot[:] = vel
         self.current[:] = cur
         self.voltage[:] = 0.0
+        self._v_over_r[:] = 0.0
 
     @property
     def friction(self) -> Array:
@@ -165,23 +168,32 @@ class ActuatorArray:
         level = np.where(self.t_st > 0.0, level, self.t_co)
         return level * np.tanh(w * self.inv_eps) + self.t_v * w
 
+    def hold_voltages(self, voltages_v: Array) -> None:
+        """Set the PWM voltages (finite, V) that :meth:`substep_held` applies from now on,
+        saturated at ±supply (the per-tick part of the work: voltages are held over a tick)."""
+        v = self.voltage
+        np.minimum(voltages_v, self.v_supply, out=v)
+        np.maximum(v, self.neg_v_supply, out=v)
+        np.multiply(v, self.inv_r, out=self._v_over_r)
+
     def substep(self, voltages_v: Array, spring_torque_nm: Array) -> None:
         """Advance every joint by one physics step under PWM ``voltages_v`` (finite, V) while
         the spring pulls each rotor back with ``spring_torque_nm`` (the torque the link received
         over the same step), both arrays of length ``n``."""
+        self.hold_voltages(voltages_v)
+        self.substep_held(spring_torque_nm)
+
+    def substep_held(self, spring_torque_nm: Array) -> None:
+        """:meth:`substep` under the voltages of the last :meth:`hold_voltages`."""
         b0, b1, b2, b3, b4 = self._b[:5]
         dt = self.dt_s
-        v = self.voltage
-        np.minimum(voltages_v, self.v_supply, out=v)
-        np.maximum(v, self.neg_v_supply, out=v)
         w0 = self.theta_dot
         i0 = self.current
 
         # armature current, exact over the step with θ̇ frozen, then the driver's limit
-        i_ss = b0
-        np.multiply(self.ke_n, w0, out=i_ss)
-        np.subtract(v, i_ss, out=i_ss)
-        np.multiply(i_ss, self.inv_r, out=i_ss)
+        i_ss = b0  # (v - k_e N θ̇) / R
+        np.multiply(self._ke_n_over_r, w0, out=i_ss)
+        np.subtract(self._v_over_r, i_ss, out=i_ss)
         di = b1
         np.subtract(i0, i_ss, out=di)
         i_avg = b2

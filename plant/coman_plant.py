@@ -197,12 +197,13 @@ class FtSensors:
         """(n_sensors, 6): force N, torque N·m in each site frame, noise-free."""
         return data.sensordata[self._idx]
 
-    def read(self, t_ns: int, data: mujoco.MjData) -> tuple[FtReading, ...]:
+    def read(self, t_ns: int, sensordata: Array) -> tuple[FtReading, ...]:
+        """One noisy sample of every sensor (``sensordata``: the model's ``data.sensordata``)."""
         if self._k >= len(self._noise):
             block = np.stack([r.standard_normal((_BLOCK, 6)) for r in self._rngs])  # (n, B, 6)
             self._noise = np.ascontiguousarray(block.transpose(1, 0, 2))
             self._k = 0
-        w = (data.sensordata[self._idx] + self._std * self._noise[self._k]).tolist()
+        w = (sensordata[self._idx] + self._std * self._noise[self._k]).tolist()
         self._k += 1
         return tuple(
             FtReading(t_ns, name, (r[0], r[1], r[2]), (r[3], r[4], r[5]))
@@ -299,6 +300,7 @@ class ComanPlant(Component[ComanPlantConfig, BodyPlantInputs, BodyPlantOutputs])
             for b in range(model.nbody)
         )
         self._foot_ids = ids.feet
+        self._pyramidal = int(model.opt.cone) == int(mujoco.mjtCone.mjCONE_PYRAMIDAL)
         self._foot_slot = {b: k for k, b in enumerate(self._foot_ids)}
         self._no_cops = tuple((math.nan, math.nan, math.nan) for _ in self._foot_ids)
         self._foot_names = tuple(config.foot_bodies)
@@ -310,7 +312,16 @@ class ComanPlant(Component[ComanPlantConfig, BodyPlantInputs, BodyPlantOutputs])
         self._v_buf = np.zeros(n)
         self._tau = np.zeros(n)
         self.nan_voltage_counts = np.zeros(n)
-        self._force6 = np.zeros(6)
+        # views into MjData read every tick (no per-tick attribute lookups)
+        self._sensordata = data.sensordata
+        self._base_xmat = data.xmat[ids.base]
+        self._qpos7 = data.qpos[0:7]
+        self._qvel6 = data.qvel[0:6]
+        self._com = data.subtree_com[ids.base]
+        self._com_vel = data.subtree_linvel[ids.base]
+        self._sole_pos = tuple(data.site_xpos[s] for s in ids.sole_sites)
+        self._sole_mats = tuple(data.site_xmat[s] for s in ids.sole_sites)
+        self._quat_buf = np.empty(4)
         self._prepare(0)  # the forward pass at t = 0 (sensors of the first sample)
 
         joint_keys = tuple(f"plant/{j}/{s}" for j in names for s in JOINT_SIGNALS)
@@ -387,8 +398,7 @@ class ComanPlant(Component[ComanPlantConfig, BodyPlantInputs, BodyPlantOutputs])
     def _take_pushes(self, pushes: Sequence[Push], t_last_ns: int) -> None:
         for p in pushes:
             self.pushes.add(p)  # raises PlantInputError for a bad one
-        if self._t_ns is not None:
-            self._prepare(t_last_ns)  # the next substep's forward pass must see them
+        self._prepare(t_last_ns)  # the next substep's (or the t = 0 sample's) forward pass
 
     def _prepare(self, t_ns: int) -> None:
         """Spring torques and pushes of the state at ``t_ns`` into MuJoCo, then its forward
@@ -402,7 +412,8 @@ class ComanPlant(Component[ComanPlantConfig, BodyPlantInputs, BodyPlantOutputs])
     def _integrate(self, t0_ns: int) -> None:
         model, data = self._model, self._data
         act = self.actuator
-        v = self._v_cmd
+        act.hold_voltages(self._v_cmd)
+        advance = act.substep_held
         tau = self._tau
         euler = mujoco.mj_Euler
         dt_ns = self._dt_ns
@@ -410,19 +421,25 @@ class ComanPlant(Component[ComanPlantConfig, BodyPlantInputs, BodyPlantOutputs])
             if k:
                 self._prepare(t0_ns + k * dt_ns)
             euler(model, data)
-            act.substep(v, tau)
+            advance(tau)
         self._prepare(t0_ns + self._n_sub * dt_ns)
 
     def _sample(self, t_ns: int) -> BodyPlantOutputs:
-        model, data, act, ids = self._model, self._data, self.actuator, self._ids
-        q = self._q.copy()
-        qd = self._qd.copy()
-        tau = self._tau.copy()  # spring torques at t_ns (set by the last _prepare)
-        theta = act.theta.copy()
-        w = act.theta_dot.copy()
-        cur = act.current.copy()
-        volt = act.voltage.copy()
-        m_pos, l_pos, m_tau, m_cur = self.sensors.read(theta, q, tau, cur)
+        act = self.actuator
+        # per-joint state at t_ns, one row per JOINT_SIGNALS entry (also the trace's values)
+        pj = self._per_joint
+        theta, w, q, qd, tau, cur, volt, vcmd, nans, m_tau = pj
+        np.copyto(theta, act.theta)
+        np.copyto(w, act.theta_dot)
+        np.copyto(q, self._q)
+        np.copyto(qd, self._qd)
+        np.copyto(tau, self._tau)  # spring torques at t_ns (set by the last _prepare)
+        np.copyto(cur, act.current)
+        np.copyto(volt, act.voltage)
+        np.copyto(vcmd, self._v_cmd)
+        np.copyto(nans, self.nan_voltage_counts)
+        m_pos, l_pos, m_tau_read, m_cur = self.sensors.read(theta, q, tau, cur)
+        np.copyto(m_tau, m_tau_read)
         seq = self._seq
         self._seq = seq + 1
         sensors = PlantSensors(
@@ -430,60 +447,54 @@ class ComanPlant(Component[ComanPlantConfig, BodyPlantInputs, BodyPlantOutputs])
             tuple(m_cur.tolist()),
         )  # fmt: skip
 
-        base = ids.base
-        R_base = data.xmat[base].reshape(3, 3)
+        R_base = self._base_xmat.reshape(3, 3)
         imu = None
         if t_ns % self._imu_period_ns == 0:
             g, a = self._imu_adr
+            sd = self._sensordata
             Rsb = self._R_site_in_base
-            imu = self.imu.sample(
-                t_ns, R_base, Rsb @ data.sensordata[g : g + 3], Rsb @ data.sensordata[a : a + 3]
-            )
-        ft = self.ft.read(t_ns, data)
+            imu = self.imu.sample(t_ns, R_base, Rsb @ sd[g : g + 3], Rsb @ sd[a : a + 3])
+        ft = self.ft.read(t_ns, self._sensordata)
 
         # ground truth
-        qpos, qvel = data.qpos, data.qvel
-        pos = qpos[0:3].tolist()
-        quat = qpos[3:7].tolist()
-        lin = qvel[0:3].tolist()
-        ang = (R_base @ qvel[3:6]).tolist()
-        com = data.subtree_com[base].tolist()
-        mujoco.mj_subtreeVel(model, data)
-        com_vel = data.subtree_linvel[base].tolist()
+        base = self._qpos7.tolist()
+        pos, quat = base[0:3], base[3:7]
+        lin = self._qvel6[0:3].tolist()
+        ang = (R_base @ self._qvel6[3:6]).tolist()
+        com = self._com.tolist()
+        mujoco.mj_subtreeVel(self._model, self._data)
+        com_vel = self._com_vel.tolist()
         touching, cops = self._contacts()
-        soles = tuple(tuple(data.site_xpos[s].tolist()) for s in self._sole_sites)
+        qbuf = self._quat_buf
         sole_quats = []
-        qbuf = np.empty(4)
-        for s in self._sole_sites:
-            mujoco.mju_mat2Quat(qbuf, data.site_xmat[s])
+        for mat in self._sole_mats:
+            mujoco.mju_mat2Quat(qbuf, mat)
             sole_quats.append(tuple(qbuf.tolist()))
         touch_set = set(touching)
         foot_flags = [1.0 if f in touch_set else 0.0 for f in self._foot_names]
+        rows = pj.tolist()
         truth = BodyTruth(
-            t_ns=t_ns,
-            base_position_in_world_m=(pos[0], pos[1], pos[2]),
-            base_orientation_wxyz=(quat[0], quat[1], quat[2], quat[3]),
-            base_linear_velocity_in_world_m_s=(lin[0], lin[1], lin[2]),
-            base_angular_velocity_in_world_rad_s=(ang[0], ang[1], ang[2]),
-            com_position_in_world_m=(com[0], com[1], com[2]),
-            com_velocity_in_world_m_s=(com_vel[0], com_vel[1], com_vel[2]),
-            joint_position_rad=tuple(q.tolist()),
-            joint_velocity_rad_s=tuple(qd.tolist()),
-            motor_position_rad=tuple(theta.tolist()),
-            motor_velocity_rad_s=tuple(w.tolist()),
-            spring_torque_nm=tuple(tau.tolist()),
-            motor_current_a=tuple(cur.tolist()),
-            applied_voltage_v=tuple(volt.tolist()),
-            sole_position_in_world_m=soles,  # type: ignore[arg-type]
-            sole_orientation_wxyz=tuple(sole_quats),  # type: ignore[arg-type]
-            floor_contact_bodies=touching,
-            cop_in_world_m=cops,
-            push_active=self._push_active,
+            t_ns,
+            (pos[0], pos[1], pos[2]),
+            (quat[0], quat[1], quat[2], quat[3]),
+            (lin[0], lin[1], lin[2]),
+            (ang[0], ang[1], ang[2]),
+            (com[0], com[1], com[2]),
+            (com_vel[0], com_vel[1], com_vel[2]),
+            tuple(rows[2]),
+            tuple(rows[3]),
+            tuple(rows[0]),
+            tuple(rows[1]),
+            tuple(rows[4]),
+            tuple(rows[5]),
+            tuple(rows[6]),
+            tuple(tuple(p.tolist()) for p in self._sole_pos),  # type: ignore[arg-type]
+            tuple(sole_quats),  # type: ignore[arg-type]
+            touching,
+            cops,
+            self._push_active,
         )
-        # trace values, assembled only when signals() asks (joint-major, then the body's)
-        pj = self._per_joint
-        pj[0], pj[1], pj[2], pj[3], pj[4] = theta, w, q, qd, tau
-        pj[5], pj[6], pj[7], pj[8], pj[9] = cur, volt, self._v_cmd, self.nan_voltage_counts, m_tau
+        # the body's trace values (the joints' are in pj; signals() assembles them)
         others = len(touching) - int(sum(foot_flags))
         self._body_values = [
             *pos,
@@ -510,8 +521,11 @@ class ComanPlant(Component[ComanPlantConfig, BodyPlantInputs, BodyPlantOutputs])
         foot_slot = self._foot_slot
         bodies: set[int] = set()
         sums = [[0.0, 0.0, 0.0, 0.0] for _ in self._foot_ids]  # Σ f_n, Σ f_n x, y, z
-        pos = None
-        f6 = self._force6
+        pos: list[list[float]] | None = None
+        efc: list[float] = []
+        adr: list[int] = []
+        dims: list[int] = []
+        pyramidal = self._pyramidal
         for i, (g1, g2) in enumerate(contact.geom.tolist()):
             if g1 == floor:
                 body = geom_body[g2]
@@ -525,8 +539,15 @@ class ComanPlant(Component[ComanPlantConfig, BodyPlantInputs, BodyPlantOutputs])
                 continue
             if pos is None:
                 pos = contact.pos.tolist()
-            mujoco.mj_contactForce(self._model, data, i, f6)
-            fn = float(f6[0])
+                efc = data.efc_force.tolist()
+                adr = contact.efc_address.tolist()
+                dims = contact.dim.tolist()
+            # normal force: mj_contactForce's decoding (pyramidal: the sum of the cone's
+            # 2 (dim - 1) edge forces; elliptic or frictionless: the first row)
+            a = adr[i]
+            if a < 0:
+                continue  # excluded contact (no constraint row)
+            fn = sum(efc[a : a + 2 * (dims[i] - 1)]) if pyramidal and dims[i] > 1 else efc[a]
             acc = sums[slot]
             x, y, z = pos[i]
             acc[0] += fn

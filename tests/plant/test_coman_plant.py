@@ -113,7 +113,7 @@ def test_springs_balance_gravity_at_t0_and_the_robot_does_not_drop() -> None:
 def test_held_robot_stands_with_both_feet_on_the_floor(
     standing: tuple[ComanPlant, list[BodyPlantOutputs]],
 ) -> None:
-    _, outs = standing
+    plant, outs = standing
     z0 = outs[0].truth.base_position_in_world_m[2]
     q0 = np.array(outs[0].truth.joint_position_rad)
     for out in outs[::10]:
@@ -123,6 +123,20 @@ def test_held_robot_stands_with_both_feet_on_the_floor(
         assert np.abs(np.array(tr.joint_position_rad) - q0).max() < 0.01
         _, x, y, _ = tr.base_orientation_wxyz
         assert 2 * math.asin(min(1.0, math.hypot(x, y))) < 0.01  # upright
+    # the truth's CoP is the normal-force-weighted mean of the foot's contact points
+    m, d = plant.model, plant.data
+    sums = {b: [0.0, np.zeros(3)] for b in ("LFoot", "RFoot")}
+    f6 = np.zeros(6)
+    floor = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "floor")
+    for i in range(d.ncon):
+        c = d.contact[i]
+        geom = c.geom2 if c.geom1 == floor else c.geom1
+        body = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, int(m.geom_bodyid[geom]))
+        mujoco.mj_contactForce(m, d, i, f6)
+        sums[body][0] += f6[0]
+        sums[body][1] += f6[0] * c.pos
+    for foot, cop in zip(("LFoot", "RFoot"), outs[-1].truth.cop_in_world_m, strict=True):
+        assert cop == pytest.approx(sums[foot][1] / sums[foot][0], abs=1e-12)
     # each foot's centre of pressure lies under that foot
     for cop, sole in zip(
         outs[-1].truth.cop_in_world_m, outs[-1].truth.sole_position_in_world_m, strict=True
