@@ -322,3 +322,31 @@ class BodyPlantOutputs(msgspec.Struct, frozen=True):
     imu: ImuReading | None
     ft: tuple[FtReading, ...]
     truth: BodyTruth
+
+
+# ----------------------------------------------------------------- whole-body PC (COMAN)
+
+
+class ImuFtSample(msgspec.Struct, frozen=True):
+    """The plant's IMU and F/T output of one tick, plant → PC (``hil/<robot>/imu``): ``imu``
+    is None on ticks where the IMU produced no sample (it runs slower than the tick)."""
+
+    t_ns: int
+    seq: int
+    imu: ImuReading | None
+    ft: tuple[FtReading, ...]
+
+
+class BodyPcInputs(msgspec.Struct, frozen=True):
+    """One PC tick: per bus (sorted by name) the CAN frames usable now, the IMU sample if a
+    new one arrived, and the latest F/T samples."""
+
+    frames: tuple[tuple[str, tuple[CanFrame, ...]], ...] = ()
+    imu: ImuReading | None = None
+    ft: tuple[FtReading, ...] = ()
+
+
+class BodyPcOutputs(msgspec.Struct, frozen=True):
+    """Per bus (sorted by name) the frames the PC sends this tick."""
+
+    frames: tuple[tuple[str, tuple[CanFrame, ...]], ...] = ()

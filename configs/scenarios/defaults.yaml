@@ -1,0 +1,46 @@
+# What every whole-body scenario shares (each scenario file `extends` this one and overrides).
+#
+# The robot: COMAN from plant/models/coman.xml, 23 joints on five CAN FD buses
+# (configs/robots/coman_buses.yaml), per-joint actuators (configs/robots/coman_actuators.yaml).
+# Boards run the on-board torque loop, FF+P (paper eq. 2-4); the PC runs both estimators
+# (staged in the loop, kinematic in the shadow) and the QP inverse dynamics (eq. 13) with the
+# paper's weights. Sensor noise and IMU yaw drift are on (the actuator file's sensor groups and
+# plant.imu below).
+kind: whole_body
+robot: coman
+seed: 1
+duration_s: 10.0
+rates: {physics_hz: 2000, control_hz: 1000}
+files:
+  mjcf: ../../plant/models/coman.xml
+  buses: ../robots/coman_buses.yaml
+  actuators: ../robots/coman_actuators.yaml
+pc_link: {latency_ns: 1000000}   # PC <-> bus one CAN cycle each way
+
+boards:
+  torque_law: {law: ffp, kp_v_per_nm: 4.0, coulomb_factor: 0.95}
+  watchdog_timeout_ms: 20
+
+plant:
+  imu: {rate_hz: 200, yaw_drift_rad_s: 0.01, yaw_noise_std_rad: 0.005}
+
+pc:
+  estimator_in_loop: staged
+  # joints not in the motion: stiff position control on the board (the paper's arms)
+  position_joints: [RShSag, RShLat, RShYaw, RElbj, LShSag, LShLat, LShYaw, LElbj]
+  posture: {kp: 20.0, kd: 8.0}
+  # velocities of the motor encoders low-passed on the PC: unfiltered, the ~80 Hz content of
+  # the rotor-spring modes made the QP + on-board loop oscillate within 30 ms (tested)
+  joint_velocity_filter_hz: 30.0
+  wbc:
+    contacts:
+      - {name: l_foot, frame: l_sole}
+      - {name: r_foot, frame: r_sole}
+    tasks:
+      - {name: com, kind: com, kp_per_s2: 60.0, kd_per_s: 15.0}
+      - {name: torso, kind: orientation, frame: torso, kp_per_s2: 60.0, kd_per_s: 15.0}
+      - {name: waist, kind: orientation, frame: imu, kp_per_s2: 30.0, kd_per_s: 10.0, weight: 100.0}
+      - {name: l_foot_swing, kind: pose, frame: l_sole, kp_per_s2: 100.0, kd_per_s: 20.0}
+      - {name: r_foot_swing, kind: pose, frame: r_sole, kp_per_s2: 100.0, kd_per_s: 20.0}
+
+fell_base_height_m: 0.35

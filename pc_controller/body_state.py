@@ -1,0 +1,95 @@
+"""Joint state of the whole robot from the STATUS frames of every bus (paper §III inputs).
+
+As on COMAN: joint POSITIONS for the kinematics come from the post-spring (link) encoders,
+joint VELOCITIES from the high-resolution pre-spring (motor) encoders, differentiated on the
+board (STATUS.motor_velocity, "assuming stiff springs"); the measured joint torque comes from
+the torque sensor. Node ids are per bus, so each bus has its own assembler.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+
+from bus.messages import BoardState, CanFrame, Fault
+from pc_controller.body_config import BodyJointConfig
+from pc_controller.joint_state import JointState, JointStateAssembler
+
+
+class BodyJointState:
+    """Arrays in model joint order, refreshed by :meth:`update` each PC tick.
+
+    ``position_rad`` (link encoder), ``velocity_rad_s`` (motor side), ``torque_nm``,
+    ``motor_position_rad``; ``enabled``/``valid`` flags per joint; ``faults`` is the OR of
+    every board's fault bits. A joint without any STATUS yet keeps its initial position.
+    """
+
+    def __init__(
+        self,
+        joints: Sequence[BodyJointConfig],
+        initial_positions_rad: Sequence[float],
+        stale_after_ns: int,
+        velocity_filter_hz: float = 0.0,
+        dt_s: float = 1e-3,
+    ) -> None:
+        self.joints = tuple(joints)
+        # first-order low-pass on the velocities (0: off): alpha = dt / (dt + 1/(2π f))
+        self._alpha = (
+            dt_s / (dt_s + 1.0 / (2.0 * np.pi * velocity_filter_hz)) if velocity_filter_hz else 1.0
+        )
+        buses = sorted({j.bus for j in joints})
+        self.assemblers = {
+            b: JointStateAssembler([j.node_id for j in joints if j.bus == b], stale_after_ns)
+            for b in buses
+        }
+        self._slots: list[JointState] = [self.assemblers[j.bus].joints[j.node_id] for j in joints]
+        n = len(joints)
+        self.position_rad = np.array(initial_positions_rad, dtype=float)
+        self.motor_position_rad = self.position_rad.copy()
+        self.velocity_rad_s = np.zeros(n)
+        self.torque_nm = np.zeros(n)
+        self.valid = np.zeros(n, dtype=bool)
+        self.enabled = np.zeros(n, dtype=bool)
+        self.state = np.full(n, -1, dtype=int)
+        self.faults = Fault.NONE
+
+    def update(self, t_ns: int, frames_by_bus: Mapping[str, Sequence[CanFrame]]) -> None:
+        for bus, frames in frames_by_bus.items():
+            asm = self.assemblers.get(bus)
+            if asm is not None:
+                asm.update(t_ns, frames)
+        faults = Fault.NONE
+        for i, js in enumerate(self._slots):
+            st = js.status
+            if st is None:
+                continue
+            self.valid[i] = True
+            # a NaN field (a board still booting reports no sample) keeps the previous value
+            if st.link_position_rad == st.link_position_rad:
+                self.position_rad[i] = st.link_position_rad
+            if st.motor_position_rad == st.motor_position_rad:
+                self.motor_position_rad[i] = st.motor_position_rad
+            w = js.velocity_rad_s
+            if w == w:
+                self.velocity_rad_s[i] += self._alpha * (w - self.velocity_rad_s[i])
+            if st.torque_nm == st.torque_nm:
+                self.torque_nm[i] = st.torque_nm
+            self.state[i] = int(st.state)
+            self.enabled[i] = st.state == BoardState.ENABLED
+            faults |= st.faults
+        self.faults = faults
+
+    def status_of(self, index: int) -> JointState:
+        return self._slots[index]
+
+    def counters(self) -> dict[str, int]:
+        """Totals over the buses: malformed frames, stale ticks, unknown nodes, seq gaps."""
+        out = {"malformed_frames": 0, "stale_ticks": 0, "unknown_nodes": 0, "seq_gaps": 0}
+        for asm in self.assemblers.values():
+            c = asm.counters
+            out["malformed_frames"] += c.malformed_frames
+            out["stale_ticks"] += c.stale_ticks
+            out["unknown_nodes"] += c.unknown_nodes
+        out["seq_gaps"] = sum(js.seq_gaps for js in self._slots)
+        return out

@@ -1,0 +1,241 @@
+"""The robot PC of the whole-body scenarios (paper §III–§V.B) as one component.
+
+Per tick: joint state from the STATUS frames of the five buses (:mod:`body_state`), IMU and
+F/T from Zenoh; BOTH estimators step (the one named ``estimator_in_loop`` feeds the control,
+the other runs in the shadow for comparison); task references from the scenario's motions
+(:mod:`motion`); the WBC (eq. 13–16) at the in-loop estimate; then one command per board:
+TORQUE (τ_ref, θ̈_ref = the QP's q̈) for joints in the motion, POSITION (hold the initial
+angle) for joints in stiff position control, after ENABLE once the board is IDLE.
+
+Never raises out of :meth:`step` for bad data from the robot: a failed QP holds the last safe
+torques (counted, flagged); a missing IMU sample is the estimators' business (held and
+propagated); a board in FAULT is reported in ``pc/faults``.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Mapping
+
+import numpy as np
+
+from bus.clock import TickClock
+from bus.codec import encode_command, encode_enable
+from bus.component import Component
+from bus.messages import (
+    BoardState,
+    BodyPcInputs,
+    BodyPcOutputs,
+    CanFrame,
+    Command,
+    Enable,
+    FtReading,
+    ImuReading,
+    Mode,
+)
+from pc_controller.body_config import BodyControllerConfig
+from pc_controller.body_references import ReferenceSet
+from pc_controller.body_state import BodyJointState
+from pc_controller.estimation import (
+    EstimatorInputs,
+    ImuSample,
+    KinematicEstimator,
+    SensorWrench,
+    StagedEstimator,
+)
+from pc_controller.robot import RobotModel
+from pc_controller.wbc import WholeBodyId
+
+ENABLE_RETRY_NS = 100_000_000
+ESTIMATORS = ("staged", "kinematic")
+_EST_SIGNALS = (
+    "base_x_m", "base_y_m", "base_z_m", "base_vx_m_s", "base_vy_m_s", "base_vz_m_s",
+    "yaw_rad", "com_z_m",
+)  # fmt: skip
+
+
+class WholeBodyController(Component[BodyControllerConfig, BodyPcInputs, BodyPcOutputs]):
+    name = "pc"
+
+    def reset(self, config: BodyControllerConfig) -> None:
+        self.cfg = config
+        self.clock = TickClock(config.tick_hz)
+        self.dt_s = self.clock.period_s
+        self.robot = RobotModel(config.robot_mjcf)
+        names = tuple(j.name for j in config.joints)
+        if names != self.robot.joint_names:
+            raise ValueError(
+                f"controller joints {names} are not the model's order {self.robot.joint_names}"
+            )
+        self.n = len(names)
+        q0_j = np.array(config.initial_joint_positions_rad)
+        self.state = BodyJointState(
+            config.joints,
+            q0_j,
+            round(config.stale_after_ms * 1e6),
+            config.joint_velocity_filter_hz,
+            self.dt_s,
+        )
+        q0 = self._standing_q(q0_j)
+        self.estimators = {
+            "staged": StagedEstimator(RobotModel(config.robot_mjcf)),
+            "kinematic": KinematicEstimator(RobotModel(config.robot_mjcf)),
+        }
+        for est in self.estimators.values():
+            est.reset(config.estimators, q0)
+        self._com_model = RobotModel(config.robot_mjcf)
+        self.wbc = WholeBodyId(self.robot, config.wbc)
+        stiff = tuple(i for i, j in enumerate(config.joints) if j.position_joint)
+        self.wbc.set_stiff_joints(stiff)
+        self.position_joint = np.array([j.position_joint for j in config.joints])
+        self.refs = ReferenceSet(config, self.wbc)
+        self._contact_names = tuple(c.name for c in config.estimators.contacts)
+        self._ft_index: dict[str, int] = {
+            c.sensor_frame: i for i, c in enumerate(config.estimators.contacts)
+        }
+        zero = SensorWrench(np.zeros(3), np.zeros(3))
+        self._wrenches = [zero] * len(self._contact_names)
+        self.q0_j = q0_j
+        self._seq = np.zeros(self.n, dtype=int)
+        self._last_enable = np.full(self.n, -(1 << 62), dtype=np.int64)
+        self.tau_ref = np.zeros(self.n)
+        self.qdd_ref = np.zeros(self.n)
+        self.wbc_ok = 0.0
+        self.qp_failures = 0
+        self.timings: dict[str, list[float]] = {"estimators_ms": [], "wbc_ms": []}
+        self.estimates: dict[str, object] = {}
+        self._signals: dict[str, float] = {}
+        self._keys_ready = False
+
+    def _standing_q(self, q_j: np.ndarray) -> np.ndarray:
+        """The known start: base upright at x = y = 0, the lower sole on the floor (z = 0)."""
+        r = self.robot
+        q = r.neutral(q_j)
+        r.update(q, np.zeros(r.nv), dynamics=False)
+        q[2] = -min(r.position("l_sole")[2], r.position("r_sole")[2])
+        return q
+
+    # ------------------------------------------------------------------ the tick
+
+    def step(self, t_ns: int, inputs: BodyPcInputs) -> BodyPcOutputs:
+        st = self.state
+        st.update(t_ns, dict(inputs.frames))
+        t0 = time.perf_counter()
+        est_inputs = self._estimator_inputs(inputs.imu, inputs.ft, t_ns)
+        for name, est in self.estimators.items():
+            self.estimates[name] = est.step(est_inputs)
+        t1 = time.perf_counter()
+        est = self.estimates[self.cfg.estimator_in_loop]
+        t_s = t_ns * 1e-9
+        self.refs.update_contacts(t_s)
+        refs = self.refs.references(t_s, est.q, est.v)  # type: ignore[attr-defined]
+        posture = self._posture()
+        out = self.wbc.step(est.q, est.v, refs, posture)  # type: ignore[attr-defined]
+        t2 = time.perf_counter()
+        self.timings["estimators_ms"].append((t1 - t0) * 1e3)
+        self.timings["wbc_ms"].append((t2 - t1) * 1e3)
+        self.wbc_ok = 1.0 if out.ok else 0.0
+        self.qp_failures = out.qp_failures
+        self.tau_ref = np.where(out.torque_commanded, out.torque_joint_nm, 0.0)
+        if out.ok and out.joint_acceleration is not None:
+            self.qdd_ref = np.where(out.torque_commanded, out.joint_acceleration[6:], 0.0)
+        frames = self._frames(t_ns)
+        self._record(t_s)
+        return BodyPcOutputs(frames)
+
+    def _estimator_inputs(
+        self, imu: ImuReading | None, ft: tuple[FtReading, ...], t_ns: int
+    ) -> EstimatorInputs:
+        for r in ft:
+            i = self._ft_index.get(r.name)
+            if i is not None:
+                self._wrenches[i] = SensorWrench(np.array(r.force_n), np.array(r.torque_nm))
+        sample = None
+        if imu is not None:
+            sample = ImuSample(
+                np.array(imu.orientation_wxyz),
+                np.array(imu.gyro_rad_s),
+                np.array(imu.accel_m_s2),
+                max(0.0, (t_ns - imu.t_ns) * 1e-9),
+            )
+        sched = tuple(1.0 if self.refs.contact_active(c) else 0.0 for c in self._contact_names)
+        return EstimatorInputs(
+            self.state.position_rad.copy(),
+            self.state.velocity_rad_s.copy(),
+            tuple(self._wrenches),
+            self.dt_s,
+            sample,
+            sched,
+        )
+
+    def _posture(self) -> np.ndarray:
+        p = self.cfg.posture
+        st = self.state
+        return p.kp * (self.q0_j - st.position_rad) - p.kd * st.velocity_rad_s
+
+    def _frames(self, t_ns: int) -> tuple[tuple[str, tuple[CanFrame, ...]], ...]:
+        st = self.state
+        by_bus: dict[str, list[CanFrame]] = {}
+        started = t_ns >= round(self.cfg.start_s * 1e9)
+        for i, j in enumerate(self.cfg.joints):
+            out = by_bus.setdefault(j.bus, [])
+            state = st.state[i]
+            if state in (-1, int(BoardState.BOOT), int(BoardState.IDLE)):
+                if t_ns - self._last_enable[i] >= ENABLE_RETRY_NS:
+                    out.append(encode_enable(Enable(j.node_id, True), t_ns))
+                    self._last_enable[i] = t_ns
+                continue
+            if not st.enabled[i] or not started:
+                continue
+            seq = int(self._seq[i])
+            if j.position_joint:
+                cmd = Command(j.node_id, Mode.POSITION, seq, float(self.q0_j[i]))
+            else:
+                cmd = Command(
+                    j.node_id, Mode.TORQUE, seq, float(self.tau_ref[i]), float(self.qdd_ref[i])
+                )
+            self._seq[i] = (seq + 1) & 0xFF
+            out.append(encode_command(cmd, t_ns))
+        return tuple((b, tuple(f)) for b, f in sorted(by_bus.items()))
+
+    # ------------------------------------------------------------------ signals
+
+    def _record(self, t_s: float) -> None:
+        s = self._signals
+        m = self._com_model
+        for name in ESTIMATORS:
+            e = self.estimates[name]
+            q, v = e.q, e.v  # type: ignore[attr-defined]
+            vw = e.linear_velocity_base_in_world_m_s  # type: ignore[attr-defined]
+            com_z = float(_com(m, q)[2])
+            vals = (q[0], q[1], q[2], vw[0], vw[1], vw[2], e.yaw_rad, com_z)  # type: ignore[attr-defined]
+            for k, x in zip(_EST_SIGNALS, vals, strict=True):
+                s[f"pc/est/{name}/{k}"] = float(x)
+        for k, x in self.refs.signals().items():
+            s[k] = x
+        s["pc/wbc/ok"] = self.wbc_ok
+        s["pc/wbc/qp_failures"] = float(self.qp_failures)
+        for i, j in enumerate(self.cfg.joints):
+            s[f"pc/{j.name}/tau_ref_nm"] = float(self.tau_ref[i])
+            s[f"pc/{j.name}/qdd_ref_rad_s2"] = float(self.qdd_ref[i])
+        for k, x in self.state.counters().items():
+            s[f"pc/{k}"] = float(x)
+        s["pc/faults"] = float(int(self.state.faults))
+        for name, est in self.estimators.items():
+            c = est.counters
+            s[f"pc/est/{name}/solver_failures"] = float(c.solver_failures)
+            s[f"pc/est/{name}/imu_timeouts"] = float(c.imu_timeouts)
+
+    def signals(self) -> Mapping[str, float]:
+        return self._signals
+
+
+def _com(model: RobotModel, q: np.ndarray) -> np.ndarray:
+    import pinocchio as pin
+
+    return np.asarray(pin.centerOfMass(model.model, model.data, q, False))
+
+
+def finite(x: float) -> bool:
+    return math.isfinite(x)
