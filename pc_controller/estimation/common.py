@@ -10,7 +10,7 @@ from bus.errors import ConfigError, HilError
 from pc_controller.estimation.chains import BaseFrameKinematics
 from pc_controller.estimation.config import EstimatorConfig
 from pc_controller.estimation.rotations import matrix_to_quat_xyzw, quat_xyzw_to_matrix
-from pc_controller.estimation.types import BaseEstimate, ContactEstimate, EstimatorInputs
+from pc_controller.estimation.types import BaseEstimate, EstimatorInputs
 from pc_controller.estimation.vec import M3, V3, Mat, Vec, add, mm, mv
 
 
@@ -96,26 +96,31 @@ def make_estimate(
     v[6:] = joint_velocities_rad_s
     r0, r1, r2 = R_b
     R = np.array((*r0, *r1, *r2)).reshape(3, 3)
-    q.flags.writeable = v.flags.writeable = R.flags.writeable = False
-    contacts = []
-    for i, c in enumerate(config.contacts):
+    cop_c: list[float] = []
+    cop_w: list[float] = []
+    for i in range(len(cops_in_contact)):
         px, py = cops_in_contact[i]
-        p = (px, py, 0.0)
-        p_b = add(kin.centre_in_base_m[i], mv(kin.rotation_contact_to_base[i], p))
-        contacts.append(
-            ContactEstimate(
-                c.name,
-                weights[i],
-                normal_forces_n[i],
-                np.array(p),
-                np.array(add(x_b, mv(R_b, p_b))),
-            )
-        )
+        cop_c += (px, py, 0.0)
+        p_b = add(kin.centre_in_base_m[i], mv(kin.rotation_contact_to_base[i], (px, py, 0.0)))
+        cop_w += add(x_b, mv(R_b, p_b))
+    k = len(cops_in_contact)
+    arrays = (
+        q,
+        v,
+        R,
+        np.array(weights),
+        np.array(normal_forces_n),
+        np.array(cop_c).reshape(k, 3),
+        np.array(cop_w).reshape(k, 3),
+    )
+    for a in arrays:
+        a.flags.writeable = False
     return BaseEstimate(
         q,
         v,
         R,
         math.atan2(R_b[1][0], R_b[0][0]) if yaw_rad is None else float(yaw_rad),
-        tuple(contacts),
+        tuple(c.name for c in config.contacts),
+        *arrays[3:],
         solver_ok,
     )

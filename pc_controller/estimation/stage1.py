@@ -61,6 +61,9 @@ class VelocityQp:
         self.solver.settings.compute_timings = False
         self._needs_setup = True
         self.used_solver = False
+        self._P = np.zeros((n, n), order="F")
+        self._P_flat = self._P.reshape(-1, order="F")  # a view: writes land in _P
+        self._c = np.zeros(n)
         # blocks of ½zᵀPz + cᵀz: P = [[diag(Y), E_1, …], [E_1ᵀ, G_1, 0], …]
         self.Y: list[float] = [0.0, 0.0, 0.0]
         self.cy: list[float] = [0.0, 0.0, 0.0]
@@ -131,23 +134,28 @@ class VelocityQp:
         self.E, self.G, self.cp = E, G, cp
 
     def dense(self) -> tuple[np.ndarray, np.ndarray]:
-        """(P, c) as piqp takes them: P (n, n) Fortran-ordered, c (n,)."""
+        """(P, c) as piqp takes them: P (n, n) Fortran-ordered, c (n,) — the estimator's
+        preallocated buffers, overwritten by the next call."""
         n = self.n
-        rows = [[0.0] * n for _ in range(n)]
+        flat = [0.0] * (n * n)  # P is symmetric: row-major = column-major order
         c = [0.0] * n
         for j in range(3):
-            rows[j][j] = self.Y[j]
+            flat[j * n + j] = self.Y[j]
             c[j] = self.cy[j]
         for k in range(self.n_contacts):
             i = 3 + 2 * k
             au, av = self.E[k]
             for j in range(3):
-                rows[j][i] = rows[i][j] = au[j]
-                rows[j][i + 1] = rows[i + 1][j] = av[j]
+                flat[j * n + i] = flat[i * n + j] = au[j]
+                flat[j * n + i + 1] = flat[(i + 1) * n + j] = av[j]
             g00, g01, g11 = self.G[k]
-            rows[i][i], rows[i][i + 1], rows[i + 1][i], rows[i + 1][i + 1] = g00, g01, g01, g11
+            flat[i * n + i] = g00
+            flat[i * n + i + 1] = flat[(i + 1) * n + i] = g01
+            flat[(i + 1) * n + i + 1] = g11
             c[i], c[i + 1] = self.cp[k]
-        return np.array(rows).T, np.array(c)  # P symmetric: its transpose view is F-ordered
+        self._P_flat[:] = flat
+        self._c[:] = c
+        return self._P, self._c
 
     def unconstrained(self) -> list[float]:
         """The minimiser without the boxes (Schur complement on ẏ), as z."""
@@ -194,7 +202,10 @@ class VelocityQp:
     def solve(self) -> list[float]:
         """Solve the QP last filled by :meth:`build`; z as floats. Non-finite data or a
         failed piqp solve: :class:`SolverError`."""
-        if not (is_finite(self.Y) and is_finite(self.cy)):
+        finite = is_finite(self.Y) and is_finite(self.cy)
+        for (au, av), G, cp in zip(self.E, self.G, self.cp, strict=True):
+            finite = finite and is_finite((*au, *av, *G, *cp))
+        if not finite:
             self._needs_setup = True
             raise SolverError("stage-1 QP: non-finite data (NaN/inf in the measurements?)")
         if self.skip_solver_when_inactive:
@@ -204,11 +215,14 @@ class VelocityQp:
                 return z
         self.used_solver = True
         P, c = self.dense()
-        return self.solve_dense(P, c)
+        return self.solve_dense(P, c, checked_finite=True)
 
-    def solve_dense(self, P: np.ndarray, c: np.ndarray) -> list[float]:
-        """piqp on (P, c) with the CoP boxes. Checks shapes, ordering and finiteness first
-        (piqp crashes the interpreter on wrong dimensions, ARCHITECTURE §10)."""
+    def solve_dense(
+        self, P: np.ndarray, c: np.ndarray, checked_finite: bool = False
+    ) -> list[float]:
+        """piqp on (P, c) with the CoP boxes. Checks shapes, ordering and (unless the caller
+        did) finiteness first: piqp crashes the interpreter on wrong dimensions
+        (ARCHITECTURE §10)."""
         n = self.n
         if P.shape != (n, n) or c.shape != (n,) or self.x_l.shape != (n,) or self.x_u.shape != (n,):
             raise SolverError(
@@ -217,7 +231,7 @@ class VelocityQp:
             )
         if not P.flags.f_contiguous:
             raise SolverError("stage-1 QP: P must be Fortran-ordered for piqp")
-        if not (np.isfinite(P).all() and np.isfinite(c).all()):
+        if not (checked_finite or (np.isfinite(P).all() and np.isfinite(c).all())):
             self._needs_setup = True
             raise SolverError("stage-1 QP: non-finite data (NaN/inf in the measurements?)")
         s = self.solver

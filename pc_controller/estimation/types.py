@@ -83,17 +83,37 @@ class BaseEstimate:
     ``q`` = (position in world m, quaternion xyzw, joints rad); ``v`` = (linear velocity in
     the base frame m/s, angular velocity in the base frame rad/s, joint rates rad/s) —
     :mod:`pc_controller.robot`'s convention. ``rotation_base_to_world``: R_b^i. ``yaw_rad``:
-    the estimator's heading (ZYX yaw; the staged one's state, not wrapped). ``solver_ok``:
-    False when stage 1's QP failed this tick and its fallback was used (always True for the
-    kinematic estimator).
+    the estimator's heading (ZYX yaw; the staged one's state, not wrapped). Per contact k,
+    in config order: ``contact_names[k]``, ``contact_weights[k]`` in [0, 1] (0 = disabled),
+    ``normal_forces_n[k]`` (the ground's push along the sole normal, N),
+    ``cops_in_contact_m[k]`` (CoP in {c}, z = 0, m), ``cops_in_world_m[k]`` (m); the same as
+    :class:`ContactEstimate` objects in :attr:`contacts`. ``solver_ok``: False when stage 1's
+    QP failed this tick and its fallback was used (always True for the kinematic estimator).
     """
 
     q: np.ndarray
     v: np.ndarray
     rotation_base_to_world: np.ndarray
     yaw_rad: float
-    contacts: tuple[ContactEstimate, ...]
+    contact_names: tuple[str, ...]
+    contact_weights: np.ndarray
+    normal_forces_n: np.ndarray
+    cops_in_contact_m: np.ndarray
+    cops_in_world_m: np.ndarray
     solver_ok: bool = True
+
+    @property
+    def contacts(self) -> tuple[ContactEstimate, ...]:
+        return tuple(
+            ContactEstimate(
+                name,
+                float(self.contact_weights[k]),
+                float(self.normal_forces_n[k]),
+                self.cops_in_contact_m[k],
+                self.cops_in_world_m[k],
+            )
+            for k, name in enumerate(self.contact_names)
+        )
 
     @property
     def position_base_in_world_m(self) -> np.ndarray:
