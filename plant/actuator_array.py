@@ -244,9 +244,20 @@ class ActuatorArray:
         np.multiply(lo, self._inv_a, out=lo)
         np.maximum(lo, 0.0, out=lo)
         np.multiply(b, self._inv_a, out=hi)
-        # start: ε atanh(min(|b|/c, 1 - 2^-53)) clipped to [lo, hi]
+        # w_r = ε atanh(min(|b|/c, 1 - 2^-53)), right of the root (h(w_r) = a w_r >= 0):
+        # a tighter hi; start from w_l = ε atanh((|b| - a w_r)/c), left of it (the map
+        # w -> ε atanh((|b| - a w)/c) is decreasing and fixes the root), clipped to [lo, hi]
         np.multiply(b, self._inv_c, out=w)
         np.minimum(w, _R_MAX, out=w)
+        np.arctanh(w, out=w)
+        np.multiply(w, self._eps, out=w)
+        np.maximum(w, lo, out=w)
+        np.minimum(hi, w, out=hi)
+        np.multiply(a, w, out=th)
+        np.subtract(b, th, out=w)
+        np.multiply(w, self._inv_c, out=w)
+        np.minimum(w, _R_MAX, out=w)
+        np.maximum(w, 0.0, out=w)
         np.arctanh(w, out=w)
         np.multiply(w, self._eps, out=w)
         np.minimum(w, hi, out=w)

@@ -11,12 +11,26 @@ import time
 
 import mujoco
 import numpy as np
+import yaml
 
-from bus.messages import BodyPlantInputs, MotorVoltages
+from bus.messages import BodyPlantInputs, BodyPlantOutputs, MotorVoltages
+from plant.body_config import ComanPlantConfig
+from plant.coman_model import MODEL
 from plant.coman_plant import ComanPlant
-from tests.plant.test_coman_plant import hold, make_config
 
 MS = 1_000_000
+ACTUATORS = yaml.safe_load((MODEL.parents[2] / "configs/robots/coman_actuators.yaml").read_text())
+
+
+def hold(plant: ComanPlant, out: BodyPlantOutputs, theta0: np.ndarray) -> np.ndarray:
+    """Spring torque feed-forward + PD on the motor angle, through ``v = R i + k_e N θ̇``."""
+    a = plant.actuator
+    tr = out.truth
+    th = np.array(tr.motor_position_rad)
+    w = np.array(tr.motor_velocity_rad_s)
+    tau = np.array(tr.spring_torque_nm) + 200.0 * (theta0 - th) - 5.0 * w
+    r = np.array([p.resistance_ohm for p in a.params])
+    return np.asarray(r * tau / a.kt_n + a.ke_n * w)
 
 
 def _median_us(fn, n: int = 1000) -> float:  # type: ignore[no-untyped-def]
@@ -29,13 +43,15 @@ def _median_us(fn, n: int = 1000) -> float:  # type: ignore[no-untyped-def]
 
 
 def test_plant_step_cost() -> None:
-    plant = ComanPlant(make_config())
+    plant = ComanPlant(
+        ComanPlantConfig.model_validate({"actuators": ACTUATORS, "mjcf_path": str(MODEL)})
+    )
     out = plant.step(0, BodyPlantInputs())
-    plant.theta0 = np.array(out.truth.motor_position_rad)  # type: ignore[attr-defined]
+    theta0 = np.array(out.truth.motor_position_rad)
     k = 0
     steps, signals = [], []
     for k in range(1, 3001):  # standing, held by voltages computed from the truth
-        msg = BodyPlantInputs(MotorVoltages(k * MS, k, tuple(hold(plant, out).tolist())))
+        msg = BodyPlantInputs(MotorVoltages(k * MS, k, tuple(hold(plant, out, theta0).tolist())))
         t0 = time.perf_counter()
         out = plant.step(k * MS, msg)
         t1 = time.perf_counter()
