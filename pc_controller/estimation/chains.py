@@ -132,9 +132,9 @@ class BaseFrameKinematics:
         self._v[6:] = joint_velocities_rad_s
         pin.forwardKinematics(m, d, self._q, self._v)
         for k, fid in enumerate(self._ids):
-            M = pin.updateFramePlacement(m, d, fid)
-            self.centre_in_base_m[k] = M.translation.tolist()
-            self.rotation_contact_to_base[k] = M.rotation.tolist()
-            tw = pin.getFrameVelocity(m, d, fid, LWA)
-            self.centre_velocity_in_base_m_s[k] = tw.linear.tolist()
-            self.contact_angular_velocity_in_base_rad_s[k] = tw.angular.tolist()
+            r0, r1, r2, _ = pin.updateFramePlacement(m, d, fid).homogeneous.tolist()
+            self.centre_in_base_m[k] = [r0[3], r1[3], r2[3]]
+            self.rotation_contact_to_base[k] = [r0[:3], r1[:3], r2[:3]]
+            tw = pin.getFrameVelocity(m, d, fid, LWA).vector.tolist()
+            self.centre_velocity_in_base_m_s[k] = tw[:3]
+            self.contact_angular_velocity_in_base_rad_s[k] = tw[3:]
