@@ -1,20 +1,26 @@
 """The actuator physics of :mod:`plant.actuator`, vectorised with numpy over ``n`` joints.
 
-Same model, same integration, same order of floating-point operations as
-:class:`plant.actuator.ActuatorModel` (read its docstring for the physics): PWM saturation,
-exact armature current over the substep with ``θ̇`` frozen and the driver's current limit,
-implicit (backward Euler) Coulomb/viscous/Stribeck friction solved by bracketed Newton, rotor
-inertia ``J_m N²`` reflected to the output side, series spring ``τ_s = k_s (θ - q) + d_s (θ̇ - q̇)``,
-semi-implicit Euler on ``θ``. All angles are output side (after the harmonic drive). Units: V,
-A, N·m, rad, rad/s.
+Same model and same integration as :class:`plant.actuator.ActuatorModel` (read its docstring
+for the physics): PWM saturation, exact armature current over the substep with ``θ̇`` frozen
+and the driver's current limit, implicit (backward Euler) Coulomb/viscous/Stribeck friction
+solved by bracketed Newton, rotor inertia ``J_m N²`` reflected to the output side, series
+spring ``τ_s = k_s (θ - q) + d_s (θ̇ - q̇)``, semi-implicit Euler on ``θ``. All angles are
+output side (after the harmonic drive). Units: V, A, N·m, rad, rad/s.
 
 Why: the scalar model costs a few µs per joint and substep in plain Python; 23 joints at 2 kHz
 need one numpy pass per substep instead (``tests/plant/test_actuator_array.py`` checks that
 both agree to ~1e-12 and measures the cost).
 
-The Newton iteration runs on every joint at once until every joint has converged; a joint that
-has converged is frozen (``np.copyto(..., where=active)``), so each joint follows exactly the
-iterates of the scalar solver.
+The implicit friction equation is solved for every joint at once. Without a Stribeck term
+(the COMAN configs) a Newton iteration from a start bracketed by the fixed point of
+``w = ε atanh((b - a w)/c)`` converges in 1-2 numpy passes (up to ~6 for a rotor chattering
+at the edge of stiction) to the scalar solver's tolerance (``_solve_coulomb``); with one, the
+scalar solver's bracketed Newton runs on all joints with converged joints frozen
+(``_solve_velocity``, the scalar iterates exactly). Both agree with the scalar model to ~1e-15
+in θ, θ̇ and i; the friction torque ``τ_co tanh(θ̇/ε)``, whose slope is ``τ_co/ε`` at rest, to
+~1e-10 N·m (the solvers' tolerance on θ̇ times that slope). Voltages are held over a tick:
+:meth:`ActuatorArray.hold_voltages` once, then :meth:`ActuatorArray.substep_held` per substep
+(:meth:`ActuatorArray.substep` does both).
 """
 
 from __future__ import annotations
@@ -226,11 +232,13 @@ class ActuatorArray:
         to the scalar solver's tolerance, in few numpy passes. Returns a scratch array.
 
         ``h(w) = a w + c tanh(w/ε) - |b|`` is increasing and concave on ``w >= 0``, its root in
-        ``[lo, hi] = [max(0, (|b| - c)/a), |b|/a]`` (the scalar solver's bracket). The start is
-        ``ε atanh(|b|/c)`` (the root without the rotor term ``a w``, a few 1e-4 relative off
-        for a stuck rotor), clipped to the bracket; a moving rotor (``|b| > c``) starts at
-        ``lo``, which is its root to rounding. Newton steps are clipped to the bracket (from
-        the left of the root they stay left and increase monotonically: concavity). Stop once
+        ``[lo, hi] = [max(0, (|b| - c)/a), |b|/a]`` (the scalar solver's bracket). The root
+        without the rotor term, ``w_r = ε atanh(|b|/c)``, lies right of the root and tightens
+        ``hi``; ``F(w) = ε atanh((|b| - a w)/c)`` is decreasing with the root as fixed point, so
+        ``F(w_r)`` lies left of it and is the start (a few 1e-4 relative off for a stuck
+        rotor); a moving rotor (``|b| > c``) starts at ``lo``, its root to rounding. Newton
+        steps are clipped to the bracket (from the left of the root they stay left and increase
+        monotonically: concavity). Stop once
         every joint's step ``s`` satisfies ``s² / ε <= 1e-9 ε``: ``|h''/2h'| <= 1/ε`` bounds the
         quadratic error after that step by ``1e-9 ε``, the scalar solver's tolerance (which
         adds ``1e-15 hi``).
