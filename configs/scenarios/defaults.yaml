@@ -29,6 +29,12 @@ pc:
   # joints not in the motion: stiff position control on the board (the paper's arms)
   position_joints: [RShSag, RShLat, RShYaw, RElbj, LShSag, LShLat, LShYaw, LElbj]
   posture: {kp: 20.0, kd: 8.0}
+  estimators:
+    # Stage 1 trusts the IMU-integrated velocity (eq. 7) over ~0.5 s per foot: the kinematic
+    # velocity of eq. 6 comes from the pre-spring encoders and carries the rotor/spring modes;
+    # at the estimator's default (20 ms) the QP loop oscillated (tested: ref torque std 1.8 N·m
+    # at 2e5, 0.2 N·m at 1e6)
+    stage1: {q_velocity_ref: [1.0e6, 1.0e6, 1.0e6]}
   # velocities of the motor encoders low-passed on the PC: unfiltered, the ~80 Hz content of
   # the rotor-spring modes made the QP + on-board loop oscillate within 30 ms (tested)
   joint_velocity_filter_hz: 30.0
