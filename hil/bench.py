@@ -15,6 +15,20 @@
   echo process and back, callback and polled receiving) beside a bare Zenoh put/subscriber
   ping-pong (same two ways) measured in the same run: median and p99.
 
+* the whole-body controller's step costs, side by side in the same run: the WBC's eq. 13
+  build + solve (:func:`pc_controller.wbc.bench.time_wbc`, ``build_solve``; its ``update``
+  of the model is reported apart) and each estimator's ``step``
+  (:func:`pc_controller.estimation.benchmark.time_estimators`), medians and p99 over
+  ``body_timing_n`` cycles on a standing COMAN; beside them the same costs inside the loop
+  (the PC's per-tick wall times of the stance runs below: ``wbc_ms`` is the whole WBC step,
+  model update included, ``estimators_ms`` both estimators);
+* real-time factor of the in-process whole-body runtime on
+  ``configs/scenarios/stance.yaml`` (median over ``repeats`` runs of ``body_sim_s``, by
+  default 1 s or ``sim_s`` if shorter).
+
+Targets (the issue's): WBC build + solve median ≤ 0.3 ms and p99 ≤ 0.8 ms, estimator median
+≤ 0.1 ms (each estimator), whole-body in-process RTF ≥ 1.0; ``targets`` says met or not.
+
 Wall-clock figures depend on the machine and on what else runs on it: the 1-minute load
 average before and after is recorded with them.
 """
@@ -30,6 +44,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 from rich.table import Table
 
 from bus.can_bench import bare_zenoh_round_trip, through_rate, zenoh_can_round_trip
@@ -42,6 +57,13 @@ from hil.runtime.multiprocess import run_multiprocess
 from hil.runtime.result import json_safe
 
 TARGETS = {"inprocess_rtf": 20.0, "multiprocess_rtf": 1.0}
+BODY_TARGETS = {
+    "wbc_build_solve_median_ms": 0.3,
+    "wbc_build_solve_p99_ms": 0.8,
+    "estimator_median_ms": 0.1,
+    "body_inprocess_rtf": 1.0,
+}
+BODY_CONFIG = CONFIG_DIR / "scenarios" / "stance.yaml"
 TRANSPORTS = ("virtual", "memory", "hil_zenoh", "socketcan")
 
 
@@ -77,6 +99,73 @@ def runtimes(scenario: SingleJointScenario, repeats: int) -> dict[str, Any]:
         "trace_sha256": sorted(hashes),
         "traces_identical": len(hashes) == 1,
     }
+
+
+def _median_p99(xs: list[float]) -> dict[str, float]:
+    arr = np.asarray(xs, dtype=float)
+    return {"median_ms": float(np.median(arr)), "p99_ms": float(np.percentile(arr, 99))}
+
+
+def whole_body(
+    repeats: int, sim_s: float = 1.0, n: int = 2000, config: Path = BODY_CONFIG
+) -> dict[str, Any]:
+    """Whole-body controller step costs and in-process RTF (see the module doc)."""
+    from hil.body_scenario import load_body_scenario
+    from hil.runtime.body_inprocess import run_body_inprocess
+    from pc_controller.estimation.benchmark import time_estimators
+    from pc_controller.wbc.bench import time_wbc
+
+    scenario = load_body_scenario(config)
+    scenario = scenario.model_copy(update={"duration_s": sim_s})
+    wbc = time_wbc(n, mjcf_path=scenario.files.mjcf)
+    est = time_estimators(n, mjcf_path=scenario.files.mjcf, tick_hz=scenario.rates.control_hz)
+    isolated: dict[str, Any] = {
+        f"wbc_{k}": {"median_ms": wbc[f"{k}_median_ms"], "p99_ms": wbc[f"{k}_p99_ms"]}
+        for k in ("update", "build", "solve", "build_solve")
+    }
+    isolated["wbc_failures"] = wbc["failures"]
+    isolated["wbc_piqp_fraction"] = wbc["piqp_fraction"]
+    for name, t in est.items():
+        isolated[f"estimator_{name}"] = t
+    isolated["n"] = n
+    results = [run_body_inprocess(scenario) for _ in range(repeats)]
+    loop: dict[str, list[float]] = {"wbc_ms": [], "estimators_ms": []}
+    for r in results:
+        for k in loop:
+            loop[k] += r.extra["pc_timings_ms"][k]
+    hashes = {r.trace.sha256 for r in results}
+    return {
+        "config": str(config),
+        "sim_s": sim_s,
+        "isolated_ms": isolated,
+        "in_loop_ms": {k: _median_p99(v) for k, v in loop.items()},
+        "inprocess_rtf": _spread([r.rtf for r in results]),
+        "traces_identical": len(hashes) == 1,
+    }
+
+
+def body_targets(body: dict[str, Any]) -> dict[str, Any]:
+    """Each whole-body target beside its figure, met or not."""
+    iso = body["isolated_ms"]
+    figures = {
+        "wbc_build_solve_median_ms": iso["wbc_build_solve"]["median_ms"],
+        "wbc_build_solve_p99_ms": iso["wbc_build_solve"]["p99_ms"],
+        "body_inprocess_rtf": body["inprocess_rtf"]["median"],
+    }
+    for name in ("staged", "kinematic"):
+        figures[f"estimator_{name}_median_ms"] = iso[f"estimator_{name}"]["median_ms"]
+    out: dict[str, Any] = {}
+    for k, v in figures.items():
+        key = "estimator_median_ms" if k.startswith("estimator_") else k
+        target = BODY_TARGETS[key]
+        is_min = k.endswith("rtf")
+        out[k] = {
+            "value": v,
+            "target": target,
+            "kind": "min" if is_min else "max",
+            "met": v >= target if is_min else v <= target,
+        }
+    return out
 
 
 def _pair(kind: str, channel: str) -> tuple[Any, Any]:
@@ -135,8 +224,11 @@ def run_bench(
     n_frames: int = 20_000,
     frames_per_batch: int = 6,
     round_trip_n: int = 1000,
+    body_sim_s: float | None = None,
+    body_timing_n: int = 2000,
 ) -> dict[str, Any]:
-    """Measure everything of the module doc; write ``out/bench.json``; return the summary."""
+    """Measure everything of the module doc; write ``out/bench.json``; return the summary.
+    ``body_sim_s``: whole-body stance run length (None: 1 s, or ``sim_s`` if shorter)."""
     if repeats < 1:
         raise ValueError(f"repeats must be at least 1, got {repeats}")
     scenario = load_scenario(config, duration_s=sim_s)
@@ -162,6 +254,9 @@ def run_bench(
         "multiprocess_rtf_min": TARGETS["multiprocess_rtf"],
         "multiprocess_met": rtf["multiprocess"]["median"] >= TARGETS["multiprocess_rtf"],
     }
+    body_s = min(1.0, sim_s) if body_sim_s is None else body_sim_s
+    summary["whole_body"] = whole_body(repeats, body_s, body_timing_n)
+    summary["whole_body_targets"] = body_targets(summary["whole_body"])
     summary["machine"]["load_avg_1min_after"] = os.getloadavg()[0]
     summary["bench_wall_s"] = time.perf_counter() - t0
     out.mkdir(parents=True, exist_ok=True)
@@ -206,4 +301,40 @@ def tables(summary: dict[str, Any]) -> list[Table]:
         rt.add_column(col, justify="right" if col != "path" else "left")
     for name, r in summary["round_trip_us"].items():
         rt.add_row(name, f"{r['median_us']:.0f}", f"{r['p99_us']:.0f}", str(r["n"]))
-    return [rtf, nodes, can_t, rt]
+    out = [rtf, nodes, can_t, rt]
+    if "whole_body" in summary:
+        out += body_tables(summary)
+    return out
+
+
+def body_tables(summary: dict[str, Any]) -> list[Table]:
+    """The whole-body part of the summary: step costs side by side, RTF, targets."""
+    body = summary["whole_body"]
+    iso, loop = body["isolated_ms"], body["in_loop_ms"]
+    t = Table(title=f"whole-body controller step (ms), isolated × {iso['n']} and in the loop")
+    for col in ("step", "median", "p99"):
+        t.add_column(col, justify="right" if col != "step" else "left")
+    rows = [
+        ("WBC build + solve (isolated)", iso["wbc_build_solve"]),
+        ("  of which build", iso["wbc_build"]),
+        ("  of which solve", iso["wbc_solve"]),
+        ("WBC model update (isolated)", iso["wbc_update"]),
+        ("staged estimator (isolated)", iso["estimator_staged"]),
+        ("staged, QP shortcut (isolated)", iso["estimator_staged_shortcut"]),
+        ("kinematic estimator (isolated)", iso["estimator_kinematic"]),
+        ("WBC step in the loop", loop["wbc_ms"]),
+        ("both estimators in the loop", loop["estimators_ms"]),
+    ]
+    for name, r in rows:
+        t.add_row(name, f"{r['median_ms']:.3f}", f"{r['p99_ms']:.3f}")
+    r = body["inprocess_rtf"]
+    tg = Table(title=f"whole-body targets (in-process RTF: {body['sim_s']:g} s stance runs)")
+    for col in ("figure", "value", "target", "met"):
+        tg.add_column(col, justify="right" if col != "figure" else "left")
+    for name, x in summary["whole_body_targets"].items():
+        op = "≥" if x["kind"] == "min" else "≤"
+        tg.add_row(
+            name, f"{x['value']:.3f}", f"{op} {x['target']:g}", "met" if x["met"] else "NOT met"
+        )
+    tg.caption = f"RTF median {r['median']:.3f} (min {r['min']:.3f}, max {r['max']:.3f})"
+    return [t, tg]

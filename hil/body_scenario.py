@@ -108,7 +108,8 @@ class BodyScenario(Frozen):
 
     def bus_configs(self) -> dict[str, CanBusConfig]:
         return {
-            b: cfg.model_copy(update={"pc_link": self.pc_link}) for b, (cfg, _) in self.buses.items()
+            b: cfg.model_copy(update={"pc_link": self.pc_link})
+            for b, (cfg, _) in self.buses.items()
         }
 
     def initial_joint_positions(self) -> tuple[float, ...]:
@@ -275,6 +276,15 @@ def load_body_scenario(path: str | Path, data: dict[str, Any] | None = None) -> 
     unknown += sorted(set(sc.pc.position_joints) - set(joint_order))
     if unknown:
         raise ConfigError(f"{p}: not joints of the robot: {unknown}; joints: {list(joint_order)}")
+    for part, build in (
+        ("pc", sc.pc_config),
+        ("plant", sc.plant_config),
+        ("boards", sc.board_host_configs),
+    ):
+        try:
+            build()  # cross-field checks of the component configs, reported against the file
+        except ValidationError as e:
+            raise ConfigError(format_validation_error(f"{p} ({part})", e)) from e
     return sc
 
 

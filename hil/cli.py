@@ -17,6 +17,7 @@ app = typer.Typer(add_completion=False, no_args_is_help=True, help=__doc__)
 experiment = typer.Typer(no_args_is_help=True, help="The paper's experiments.")
 app.add_typer(experiment, name="experiment")
 console = Console()
+SCENARIO_DIR = Path(__file__).resolve().parent.parent / "configs" / "scenarios"
 
 
 class Runtime(str, Enum):
@@ -60,12 +61,13 @@ def run(
         InProcessCan.memory, help="in-process CAN bus: memory, or python-can's virtual"
     ),
 ) -> None:
-    """Run a scenario; writes OUT/metrics.json (and OUT/recording.rrd with --rerun save)."""
-    from hil.config import load_scenario
-    from hil.runtime import run_scenario
+    """Run a scenario (single-joint or ``kind: whole_body``); writes OUT/metrics.json (and
+    OUT/recording.rrd with --rerun save)."""
+    from hil.config import SingleJointScenario
+    from hil.runtime import load_any_scenario, run_scenario, scenario_metrics
 
     try:
-        scenario = load_scenario(config, **_overrides(duration, seed))
+        scenario = load_any_scenario(config, **_overrides(duration, seed))
         result = run_scenario(
             scenario,
             runtime=runtime.value,
@@ -73,10 +75,14 @@ def run(
             rerun=rerun.value,
             can_interface=can.value,
         )
+        m = result.write(out, scenario_metrics(result, scenario))
     except HilError as e:
         _fail(e)
         return
-    m = result.write(out)
+    if not isinstance(scenario, SingleJointScenario):
+        console.print(summary_table(f"hil run {config}", body_rows(m)))
+        console.print(f"wrote {out / 'metrics.json'}")
+        return
     rows = {
         k: m[k] for k in ("runtime", "seed", "sim_time_s", "wall_time_s", "rtf", "trace_sha256")
     }
@@ -93,6 +99,149 @@ def run(
         f"wrote {out / 'metrics.json'}"
         + (f" and {out / 'recording.rrd'}" if rerun == Rerun.save else "")
     )
+
+
+def _fmt(x: Any, unit: str = "") -> str:
+    if x is None:
+        return "—"
+    return (f"{x:.4g}" if isinstance(x, float) else str(x)) + (f" {unit}" if unit else "")
+
+
+def _bound_cell(b: dict[str, Any]) -> str:
+    return f"{_fmt(b['value'])} ≤ {b['bound']:g}: {'ok' if b['ok'] else 'NOT MET'}"
+
+
+def body_rows(m: dict[str, Any]) -> dict[str, Any]:
+    """The rows of a whole-body run's summary table (from its metrics.json dict)."""
+    rows: dict[str, Any] = {
+        k: m[k]
+        for k in ("scenario", "runtime", "seed", "sim_time_s", "wall_time_s", "rtf")
+        if k in m
+    }
+    rows["fell"] = f"yes, at {m['fell_at_s']:.3f} s" if m["fell"] else "no"
+    for k, b in m["within_bounds"].items():
+        rows[k] = _bound_cell(b)
+    est = m["estimators"]
+    for name in ("staged", "kinematic"):
+        e = est[name]
+        loop = " (in loop)" if est["in_loop"] == name else ""
+        rows[f"{name}{loop} base pos / vel RMS"] = (
+            f"{_fmt(e['base_position_rms_m'], 'm')} / {_fmt(e['base_velocity_rms_m_s'], 'm/s')}"
+        )
+        rows[f"{name}{loop} yaw / CoM z RMS"] = (
+            f"{_fmt(e['yaw_rms_rad'], 'rad')} / {_fmt(e['com_height_rms_m'], 'm')}"
+        )
+    for k in ("wbc_solve_ms", "estimator_ms"):
+        t = m.get(k)
+        rows[f"{k} median / p99"] = "—" if t is None else f"{t['median']:.3f} / {t['p99']:.3f}"
+    rows["qp_failures"] = m["qp_failures"]
+    rows["trace_sha256"] = m["trace_sha256"]
+    rows["passed"] = m["passed"]
+    return rows
+
+
+def _sweep_one(job: tuple[str, str, dict[str, Any], str]) -> dict[str, Any]:
+    """One scenario of ``hil scenarios`` (in a spawned process): its metrics, or its error."""
+    from hil.runtime import run_file
+
+    path, out, overrides, runtime = job
+    try:
+        return run_file(path, Path(out), runtime=runtime, **overrides)
+    except Exception as e:  # a broken scenario is reported, the sweep goes on
+        return {"error": f"{type(e).__name__}: {e}"}
+
+
+def sweep_row(m: dict[str, Any]) -> dict[str, Any]:
+    """One scenario's line of ``summary.json``."""
+    if "error" in m:
+        return {"error": m["error"], "passed": False}
+    est = m["estimators"]
+    return {
+        "fell": m["fell"],
+        "fell_at_s": m["fell_at_s"],
+        "passed": m["passed"],
+        "within_bounds": m["within_bounds"],
+        "estimators": {
+            "in_loop": est["in_loop"],
+            **{
+                n: {k: est[n][k] for k in ("base_position_rms_m", "yaw_rms_rad")}
+                for n in ("staged", "kinematic")
+            },
+        },
+        "qp_failures": m["qp_failures"],
+        "rtf": m["rtf"],
+        "trace_sha256": m["trace_sha256"],
+    }
+
+
+def _vs_bound(b: dict[str, Any]) -> str:
+    return f"{_fmt(b['value'])}/{b['bound']:g}" + ("" if b["ok"] else " ✗")
+
+
+def _est_cell(e: dict[str, Any], n: str) -> str:
+    mark = "*" if e["in_loop"] == n else ""
+    return f"{_fmt(e[n]['base_position_rms_m'])}/{_fmt(e[n]['yaw_rms_rad'])}{mark}"
+
+
+def sweep_table(summary: dict[str, dict[str, Any]]) -> Table:
+    t = Table(title="whole-body scenarios")
+    cols = ("scenario", "fell", "CoM RMS", "torso RMS", "foot slip", "staged pos/yaw",
+            "kinematic pos/yaw", "passed")  # fmt: skip
+    for c in cols:
+        t.add_column(c)
+    for name, r in summary.items():
+        if "error" in r:
+            t.add_row(name, "error", r["error"][:60], "", "", "", "", "False")
+            continue
+        b, e = r["within_bounds"], r["estimators"]
+        fell = f"at {r['fell_at_s']:.2f} s" if r["fell"] else "no"
+        t.add_row(
+            name,
+            fell,
+            *(
+                _vs_bound(b[k])
+                for k in ("com_rms_error_m", "torso_rms_error_rad", "max_foot_slip_m")
+            ),
+            _est_cell(e, "staged"),
+            _est_cell(e, "kinematic"),
+            str(r["passed"]),
+        )
+    t.caption = "value/bound (m, rad, m; ✗ not met); estimators RMS m/rad, * in the loop"
+    return t
+
+
+@app.command()
+def scenarios(
+    out: Path = typer.Option(Path("out/scenarios"), help="output folder"),
+    duration: float | None = typer.Option(None, help="simulated seconds (default: each file's)"),
+    seed: int | None = typer.Option(None, help="run seed (default: each file's)"),
+    jobs: int = typer.Option(2, min=1, help="scenarios run at once (spawned processes)"),
+    only: list[str] = typer.Option([], help="scenario file stem(s) to run (default: all)"),
+    folder: Path = typer.Option(SCENARIO_DIR, "--dir", help="scenario folder"),
+) -> None:
+    """Run every whole-body scenario of DIR (but defaults.yaml); OUT/<name>/metrics.json and
+    OUT/summary.json (fell, passed, errors against bounds, the estimators side by side)."""
+    from hil.experiments.common import parallel_map, write_json
+    from hil.runtime.result import json_safe
+
+    files = sorted(p for p in folder.glob("*.yaml") if p.name != "defaults.yaml")
+    if only:
+        files = [p for p in files if p.stem in set(only)]
+        missing = sorted(set(only) - {p.stem for p in files})
+        if missing:
+            _fail(HilError(f"{folder}: no scenario file(s) {missing}"))
+            return
+    if not files:
+        _fail(HilError(f"{folder}: no scenario files"))
+        return
+    ov = _overrides(duration, seed)
+    jobs_ = [(str(p), str(out / p.stem), ov, "inprocess") for p in files]
+    results = parallel_map(_sweep_one, jobs_, workers=jobs)
+    summary = {p.stem: sweep_row(m) for p, m in zip(files, results, strict=True)}
+    write_json(out / "summary.json", json_safe(summary))
+    console.print(sweep_table(summary))
+    n_pass = sum(bool(r["passed"]) for r in summary.values())
+    console.print(f"{n_pass}/{len(summary)} passed; wrote {out / 'summary.json'}")
 
 
 @app.command()
@@ -175,6 +324,27 @@ def holding_cmd(out: Path = typer.Option(Path("out/holding"))) -> None:
     from hil.experiments.holding import run_holding
 
     _print_summary(run_holding(out), "holding", out)
+
+
+@experiment.command("push")
+def push_cmd(
+    out: Path = typer.Option(Path("out/push")),
+    quick: bool = typer.Option(False, help="fewer bisection steps and shorter runs"),
+    workers: int = typer.Option(2, min=1, help="trials run at once (spawned processes)"),
+) -> None:
+    """Largest survivable impulse at the waist, front/back/side, by bisection (paper §V.B)."""
+    from hil.experiments.push import run_push
+
+    s = run_push(out, quick=quick, workers=workers)
+    t = Table(title="largest survived push impulse at the waist")
+    for c in ("direction", "survived (N·s)", "fell (N·s)", "trials"):
+        t.add_column(c)
+    for d, (lo, hi) in s["bracket"].items():
+        t.add_row(d, _fmt(lo), _fmt(hi), str(len(s["trials"][d])))
+    console.print(t)
+    for n in s["notes"]:
+        console.print(f"note: {n}")
+    console.print(f"push: wrote {out / 'summary.json'}")
 
 
 @app.command()

@@ -14,6 +14,7 @@ from pc_controller.body_config import BodyControllerConfig
 from pc_controller.motion import rotation_from_vector, vector_reference
 from pc_controller.robot import RobotModel
 from pc_controller.wbc import OrientationReference, PoseReference, PositionReference, WholeBodyId
+from pc_controller.wbc.controller import TaskReference
 
 
 def _quat_wxyz(R: np.ndarray) -> tuple[float, float, float, float]:
@@ -78,10 +79,10 @@ class ReferenceSet:
             else:
                 self.initial[name] = (m.position(t.frame or ""), m.rotation(t.frame or ""))
 
-    def references(self, t_s: float, q: np.ndarray, v: np.ndarray) -> dict[str, object]:
+    def references(self, t_s: float, q: np.ndarray, v: np.ndarray) -> dict[str, TaskReference]:
         if not self.initial:
             self._latch(q, v)
-        out: dict[str, object] = {}
+        out: dict[str, TaskReference] = {}
         s = self._signals
         for name in self.wbc.active_tasks:
             t = self.tasks[name]
@@ -98,7 +99,7 @@ class ReferenceSet:
                     OrientationReference(R0),
                 )
         for name, t in self.tasks.items():
-            r = out.get(name)
+            r: TaskReference | None = out.get(name)
             if isinstance(r, PoseReference):
                 r = r.position
             if isinstance(r, PositionReference):
@@ -108,9 +109,7 @@ class ReferenceSet:
                 w, qx, qy, qz = _quat_wxyz(r.rotation)
                 s[f"pc/ref/{name}/qw"], s[f"pc/ref/{name}/qx"] = w, qx
                 s[f"pc/ref/{name}/qy"], s[f"pc/ref/{name}/qz"] = qy, qz
-            elif t.kind in ("com", "position", "pose"):
-                for a in ("x_m", "y_m", "z_m"):
-                    s.setdefault(f"pc/ref/{name}/{a}", float("nan"))
+            elif t.kind in ("com", "position", "pose"):  # inactive (a swing task on the floor)
                 for a in ("x_m", "y_m", "z_m"):
                     s[f"pc/ref/{name}/{a}"] = float("nan")
         return out

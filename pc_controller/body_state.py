@@ -28,7 +28,7 @@ class BodyJointState:
     def __init__(
         self,
         joints: Sequence[BodyJointConfig],
-        initial_positions_rad: Sequence[float],
+        initial_positions_rad: Sequence[float] | np.ndarray,
         stale_after_ns: int,
         velocity_filter_hz: float = 0.0,
         dt_s: float = 1e-3,

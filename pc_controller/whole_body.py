@@ -14,7 +14,6 @@ propagated); a board in FAULT is reported in ``pc/faults``.
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Mapping
 
@@ -38,6 +37,7 @@ from pc_controller.body_config import BodyControllerConfig
 from pc_controller.body_references import ReferenceSet
 from pc_controller.body_state import BodyJointState
 from pc_controller.estimation import (
+    BaseEstimate,
     EstimatorInputs,
     ImuSample,
     KinematicEstimator,
@@ -78,7 +78,7 @@ class WholeBodyController(Component[BodyControllerConfig, BodyPcInputs, BodyPcOu
             self.dt_s,
         )
         q0 = self._standing_q(q0_j)
-        self.estimators = {
+        self.estimators: dict[str, StagedEstimator | KinematicEstimator] = {
             "staged": StagedEstimator(RobotModel(config.robot_mjcf)),
             "kinematic": KinematicEstimator(RobotModel(config.robot_mjcf)),
         }
@@ -90,7 +90,11 @@ class WholeBodyController(Component[BodyControllerConfig, BodyPcInputs, BodyPcOu
         self.wbc.set_stiff_joints(stiff)
         self.position_joint = np.array([j.position_joint for j in config.joints])
         self.refs = ReferenceSet(config, self.wbc)
-        self._contact_names = tuple(c.name for c in config.estimators.contacts)
+        # the estimators' contacts by the WBC contact on the same sole frame (the schedule)
+        by_frame = {c.frame: c.name for c in config.wbc.contacts}
+        self._contact_names = tuple(
+            by_frame.get(c.sole_frame, c.name) for c in config.estimators.contacts
+        )
         self._ft_index: dict[str, int] = {
             c.sensor_frame: i for i, c in enumerate(config.estimators.contacts)
         }
@@ -104,7 +108,7 @@ class WholeBodyController(Component[BodyControllerConfig, BodyPcInputs, BodyPcOu
         self.wbc_ok = 0.0
         self.qp_failures = 0
         self.timings: dict[str, list[float]] = {"estimators_ms": [], "wbc_ms": []}
-        self.estimates: dict[str, object] = {}
+        self.estimates: dict[str, BaseEstimate] = {}
         self._signals: dict[str, float] = {}
         self._keys_ready = False
 
@@ -123,15 +127,15 @@ class WholeBodyController(Component[BodyControllerConfig, BodyPcInputs, BodyPcOu
         st.update(t_ns, dict(inputs.frames))
         t0 = time.perf_counter()
         est_inputs = self._estimator_inputs(inputs.imu, inputs.ft, t_ns)
-        for name, est in self.estimators.items():
-            self.estimates[name] = est.step(est_inputs)
+        for name, estimator in self.estimators.items():
+            self.estimates[name] = estimator.step(est_inputs)
         t1 = time.perf_counter()
         est = self.estimates[self.cfg.estimator_in_loop]
         t_s = t_ns * 1e-9
         self.refs.update_contacts(t_s)
-        refs = self.refs.references(t_s, est.q, est.v)  # type: ignore[attr-defined]
+        refs = self.refs.references(t_s, est.q, est.v)
         posture = self._posture()
-        out = self.wbc.step(est.q, est.v, refs, posture)  # type: ignore[attr-defined]
+        out = self.wbc.step(est.q, est.v, refs, posture)
         t2 = time.perf_counter()
         self.timings["estimators_ms"].append((t1 - t0) * 1e3)
         self.timings["wbc_ms"].append((t2 - t1) * 1e3)
@@ -206,10 +210,10 @@ class WholeBodyController(Component[BodyControllerConfig, BodyPcInputs, BodyPcOu
         m = self._com_model
         for name in ESTIMATORS:
             e = self.estimates[name]
-            q, v = e.q, e.v  # type: ignore[attr-defined]
-            vw = e.linear_velocity_base_in_world_m_s  # type: ignore[attr-defined]
+            q = e.q
+            vw = e.linear_velocity_base_in_world_m_s
             com_z = float(_com(m, q)[2])
-            vals = (q[0], q[1], q[2], vw[0], vw[1], vw[2], e.yaw_rad, com_z)  # type: ignore[attr-defined]
+            vals = (q[0], q[1], q[2], vw[0], vw[1], vw[2], e.yaw_rad, com_z)
             for k, x in zip(_EST_SIGNALS, vals, strict=True):
                 s[f"pc/est/{name}/{k}"] = float(x)
         for k, x in self.refs.signals().items():
@@ -222,8 +226,8 @@ class WholeBodyController(Component[BodyControllerConfig, BodyPcInputs, BodyPcOu
         for k, x in self.state.counters().items():
             s[f"pc/{k}"] = float(x)
         s["pc/faults"] = float(int(self.state.faults))
-        for name, est in self.estimators.items():
-            c = est.counters
+        for name, estimator in self.estimators.items():
+            c = estimator.counters
             s[f"pc/est/{name}/solver_failures"] = float(c.solver_failures)
             s[f"pc/est/{name}/imu_timeouts"] = float(c.imu_timeouts)
 
@@ -235,7 +239,3 @@ def _com(model: RobotModel, q: np.ndarray) -> np.ndarray:
     import pinocchio as pin
 
     return np.asarray(pin.centerOfMass(model.model, model.data, q, False))
-
-
-def finite(x: float) -> bool:
-    return math.isfinite(x)

@@ -12,17 +12,16 @@ CAN); boards ↔ PC: the five CAN buses.
 
 from __future__ import annotations
 
-import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 from boards import BoardHost
 from bus.can_endpoint import CanEndpoint
 from bus.clock import TickClock
 from bus.messages import (
+    BoardHostInputs,
     BodyPcInputs,
     BodyPlantInputs,
-    BoardHostInputs,
     ImuFtSample,
     MotorVoltages,
     PlantSensors,
@@ -43,8 +42,8 @@ class BodyPlantNode:
         scenario: Any,
         sensors_out: Port[PlantSensors],
         imu_ft_out: Port[ImuFtSample],
-        voltages_in: dict[str, Port[MotorVoltages]],
-        joint_indices: dict[str, tuple[int, ...]],
+        voltages_in: Mapping[str, Port[MotorVoltages]],
+        joint_indices: Mapping[str, tuple[int, ...]],
         pushes_in: Any = None,
     ) -> None:
         self.plant = ComanPlant()
@@ -115,9 +114,7 @@ class BodyPcNode:
         self.period_ns = TickClock(scenario.rates.control_hz).period_ns
         self.imu_ft_in, self.cans = imu_ft_in, cans
         self.buses = tuple(sorted(cans))
-        self.can_names = tuple(
-            f"can/{b}/{n}" for b in self.buses for n in CanEndpoint.COUNTERS
-        )
+        self.can_names = tuple(f"can/{b}/{n}" for b in self.buses for n in CanEndpoint.COUNTERS)
         self._keys: tuple[str, ...] | None = None
 
     def tick(self, k: int) -> Signals:
@@ -137,7 +134,3 @@ class BodyPcNode:
         for b in self.buses:
             values += self.cans[b].counter_values()
         return self._keys, values
-
-
-def finite_or_nan(x: float) -> float:
-    return x if math.isfinite(x) else math.nan

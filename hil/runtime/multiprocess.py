@@ -14,6 +14,11 @@ extra round trip. The signals each node logs travel in chunks of ticks on ``ack/
 the same bytes as the in-process runtime — streams them to Rerun, and acks the ticks it has
 hashed on ``ack/supervisor``; the plant never runs more than ``SUPERVISOR_LAG_TICKS`` ahead.
 Nodes are started with ``subprocess`` (never ``fork`` after opening Zenoh).
+
+The same runtime runs the whole-body robot (``scenario.kind == "whole_body"``,
+:mod:`hil.runtime.body_multiprocess`): trace nodes ``plant``, ``boards/<bus>``…, ``pc``; one
+OS process may host several trace nodes (the five board hosts share one "boards" process by
+default), each still with its own CAN endpoint and its own trace stream.
 """
 
 from __future__ import annotations
@@ -24,7 +29,9 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING, Union
 
 import zenoh
 
@@ -39,6 +46,11 @@ from hil.runtime.trace_link import ChunkCollector
 from hil.telemetry import RerunMode, RerunSink
 from hil.trace import TraceRecorder
 
+if TYPE_CHECKING:
+    from hil.body_scenario import BodyScenario
+
+Scenario = Union[SingleJointScenario, "BodyScenario"]
+
 SUPERVISOR = "supervisor"
 SUPERVISOR_LAG_TICKS = 1000  # the plant may run this far ahead of the hashed trace
 SINK_TICKS = 500  # telemetry flush period
@@ -46,9 +58,23 @@ START_TIMEOUT_S = 60.0
 TICK_TIMEOUT_S = 20.0
 
 
-def node_names(scenario: SingleJointScenario) -> list[str]:
+def node_names(scenario: Scenario) -> list[str]:
     """The fixed node order of the trace (the same as in-process)."""
+    if scenario.kind == "whole_body":
+        from hil.runtime.body_multiprocess import body_node_names
+
+        return body_node_names(scenario)
     return ["plant", f"boards/{scenario.bus.name}", "pc"]
+
+
+def process_roles(scenario: Scenario) -> list[str]:
+    """The default OS processes of a run (each a ``node_main`` role): one per trace node for
+    the single-joint bench; see :func:`hil.runtime.body_multiprocess.body_process_roles`."""
+    if scenario.kind == "whole_body":
+        from hil.runtime.body_multiprocess import body_process_roles
+
+        return body_process_roles(scenario)
+    return node_names(scenario)
 
 
 def node_env() -> dict[str, str]:
@@ -58,7 +84,7 @@ def node_env() -> dict[str, str]:
 
 
 def supervise_external(
-    scenario: SingleJointScenario,
+    scenario: Scenario,
     *,
     listen: tuple[str, ...] = (),
     connect: tuple[str, ...] = (),
@@ -80,15 +106,22 @@ def supervise_external(
 
 
 def run_multiprocess(
-    scenario: SingleJointScenario,
+    scenario: Scenario,
     *,
     out_dir: Path | None = None,
     rerun: RerunMode = "none",
+    roles: Sequence[str] | None = None,
 ) -> RunResult:
+    """Start one OS process per role (default :func:`process_roles`), supervise, hash.
+
+    ``roles``: the ``node_main`` roles to start; together they must host every trace node of
+    :func:`node_names` exactly once (a missing one fails at start: "nodes not ready").
+    """
     names = node_names(scenario)
+    procs_roles = list(roles) if roles is not None else process_roles(scenario)
     clock = TickClock(scenario.rates.control_hz)
     n_ticks = clock.ticks_for(scenario.duration_s)
-    ports = {n: free_tcp_port() for n in [*names, SUPERVISOR]}
+    ports = {n: free_tcp_port() for n in [*procs_roles, SUPERVISOR]}
     endpoints = {n: f"tcp/127.0.0.1:{p}" for n, p in ports.items()}
     with tempfile.TemporaryDirectory(prefix="hil-mp-") as tmp:
         spec = Path(tmp) / "scenario.json"
@@ -98,14 +131,14 @@ def run_multiprocess(
         zcfg = scenario.zenoh.model_copy(
             update={
                 "listen": (endpoints[SUPERVISOR],),
-                "connect": tuple(endpoints[n] for n in names),
+                "connect": tuple(endpoints[n] for n in procs_roles),
             }
         )
         session = None
         try:
-            for n in names:
+            for n in procs_roles:
                 logs[n] = Path(tmp) / (n.replace("/", "_") + ".log")
-                others = [endpoints[m] for m in [*names, SUPERVISOR] if m != n]
+                others = [endpoints[m] for m in [*procs_roles, SUPERVISOR] if m != n]
                 cmd = [
                     sys.executable, "-m", "hil.runtime.node_main", n,
                     "--scenario", str(spec), "--ticks", str(n_ticks),
@@ -120,7 +153,7 @@ def run_multiprocess(
             result = _supervise(
                 scenario, session, names, n_ticks, clock, procs, logs, out_dir, rerun
             )
-            result.extra["nodes"] = {n: _read_stats(_stats_path(tmp, n)) for n in names}
+            result.extra["nodes"] = {n: _read_stats(_stats_path(tmp, n)) for n in procs_roles}
             return result
         finally:
             for p in procs.values():

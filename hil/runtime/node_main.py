@@ -1,16 +1,21 @@
 """Entry point of one node process of the multi-process runtime (also used by docker compose).
 
 ``python -m hil.runtime.node_main ROLE --scenario FILE.json --ticks N --listen EP --connect EP…``
-ROLE is ``plant``, ``boards/<bus>`` or ``pc``.
+ROLE is ``plant``, ``boards/<bus>`` or ``pc``; for a whole-body scenario (``"kind":
+"whole_body"`` in the JSON) also ``boards`` (every board host in this one process, see
+:mod:`hil.runtime.body_node_main`). A process runs one or more *parts*, each one trace node
+with its own wait, tick and trace stream.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import threading
 import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import NamedTuple
 
 import msgspec
 import zenoh
@@ -25,7 +30,13 @@ from bus.messages import Ack, MotorVoltages, PlantSensors, decode, encode
 from bus.zenoh_can import ZenohCanBus
 from bus.zenoh_session import open_session
 from hil.config import SingleJointScenario
-from hil.runtime.multiprocess import SUPERVISOR, SUPERVISOR_LAG_TICKS, TICK_TIMEOUT_S, node_names
+from hil.runtime.multiprocess import (
+    SUPERVISOR,
+    SUPERVISOR_LAG_TICKS,
+    TICK_TIMEOUT_S,
+    Scenario,
+    node_names,
+)
 from hil.runtime.nodes import BoardsNode, PcNode, PlantNode, Signals
 from hil.runtime.ports import ZenohPort
 from hil.runtime.trace_link import CHUNK_TICKS, ChunkWriter
@@ -55,6 +66,15 @@ class SupervisorGate:
 
 
 Node = Callable[[int], Signals]
+
+
+class Part(NamedTuple):
+    """One trace node run by a node process: before tick k ``wait(k)`` (beyond its ports),
+    then ``tick(k)`` gives its logged signals."""
+
+    name: str
+    wait: Callable[[int], None]
+    tick: Node
 
 
 class NodeStats(msgspec.Struct, frozen=True):
@@ -120,9 +140,19 @@ def build_node(
     raise SystemExit(f"unknown role {role!r}; expected one of {names}")
 
 
+def build_parts(role: str, scenario: Scenario, session) -> list[Part]:  # type: ignore[no-untyped-def]
+    """The trace nodes ``role`` runs, in trace order."""
+    if scenario.kind == "whole_body":
+        from hil.runtime.body_node_main import build_body_parts
+
+        return build_body_parts(role, scenario, session)
+    tick, wait = build_node(role, scenario, session)
+    return [Part(role, wait, tick)]
+
+
 def run_node(
     role: str,
-    scenario: SingleJointScenario,
+    scenario: Scenario,
     ticks: int,
     *,
     listen: tuple[str, ...] = (),
@@ -138,16 +168,20 @@ def run_node(
     ack = session.declare_publisher(  # trace chunks: never dropped
         keys.ack(robot, role.replace("/", ".")), congestion_control=zenoh.CongestionControl.BLOCK
     )
-    tick, wait = build_node(role, scenario, session)
+    parts = build_parts(role, scenario, session)
     while not go.wait(0.1):
-        ack.put(encode(Ack(role, -1)))
-    trace = ChunkWriter(ack.put, role)
+        for p in parts:
+            ack.put(encode(Ack(p.name, -1)))
+    writers = [ChunkWriter(ack.put, p.name) for p in parts]
+    steps = [(p.wait, p.tick, w.add) for p, w in zip(parts, writers, strict=True)]
     t0, cpu0, main0 = time.perf_counter(), time.process_time(), time.thread_time()
     for k in range(ticks):
-        wait(k)
-        names, values = tick(k)
-        trace.add(k, names, values)
-    trace.flush()
+        for wait, tick, add in steps:
+            wait(k)
+            names, values = tick(k)
+            add(k, names, values)
+    for w in writers:
+        w.flush()
     if stats_path:
         stats = NodeStats(
             role,
@@ -163,6 +197,15 @@ def run_node(
     return 0
 
 
+def load_scenario_json(text: str) -> Scenario:
+    """A scenario from its ``model_dump_json``, of the type its ``kind`` names."""
+    if json.loads(text).get("kind") == "whole_body":
+        from hil.body_scenario import BodyScenario
+
+        return BodyScenario.model_validate_json(text)
+    return SingleJointScenario.model_validate_json(text)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="hil-node", description=__doc__)
     ap.add_argument("role")
@@ -173,7 +216,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--stats", help="write this node's timing (JSON) to this file at the end")
     a = ap.parse_args(argv)
     with open(a.scenario) as f:
-        scenario = SingleJointScenario.model_validate_json(f.read())
+        scenario = load_scenario_json(f.read())
     return run_node(
         a.role,
         scenario,

@@ -27,9 +27,10 @@ class RunResult:
     def rtf(self) -> float:
         return self.sim_time_s / self.wall_time_s if self.wall_time_s > 0 else math.inf
 
-    def metrics(self) -> dict[str, Any]:
+    def run_info(self) -> dict[str, Any]:
+        """What every run's ``metrics.json`` starts with: runtime, seed, hash, ticks, timing."""
         tr = self.trace
-        m: dict[str, Any] = {
+        return {
             "runtime": self.runtime,
             "seed": self.seed,
             "trace_sha256": tr.sha256,
@@ -38,6 +39,11 @@ class RunResult:
             "wall_time_s": self.wall_time_s,
             "rtf": self.rtf,
         }
+
+    def metrics(self) -> dict[str, Any]:
+        """The single-joint metrics (whole-body runs: :func:`hil.body_metrics.body_metrics`)."""
+        tr = self.trace
+        m = self.run_info()
         m.update(tracking_metrics(tr))
         m["faults"] = fault_report(tr)
         m["counters"] = {
@@ -55,11 +61,19 @@ class RunResult:
         m.update(self.extra)
         return m
 
-    def write(self, out_dir: Path) -> dict[str, Any]:
-        out_dir.mkdir(parents=True, exist_ok=True)
-        m = self.metrics()
-        (out_dir / "metrics.json").write_text(json.dumps(json_safe(m), indent=2, sort_keys=True))
+    def write(self, out_dir: Path, metrics: dict[str, Any] | None = None) -> dict[str, Any]:
+        """Write ``out_dir/metrics.json``: ``metrics`` if given, else :meth:`metrics`."""
+        m = self.metrics() if metrics is None else metrics
+        write_metrics(out_dir, m)
         return m
+
+
+def write_metrics(out_dir: Path, m: dict[str, Any], name: str = "metrics.json") -> Path:
+    """``m`` as strict JSON (non-finite floats as null) in ``out_dir/name``."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    path = out_dir / name
+    path.write_text(json.dumps(json_safe(m), indent=2, sort_keys=True))
+    return path
 
 
 def json_safe(x: Any) -> Any:
@@ -68,8 +82,10 @@ def json_safe(x: Any) -> Any:
         return None
     if isinstance(x, dict):
         return {k: json_safe(v) for k, v in x.items()}
-    if isinstance(x, list):
+    if isinstance(x, list | tuple):
         return [json_safe(v) for v in x]
+    if isinstance(x, np.floating | np.integer | np.bool_):
+        return json_safe(x.item())
     return x
 
 

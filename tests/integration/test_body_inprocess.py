@@ -1,0 +1,65 @@
+"""The whole robot in the in-process lockstep: 23 boards on five CAN FD buses, the PC seeing
+it only through CAN and the IMU/F-T topics. A short stance run enables every board, runs the
+legs and waist in TORQUE mode and the arms in POSITION mode, stays up, and repeats bit for
+bit."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from bus.messages import BoardState, Mode
+from hil.body_scenario import load_body_scenario
+from hil.config import CONFIG_DIR
+from hil.runtime.body_inprocess import body_node_names, run_body_inprocess
+
+STANCE = CONFIG_DIR / "scenarios" / "stance.yaml"
+
+
+@pytest.fixture(scope="module")
+def runs():
+    s = load_body_scenario(STANCE).model_copy(update={"duration_s": 0.4})
+    return s, run_body_inprocess(s), run_body_inprocess(s)
+
+
+def test_same_seed_same_trace(runs) -> None:
+    _, a, b = runs
+    assert a.trace.sha256 == b.trace.sha256
+
+
+def test_every_board_enabled_in_its_mode_without_faults(runs) -> None:
+    s, r, _ = runs
+    tr = r.trace
+    arms = set(s.pc.position_joints)
+    assert arms and len(arms) < len(s.joint_order)
+    for j in s.joint_order:
+        assert tr.last(f"board/{j}/state") == BoardState.ENABLED, j
+        want = Mode.POSITION if j in arms else Mode.TORQUE
+        assert tr.last(f"board/{j}/mode") == want, j
+        assert tr.column(f"board/{j}/faults").max() == 0, j
+    assert tr.last("pc/wbc/qp_failures") == 0
+    assert tr.last("pc/faults") == 0
+
+
+def test_the_robot_stands_and_the_controller_tracks(runs) -> None:
+    s, r, _ = runs
+    tr = r.trace
+    z = tr.column("plant/base/position_z_m")
+    assert z.min() > s.fell_base_height_m
+    assert tr.column("plant/contact/other_bodies_count").max() == 0
+    com = np.stack([tr.column(f"plant/com/position_{a}_m") for a in "xyz"], axis=1)
+    ref = np.stack([tr.column(f"pc/ref/com/{a}_m") for a in "xyz"], axis=1)
+    assert np.linalg.norm(com - ref, axis=1)[100:].max() < 0.01
+    # the torque the board measures follows what the WBC asked for (knee carries ~5.7 N·m)
+    tau = tr.column("board/RKneeSag/torque_nm")[200:]
+    ref_tau = tr.column("pc/RKneeSag/tau_ref_nm")[200:]
+    assert abs(np.mean(tau - ref_tau)) < 0.5
+    assert -8 < np.mean(ref_tau) < -3
+
+
+def test_trace_has_every_node_in_order(runs) -> None:
+    s, r, _ = runs
+    assert body_node_names(s) == ["plant", *(f"boards/{b}" for b in sorted(s.buses)), "pc"]
+    names = r.trace.names()
+    for prefix in ("plant/", "board/", "boardhost/", "pc/", "can/"):
+        assert any(n.startswith(prefix) for n in names), prefix

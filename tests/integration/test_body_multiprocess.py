@@ -1,0 +1,91 @@
+"""The whole-body robot in the multi-process lockstep runtime: the same trace as in-process,
+and a clear error (not a hang) when a node process dies."""
+
+from __future__ import annotations
+
+import os
+import signal
+import threading
+from pathlib import Path
+
+import pytest
+
+from bus.errors import TransportError
+from hil.body_scenario import BodyScenario, load_body_scenario
+from hil.config import CONFIG_DIR
+from hil.runtime import multiprocess
+from hil.runtime.body_inprocess import body_node_names, run_body_inprocess
+from hil.runtime.body_multiprocess import body_process_roles, run_body_multiprocess
+from hil.runtime.node_main import load_scenario_json
+from hil.runtime.result import RunResult
+from hil.runtime.trace_link import ChunkCollector
+
+STANCE = CONFIG_DIR / "scenarios" / "stance.yaml"
+
+
+@pytest.fixture(scope="module")
+def short() -> BodyScenario:
+    return load_body_scenario(STANCE).model_copy(update={"duration_s": 0.25})
+
+
+@pytest.fixture(scope="module")
+def inprocess(short: BodyScenario) -> RunResult:
+    return run_body_inprocess(short)
+
+
+def test_scenario_survives_the_json_the_nodes_read(short: BodyScenario) -> None:
+    again = load_scenario_json(short.model_dump_json())
+    assert isinstance(again, BodyScenario) and again == short
+    assert multiprocess.node_names(short) == body_node_names(short)
+    assert body_process_roles(short) == ["plant", "boards", "pc"]
+    assert body_process_roles(short, group_boards=False) == body_node_names(short)
+
+
+def test_multiprocess_matches_inprocess(short: BodyScenario, inprocess: RunResult) -> None:
+    m = run_body_multiprocess(short)
+    assert m.runtime == "multiprocess"
+    assert len(m.trace.ticks) == len(inprocess.trace.ticks) == 250
+    assert m.trace.names() == inprocess.trace.names()
+    assert m.trace.sha256 == inprocess.trace.sha256
+    assert set(m.extra["nodes"]) == {"plant", "boards", "pc"}
+    # the run did something: the PC commanded torques over CAN and frames were delivered
+    assert m.trace.last("can/left_leg/frames_delivered") > 0
+
+
+def _children(role: str) -> list[int]:
+    """The pids of this process's node_main children running ``role``."""
+    pids = []
+    for task in Path("/proc/self/task").iterdir():
+        for pid in (task / "children").read_text().split():
+            try:
+                argv = Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0")
+            except FileNotFoundError:
+                continue
+            if b"hil.runtime.node_main" in argv and role.encode() in argv:
+                pids.append(int(pid))
+    return pids
+
+
+@pytest.mark.parametrize("victim", ["pc"])
+def test_a_node_that_dies_mid_run_fails_the_run_naming_it(
+    short: BodyScenario, monkeypatch: pytest.MonkeyPatch, victim: str
+) -> None:
+    killed = threading.Event()
+
+    class KillOnFirstChunk(ChunkCollector):
+        """Once the first ticks have been hashed, SIGKILL the victim node (a crash)."""
+
+        def take(self, upto):  # type: ignore[no-untyped-def]
+            if not killed.is_set():
+                pids = _children(victim)
+                assert len(pids) == 1, pids
+                os.kill(pids[0], signal.SIGKILL)
+                killed.set()
+            return super().take(upto)
+
+    monkeypatch.setattr(multiprocess, "ChunkCollector", KillOnFirstChunk)
+    long = short.model_copy(update={"duration_s": 30.0})
+    with pytest.raises(TransportError, match=rf"node '{victim}' exited with code -9"):
+        run_body_multiprocess(long)
+    assert killed.is_set()
+    assert _children("plant") == []  # every other node was stopped too
