@@ -56,6 +56,12 @@ def plant_voltages(robot: str) -> str:
     return f"{root(robot)}/plant/voltages"
 
 
+def plant_voltages_bus(robot: str, bus: str) -> str:
+    """``hil/<robot>/plant/voltages/<bus>``: the PWM voltages of one bus's board host → plant
+    (the whole-body robot: one board host per bus)."""
+    return f"{plant_voltages(robot)}/{_seg('bus', bus)}"
+
+
 def imu(robot: str) -> str:
     return f"{root(robot)}/imu"
 
