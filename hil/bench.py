@@ -265,7 +265,8 @@ def run_bench(
 
 
 def tables(summary: dict[str, Any]) -> list[Table]:
-    """The summary as rich tables (what ``hil bench`` prints)."""
+    """The single-joint and transport part of the summary as rich tables (``hil bench``
+    prints these, then :func:`body_tables`)."""
     rtf = Table(title=f"real-time factor, {summary['sim_s']:g} s sim × {summary['repeats']} runs")
     for col in ("runtime", "median", "min", "max", "target"):
         rtf.add_column(col, justify="right" if col != "runtime" else "left")
@@ -301,10 +302,7 @@ def tables(summary: dict[str, Any]) -> list[Table]:
         rt.add_column(col, justify="right" if col != "path" else "left")
     for name, r in summary["round_trip_us"].items():
         rt.add_row(name, f"{r['median_us']:.0f}", f"{r['p99_us']:.0f}", str(r["n"]))
-    out = [rtf, nodes, can_t, rt]
-    if "whole_body" in summary:
-        out += body_tables(summary)
-    return out
+    return [rtf, nodes, can_t, rt]
 
 
 def body_tables(summary: dict[str, Any]) -> list[Table]:

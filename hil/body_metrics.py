@@ -303,10 +303,14 @@ def body_metrics(
 
 def body_run_metrics(result: RunResult, scenario: BodyScenario) -> dict[str, Any]:
     """``metrics.json`` of a whole-body run: :meth:`RunResult.run_info` (runtime, seed, hash,
-    ticks, sim_time_s, wall_time_s, rtf), :func:`body_metrics` and the board faults raised."""
+    ticks, sim_time_s, wall_time_s, rtf), the runtime's ``extra`` figures but the raw PC
+    timings, :func:`body_metrics` and the board faults raised."""
     from hil.runtime.result import fault_report
 
     m = result.run_info()
+    # the runtime's own figures (e.g. per-node CPU of the multi-process runtime), not the
+    # raw per-tick timings (summarised by body_metrics)
+    m.update({k: v for k, v in result.extra.items() if k != "pc_timings_ms"})
     m.update(body_metrics(result, scenario))
     m["faults_raised"] = {
         j: f["ever"] for j, f in fault_report(result.trace).items() if f["ever"] or f["final"]

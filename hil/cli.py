@@ -360,18 +360,24 @@ def bench(
     out: Path = typer.Option(Path("out/bench")),
     repeats: int = typer.Option(5, help="repeated runs per figure (medians)"),
 ) -> None:
-    """Real-time factors, per-node costs, CAN frames/s and Zenoh round trips; writes
-    OUT/bench.json."""
-    from hil.bench import run_bench, tables
+    """Real-time factors, per-node costs, CAN frames/s, Zenoh round trips, whole-body
+    controller step costs and RTF against their targets; writes OUT/bench.json."""
+    from hil.bench import body_tables, run_bench, tables
 
     summary = run_bench(out, repeats=repeats)
-    for t in tables(summary):
+    for t in [*tables(summary), *body_tables(summary)]:
         console.print(t)
     m = summary["machine"]
     console.print(
         f"traces identical across runs and runtimes: {summary['traces_identical']}; "
         f"load average {m['load_avg_1min_before']:.2f} → {m['load_avg_1min_after']:.2f} "
         f"on {m['cpus']} CPUs"
+    )
+    wb = summary["whole_body_targets"]
+    missed = [k for k, x in wb.items() if not x["met"]]
+    console.print(
+        f"whole-body targets met: {len(wb) - len(missed)}/{len(wb)}"
+        + (f" (not met: {', '.join(missed)})" if missed else "")
     )
     console.print(f"bench: wrote {out / 'bench.json'}")
 

@@ -13,7 +13,7 @@ Search, per direction: from ``first_n_s`` the impulse doubles while the robot su
 to ``max_n_s``), then bisects the bracket [largest survived, smallest fallen] until
 ``steps`` trials or a bracket narrower than ``tolerance_n_s``. Every impulse tried is inside
 the current bracket, so the survived trials all lie below the fallen ones. One unpushed
-trial (impulse 0) checks the lower end. Directions run interleaved on ``workers``
+trial (impulse 0) checks the lower end (``baseline``). Directions run interleaved on ``workers``
 spawned processes (each direction's next impulse depends on its previous trial only).
 
 ``summary.json``: ``{"front": N·s, "back": N·s, "side": N·s}`` — the largest survived impulse
@@ -56,6 +56,7 @@ class PushSettings:
     scenario: str = str(SCENARIO)
     directions: tuple[str, ...] = tuple(DIRECTIONS)
     workers: int = 2
+    baseline: bool = True  # False: the unpushed run is not tried (its survival assumed)
 
     @property
     def duration_s(self) -> float:
@@ -149,7 +150,9 @@ def _search(
     s: PushSettings, submit: Callable[[tuple[PushSettings, str, float]], Future[dict[str, Any]]]
 ) -> tuple[dict[str, Search], dict[str, Any]]:
     searches = {d: Search(s) for d in s.directions}
-    pending: dict[Future[dict[str, Any]], str | None] = {submit((s, "none", 0.0)): None}
+    pending: dict[Future[dict[str, Any]], str | None] = {}
+    if s.baseline:
+        pending[submit((s, "none", 0.0))] = None
     for d, search in searches.items():
         x = search.propose()
         if x is not None:
@@ -193,15 +196,17 @@ def run_push(out: Path, quick: bool = False, **changes: Any) -> dict[str, Any]:
         ctx = mp.get_context("spawn")  # never fork: MuJoCo / Zenoh state
         with ProcessPoolExecutor(max_workers=s.workers, mp_context=ctx) as pool:
             searches, baseline = _search(s, lambda job: pool.submit(trial, job))
-    base_ok = bool(baseline.get("survived"))
+    base_ok = bool(baseline.get("survived")) or not s.baseline
     summary: dict[str, Any] = {}
     for d, search in searches.items():
         summary[d] = search.survived if base_ok or search.survived > 0 else None
     summary["bracket"] = {d: [summary[d], se.fell] for d, se in searches.items()}
     summary["trials"] = {d: se.trials for d, se in searches.items()}
-    summary["baseline"] = baseline
+    summary["baseline"] = baseline or None
     notes = []
-    if not base_ok:
+    if not s.baseline:
+        notes.append("the unpushed run was not tried: 0 N·s assumed survivable")
+    elif not base_ok:
         notes.append("the unpushed run fell (or failed): the lower end is not established")
     for d, se in searches.items():
         if se.fell is None:

@@ -27,6 +27,8 @@ STANCE = CONFIG_DIR / "scenarios" / "stance.yaml"
 N = 1000  # ticks of 1 ms
 TORSO_ANGLE = 0.03  # rad, reference rotated from the truth about x
 COM_OFFSET = np.array([0.003, 0.004, 0.0])  # |.| = 5 mm
+DZ = np.array([0.0, 0.0, 0.002])  # staged base position error
+DVX = np.array([0.01, 0.0, 0.0])  # staged base velocity error
 
 
 @pytest.fixture(scope="module")
@@ -82,8 +84,7 @@ def synthetic(scenario: BodyScenario, fall_at_s: float | None = None) -> RunResu
         r_foot = 0.0 if 0.25 <= ti < 0.55 else 1.0  # lifted while the base moves in x
         plant = (*qj, *p, 1.0, 0.0, 0.0, 0.0, *com, 1.0, r_foot, other)
         torso = ref_wxyz if not 0.9 <= ti < 0.95 else (math.nan,) * 4  # task off: skipped
-        staged = (*(p + [0, 0, 0.002]), *(vel[k] + [0.01, 0, 0]), 2 * math.pi - 0.01,
-                  com[2] + 0.001)  # fmt: skip
+        staged = (*(p + DZ), *(vel[k] + DVX), 2 * math.pi - 0.01, com[2] + 0.001)
         kinematic = (*p, *vel[k], 0.02, com[2])
         pc = (*(com + COM_OFFSET), *torso, *staged, *kinematic, 3.0)
         tr.add_tick(k, {"plant": (plant_names, plant), "pc": (pc_names, pc)})
