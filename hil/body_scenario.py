@@ -55,9 +55,27 @@ class BoardsSection(Frozen):
     position_kd_v_s_per_rad: float = Field(4.0, ge=0)
 
 
+class SupportBox(Frozen):
+    """A fixed support in the world a hand can lean on (``three_contacts``): a box, m."""
+
+    name: str = Field(pattern=r"^[a-z][a-z0-9_]*$")
+    position_m: tuple[float, float, float]
+    half_size_m: tuple[float, float, float]
+    friction: float = Field(0.8, gt=0)
+
+    def mjcf(self) -> str:
+        p, h = self.position_m, self.half_size_m
+        return (
+            f'<geom name="{self.name}" type="box" pos="{p[0]} {p[1]} {p[2]}" '
+            f'size="{h[0]} {h[1]} {h[2]}" friction="{self.friction} 0.005 0.0001" '
+            'contype="1" conaffinity="1" rgba="0.6 0.5 0.4 1"/>'
+        )
+
+
 class PlantSection(Frozen):
     """The whole-body plant's scenario settings (sensors per joint come with the actuators)."""
 
+    supports: tuple[SupportBox, ...] = ()
     imu: ImuParams = Field(default_factory=ImuParams)
     ft: FtParams = Field(default_factory=FtParams)
     initial: InitialState = Field(default_factory=InitialState)
@@ -72,6 +90,7 @@ class PcSection(Frozen):
     motions: tuple[TaskMotion, ...] = ()
     posture: PostureConfig = Field(default_factory=PostureConfig)
     joint_velocity_filter_hz: float = Field(0.0, ge=0)
+    kinematic_base_velocity_filter_hz: float = Field(0.0, ge=0)
     estimators: EstimatorConfig = Field(default_factory=EstimatorConfig)
     wbc: WbcConfig = Field(default_factory=WbcConfig)
 
@@ -117,11 +136,19 @@ class BodyScenario(Frozen):
         return tuple(float(pose.get(j, 0.0)) for j in self.joint_order)
 
     def plant_config(self) -> ComanPlantConfig:
+        model: dict[str, str] = {"mjcf_path": self.files.mjcf}
+        if self.plant.supports:  # world geometry only: the controller's model is unchanged
+            xml = Path(self.files.mjcf).read_text()
+            anchor = "<worldbody>"
+            if anchor not in xml:
+                raise ConfigError(f"{self.files.mjcf}: no <worldbody> to add supports to")
+            geoms = "".join(b.mjcf() for b in self.plant.supports)
+            model = {"mjcf_xml": xml.replace(anchor, anchor + geoms, 1)}
         return ComanPlantConfig(
             seed=self.seed,
             physics_hz=self.rates.physics_hz,
             tick_hz=self.rates.control_hz,
-            mjcf_path=self.files.mjcf,
+            **model,
             actuators=self.actuators,
             imu=self.plant.imu,
             ft=self.plant.ft,
@@ -194,6 +221,7 @@ class BodyScenario(Frozen):
             motions=self.pc.motions,
             posture=self.pc.posture,
             joint_velocity_filter_hz=self.pc.joint_velocity_filter_hz,
+            kinematic_base_velocity_filter_hz=self.pc.kinematic_base_velocity_filter_hz,
             estimators=self.pc.estimators,
             wbc=self.pc.wbc.model_copy(
                 update={
@@ -225,6 +253,12 @@ def read_with_extends(path: Path, _seen: tuple[Path, ...] = ()) -> dict[str, Any
     if p in _seen:
         raise ConfigError(f"{path}: 'extends' loops back to itself via {[str(s) for s in _seen]}")
     data = read_yaml(path)
+    files = data.get("files")
+    if isinstance(files, dict):  # robot files are relative to the file that names them
+        data["files"] = {
+            k: str((path.parent / v).resolve()) if isinstance(v, str) else v
+            for k, v in files.items()
+        }
     parent = data.pop("extends", None)
     if parent is None:
         return data
@@ -248,9 +282,8 @@ def load_body_scenario(path: str | Path, data: dict[str, Any] | None = None) -> 
         rf = RobotFiles.model_validate(files)
     except ValidationError as e:
         raise ConfigError(format_validation_error(p, e)) from e
-    # paths in `files` are relative to the file that declared them: defaults.yaml's folder
-    base = p.parent
-    resolved = {k: str((base / v).resolve()) for k, v in rf.model_dump().items()}
+    # read_with_extends made the paths absolute, relative to the file that declared them
+    resolved = {k: str((p.parent / v).resolve()) for k, v in rf.model_dump().items()}
     for k, v in resolved.items():
         if not Path(v).is_file():
             raise ConfigError(f"{p}: files.{k}: {v} does not exist")

@@ -100,6 +100,18 @@ class BodyControllerConfig(Frozen):
     estimators: EstimatorConfig = Field(default_factory=EstimatorConfig)
     wbc: WbcConfig = Field(default_factory=WbcConfig)
     stale_after_ms: float = Field(5.0, gt=0)
+    accel_ref_limit_rad_s2: float = Field(
+        2500.0,
+        gt=0,
+        description="θ̈_ref sent to the boards is clipped to this (the boards reject more than "
+        "their accel_limit, 3000 by default: a rejected command feeds no watchdog)",
+    )
+    kinematic_base_velocity_filter_hz: float = Field(
+        0.0,
+        ge=0,
+        description="first-order low-pass on the kinematic estimator's base twist (0: off); it "
+        "has no IMU to blend with, and its leg-chain velocity carries the rotor/spring modes",
+    )
     joint_velocity_filter_hz: float = Field(
         0.0, ge=0, description="PC-side first-order low-pass on joint velocities (0: off)"
     )

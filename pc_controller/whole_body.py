@@ -105,6 +105,11 @@ class WholeBodyController(Component[BodyControllerConfig, BodyPcInputs, BodyPcOu
         self._last_enable = np.full(self.n, -(1 << 62), dtype=np.int64)
         self.tau_ref = np.zeros(self.n)
         self.qdd_ref = np.zeros(self.n)
+        self.accel_clips = 0
+        f = config.kinematic_base_velocity_filter_hz
+        self._alpha_kin = self.dt_s / (self.dt_s + 1.0 / (2 * np.pi * f)) if f > 0 else 1.0
+        self._v_kin = np.zeros(self.robot.nv)
+        self._torque_limit = np.array([j.torque_limit_nm for j in config.joints])
         self.wbc_ok = 0.0
         self.qp_failures = 0
         self.timings: dict[str, list[float]] = {"estimators_ms": [], "wbc_ms": []}
@@ -129,21 +134,29 @@ class WholeBodyController(Component[BodyControllerConfig, BodyPcInputs, BodyPcOu
         est_inputs = self._estimator_inputs(inputs.imu, inputs.ft, t_ns)
         for name, estimator in self.estimators.items():
             self.estimates[name] = estimator.step(est_inputs)
+        v_kin = self.estimates["kinematic"].v
+        self._v_kin += self._alpha_kin * (v_kin - self._v_kin)
+        self._v_kin[6:] = v_kin[6:]
         t1 = time.perf_counter()
         est = self.estimates[self.cfg.estimator_in_loop]
+        v = self._v_kin if self.cfg.estimator_in_loop == "kinematic" else est.v
         t_s = t_ns * 1e-9
         self.refs.update_contacts(t_s)
-        refs = self.refs.references(t_s, est.q, est.v)
+        refs = self.refs.references(t_s, est.q, v)
         posture = self._posture()
-        out = self.wbc.step(est.q, est.v, refs, posture)
+        out = self.wbc.step(est.q, v, refs, posture)
         t2 = time.perf_counter()
         self.timings["estimators_ms"].append((t1 - t0) * 1e3)
         self.timings["wbc_ms"].append((t2 - t1) * 1e3)
         self.wbc_ok = 1.0 if out.ok else 0.0
         self.qp_failures = out.qp_failures
-        self.tau_ref = np.where(out.torque_commanded, out.torque_joint_nm, 0.0)
+        lim = self._torque_limit
+        self.tau_ref = np.clip(np.where(out.torque_commanded, out.torque_joint_nm, 0.0), -lim, lim)
         if out.ok and out.joint_acceleration is not None:
-            self.qdd_ref = np.where(out.torque_commanded, out.joint_acceleration[6:], 0.0)
+            qdd = np.where(out.torque_commanded, out.joint_acceleration[6:], 0.0)
+            a = self.cfg.accel_ref_limit_rad_s2
+            self.accel_clips += int(np.count_nonzero(np.abs(qdd) > a))
+            self.qdd_ref = np.clip(qdd, -a, a)
         frames = self._frames(t_ns)
         self._record(t_s)
         return BodyPcOutputs(frames)
@@ -211,7 +224,11 @@ class WholeBodyController(Component[BodyControllerConfig, BodyPcInputs, BodyPcOu
         for name in ESTIMATORS:
             e = self.estimates[name]
             q = e.q
-            vw = e.linear_velocity_base_in_world_m_s
+            vw = (
+                e.rotation_base_to_world @ self._v_kin[:3]
+                if name == "kinematic"
+                else e.linear_velocity_base_in_world_m_s
+            )
             com_z = float(_com(m, q)[2])
             vals = (q[0], q[1], q[2], vw[0], vw[1], vw[2], e.yaw_rad, com_z)
             for k, x in zip(_EST_SIGNALS, vals, strict=True):
@@ -220,6 +237,7 @@ class WholeBodyController(Component[BodyControllerConfig, BodyPcInputs, BodyPcOu
             s[k] = x
         s["pc/wbc/ok"] = self.wbc_ok
         s["pc/wbc/qp_failures"] = float(self.qp_failures)
+        s["pc/wbc/accel_ref_clips"] = float(self.accel_clips)
         for i, j in enumerate(self.cfg.joints):
             s[f"pc/{j.name}/tau_ref_nm"] = float(self.tau_ref[i])
             s[f"pc/{j.name}/qdd_ref_rad_s2"] = float(self.qdd_ref[i])

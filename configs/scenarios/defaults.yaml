@@ -38,6 +38,9 @@ pc:
   # velocities of the motor encoders low-passed on the PC: unfiltered, the ~80 Hz content of
   # the rotor-spring modes made the QP + on-board loop oscillate within 30 ms (tested)
   joint_velocity_filter_hz: 30.0
+  # the kinematic estimator has no IMU to blend its leg-chain base velocity with (tested on
+  # stance with it in the loop: unfiltered it fell within 1 s; at 5 Hz it stands)
+  kinematic_base_velocity_filter_hz: 5.0
   wbc:
     contacts:
       - {name: l_foot, frame: l_sole}

@@ -104,3 +104,15 @@ def test_classic_can_is_rejected_for_the_legs(tmp_path: Path) -> None:
     )
     with pytest.raises(ConfigError, match="leg"):
         load_body_scenario(p)
+
+
+def test_robot_files_are_relative_to_the_file_that_names_them(tmp_path: Path) -> None:
+    defaults = CONFIG_DIR / "scenarios" / "defaults.yaml"
+    p = _write(
+        tmp_path,
+        "mine.yaml",
+        f"extends: {defaults}\nname: mine\nbounds: {{com_rms_error_m: 0.01, "
+        "torso_rms_error_rad: 0.1, max_foot_slip_m: 0.01}\n",
+    )
+    s = load_body_scenario(p)
+    assert Path(s.files.mjcf).is_file() and Path(s.files.mjcf).name == "coman.xml"
