@@ -7,10 +7,12 @@ The trace has the node order of the in-process runtime (``plant``, ``boards/<bus
 
 Processes: ``plant``, ``boards`` (the five board hosts in one OS process, each still its own
 component with its own CAN endpoint and trace stream) and ``pc`` by default; with
-``group_boards=False`` one process per board host (seven in all). On this 2-core machine
-the PC's tick (several ms: estimators and the WBC QP) is the critical path; plant and board
-hosts fit on the other core, and five more processes only add wake-ups and context switches
-to every tick (see the report of ``tests/integration/test_body_multiprocess.py``).
+``group_boards=False`` one process per board host (seven in all). On the 2-core machine
+this was built on, the PC's tick (several ms: estimators and the WBC QP) is the critical
+path and plant + board hosts share the other core; five board processes instead of one
+each pay their own Zenoh overhead (≈1 ms of CPU per host per tick against ≈0.3 ms of work)
+and add wake-ups to every tick: measured 18 ms/tick against 6 ms/tick grouped (0.2 s of
+stance, same load), with the same trace_sha256.
 """
 
 from __future__ import annotations

@@ -25,6 +25,8 @@ from __future__ import annotations
 
 import json
 import os
+import re
+import signal
 import subprocess
 import sys
 import tempfile
@@ -42,7 +44,7 @@ from bus.messages import Ack, encode
 from bus.zenoh_session import free_tcp_port, open_session
 from hil.config import SingleJointScenario
 from hil.runtime.result import RunResult
-from hil.runtime.trace_link import ChunkCollector
+from hil.runtime.trace_link import CHUNK_TICKS, ChunkCollector
 from hil.telemetry import RerunMode, RerunSink
 from hil.trace import TraceRecorder
 
@@ -55,7 +57,8 @@ SUPERVISOR = "supervisor"
 SUPERVISOR_LAG_TICKS = 1000  # the plant may run this far ahead of the hashed trace
 SINK_TICKS = 500  # telemetry flush period
 START_TIMEOUT_S = 60.0
-TICK_TIMEOUT_S = 20.0
+TICK_TIMEOUT_S = 20.0  # a node waiting this long for a peer's tick fails, naming the peer
+SUPERVISOR_TIMEOUT_S = TICK_TIMEOUT_S + 10.0  # longer: a stalled node's peers report it first
 
 
 def node_names(scenario: Scenario) -> list[str]:
@@ -159,6 +162,8 @@ def run_multiprocess(
             for p in procs.values():
                 if p.poll() is None:
                     p.terminate()
+                    if hasattr(signal, "SIGCONT"):  # a stopped node takes SIGTERM only then
+                        p.send_signal(signal.SIGCONT)
             for p in procs.values():
                 try:
                     p.wait(timeout=10)
@@ -185,6 +190,38 @@ def _read_stats(path: Path) -> dict[str, float]:
     }
 
 
+EXIT_GRACE_S = 1.0
+_EXC_LINE = re.compile(r"^[A-Za-z_][\w.]*(Error|Exception|Exit|Interrupt)\b.*$", re.M)
+
+
+def _exit_report(procs: dict[str, subprocess.Popen[bytes]], logs: dict[str, Path]) -> str:
+    """Why the run failed: the first node that exited (code and log tail) and, after a short
+    grace for its peers to fail too (they time out on it), every other exited node's error
+    and the nodes still running (a stalled node is the one its peers name)."""
+    first = next(n for n, p in procs.items() if p.poll() is not None)
+    deadline = time.monotonic() + EXIT_GRACE_S
+    while time.monotonic() < deadline and any(p.poll() is None for p in procs.values()):
+        time.sleep(0.05)
+    tail = logs[first].read_text(errors="replace")[-3000:]
+    lines = [f"node '{first}' exited with code {procs[first].returncode}:\n{tail}"]
+    for n, p in procs.items():
+        if n != first and p.returncode is not None:
+            found = list(_EXC_LINE.finditer(logs[n].read_text(errors="replace")))
+            why = found[-1].group(0) if found else "(no error in its log)"
+            lines.append(f"node '{n}' exited with code {p.returncode}: {why}")
+    running = [n for n, p in procs.items() if p.returncode is None]
+    if running:
+        lines.append(f"still running: {', '.join(running)}")
+    return "\n".join(lines)
+
+
+def _behind(col: ChunkCollector) -> str:
+    """The nodes whose trace has arrived least far, and how far (call with ``col.cv`` held)."""
+    ends = {n: st.end for n, st in col._streams.items()}
+    low = min(ends.values())
+    return ", ".join(f"'{n}' tick {e}" for n, e in ends.items() if e == low)
+
+
 def _supervise(scenario, session, names, n_ticks, clock, procs, logs, out_dir, rerun) -> RunResult:  # type: ignore[no-untyped-def]
     robot = scenario.robot
     col = ChunkCollector(names)
@@ -200,10 +237,8 @@ def _supervise(scenario, session, names, n_ticks, clock, procs, logs, out_dir, r
     def check() -> None:
         if col.errors:
             raise TransportError("; ".join(col.errors))
-        for n, p in procs.items():
-            if p.poll() is not None:
-                tail = logs[n].read_text(errors="replace")[-3000:]
-                raise TransportError(f"node '{n}' exited with code {p.returncode}:\n{tail}")
+        if any(p.poll() is not None for p in procs.values()):
+            raise TransportError(_exit_report(procs, logs))
 
     deadline = time.monotonic() + START_TIMEOUT_S
     with col.cv:
@@ -221,8 +256,12 @@ def _supervise(scenario, session, names, n_ticks, clock, procs, logs, out_dir, r
             last = time.monotonic()
             while col.available() <= done and not col.errors:
                 col.cv.wait(timeout=0.5)
-                if time.monotonic() - last > TICK_TIMEOUT_S:
-                    raise PeerTimeoutError(f"no trace of tick {done} within {TICK_TIMEOUT_S} s")
+                if time.monotonic() - last > SUPERVISOR_TIMEOUT_S:
+                    check()
+                    raise PeerTimeoutError(
+                        f"no trace of tick {done} within {SUPERVISOR_TIMEOUT_S:g} s; the traces "
+                        f"stop at {_behind(col)} (in chunks of {CHUNK_TICKS} ticks)"
+                    )
                 if time.monotonic() - last > 1.0:
                     check()
             upto = min(col.available(), n_ticks)

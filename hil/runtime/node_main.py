@@ -11,8 +11,11 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
+import sys
 import threading
 import time
+import traceback
 from collections.abc import Callable
 from pathlib import Path
 from typing import NamedTuple
@@ -227,5 +230,18 @@ def main(argv: list[str] | None = None) -> int:
     )
 
 
+def _main_exiting_at_once() -> None:
+    """``main``; on an error print it and leave at once: closing the Zenoh session at exit
+    waits for peers, and the peer that made this node fail may be the one not answering."""
+    try:
+        code = main()
+    except Exception:
+        traceback.print_exc()
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(1)
+    raise SystemExit(code)
+
+
 if __name__ == "__main__":
-    raise SystemExit(main())
+    _main_exiting_at_once()

@@ -85,7 +85,9 @@ def test_a_node_that_dies_mid_run_fails_the_run_naming_it(
 
     monkeypatch.setattr(multiprocess, "ChunkCollector", KillOnFirstChunk)
     long = short.model_copy(update={"duration_s": 30.0})
-    with pytest.raises(TransportError, match=rf"node '{victim}' exited with code -9"):
+    with pytest.raises(TransportError, match=rf"node '{victim}' exited with code -9") as e:
         run_body_multiprocess(long)
     assert killed.is_set()
+    others = [r for r in body_process_roles(short) if r != victim]
+    assert f"still running: {', '.join(others)}" in str(e.value)  # they were waiting on it
     assert _children("plant") == []  # every other node was stopped too
