@@ -42,6 +42,13 @@ class TorqueLawConfig(Frozen):
     coulomb_factor: float = Field(0.95, ge=0, le=1.5)
     observer_gain_rad_s: float = Field(50.0, gt=0)
     velocity_filter_hz: float = Field(200.0, gt=0, description="1st-order LPF on θ̇ and θ̈")
+    friction_estimate_limit_nm: float | None = Field(
+        None,
+        gt=0,
+        description="ff/ffp: clamp eq. 3's Coulomb estimate to ±this (None: unclamped). Eq. 3 "
+        "attributes every model error to friction; when the driver limits the current (not in "
+        "eq. 1) the estimate runs away and feeds the saturation that caused it",
+    )
     model: MotorModel = Field(default_factory=MotorModel)
 
 

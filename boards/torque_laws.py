@@ -195,6 +195,7 @@ class FeedForwardLaw(TorqueLaw):
 
     def reconfigure(self, config: TorqueLawConfig, voltage_limit_v: float | None = None) -> None:
         super().reconfigure(config, voltage_limit_v)
+        self.friction_limit = config.friction_estimate_limit_nm
         if not self.uses_p_term:  # pure eq. 2–3: exact inversion, no P, no Coulomb scaling
             self.kp = 0.0
             self.coulomb_factor = 1.0
@@ -215,6 +216,9 @@ class FeedForwardLaw(TorqueLaw):
         v_ff_prev = meas.voltage_prev_v - p_prev
         tau_model = (v_ff_prev - self.ke_n * w) / self.g_v_per_nm
         co = tau_model - self.inertia * meas.accel_rad_s2 - tau - self.tau_v * w  # eq. 3
+        lim = self.friction_limit
+        if lim is not None:
+            co = -lim if co < -lim else lim if co > lim else co
         self.coulomb_estimate_nm = co
         fric = self.coulomb_factor * co + self.tau_v * w
         self._friction = fric

@@ -18,6 +18,9 @@ files:
 pc_link: {latency_ns: 1000000}   # PC <-> bus one CAN cycle each way
 
 boards:
+  # (boards also offer friction_estimate_limit_nm, a clamp on eq. 3's estimate; tested here
+  # and left off: at 3 N·m stance fell, at 10 N·m the squat collapsed — the estimate's large
+  # transients while a joint moves are real compensation of what eq. 1 does not model)
   torque_law: {law: ffp, kp_v_per_nm: 4.0, coulomb_factor: 0.95}
   watchdog_timeout_ms: 20
 

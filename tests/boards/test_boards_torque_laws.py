@@ -183,3 +183,20 @@ def test_le_tien_observer_tracks_constant_friction_with_time_constant_1_over_l()
     assert est[tau_steps - 1] == pytest.approx(f * (1 - math.exp(-1)), rel=0.03)
     assert est[5 * tau_steps] == pytest.approx(f, rel=0.01)
     assert abs(motor.w - 1.5) < 0.3  # friction compensated: the free motor keeps its speed
+
+
+def test_ffp_friction_estimate_limit_clamps_eq3() -> None:
+    # a measurement eq. 1 cannot explain (e.g. the driver limited the current): eq. 3 alone
+    # attributes ~+60 N·m to friction; with a limit the estimate stops at it
+    m = TorqueMeasurement(0.5, 0.0, 2.0, 24.0)
+    free = FeedForwardPLaw(cfg("ffp", kp_v_per_nm=0.0), DT, voltage_limit_v=1e6)
+    free.update(2.0, 0.0, m)
+    assert free.coulomb_estimate_nm > 20.0
+    lim = FeedForwardPLaw(
+        cfg("ffp", kp_v_per_nm=0.0, friction_estimate_limit_nm=3.0), DT, voltage_limit_v=1e6
+    )
+    lim.update(2.0, 0.0, m)
+    assert lim.coulomb_estimate_nm == 3.0
+    m_neg = TorqueMeasurement(-0.5, 0.0, 2.0, -24.0)
+    lim.update(2.0, 0.0, m_neg)
+    assert lim.coulomb_estimate_nm == -3.0
