@@ -246,7 +246,9 @@ def scenarios(
 
 @app.command()
 def node(
-    role: str = typer.Argument(..., help="plant, boards/<bus> or pc"),
+    role: str = typer.Argument(
+        ..., help="plant, boards/<bus> or pc (whole body: plant, boards, pc)"
+    ),
     config: Path = typer.Option(..., help="scenario YAML (the same file for every node)"),
     connect: list[str] = typer.Option([], help="Zenoh endpoint(s) to connect to"),
     listen: list[str] = typer.Option([], help="Zenoh endpoint(s) to listen on"),
@@ -255,11 +257,11 @@ def node(
 ) -> None:
     """Run one node of the multi-process lockstep (one container each in docker compose)."""
     from bus.clock import TickClock
-    from hil.config import load_scenario
+    from hil.runtime import load_any_scenario
     from hil.runtime.node_main import run_node
 
     try:
-        s = load_scenario(config, **_overrides(duration, seed))
+        s = load_any_scenario(config, **_overrides(duration, seed))
         ticks = TickClock(s.rates.control_hz).ticks_for(s.duration_s)
         code = run_node(role, s, ticks, listen=tuple(listen), connect=tuple(connect))
     except HilError as e:
@@ -279,18 +281,18 @@ def supervise(
     rerun: Rerun = typer.Option(Rerun.none),
 ) -> None:
     """Supervise nodes started with ``hil node``: release tick 0, hash, write metrics.json."""
-    from hil.config import load_scenario
+    from hil.runtime import load_any_scenario, scenario_metrics
     from hil.runtime.multiprocess import supervise_external
 
     try:
-        s = load_scenario(config, **_overrides(duration, seed))
+        s = load_any_scenario(config, **_overrides(duration, seed))
         r = supervise_external(
             s, listen=tuple(listen), connect=tuple(connect), out_dir=out, rerun=rerun.value
         )
+        m = r.write(out, metrics=scenario_metrics(r, s))
     except HilError as e:
         _fail(e)
         return
-    m = r.write(out)
     console.print(
         summary_table(
             f"hil supervise {config}", {k: m[k] for k in ("sim_time_s", "rtf", "trace_sha256")}

@@ -9,24 +9,35 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
 import yaml
 
 from bus.zenoh_session import free_tcp_port
-from hil.config import CONFIG_DIR, load_scenario
-from hil.runtime import run_scenario
-from hil.runtime.multiprocess import node_names
+from hil.config import CONFIG_DIR
+from hil.runtime import load_any_scenario, run_scenario
+from hil.runtime.multiprocess import process_roles
 
 ROOT = Path(__file__).resolve().parents[2]
-COMPOSE = ROOT / "docker" / "compose.yaml"
+# compose file, its scenario, the simulated seconds of the local run
+FILES = {
+    "single_joint": (ROOT / "docker" / "compose.yaml", CONFIG_DIR / "single_joint.yaml", 0.4),
+    "whole_body": (
+        ROOT / "docker" / "compose.whole_body.yaml",
+        CONFIG_DIR / "scenarios" / "stance.yaml",
+        0.15,
+    ),
+}
 
 
-def test_compose_file_has_one_service_per_node_and_no_scouting() -> None:
-    spec = yaml.safe_load(COMPOSE.read_text())
+@pytest.mark.parametrize("which", sorted(FILES))
+def test_compose_file_has_one_service_per_node_and_no_scouting(which: str) -> None:
+    compose, config, _ = FILES[which]
+    spec = yaml.safe_load(compose.read_text())
     services = spec["services"]
     assert "--no-multicast-scouting" in services["zenohd"]["command"]
     roles = {s["command"][1] for s in services.values() if s.get("command", [None])[0] == "node"}
-    scenario = load_scenario(CONFIG_DIR / "single_joint.yaml")
-    assert roles == set(node_names(scenario))
+    scenario = load_any_scenario(config)
+    assert roles == set(process_roles(scenario))
     for s in services.values():
         cmd = s.get("command", [])
         if "--config" in cmd:
@@ -34,11 +45,13 @@ def test_compose_file_has_one_service_per_node_and_no_scouting() -> None:
     assert (ROOT / "docker" / "Dockerfile").exists()
 
 
-def test_compose_commands_run_the_lockstep_bit_identically(tmp_path: Path) -> None:
-    spec = yaml.safe_load(COMPOSE.read_text())
+@pytest.mark.parametrize("which", sorted(FILES))
+def test_compose_commands_run_the_lockstep_bit_identically(which: str, tmp_path: Path) -> None:
+    compose, config, duration = FILES[which]
+    spec = yaml.safe_load(compose.read_text())
     hub = f"tcp/127.0.0.1:{free_tcp_port()}"
     env = dict(os.environ, OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
-    extra = ["--duration", "0.4"]
+    extra = ["--duration", str(duration)]
 
     def localise(cmd: list[str]) -> list[str]:
         cmd = [hub if c == "tcp/zenohd:7447" else c for c in cmd]
@@ -63,6 +76,6 @@ def test_compose_commands_run_the_lockstep_bit_identically(tmp_path: Path) -> No
             if p.poll() is None:
                 p.kill()
     metrics = json.loads((tmp_path / "metrics.json").read_text())
-    ref = run_scenario(load_scenario(CONFIG_DIR / "single_joint.yaml", duration_s=0.4))
+    ref = run_scenario(load_any_scenario(config, duration_s=duration))
     assert metrics["runtime"] == "multiprocess"
     assert metrics["trace_sha256"] == ref.trace.sha256
