@@ -1,17 +1,22 @@
-# Circular hand motion (paper §V.B): both hands draw 4 cm circles in the sagittal plane (in
-# front of the shoulders, forward and up) at 0.5 Hz while the robot balances; the arms are
-# in the motion (torque controlled). (Circles in the frontal plane drove the shoulders into
-# their lateral joint limits, which eq. 13 does not know about: the robot fell at 5 s.)
+# Circular hand motion (paper §V.B): both hands are raised in front of the body (elbows
+# bent, 1.5 s), then draw 3 cm circles in the sagittal plane at 0.5 Hz while the robot
+# balances; the arms are in the motion (torque controlled). Eq. 13 has no joint-position
+# limits: circles from the hanging pose drove the shoulders (frontal plane) or the elbows
+# (sagittal plane, the elbow extends to its 0 rad stop) into their limits, and it fell.
 extends: defaults.yaml
 name: circle_hands
-description: both hands on 4 cm sagittal circles at 0.5 Hz
+description: hands raised in front, 3 cm sagittal circles at 0.5 Hz
 pc:
   position_joints: []
   motions:
     - task: l_hand
-      trajectories: [{kind: circle, start_s: 0.5, axis: [0.0, 1.0, 0.0], amplitude: 0.04, frequency_hz: 0.5, fade_s: 1.0}]
+      trajectories:
+        - {kind: move, start_s: 0.5, duration_s: 1.5, offset: [0.12, 0.0, 0.15]}
+        - {kind: circle, start_s: 2.5, axis: [0.0, 1.0, 0.0], amplitude: 0.03, frequency_hz: 0.5, fade_s: 1.0}
     - task: r_hand
-      trajectories: [{kind: circle, start_s: 0.5, axis: [0.0, 1.0, 0.0], amplitude: 0.04, frequency_hz: 0.5, fade_s: 1.0}]
+      trajectories:
+        - {kind: move, start_s: 0.5, duration_s: 1.5, offset: [0.12, 0.0, 0.15]}
+        - {kind: circle, start_s: 2.5, axis: [0.0, 1.0, 0.0], amplitude: 0.03, frequency_hz: 0.5, fade_s: 1.0}
   wbc:
     tasks:
       - {name: com, kind: com, kp_per_s2: 60.0, kd_per_s: 15.0}
