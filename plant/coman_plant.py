@@ -61,6 +61,7 @@ from plant.config import ActuatorParams, SensorParams
 from plant.errors import PlantInputError
 from plant.imu import ImuModel
 from plant.push import PushApplier
+from plant.ticked import TickedPlant
 
 Array = npt.NDArray[np.float64]
 
@@ -214,7 +215,7 @@ class FtSensors:
 # ---------------------------------------------------------------------- the component
 
 
-class ComanPlant(Component[ComanPlantConfig, BodyPlantInputs, BodyPlantOutputs]):
+class ComanPlant(TickedPlant, Component[ComanPlantConfig, BodyPlantInputs, BodyPlantOutputs]):
     """The COMAN body of ARCHITECTURE.md §6; ``reset(config)`` before the first step."""
 
     name = "plant"
@@ -336,42 +337,10 @@ class ComanPlant(Component[ComanPlantConfig, BodyPlantInputs, BodyPlantOutputs])
         assert self._config is not None
         return self._config
 
-    def _require_reset(self) -> None:
-        if self._config is None:
-            raise PlantInputError("ComanPlant: call reset(config) before using it")
-
-    @property
-    def model(self) -> mujoco.MjModel:
-        """The compiled MuJoCo model (for telemetry: the 3D view)."""
-        self._require_reset()
-        return self._model
-
-    @property
-    def data(self) -> mujoco.MjData:
-        self._require_reset()
-        return self._data
-
-    @property
-    def tick_period_ns(self) -> int:
-        self._require_reset()
-        return self._period_ns
-
-    @property
-    def substeps_per_tick(self) -> int:
-        self._require_reset()
-        return self._n_sub
-
     # ------------------------------------------------------------------ stepping
 
     def step(self, t_ns: int, inputs: BodyPlantInputs) -> BodyPlantOutputs:
-        self._require_reset()
-        last = self._t_ns
-        expected = 0 if last is None else last + self._period_ns
-        if t_ns != expected:
-            raise PlantInputError(
-                f"plant.step: expected t_ns={expected} (the next tick of {self._period_ns} ns), "
-                f"got {t_ns}; the plant only advances one tick at a time"
-            )
+        last = self._next_tick(t_ns)
         if inputs.voltages is not None:
             self._take_voltages(inputs.voltages)
         if inputs.pushes:

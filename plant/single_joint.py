@@ -41,6 +41,7 @@ from plant.errors import PlantInputError
 from plant.hand import Hand
 from plant.rig import build_model, link_inertia_about_axis
 from plant.sensors import JointSensors
+from plant.ticked import TickedPlant
 
 SIGNALS = (
     "motor_position_rad",
@@ -66,7 +67,7 @@ SIGNALS = (
 _STABILITY_LIMIT = 1.0  # ω dt of the stiffest mode; the symplectic step is unstable at 2
 
 
-class SingleJointPlant(Component[PlantConfig, PlantInputs, PlantOutputs]):
+class SingleJointPlant(TickedPlant, Component[PlantConfig, PlantInputs, PlantOutputs]):
     """The single-joint rig of ARCHITECTURE.md §6; ``reset(config)`` before the first step."""
 
     name = "plant"
@@ -124,42 +125,10 @@ class SingleJointPlant(Component[PlantConfig, PlantInputs, PlantOutputs]):
             raise PlantInputError("SingleJointPlant: call reset(config) before using it")
         return self._config
 
-    def _require_reset(self) -> None:
-        if self._config is None:
-            raise PlantInputError("SingleJointPlant: call reset(config) before using it")
-
-    @property
-    def model(self) -> mujoco.MjModel:
-        """The compiled MuJoCo rig (for telemetry: 3D view of the link)."""
-        self._require_reset()
-        return self._model
-
-    @property
-    def data(self) -> mujoco.MjData:
-        self._require_reset()
-        return self._data
-
-    @property
-    def tick_period_ns(self) -> int:
-        self._require_reset()
-        return self._period_ns
-
-    @property
-    def substeps_per_tick(self) -> int:
-        self._require_reset()
-        return self._n_sub
-
     # ------------------------------------------------------------------ stepping
 
     def step(self, t_ns: int, inputs: PlantInputs) -> PlantOutputs:
-        self._require_reset()
-        last = self._t_ns
-        expected = 0 if last is None else last + self._period_ns
-        if t_ns != expected:
-            raise PlantInputError(
-                f"plant.step: expected t_ns={expected} (the next tick of {self._period_ns} ns), "
-                f"got {t_ns}; the plant only advances one tick at a time"
-            )
+        last = self._next_tick(t_ns)
         if inputs.voltages is not None:
             self._take_voltages(inputs.voltages)
         if last is not None:
