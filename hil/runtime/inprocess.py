@@ -20,7 +20,7 @@ from hil.config import SingleJointScenario
 from hil.runtime.nodes import BoardsNode, PcNode, PlantNode
 from hil.runtime.ports import MemoryPort
 from hil.runtime.result import RunResult
-from hil.telemetry import RerunMode, RerunSink
+from hil.telemetry import RerunMode, RerunSink, telemetry_selection
 from hil.trace import TraceRecorder
 
 CHUNK_TICKS = 500
@@ -78,7 +78,7 @@ def _timed(fn: Callable[..., R], into: list[float]) -> Callable[..., R]:
 
 def _loop(scenario, clock, nodes, out_dir, rerun, timings) -> RunResult:  # type: ignore[no-untyped-def]
     trace = TraceRecorder([n.name for n in nodes], clock.period_ns)
-    sink = RerunSink(rerun, out_dir or Path("."))
+    sink = RerunSink(rerun, out_dir or Path("."), select=telemetry_selection(scenario))
     n_ticks = clock.ticks_for(scenario.duration_s)
     ticks = [n.tick for n in nodes]
     add = trace.add_rows

@@ -45,7 +45,7 @@ from bus.zenoh_session import free_tcp_port, open_session
 from hil.config import SingleJointScenario
 from hil.runtime.result import RunResult
 from hil.runtime.trace_link import CHUNK_TICKS, ChunkCollector
-from hil.telemetry import RerunMode, RerunSink
+from hil.telemetry import RerunMode, RerunSink, telemetry_selection
 from hil.trace import TraceRecorder
 
 if TYPE_CHECKING:
@@ -232,7 +232,7 @@ def _supervise(scenario, session, names, n_ticks, clock, procs, logs, out_dir, r
     )
     pub_go = session.declare_publisher(keys.clock(robot), congestion_control=block)
     trace = TraceRecorder(names, clock.period_ns)
-    sink = RerunSink(rerun, out_dir or Path("."))
+    sink = RerunSink(rerun, out_dir or Path("."), select=telemetry_selection(scenario))
 
     def check() -> None:
         if col.errors:

@@ -12,6 +12,7 @@ from bus.messages import BoardState, Mode
 from hil.body_scenario import load_body_scenario
 from hil.config import CONFIG_DIR
 from hil.runtime.body_inprocess import body_node_names, run_body_inprocess
+from hil.telemetry import read_scalar_series
 
 STANCE = CONFIG_DIR / "scenarios" / "stance.yaml"
 
@@ -63,3 +64,26 @@ def test_trace_has_every_node_in_order(runs) -> None:
     names = r.trace.names()
     for prefix in ("plant/", "board/", "boardhost/", "pc/", "can/"):
         assert any(n.startswith(prefix) for n in names), prefix
+
+
+def test_rerun_recording_holds_the_whole_body_selection(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    s = load_body_scenario(STANCE).model_copy(update={"duration_s": 0.15})
+    r = run_body_inprocess(s, out_dir=tmp_path, rerun="save")
+    series = read_scalar_series(tmp_path / "recording.rrd")
+    for signal in (
+        "plant/base/position_z_m",
+        "plant/com/position_x_m",
+        "pc/est/staged/base_z_m",
+        "pc/est/kinematic/yaw_rad",
+        "pc/ref/com/z_m",
+        "pc/RKneeSag/tau_ref_nm",
+        "plant/RKneeSag/spring_torque_nm",
+        "plant/RKneeSag/current_a",
+        "can/left_leg/bus_load",
+    ):
+        got = series["/signals/" + signal]
+        np.testing.assert_array_equal(got, r.trace.column(signal))
+    assert np.max(series["/signals/can/left_leg/bus_load"]) > 0
+    # the selection: no per-board internals (the trace has them, the recording need not)
+    assert not any(k.startswith("/signals/board/") for k in series)
+    assert len(series) < len(r.trace.names()) / 2

@@ -11,6 +11,7 @@ import pytest
 from bus.messages import Fault
 from hil.config import CONFIG_DIR, load_scenario
 from hil.runtime import run_scenario
+from hil.telemetry import read_scalar_series
 
 
 @pytest.fixture(scope="module")
@@ -74,25 +75,10 @@ def test_bad_input_is_flagged_counted_and_survived(tmp_path: Path) -> None:
     assert np.any(faults[(t > 1.53) & (t < 1.9)] & int(Fault.COMM_TIMEOUT))
 
 
-def _read_rrd(path: Path) -> dict[str, np.ndarray]:
-    """Every scalar series of a saved recording, read back with Rerun's own reader."""
-    import rerun.chunk as rc
-
-    series: dict[str, list[float]] = {}
-    for chunk in rc.RrdReader(str(path)).store().stream().to_chunks():
-        rb = chunk.to_record_batch()
-        names = rb.schema.names
-        if "Scalars:scalars" not in names:
-            continue
-        vals = [v[0] for v in rb.column(names.index("Scalars:scalars")).to_pylist()]
-        series.setdefault(str(chunk.entity_path), []).extend(vals)
-    return {k: np.asarray(v) for k, v in series.items()}
-
-
 def test_rerun_recording_holds_the_signals(tmp_path: Path) -> None:
     s = load_scenario(CONFIG_DIR / "single_joint.yaml", duration_s=0.7)
     r = run_scenario(s, out_dir=tmp_path, rerun="save")
-    series = _read_rrd(tmp_path / "recording.rrd")
+    series = read_scalar_series(tmp_path / "recording.rrd")
     for signal in (
         "board/joint/tau_ref_nm",
         "board/joint/torque_nm",
