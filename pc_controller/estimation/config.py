@@ -139,9 +139,8 @@ class EstimatorConfig(Frozen):
     imu_frame: str = Field("imu", description="accelerometer location (for the lever arm)")
     imu_lever_arm: bool = Field(
         True,
-        description="remove the centripetal term ω×(ω×r) of the accelerometer's offset r from "
-        "the base origin (the angular-acceleration term is not removed: α would come from "
-        "differentiating the gyro)",
+        description="remove the lever-arm terms ω̇×r + ω×(ω×r) of the accelerometer's offset r "
+        "from the base origin (ω̇ from differencing consecutive gyro samples)",
     )
     imu_timeout_s: float = Field(
         0.05,

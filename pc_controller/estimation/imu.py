@@ -3,8 +3,12 @@ the last one is held and its orientation propagated with its gyro; only roll and
 the orientation are used (eq. 5, 9), the yaw only through the gyro rate (eq. 12).
 
 Base acceleration (world acceleration of the base origin, base axes, gravity removed):
-a_b = R_b^{iᵀ} ẍ_b = a_imu + R_{φxφy}ᵀ g − ω × (ω × r_imu), a_imu the specific force and r_imu
-the accelerometer's offset from the base origin (yaw does not change g, eq. 5's remark).
+a_b = R_b^{iᵀ} ẍ_b = a_imu + R_{φxφy}ᵀ g − ω̇ × r_imu − ω × (ω × r_imu), a_imu the specific
+force and r_imu the accelerometer's offset from the base origin (yaw does not change g, eq. 5's
+remark). ω̇ is the difference of the last two gyro samples over their spacing (held, like the
+sample). Without the ω̇ term a yawing base reads ~ω̇ r_imu of tangential acceleration that is
+not the base's: on COMAN (r_imu ≈ 7 cm behind the base origin) 0.2 m/s² at ±0.3 rad, 0.5 Hz,
+which eq. 7 integrates into the velocity and stage 2 (with one contact) turns into yaw drift.
 """
 
 from __future__ import annotations
@@ -22,7 +26,8 @@ from pc_controller.estimation.vec import IDENTITY, M3, V3, Vec, as_floats, cross
 class ImuTracker:
     """Holds and propagates the last IMU sample. After :meth:`tick`: ``valid`` (a sample not
     older than the timeout), ``roll_rad``, ``pitch_rad``, ``rotation_roll_pitch``,
-    ``gyro_base_rad_s`` (ω^b), ``accel_base_m_s2`` (a_b above), ``age_s`` (float tuples)."""
+    ``gyro_base_rad_s`` (ω^b), ``angular_accel_base_rad_s2`` (ω̇^b), ``accel_base_m_s2`` (a_b
+    above), ``age_s`` (float tuples)."""
 
     def __init__(
         self, gravity_m_s2: float, imu_in_base_m: Vec, lever_arm: bool, timeout_s: float
@@ -39,12 +44,29 @@ class ImuTracker:
         self.gyro_base_rad_s: Vec = (0.0, 0.0, 0.0)
         self.specific_force_base_m_s2: Vec = (0.0, 0.0, 0.0)
         self.accel_base_m_s2: V3 = (0.0, 0.0, 0.0)
+        self.angular_accel_base_rad_s2: V3 = (0.0, 0.0, 0.0)
+        self._clock_s = 0.0
+        self._sample_time_s = float("-inf")
 
     def tick(self, sample: ImuSample | None, dt_s: float) -> bool:
         """Take this tick's sample (or ``None``); True if a new sample arrived."""
+        self._clock_s += dt_s
         if sample is not None:
             self.rotation = quat_wxyz_to_matrix(as_floats(sample.orientation_wxyz))
             w = as_floats(sample.gyro_base_rad_s)
+            # ω̇ from this and the previous sample (none across a lost IMU or a first sample)
+            t_sample = self._clock_s - float(sample.age_s)
+            spacing = t_sample - self._sample_time_s
+            if self.has_sample and 0.0 < spacing <= self.timeout_s:
+                w0 = self.gyro_base_rad_s
+                self.angular_accel_base_rad_s2 = (
+                    (w[0] - w0[0]) / spacing,
+                    (w[1] - w0[1]) / spacing,
+                    (w[2] - w0[2]) / spacing,
+                )
+            else:
+                self.angular_accel_base_rad_s2 = (0.0, 0.0, 0.0)
+            self._sample_time_s = t_sample
             self.gyro_base_rad_s = w
             self.specific_force_base_m_s2 = as_floats(sample.specific_force_base_m_s2)
             self.age_s = float(sample.age_s)
@@ -64,8 +86,9 @@ class ImuTracker:
             sf, g = self.specific_force_base_m_s2, self.g
             ax, ay, az = sf[0] - g * Rrp[2][0], sf[1] - g * Rrp[2][1], sf[2] - g * Rrp[2][2]
             if self.r_imu is not None:
-                wg = self.gyro_base_rad_s
-                cx, cy, cz = cross(wg, cross(wg, self.r_imu))
-                ax, ay, az = ax - cx, ay - cy, az - cz
+                wg, r = self.gyro_base_rad_s, self.r_imu
+                cx, cy, cz = cross(wg, cross(wg, r))
+                tx, ty, tz = cross(self.angular_accel_base_rad_s2, r)
+                ax, ay, az = ax - cx - tx, ay - cy - ty, az - cz - tz
             self.accel_base_m_s2 = (ax, ay, az)
         return sample is not None

@@ -6,7 +6,14 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from test_estimation_truth import com_of, robot, simulate, sway_scenario
+from test_estimation_truth import (
+    _stance_wrench,
+    com_of,
+    robot,
+    simulate,
+    sway_scenario,
+    zero_wrench,
+)
 
 from bus.floating_base import quat_wxyz_to_matrix
 from pc_controller.estimation import (
@@ -116,7 +123,7 @@ def test_staged_yaw_follows_truth_while_the_imu_yaw_drifts(sway_run) -> None:
 
 def test_staged_yaw_without_drift_matches_noise_free_truth(coman: RobotModel) -> None:
     """Noise-free sensors: the staged estimate is close to exact (what remains is the IMU's
-    200 Hz hold and the accelerometer's lever-arm α × r, which is not compensated)."""
+    200 Hz hold and the gyro-differenced α of the accelerometer's lever arm α × r)."""
     q0, q_of_t, wrenches_of = sway_scenario(coman)
     est = StagedEstimator(coman)
     est.reset(EstimatorConfig(), q0)
@@ -129,3 +136,31 @@ def test_staged_yaw_without_drift_matches_noise_free_truth(coman: RobotModel) ->
     assert worst_pos < 5e-4
     assert worst_yaw < 2e-3
     assert worst_com < 1e-4
+
+
+def test_staged_yaw_on_one_foot_does_not_drift_while_the_base_yaws(coman: RobotModel) -> None:
+    """One foot (yaw from the gyro and a single CoP chain), the base yawing ±0.3 rad at
+    0.5 Hz, real IMU model with noise (fixed seed). The accelerometer sits ~7 cm from the base
+    origin: without its tangential lever-arm term α × r the IMU-integrated velocity (eq. 7)
+    carries ~0.2 m/s² of yaw acceleration that is not the base's, and stage 2, with one
+    contact, turned that into a yaw drift (−0.06 rad within 3 s; gyro alone: < 0.01)."""
+    q0, q_of_t, _ = sway_scenario(coman, yaw_amp_rad=0.3)
+
+    def one_foot(k, t: float, q: np.ndarray):
+        return (_stance_wrench(k, coman, "l_sole", 1.0), zero_wrench())
+
+    est = StagedEstimator(coman)
+    est.reset(EstimatorConfig(), q0)
+    err, late = [], []
+    for tick in simulate(
+        coman, q_of_t, one_foot, 4.0, seed=3, yaw_drift_rad_s=0.01, magnetic=False,
+        schedule_of=lambda t: (1.0, 0.0),
+    ):  # fmt: skip
+        out = est.step(tick.inputs)
+        err.append(abs(out.yaw_rad - _yaw(tick.q)))
+        if tick.t_s >= 2.5:
+            late.append(err[-1])
+    assert [c.weight for c in out.contacts] == [1.0, 0.0]
+    # the drift (was ~0.05 rad mean over the last 1.5 s); single-tick F/T-noise spikes aside
+    assert np.mean(late) < 0.02
+    assert max(err) < 0.06
