@@ -45,6 +45,7 @@ class ImuTracker:
         self.specific_force_base_m_s2: Vec = (0.0, 0.0, 0.0)
         self.accel_base_m_s2: V3 = (0.0, 0.0, 0.0)
         self.angular_accel_base_rad_s2: V3 = (0.0, 0.0, 0.0)
+        self.gyro_now_base_rad_s: V3 = (0.0, 0.0, 0.0)
         self._clock_s = 0.0
         self._sample_time_s = float("-inf")
 
@@ -79,6 +80,16 @@ class ImuTracker:
             self.rotation = mm(self.rotation, exp_so3((wh[0] * dt_s, wh[1] * dt_s, wh[2] * dt_s)))
             self.age_s += dt_s
         self.valid = self.has_sample and self.age_s <= self.timeout_s
+        # the rate extrapolated from the sample's time to now (first-order hold): a held rate
+        # lags by the sample's age (2.5 ms on average at 200 Hz), which integrated is a yaw
+        # error of ω̇-proportional size (at ±0.3 rad, 1 Hz: 5 mrad)
+        wg, ag, age = self.gyro_base_rad_s, self.angular_accel_base_rad_s2, self.age_s
+        if self.valid:
+            self.gyro_now_base_rad_s = (
+                wg[0] + ag[0] * age,
+                wg[1] + ag[1] * age,
+                wg[2] + ag[2] * age,
+            )
         if self.valid:
             self.roll_rad, self.pitch_rad, _ = roll_pitch_yaw(self.rotation)
             Rrp = self.rotation_roll_pitch = rotation_roll_pitch(self.roll_rad, self.pitch_rad)

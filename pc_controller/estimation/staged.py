@@ -109,10 +109,11 @@ class StagedEstimator:
             Rrp = imu.rotation_roll_pitch
             roll, pitch = imu.roll_rad, imu.pitch_rad
             omega = imu.gyro_base_rad_s
+            omega_now = imu.gyro_now_base_rad_s
             accel = imu.accel_base_m_s2
         else:
             cnt.imu_timeouts += 1
-            omega = self._omega_from_contacts()
+            omega = omega_now = self._omega_from_contacts()
             roll, pitch, _ = roll_pitch_yaw(
                 mm(self.R_b, exp_so3((omega[0] * dt, omega[1] * dt, omega[2] * dt)))
             )
@@ -208,7 +209,7 @@ class StagedEstimator:
         u.append((-s[0], -s[1], -s[2]))
         r.append(self.x_b)
         w.append(self._q_int)
-        dphi_ref = yaw_rate_from_gyro(roll, pitch, omega) * dt
+        dphi_ref = yaw_rate_from_gyro(roll, pitch, omega_now) * dt
         x_b, dphi, ok = solve_position_yaw(
             u, r, w, dphi_ref, cfg.stage2.q_yaw_rate, cfg.stage2.newton_iterations
         )

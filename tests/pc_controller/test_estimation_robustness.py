@@ -215,6 +215,23 @@ def test_late_imu_sample_is_propagated_by_its_age() -> None:
     assert not trk.valid
 
 
+def test_gyro_rate_is_extrapolated_from_the_sample_time_to_now() -> None:
+    """A yaw rate ramping at 2 rad/s² sampled every 5 ms: between samples the held rate lags
+    by the sample's age; the first-order hold (rate + ω̇ · age) is exact on a ramp."""
+    trk = ImuTracker(9.81, (0.0, 0.0, 0.0), lever_arm=False, timeout_s=0.02)
+    up = np.array((1.0, 0.0, 0.0, 0.0))
+    g = np.array((0.0, 0.0, 9.81))
+    alpha, dt = 2.0, 1e-3
+    for k in range(40):
+        t = k * dt
+        sample = ImuSample(up, np.array((0.0, 0.0, alpha * t)), g) if k % 5 == 0 else None
+        trk.tick(sample, dt)
+        if k >= 5:  # one sample spacing in: ω̇ known
+            assert trk.gyro_now_base_rad_s[2] == pytest.approx(alpha * t, abs=1e-9)
+            held_lag = alpha * t - trk.gyro_base_rad_s[2]
+            assert held_lag == pytest.approx(alpha * (k % 5) * dt, abs=1e-9)
+
+
 def test_accelerometer_convention_at_rest_is_zero_base_acceleration() -> None:
     """Specific force (0, 0, +g) upright at rest → a_b = 0; tilted by pitch θ the
     accelerometer reads g (−sin θ... ) in the base frame and a_b is still 0."""
