@@ -129,7 +129,7 @@ class Stage2Weights(Frozen):
         "drift (a 2e-4 rad/s/√s walk: a few mrad). Measured on the closed loop, 10 s, seed 1: "
         "yaw RMS 4 mrad in yaw_1hz (kinematic 33), 4 mrad on one foot; at 2e4 (one tick) the "
         "yaw carried the CoP noise (1 mm over a 0.2 m stance is 5 mrad) and the chains' "
-        "error: 16 and 12 mrad",
+        "error: 19 and 56 mrad",
     )
     newton_iterations: int = Field(
         4, ge=1, le=20, description="at most this many Newton steps on Δφ_z per tick"
