@@ -105,6 +105,7 @@ class StagedEstimator:
 
         # --- orientation up to yaw (eq. 9's R_{φxφy}) and ω^b
         accel: Vec | None
+        omega_now: Vec
         if imu.valid:
             Rrp = imu.rotation_roll_pitch
             roll, pitch = imu.roll_rad, imu.pitch_rad

@@ -7,6 +7,7 @@ Never imports ``plant`` or mujoco: the robot is seen through
 
 from pc_controller.wbc.config import (
     ContactConfig,
+    JointLimitConfig,
     QpSolverConfig,
     SoleRectangle,
     TaskConfig,
@@ -27,6 +28,7 @@ from pc_controller.wbc.trajectories import QuaternionSlerp, SmoothTrajectory, sm
 
 __all__ = [
     "ContactConfig",
+    "JointLimitConfig",
     "OrientationReference",
     "PoseReference",
     "PositionReference",

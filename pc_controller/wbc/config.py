@@ -115,6 +115,18 @@ class QpSolverConfig(Frozen):
     )
 
 
+class JointLimitConfig(Frozen):
+    """The model's joint position limits as bounds on the joint accelerations (eq. 13 has
+    none; a torque-controlled joint driven into its end stop bounces on it). A joint within
+    ``zone_rad`` of a limit (at the position it would reach in ``horizon_s`` at its current
+    velocity) gets ``q̈ ≤ 2 (q_max − q − q̇ h) / h²`` (and the mirror bound at q_min): it stops
+    at the limit within the horizon. Bounds are clipped to ±``max_acceleration_rad_s2``."""
+
+    horizon_s: float = Field(0.1, gt=0, description="h, s")
+    zone_rad: float = Field(0.15, ge=0, description="bounds only within this of a limit")
+    max_acceleration_rad_s2: float = Field(500.0, gt=0)
+
+
 class WbcConfig(Frozen):
     """What :class:`pc_controller.wbc.controller.WholeBodyId` needs."""
 
@@ -134,6 +146,10 @@ class WbcConfig(Frozen):
         0.0, ge=0, description="PD pulling a contact back to where it was made (0: ẍ_c = 0)"
     )
     contact_kd_per_s: float = Field(0.0, ge=0)
+    joint_limits: JointLimitConfig | None = Field(
+        default_factory=lambda: JointLimitConfig(),
+        description="joint position limits as bounds on q̈ (None: eq. 13 as in the paper)",
+    )
     solver: QpSolverConfig = Field(default_factory=QpSolverConfig)
 
     @model_validator(mode="after")

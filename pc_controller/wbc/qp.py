@@ -298,9 +298,40 @@ class QpLayout:
         self.contact_rows, self.contact_rows_upper = C, C_u
         self.m = self.n_qdd + m_c
         self.x_l, self.x_u = x_l, x_u
+        lo = robot.model.lowerPositionLimit[7:][self.free_joints]
+        hi = robot.model.upperPositionLimit[7:][self.free_joints]
+        self.joint_limits = cfg.joint_limits
+        self.position_limits_rad = (lo.copy(), hi.copy())
         self.A, self.b = np.zeros((0, self.n), order="F"), np.zeros(0)
         for arr in (C, C_u, x_l, x_u, self.A, self.b):
             arr.flags.writeable = False
+
+
+def joint_limit_bounds(
+    layout: QpLayout, q: np.ndarray, v: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """``x_l, x_u`` with the joint-limit bounds of :class:`JointLimitConfig` on the q̈ of the
+    free joints near a limit; the layout's constant arrays themselves when none is (so piqp
+    is only updated with new bounds when they change)."""
+    cfg = layout.joint_limits
+    if cfg is None:
+        return layout.x_l, layout.x_u
+    lo, hi = layout.position_limits_rad
+    qj = q[7:][layout.free_joints]
+    vj = v[6:][layout.free_joints]
+    h = cfg.horizon_s
+    ahead = qj + vj * h
+    near_hi = np.maximum(qj, ahead) > hi - cfg.zone_rad
+    near_lo = np.minimum(qj, ahead) < lo + cfg.zone_rad
+    if not (near_hi.any() or near_lo.any()):
+        return layout.x_l, layout.x_u
+    a = cfg.max_acceleration_rad_s2
+    x_l, x_u = layout.x_l.copy(), layout.x_u.copy()
+    k = 2.0 / (h * h)
+    nq = layout.n_qdd
+    x_u[:nq] = np.where(near_hi, np.clip(k * (hi - ahead), -a, a), x_u[:nq])
+    x_l[:nq] = np.where(near_lo, np.clip(k * (lo - ahead), -a, a), x_l[:nq])
+    return x_l, x_u
 
 
 def build_qp(
@@ -409,6 +440,8 @@ def build_qp(
     h_l[:n_qdd] -= t_free
     h_u[:n_qdd] -= t_free
 
+    x_l, x_u = joint_limit_bounds(layout, robot.q, robot.v)
+
     E = layout.E_template.copy()
     E[:6] = E_b
     e = np.zeros(6 + n_qdd)
@@ -421,8 +454,8 @@ def build_qp(
         G=G,
         h_l=h_l,
         h_u=h_u,
-        x_l=layout.x_l,
-        x_u=layout.x_u,
+        x_l=x_l,
+        x_u=x_u,
         index=layout.index,
         qdd_map=(E, e),
         torque_map=(T, t_vec),

@@ -11,8 +11,14 @@ import pytest
 
 from pc_controller.robot import RobotModel
 from pc_controller.wbc.bench import standing_configuration
-from pc_controller.wbc.config import ContactConfig, QpSolverConfig, WbcConfig
-from pc_controller.wbc.qp import QpLayout, QpProblem, build_qp, contact_inequalities
+from pc_controller.wbc.config import ContactConfig, JointLimitConfig, QpSolverConfig, WbcConfig
+from pc_controller.wbc.qp import (
+    QpLayout,
+    QpProblem,
+    build_qp,
+    contact_inequalities,
+    joint_limit_bounds,
+)
 from pc_controller.wbc.solver import QpSolver, is_feasible
 from plant.coman_model import MODEL
 
@@ -176,7 +182,7 @@ def test_contact_rows_are_the_cop_rectangle_and_pyramid() -> None:
 def test_reformulated_qp_equals_literal_eq13(robot: RobotModel, seed: int) -> None:
     rng = np.random.default_rng(seed)
     tight = QpSolverConfig(unconstrained_shortcut=False, eps_abs=1e-10, eps_rel=1e-11)
-    cfg = WbcConfig(solver=tight)
+    cfg = WbcConfig(solver=tight, joint_limits=None)  # eq. 13 as printed: no position limits
     stiff = () if seed % 2 == 0 else (0, 1, 2, 15, 19)  # waist and shoulders stiff
     layout = QpLayout(robot, cfg, stiff_joints=stiff)
     q, v = _random_state(robot, rng)
@@ -278,3 +284,56 @@ def test_build_rejects_a_missing_task(robot: RobotModel) -> None:
         build_qp(layout, {"com": np.zeros(3), "l_hand": np.zeros(3), "r_hand": np.zeros(3)})
     with pytest.raises(ConfigError, match="unknown contacts"):
         QpLayout(robot, WbcConfig(), active_contacts=("l_foot", "nose"))
+
+
+def test_joint_limits_bound_the_acceleration_near_a_limit_only(robot: RobotModel) -> None:
+    """Far from every limit the layout's own bound arrays are passed (piqp keeps its bounds);
+    the elbow 0.05 rad from its stop (0) and moving toward it at 0.5 rad/s gets
+    q̈ ≤ 2 (q_max − q − q̇ h) / h², and the solved q̈ respects it although the hand task asks
+    for the opposite (a posture acceleration straightening it); without limits it does not."""
+    cfg = WbcConfig(joint_limits=JointLimitConfig(horizon_s=0.1, zone_rad=0.15))
+    layout = QpLayout(robot, cfg)
+    q = standing_configuration(robot)
+    v = np.zeros(robot.nv)
+    robot.update(q, v)
+    x_l, x_u = joint_limit_bounds(layout, robot.q, robot.v)
+    assert x_l is layout.x_l and x_u is layout.x_u
+
+    elbow = robot.joint_index("RElbj")
+    col = int(np.flatnonzero(layout.free_joints == elbow)[0])
+    q[7 + elbow], v[6 + elbow] = -0.05, 0.5
+    robot.update(q, v)
+    x_l, x_u = joint_limit_bounds(layout, robot.q, robot.v)
+    bound = 2.0 * (0.0 - (-0.05) - 0.5 * 0.1) / 0.1**2  # = 0: stop at the limit in h
+    assert x_u[col] == pytest.approx(bound, abs=1e-12)
+    assert np.isneginf(x_l[col])
+    others = np.delete(np.arange(layout.n_qdd), col)
+    assert np.array_equal(x_u[others], layout.x_u[others])  # only the elbow is near
+
+    free_arm = ("com", "torso", "l_hand")  # no r_hand task: the right arm follows the posture
+    hold = {name: np.zeros(3) for name in free_arm}
+    straighten = np.zeros(robot.n_joints)
+    straighten[elbow] = 200.0  # rad/s², in the Q_q term
+    results = {}
+    for name, c in (("limits", cfg), ("none", WbcConfig(joint_limits=None))):
+        lay = QpLayout(robot, c, active_tasks=free_arm)
+        robot.update(q, v)
+        problem = build_qp(lay, hold, posture_acceleration=straighten)
+        result = QpSolver(c.solver).solve(problem)
+        assert result.ok
+        results[name] = problem.recover(result.x).joint_acceleration[6 + elbow]
+    assert results["limits"] <= bound + 1e-6
+    assert results["none"] > bound + 1.0
+
+
+def test_joint_limit_bounds_stay_ordered_past_a_limit(robot: RobotModel) -> None:
+    """A joint beyond its limit (the estimate can be) gets a clipped, still ordered box."""
+    cfg = WbcConfig(joint_limits=JointLimitConfig(max_acceleration_rad_s2=200.0))
+    layout = QpLayout(robot, cfg)
+    q, v = standing_configuration(robot), np.zeros(robot.nv)
+    knee = robot.joint_index("LKneeSag")
+    q[7 + knee], v[6 + knee] = -0.3, -10.0  # 0.13 rad past the −0.1745 stop, still going
+    x_l, x_u = joint_limit_bounds(layout, q, v)
+    col = int(np.flatnonzero(layout.free_joints == knee)[0])
+    assert x_l[col] == pytest.approx(200.0) and x_u[col] == np.inf
+    assert np.all(x_l <= x_u)
