@@ -112,6 +112,8 @@ class WholeBodyController(Component[BodyControllerConfig, BodyPcInputs, BodyPcOu
         self._torque_limit = np.array([j.torque_limit_nm for j in config.joints])
         self.wbc_ok = 0.0
         self.qp_failures = 0
+        # the QP's normal force of every configured contact (0 while inactive or failed), N
+        self.contact_normal_n = {c.name: 0.0 for c in self.wbc.config.contacts}
         self.timings: dict[str, list[float]] = {"estimators_ms": [], "wbc_ms": []}
         self.estimates: dict[str, BaseEstimate] = {}
         self._signals: dict[str, float] = {}
@@ -150,6 +152,9 @@ class WholeBodyController(Component[BodyControllerConfig, BodyPcInputs, BodyPcOu
         self.timings["wbc_ms"].append((t2 - t1) * 1e3)
         self.wbc_ok = 1.0 if out.ok else 0.0
         self.qp_failures = out.qp_failures
+        for name in self.contact_normal_n:
+            w = out.contact_wrench.get(name)
+            self.contact_normal_n[name] = float(w[2]) if out.ok and w is not None else 0.0
         lim = self._torque_limit
         self.tau_ref = np.clip(np.where(out.torque_commanded, out.torque_joint_nm, 0.0), -lim, lim)
         if out.ok and out.joint_acceleration is not None:
@@ -238,6 +243,8 @@ class WholeBodyController(Component[BodyControllerConfig, BodyPcInputs, BodyPcOu
         s["pc/wbc/ok"] = self.wbc_ok
         s["pc/wbc/qp_failures"] = float(self.qp_failures)
         s["pc/wbc/accel_ref_clips"] = float(self.accel_clips)
+        for name, fn in self.contact_normal_n.items():
+            s[f"pc/wbc/{name}/normal_force_n"] = fn
         for i, j in enumerate(self.cfg.joints):
             s[f"pc/{j.name}/tau_ref_nm"] = float(self.tau_ref[i])
             s[f"pc/{j.name}/qdd_ref_rad_s2"] = float(self.qdd_ref[i])

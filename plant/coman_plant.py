@@ -92,11 +92,14 @@ BODY_SIGNALS = (
     "plant/com/position_y_m",
     "plant/com/position_z_m",
     "plant/contact/other_bodies_count",
+    "plant/contact/support_normal_force_n",
     "plant/push_active",
     "plant/nan_voltage_count",
 )
 """Whole-body signals after the per-joint ones; foot contact flags
-``plant/contact/<foot>`` (1.0 touching) come between ``com`` and ``other_bodies_count``."""
+``plant/contact/<foot>`` (1.0 touching) come between ``com`` and ``other_bodies_count``;
+``support_normal_force_n`` is the total normal force between the robot and the world's geoms
+other than the floor (the scenario's supports), N."""
 
 STABILITY_LIMIT = 1.0
 """Largest ω·dt allowed for the explicit spring coupling (the symplectic step is unstable at
@@ -262,6 +265,7 @@ class ComanPlant(TickedPlant, Component[ComanPlantConfig, BodyPlantInputs, BodyP
         )
         if config.initial.sole_height_m <= 0.0:
             _settle_into_floor(model, data, dofadr, tau_g)
+        _check_supports_clear(model, data, ids.floor)
         # every check done: adopt the new state
         self._config = config
         self._model, self._data = model, data
@@ -296,6 +300,9 @@ class ComanPlant(TickedPlant, Component[ComanPlantConfig, BodyPlantInputs, BodyP
         )
         self._geom_body_list: list[int] = model.geom_bodyid.tolist()
         self._floor = ids.floor
+        self._support_geoms = frozenset(
+            g for g in range(model.ngeom) if model.geom_bodyid[g] == 0 and g != ids.floor
+        )
         self._body_names = tuple(
             mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, b) or f"body{b}"
             for b in range(model.nbody)
@@ -433,7 +440,7 @@ class ComanPlant(TickedPlant, Component[ComanPlantConfig, BodyPlantInputs, BodyP
         com = self._com.tolist()
         mujoco.mj_subtreeVel(self._model, self._data)
         com_vel = self._com_vel.tolist()
-        touching, cops = self._contacts()
+        touching, cops, support_n = self._contacts()
         qbuf = self._quat_buf
         sole_quats = []
         for mat in self._sole_mats:
@@ -471,41 +478,49 @@ class ComanPlant(TickedPlant, Component[ComanPlantConfig, BodyPlantInputs, BodyP
             *com,
             *foot_flags,
             float(others),
+            support_n,
             1.0 if self._push_active else 0.0,
             float(self.nan_voltage_counts.sum()),
         ]
         return BodyPlantOutputs(sensors=sensors, imu=imu, ft=ft, truth=truth)
 
-    def _contacts(self) -> tuple[tuple[str, ...], tuple[tuple[float, float, float], ...]]:
-        """Bodies touching the floor (body order) and each foot's CoP in the world frame: the
-        mean of its floor contact points weighted by their normal forces (NaN if none)."""
+    def _contacts(
+        self,
+    ) -> tuple[tuple[str, ...], tuple[tuple[float, float, float], ...], float]:
+        """Bodies touching the floor (body order), each foot's CoP in the world frame (the
+        mean of its floor contact points weighted by their normal forces, NaN if none) and
+        the total normal force on the supports (world geoms other than the floor), N."""
         data = self._data
         ncon = data.ncon
         nan3 = (math.nan, math.nan, math.nan)
         if ncon == 0:
-            return (), self._no_cops
+            return (), self._no_cops, 0.0
         contact = data.contact
         floor = self._floor
+        supports = self._support_geoms
         geom_body = self._geom_body_list
         foot_slot = self._foot_slot
         bodies: set[int] = set()
         sums = [[0.0, 0.0, 0.0, 0.0] for _ in self._foot_ids]  # Σ f_n, Σ f_n x, y, z
+        support_n = 0.0
         pos: list[list[float]] | None = None
         efc: list[float] = []
         adr: list[int] = []
         dims: list[int] = []
         pyramidal = self._pyramidal
         for i, (g1, g2) in enumerate(contact.geom.tolist()):
+            on_support = g1 in supports or g2 in supports
             if g1 == floor:
                 body = geom_body[g2]
             elif g2 == floor:
                 body = geom_body[g1]
-            else:
+            elif not on_support:
                 continue
-            bodies.add(body)
-            slot = foot_slot.get(body)
-            if slot is None:
-                continue
+            slot = None if on_support else foot_slot.get(body)
+            if not on_support:
+                bodies.add(body)
+                if slot is None:
+                    continue
             if pos is None:
                 pos = contact.pos.tolist()
                 efc = data.efc_force.tolist()
@@ -517,6 +532,9 @@ class ComanPlant(TickedPlant, Component[ComanPlantConfig, BodyPlantInputs, BodyP
             if a < 0:
                 continue  # excluded contact (no constraint row)
             fn = sum(efc[a : a + 2 * (dims[i] - 1)]) if pyramidal and dims[i] > 1 else efc[a]
+            if slot is None:
+                support_n += fn
+                continue
             acc = sums[slot]
             x, y, z = pos[i]
             acc[0] += fn
@@ -526,7 +544,7 @@ class ComanPlant(TickedPlant, Component[ComanPlantConfig, BodyPlantInputs, BodyP
         names = self._body_names
         touching = tuple(names[b] for b in sorted(bodies))
         cops = tuple((a[1] / a[0], a[2] / a[0], a[3] / a[0]) if a[0] > 0.0 else nan3 for a in sums)
-        return touching, cops
+        return touching, cops, support_n
 
     def signals(self) -> Mapping[str, float]:
         """The last step's values: ``plant/<joint>/<signal>`` for every joint (joint order,
@@ -545,6 +563,24 @@ class ComanPlant(TickedPlant, Component[ComanPlantConfig, BodyPlantInputs, BodyP
 
 
 # ---------------------------------------------------------------------- helpers
+
+
+def _check_supports_clear(model: mujoco.MjModel, data: mujoco.MjData, floor: int) -> None:
+    """A support (a world geom other than the floor) touching the robot in its initial pose
+    would push on it from t = 0: refuse it, naming the support and the body."""
+    mujoco.mj_forward(model, data)
+    for c in data.contact[: data.ncon]:
+        g1, g2 = int(c.geom[0]), int(c.geom[1])
+        for g, other in ((g1, g2), (g2, g1)):
+            if model.geom_bodyid[g] == 0 and g != floor and model.geom_bodyid[other] != 0:
+                name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g) or f"geom {g}"
+                body = mujoco.mj_id2name(
+                    model, mujoco.mjtObj.mjOBJ_BODY, int(model.geom_bodyid[other])
+                )
+                raise ConfigError(
+                    f"plant.supports: {name!r} touches the robot's {body} in the initial pose "
+                    f"(penetration {max(0.0, -float(c.dist)) * 1e3:.1f} mm); move or shrink it"
+                )
 
 
 def _load_model(config: ComanPlantConfig) -> mujoco.MjModel:

@@ -252,7 +252,7 @@ def test_signals_have_a_fixed_order() -> None:
     keys = list(plant.signals())
     assert keys == list(plant.signal_names)
     assert keys[: len(JOINT_SIGNALS)] == [f"plant/WaistSag/{s}" for s in JOINT_SIGNALS]
-    assert len(keys) == 23 * len(JOINT_SIGNALS) + 15
+    assert len(keys) == 23 * len(JOINT_SIGNALS) + 16
     assert all(isinstance(v, float) for v in plant.signals().values())
 
 
@@ -295,3 +295,31 @@ def test_joint_sensor_array_reads_like_joint_sensors() -> None:
         got = vec.read(*x)
         for j, s in enumerate(single):
             assert s.read(*x[:, j]) == tuple(float(g[j]) for g in got)
+
+
+def _with_support(pos: str, size: str) -> str:
+    box = f'<geom name="table" type="box" pos="{pos}" size="{size}"/>'
+    return MODEL.read_text().replace("<worldbody>", "<worldbody>" + box, 1)
+
+
+def test_a_support_carries_what_rests_on_it_and_reports_its_normal_force() -> None:
+    """Dropped from 2 cm onto a plate 1 cm thick (a support, not the floor) and held: the
+    plate's normal force goes from 0 in the air to the robot's weight; no floor contact."""
+    xml = _with_support("0.03 0 0.005", "0.3 0.3 0.005")  # top at z = 1 cm
+    config = make_config(mjcf_path=None, mjcf_xml=xml, initial={"sole_height_m": 0.02})
+    key = "plant/contact/support_normal_force_n"
+    plant = ComanPlant(config)
+    run(plant, 0.01, hold)
+    assert plant.signals()[key] == 0.0
+    plant = ComanPlant(config)
+    run(plant, 1.5, hold)
+    weight = float(mujoco.mj_getTotalmass(plant._model)) * G
+    assert plant.signals()[key] == pytest.approx(weight, rel=0.05)
+    assert plant.signals()["plant/contact/other_bodies_count"] == 0.0
+    assert plant.signals()["plant/contact/LFoot"] == 0.0  # the flags are floor contacts
+
+
+def test_a_support_touching_the_robot_at_reset_is_refused() -> None:
+    with pytest.raises(ConfigError, match=r"'table' touches the robot's R\w+ in the initial pose"):
+        ComanPlant(make_config(mjcf_path=None, mjcf_xml=_with_support(
+            "0.08 -0.1558 0.19", "0.06 0.06 0.20")))  # fmt: skip
