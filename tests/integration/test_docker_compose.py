@@ -63,14 +63,25 @@ def test_compose_commands_run_the_lockstep_bit_identically(which: str, tmp_path:
 
     sup_cmd = localise(spec["services"]["supervisor"]["command"])
     sup_cmd[sup_cmd.index("--connect")] = "--listen"
-    procs = [subprocess.Popen(sup_cmd, cwd=ROOT, env=env)]
+    logs: list[Path] = []
+
+    def start(cmd: list[str]) -> subprocess.Popen[bytes]:
+        log = tmp_path / f"proc{len(logs)}.log"
+        logs.append(log)
+        with log.open("wb") as f:
+            return subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=f, stderr=subprocess.STDOUT)
+
+    def tails() -> str:
+        return "\n".join(f"--- {log.name}:\n{log.read_text()[-2000:]}" for log in logs)
+
+    procs = [start(sup_cmd)]
     try:
         for s in spec["services"].values():
             if s.get("command", [None])[0] == "node":
-                procs.append(subprocess.Popen(localise(s["command"]), cwd=ROOT, env=env))
-        assert procs[0].wait(timeout=120) == 0
+                procs.append(start(localise(s["command"])))
+        assert procs[0].wait(timeout=120) == 0, tails()
         for p in procs[1:]:
-            assert p.wait(timeout=30) == 0
+            assert p.wait(timeout=30) == 0, tails()
     finally:
         for p in procs:
             if p.poll() is None:
