@@ -65,10 +65,14 @@ class SupportBox(Frozen):
 
     def mjcf(self) -> str:
         p, h = self.position_m, self.half_size_m
+        # a static body of its own, not a world geom: the feet's contacts with the world body
+        # are the MJCF's explicit sole-floor pairs (plant/coman_model.py), and a foot must
+        # still be able to stand on a support
         return (
-            f'<geom name="{self.name}" type="box" pos="{p[0]} {p[1]} {p[2]}" '
-            f'size="{h[0]} {h[1]} {h[2]}" friction="{self.friction} 0.005 0.0001" '
-            'contype="1" conaffinity="1" rgba="0.6 0.5 0.4 1"/>'
+            f'<body name="{self.name}" pos="{p[0]} {p[1]} {p[2]}">'
+            f'<geom name="{self.name}" type="box" size="{h[0]} {h[1]} {h[2]}" '
+            f'friction="{self.friction} 0.005 0.0001" contype="1" conaffinity="1" '
+            'rgba="0.6 0.5 0.4 1"/></body>'
         )
 
 

@@ -237,6 +237,7 @@ class ComanPlant(TickedPlant, Component[ComanPlantConfig, BodyPlantInputs, BodyP
         dt = physics.period_s
         model = _load_model(config)
         model.opt.timestep = dt
+        _check_friction_time_constants(model, dt)
         names, qadr, dofadr = _actuated_joints(model)
         acts = config.actuators
         missing = [j for j in names if j not in acts.joints]
@@ -300,9 +301,7 @@ class ComanPlant(TickedPlant, Component[ComanPlantConfig, BodyPlantInputs, BodyP
         )
         self._geom_body_list: list[int] = model.geom_bodyid.tolist()
         self._floor = ids.floor
-        self._support_geoms = frozenset(
-            g for g in range(model.ngeom) if model.geom_bodyid[g] == 0 and g != ids.floor
-        )
+        self._support_geoms = _support_geoms(model, ids.floor)
         self._body_names = tuple(
             mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, b) or f"body{b}"
             for b in range(model.nbody)
@@ -565,14 +564,22 @@ class ComanPlant(TickedPlant, Component[ComanPlantConfig, BodyPlantInputs, BodyP
 # ---------------------------------------------------------------------- helpers
 
 
+def _support_geoms(model: mujoco.MjModel, floor: int) -> frozenset[int]:
+    """Geoms fixed to the world (world body or static bodies) other than the floor."""
+    return frozenset(
+        g for g in range(model.ngeom) if model.body_weldid[model.geom_bodyid[g]] == 0 and g != floor
+    )
+
+
 def _check_supports_clear(model: mujoco.MjModel, data: mujoco.MjData, floor: int) -> None:
-    """A support (a world geom other than the floor) touching the robot in its initial pose
-    would push on it from t = 0: refuse it, naming the support and the body."""
+    """A support (a geom fixed to the world, not the floor) touching the robot in its initial
+    pose would push on it from t = 0: refuse it, naming the support and the body."""
     mujoco.mj_forward(model, data)
+    supports = _support_geoms(model, floor)
     for c in data.contact[: data.ncon]:
         g1, g2 = int(c.geom[0]), int(c.geom[1])
         for g, other in ((g1, g2), (g2, g1)):
-            if model.geom_bodyid[g] == 0 and g != floor and model.geom_bodyid[other] != 0:
+            if g in supports and other not in supports and other != floor:
                 name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g) or f"geom {g}"
                 body = mujoco.mj_id2name(
                     model, mujoco.mjtObj.mjOBJ_BODY, int(model.geom_bodyid[other])
@@ -581,6 +588,20 @@ def _check_supports_clear(model: mujoco.MjModel, data: mujoco.MjData, floor: int
                     f"plant.supports: {name!r} touches the robot's {body} in the initial pose "
                     f"(penetration {max(0.0, -float(c.dist)) * 1e3:.1f} mm); move or shrink it"
                 )
+
+
+def _check_friction_time_constants(model: mujoco.MjModel, dt_s: float) -> None:
+    """MuJoCo silently raises a constraint time constant below 2 physics steps to 2 steps;
+    the sole pairs' friction time constant is a modelling choice, so say it instead."""
+    for k in range(model.npair):
+        tc = float(model.pair_solreffriction[k][0])
+        if 0.0 < tc < 2.0 * dt_s:
+            name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_PAIR, k) or f"pair {k}"
+            raise ConfigError(
+                f"plant.physics_hz: contact pair {name!r} has a friction time constant of "
+                f"{tc * 1e3:g} ms, under 2 physics steps ({2e3 * dt_s:g} ms): raise physics_hz "
+                f"to at least {2.0 / tc:g} Hz"
+            )
 
 
 def _load_model(config: ComanPlantConfig) -> mujoco.MjModel:

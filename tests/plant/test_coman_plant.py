@@ -103,11 +103,13 @@ def test_springs_balance_gravity_at_t0_and_the_robot_does_not_drop() -> None:
     outs = run(relaxed, 0.02, hold)
     drop = outs[0].truth.base_position_in_world_m[2] - outs[-1].truth.base_position_in_world_m[2]
     assert abs(drop) < 1e-4
-    # the same pose with unloaded springs sags at once
+    q0, q1 = (np.array(outs[i].truth.joint_position_rad) for i in (0, -1))
+    assert np.abs(q1 - q0).max() < 1e-3
+    # the same pose with unloaded springs sags at once: the knees fold
     loose = ComanPlant(make_config(initial={"relax_springs": False}))
     outs = run(loose, 0.02, hold)
-    drop = outs[0].truth.base_position_in_world_m[2] - outs[-1].truth.base_position_in_world_m[2]
-    assert drop > 5e-4
+    q0, q1 = (np.array(outs[i].truth.joint_position_rad) for i in (0, -1))
+    assert q1[knee] - q0[knee] > 0.01
 
 
 def test_held_robot_stands_with_both_feet_on_the_floor(
@@ -298,7 +300,7 @@ def test_joint_sensor_array_reads_like_joint_sensors() -> None:
 
 
 def _with_support(pos: str, size: str) -> str:
-    box = f'<geom name="table" type="box" pos="{pos}" size="{size}"/>'
+    box = f'<body name="table" pos="{pos}"><geom name="table" type="box" size="{size}"/></body>'
     return MODEL.read_text().replace("<worldbody>", "<worldbody>" + box, 1)
 
 

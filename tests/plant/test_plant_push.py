@@ -15,8 +15,7 @@ from plant.push import PushApplier
 def _floating_coman() -> tuple[mujoco.MjModel, mujoco.MjData]:
     m = mujoco.MjModel.from_xml_path(str(MODEL))
     m.opt.gravity[:] = 0.0
-    m.geom_contype[:] = 0
-    m.geom_conaffinity[:] = 0
+    m.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT  # also the explicit sole pairs
     return m, mujoco.MjData(m)
 
 
