@@ -283,6 +283,11 @@ def test_config_errors() -> None:
         ComanPlant(make_config(initial={"joint_positions_rad": {"Knee": 0.3}}))
     xml = MODEL.read_text()
     assert ComanPlant(make_config(mjcf_path=None, mjcf_xml=xml)).n_joints == 23
+    # the sole pairs' 2 ms friction time constant needs dt <= 1 ms
+    with pytest.raises(
+        ConfigError, match=r"'[lr]_sole_pad_floor'.*raise physics_hz to at least 1000"
+    ):
+        ComanPlant(make_config(physics_hz=500.0, tick_hz=500.0))
 
 
 def test_joint_sensor_array_reads_like_joint_sensors() -> None:
