@@ -127,9 +127,9 @@ class Stage2Weights(Frozen):
         "≈ 10 s at 1 kHz on two feet, 20 s on one. Long enough that a foot turning or tilting "
         "under the chain does not drag the yaw along, short enough to bound the gyro-bias "
         "drift (a 2e-4 rad/s/√s walk: a few mrad). Measured on the closed loop, 10 s, seed 1: "
-        "yaw RMS 4 mrad in yaw_1hz (kinematic 33), 4 mrad on one foot; at 2e4 (one tick) the "
+        "yaw RMS 3.1 mrad in yaw_1hz (kinematic 3.8), 3.2 on one foot; at 2e4 (one tick) the "
         "yaw carried the CoP noise (1 mm over a 0.2 m stance is 5 mrad) and the chains' "
-        "error: 19 and 56 mrad",
+        "error: 19 and 56 mrad (then with creeping feet)",
     )
     newton_iterations: int = Field(
         4, ge=1, le=20, description="at most this many Newton steps on Δφ_z per tick"
