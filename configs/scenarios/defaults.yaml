@@ -39,8 +39,12 @@ pc:
     # at 2e5, 0.2 N·m at 1e6)
     stage1: {q_velocity_ref: [1.0e6, 1.0e6, 1.0e6]}
   # velocities of the motor encoders low-passed on the PC: unfiltered, the ~80 Hz content of
-  # the rotor-spring modes made the QP + on-board loop oscillate within 30 ms (tested)
-  joint_velocity_filter_hz: 30.0
+  # the rotor-spring modes made the QP + on-board loop oscillate within 30 ms (tested). At
+  # 30 Hz a 57 Hz limit cycle (PC PD laws -> on-board FF+P -> rotor -> motor encoder) set in
+  # once the knees carried the squat's load: knee voltage banging between the +-24 V limits,
+  # CoM 2.3 cm below its reference. 20 Hz is the first rate tested that is stable there
+  # (as is halving the boards' kp); 15 Hz keeps a margin (squat CoM RMS 2.0 mm, tested)
+  joint_velocity_filter_hz: 15.0
   # the kinematic estimator has no IMU to blend its leg-chain base velocity with (tested on
   # stance with it in the loop: unfiltered it fell within 1 s; at 5 Hz it stands)
   kinematic_base_velocity_filter_hz: 5.0
