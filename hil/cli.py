@@ -222,6 +222,7 @@ def scenarios(
     """Run every whole-body scenario of DIR (but defaults.yaml); OUT/<name>/metrics.json and
     OUT/summary.json (fell, passed, errors against bounds, the estimators side by side)."""
     from hil.experiments.common import parallel_map, write_json
+    from hil.paper_claims import paper_claims
     from hil.runtime.result import json_safe
 
     files = sorted(p for p in folder.glob("*.yaml") if p.name != "defaults.yaml")
@@ -242,6 +243,14 @@ def scenarios(
     console.print(sweep_table(summary))
     n_pass = sum(bool(r["passed"]) for r in summary.values())
     console.print(f"{n_pass}/{len(summary)} passed; wrote {out / 'summary.json'}")
+    claims = paper_claims({p.stem: m for p, m in zip(files, results, strict=True)})
+    if claims:
+        write_json(out / "paper_claims.json", json_safe(claims))
+        for key, c in claims.items():
+            a, b = (v for k, v in c.items() if k not in ("holds", "metric", "ratio"))
+            verdict = "holds" if c["holds"] else "does NOT hold"
+            console.print(f"{key}: {c['metric']}: {a:.4g} vs {b:.4g} -> {verdict}")
+        console.print(f"wrote {out / 'paper_claims.json'}")
 
 
 @app.command()

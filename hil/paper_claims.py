@@ -1,0 +1,58 @@
+"""The paper's estimator claims (§V.B, Fig. 4e–f and Fig. 5) checked on a scenario sweep.
+
+* Fig. 4e: in ``yaw_1hz`` (staged estimator in the loop, feet tilting under the 1 Hz yaw) the
+  staged estimator's yaw RMS error is lower than the kinematic one's (run in the shadow);
+* Fig. 5: in ``yaw_1hz`` its CoM-height RMS error is lower too;
+* Fig. 4f: with the kinematic estimator in the loop (``yaw_1hz_kinematic``) torso and CoM
+  tracking are worse than in ``yaw_1hz``.
+
+Each claim is reported with the numbers it is decided from, so a reader sees the margin.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+STAGED, KINEMATIC = "yaw_1hz", "yaw_1hz_kinematic"
+
+
+def _lower(name: str, a_label: str, a: float, b_label: str, b: float) -> dict[str, Any]:
+    return {"holds": bool(a < b), "metric": name, a_label: a, b_label: b, "ratio": a / b}
+
+
+def paper_claims(metrics: Mapping[str, Mapping[str, Any]]) -> dict[str, Any]:
+    """The claims decidable from ``metrics`` (scenario name → its ``metrics.json``); a claim
+    whose scenario is missing or errored is left out."""
+    out: dict[str, Any] = {}
+    staged = metrics.get(STAGED)
+    if staged is not None and "estimators" in staged:
+        e = staged["estimators"]
+        out["fig4e_yaw"] = _lower(
+            "yaw_rms_rad in yaw_1hz",
+            "staged",
+            float(e["staged"]["yaw_rms_rad"]),
+            "kinematic",
+            float(e["kinematic"]["yaw_rms_rad"]),
+        )
+        out["fig5_com_height"] = _lower(
+            "com_height_rms_m in yaw_1hz",
+            "staged",
+            float(e["staged"]["com_height_rms_m"]),
+            "kinematic",
+            float(e["kinematic"]["com_height_rms_m"]),
+        )
+    kin = metrics.get(KINEMATIC)
+    if staged is not None and kin is not None and "estimators" in staged and "estimators" in kin:
+        for key, metric in (
+            ("fig4f_torso", "torso_rms_error_rad"),
+            ("fig4f_com", "com_rms_error_m"),
+        ):
+            out[key] = _lower(
+                f"{metric}, staged in the loop vs kinematic in the loop",
+                STAGED,
+                float(staged[metric]),
+                KINEMATIC,
+                float(kin[metric]),
+            )
+    return out
