@@ -59,6 +59,11 @@ class TorqueMeasurement(msgspec.Struct, frozen=True):
     ``voltage_age_steps`` says how many law steps ago that voltage was output (1: the last
     output; 2 on a board, whose samples are one period old). FF/FFP use it to take out the P
     term that was inside v⁻.
+
+    ``velocity_at_output_rad_s``: θ̇ expected while the new voltage is applied, for eq. 2's
+    back-EMF and viscous terms (None: ``velocity_rad_s``). A board applies its output at
+    once; a loop behind a delayed link (the PC loop) applies it a round trip after its
+    sample, when θ̇ has moved on (eq. 3 still uses the sample's own θ̇ with its own v⁻).
     """
 
     velocity_rad_s: float
@@ -66,6 +71,7 @@ class TorqueMeasurement(msgspec.Struct, frozen=True):
     torque_nm: float
     voltage_prev_v: float
     voltage_age_steps: int = 1
+    velocity_at_output_rad_s: float | None = None
 
 
 class TorqueLaw(ABC):
@@ -220,9 +226,10 @@ class FeedForwardLaw(TorqueLaw):
         if lim is not None:
             co = -lim if co < -lim else lim if co > lim else co
         self.coulomb_estimate_nm = co
-        fric = self.coulomb_factor * co + self.tau_v * w
+        w_out = w if meas.velocity_at_output_rad_s is None else meas.velocity_at_output_rad_s
+        fric = self.coulomb_factor * co + self.tau_v * w_out
         self._friction = fric
-        v_ff = self.ke_n * w + self.g_v_per_nm * (fric + self.inertia * accel_ref + tau_ref)
+        v_ff = self.ke_n * w_out + self.g_v_per_nm * (fric + self.inertia * accel_ref + tau_ref)
         p = self.kp * (tau_ref - tau)
         self._p_hist[n % _P_HISTORY] = p
         self._steps = n + 1

@@ -36,6 +36,7 @@ class RatesConfig(Frozen):
 class PcSection(Frozen):
     mode: Literal["onboard", "pc_loop", "voltage_pd"] = "onboard"
     accel_feedforward: bool = True
+    pc_loop_velocity_prediction: bool = True
     trajectory: TrajectoryConfig = Field(default_factory=TrajectoryConfig)
     outer_pid: OuterPidConfig = Field(default_factory=OuterPidConfig)
     voltage_pd: VoltagePdConfig = Field(default_factory=VoltagePdConfig)
@@ -104,6 +105,7 @@ class SingleJointScenario(Frozen):
             torque_law=self.board.torque_law,
             voltage_limit_v=self.board.voltage_limit_v,
             accel_feedforward=self.pc.accel_feedforward,
+            pc_loop_velocity_prediction=self.pc.pc_loop_velocity_prediction,
             injections=self.pc.injections,
         )
 

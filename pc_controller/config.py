@@ -99,6 +99,12 @@ class PcControllerConfig(Frozen):
     stale_after_ms: float = Field(
         5.0, gt=0, description="a joint with no STATUS this long is stale"
     )
+    pc_loop_velocity_prediction: bool = Field(
+        True,
+        description="pc_loop: eq. 2's back-EMF term uses θ̇ predicted on θ̈_ref over the "
+        "measured round trip (the age of the STATUS's voltage) plus the velocity filter's lag: "
+        "the velocity while the voltage will act; off: the filtered STATUS θ̇, that much older",
+    )
     injections: tuple[InjectionConfig, ...] = ()
 
     @model_validator(mode="after")

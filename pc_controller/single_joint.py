@@ -99,12 +99,17 @@ class SingleJointController(Component[PcControllerConfig, PcInputs, PcOutputs]):
             cmd = Command(j.node_id, Mode.VOLTAGE, j.seq, j.voltage_cmd_v)
         else:  # pc_loop: the same torque law as the board, behind the PC link
             assert st is not None
+            age = self._voltage_age(j, st.cmd_seq)
+            w = j.filter.velocity_rad_s
+            # θ̇ when the voltage acts: the filter's own lag plus the round trip, on θ̈_ref
+            w_out = w + accel_ref * (age * self.clock.period_s + j.filter.velocity_lag_s)
             meas = TorqueMeasurement(
-                velocity_rad_s=j.filter.velocity_rad_s,
+                velocity_rad_s=w,
                 accel_rad_s2=j.filter.accel_rad_s2,
                 torque_nm=st.torque_nm,
                 voltage_prev_v=st.voltage_v,
-                voltage_age_steps=self._voltage_age(j, st.cmd_seq),
+                voltage_age_steps=age,
+                velocity_at_output_rad_s=w_out if self.cfg.pc_loop_velocity_prediction else None,
             )
             j.voltage_cmd_v = self._clamp_v(j.law.update(j.tau_ref_nm, accel_ref, meas))
             cmd = Command(j.node_id, Mode.VOLTAGE, j.seq, j.voltage_cmd_v)

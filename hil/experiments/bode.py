@@ -5,16 +5,22 @@ a least-squares fit at the excitation frequency over whole periods after the tra
 lag is taken where the loop sees it: τ_ref and τ on the board for the on-board loops, on the PC
 (τ from STATUS after the link's return trip) for the PC loop. Two loads, stated in the summary:
 
-* ``held`` (the primary result): the hand holds the link (``HOLD_STIFFNESS``, ``HOLD_DAMPING``
-  to q = 0), so the loop works against the series spring, rotor inertia and friction with the
-  motor nearly still — the spring/rotor resonance is in the result;
-* ``free`` (full runs only): the link free with its inertia, moving as when the paper tracks
-  trajectories; the motor's back-EMF now matters. The PC's inverse dynamics sends
-  θ̈_ref = τ_ref/I + τ̈_ref/k_s (data-sheet link inertia and spring) with τ_ref.
+* ``free`` (the primary result, the paper's condition: "track sinusoidal trajectories on single
+  joints", θ̈_ref given to the torque tracker): the link free with its inertia, moving; the
+  motor's back-EMF matters. The PC's inverse dynamics sends θ̈_ref = τ_ref/I + τ̈_ref/k_s
+  (data-sheet link inertia and spring) with τ_ref;
+* ``held`` (full runs only, in ``loads.held``): the hand holds the link (``HOLD_STIFFNESS``,
+  ``HOLD_DAMPING`` to q = 0), so the loop works against the series spring, rotor inertia and
+  friction with the motor nearly still — the spring/rotor resonance is in the result; here
+  θ̈_ref = τ̈_ref/k_s. With no back-EMF to compensate, a stiff PI does well on this load.
 
-With the held link θ̈_ref = τ̈_ref/k_s. The model-based laws use θ̈_ref; the PI ignores it.
-The PI and the on-board FF+P gains are each the best of a documented sweep: the highest −3 dB
-bandwidth whose resonance peak stays ≤ +3 dB (ties: the better gain at 1 Hz).
+The model-based laws use θ̈_ref; the PI ignores it. The PI and the on-board FF+P gains are each
+the best of a documented sweep: the highest −3 dB bandwidth whose resonance peak stays ≤ +3 dB
+(ties: the better gain at 1 Hz). The PC loop runs eq. 2–4 with c = 1 (``PC_COULOMB_FACTOR``:
+every c < 1 tried, 0.5–0.99, puts a phase lead of its own into the delayed loop, 2–25 ms at
+1 Hz, which would hide the link's delay) and predicts θ̇ over the measured round trip for
+eq. 2's back-EMF term (``pc.pc_loop_velocity_prediction``; without it the free link's
+back-EMF, 16 ms stale, costs 5.8 dB at 1 Hz).
 """
 
 from __future__ import annotations
@@ -41,10 +47,13 @@ AMPLITUDE_NM = {"held": 3.0, "free": 1.0}
 HOLD_STIFFNESS, HOLD_DAMPING = 1000.0, 5.0
 PC_LINK_ONE_WAY_NS = 7_000_000  # + the 1 ms CAN cycle each way = 16 ms round trip on the wire
 # The documented sweeps: kp in V/N·m, ki in V/(N·m·s).
-PI_SWEEP = tuple((kp, ki) for kp in (1.0, 2.0, 4.0, 8.0) for ki in (30.0, 100.0, 300.0, 1000.0))
-FFP_SWEEP = (2.0, 4.0, 8.0)
+PI_SWEEP = tuple(
+    (kp, ki) for kp in (1.0, 2.0, 4.0, 8.0, 16.0) for ki in (30.0, 100.0, 300.0, 1000.0)
+)
+FFP_SWEEP = (2.0, 4.0, 8.0, 16.0)
 PC_FFP_KP = 0.05
-PC_COULOMB_FACTOR = 0.9
+PC_COULOMB_FACTOR = 1.0
+PRIMARY_LOAD, OTHER_LOAD = "free", "held"
 PEAK_LIMIT_DB = 3.0
 
 
@@ -94,14 +103,19 @@ def _timing(freq: float, quick: bool) -> tuple[float, float]:
     return max(0.4, 2.0 / freq), max(1.0, 3.0 / freq)
 
 
+def _link_inertia(base: SingleJointScenario) -> float:
+    """The link's inertia about the joint, kg m² (data sheet: rotor side excluded)."""
+    return base.rig.link_inertia_kg_m2 + base.rig.link_mass_kg * base.rig.link_length_m**2
+
+
 def scenario_for(
-    base: SingleJointScenario, c: Controller, freq: float, quick: bool, load: str = "held"
+    base: SingleJointScenario, c: Controller, freq: float, quick: bool, load: str = PRIMARY_LOAD
 ) -> SingleJointScenario:
     settle, measure = _timing(freq, quick)
     duration = settle + measure
     law = {**base.board.torque_law.model_dump(), **c.law}
     k_s = base.actuators.actuator.spring_stiffness_nm_rad  # the data sheet's, as the PC knows it
-    inertia = base.rig.link_inertia_kg_m2 + base.rig.link_mass_kg * base.rig.link_length_m**2
+    inertia = _link_inertia(base)
     hand = [{"start_s": 0.0, "end_s": duration + 1.0, "stiffness_nm_rad": HOLD_STIFFNESS,
              "damping_nm_s_rad": HOLD_DAMPING, "hold_position_rad": 0.0}]  # fmt: skip
     changes: dict[str, Any] = {
@@ -235,20 +249,26 @@ def run_load(
 def run_bode(out: Path, quick: bool = False) -> dict[str, Any]:
     base = base_scenario()
     freqs = frequencies(quick)
-    loads = ("held",) if quick else ("held", "free")
+    loads = (PRIMARY_LOAD,) if quick else (PRIMARY_LOAD, OTHER_LOAD)
     out.mkdir(parents=True, exist_ok=True)
     per_load = {}
     for load in loads:
         s, hs = run_load(base, freqs, quick, load)
         per_load[load] = s
-        _write_csv(out / ("bode.csv" if load == "held" else f"bode_{load}.csv"), freqs, hs)
-        _plot(out / ("bode.png" if load == "held" else f"bode_{load}.png"), freqs, hs, load)
-    summary: dict[str, Any] = dict(per_load["held"])
-    summary["loads"] = {k: v for k, v in per_load.items() if k != "held"}
+        suffix = "" if load == PRIMARY_LOAD else f"_{load}"
+        _write_csv(out / f"bode{suffix}.csv", freqs, hs)
+        _plot(out / f"bode{suffix}.png", freqs, hs, load)
+    summary: dict[str, Any] = {"load": PRIMARY_LOAD, **per_load[PRIMARY_LOAD]}
+    summary["loads"] = {k: v for k, v in per_load.items() if k != PRIMARY_LOAD}
     summary["setup"] = {
-        "load": "held: the hand holds the link "
-        f"({HOLD_STIFFNESS:g} N·m/rad, {HOLD_DAMPING:g} N·m·s/rad to q = 0)"
-        + ("; free: link free with its inertia (0.1 kg m²), in loads.free" if not quick else ""),
+        "load": "free: link free with its inertia "
+        f"({_link_inertia(base):g} kg m²), moving as the paper tracks trajectories"
+        + (
+            f"; held (in loads.held): the hand holds the link ({HOLD_STIFFNESS:g} N·m/rad, "
+            f"{HOLD_DAMPING:g} N·m·s/rad to q = 0)"
+            if not quick
+            else ""
+        ),
         "reference_amplitude_nm": AMPLITUDE_NM,
         "frequencies_hz": freqs,
         "pc_link_one_way_ms": PC_LINK_ONE_WAY_NS / 1e6,

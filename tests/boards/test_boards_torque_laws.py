@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 
+import msgspec
 import numpy as np
 import pytest
 
@@ -156,6 +157,20 @@ def test_ffp_satisfies_eq4_plus_the_p_term_difference(age: int) -> None:
         assert v - v_prev == pytest.approx(eq4, abs=1e-9)
         outs.append(v)
         errs.append(e)
+
+
+@pytest.mark.parametrize("law_name", ["ff", "ffp"])
+def test_velocity_at_output_moves_only_eq2s_back_emf_and_viscous_terms(law_name: str) -> None:
+    """A loop behind a delayed link gives θ̇ expected while its voltage acts: eq. 2 uses it for
+    k_e N θ̇ and τ_v θ̇; eq. 3 (the friction estimate) keeps the sample's own θ̇."""
+    w, w_out = 1.0, 1.3
+    laws = [make_torque_law(cfg(law_name, kp_v_per_nm=0.5), DT, 1e6) for _ in range(2)]
+    m = TorqueMeasurement(w, 3.0, 2.0, 6.0, voltage_age_steps=2)
+    v_now = laws[0].update(2.5, 1.0, m)
+    v_out = laws[1].update(2.5, 1.0, msgspec.structs.replace(m, velocity_at_output_rad_s=w_out))
+    assert laws[0].coulomb_estimate_nm == laws[1].coulomb_estimate_nm  # eq. 3 unchanged
+    tau_v = MODEL.viscous_friction_nm_s_rad
+    assert v_out - v_now == pytest.approx((KE_N + G * tau_v) * (w_out - w), abs=1e-12)
 
 
 def test_ffp_coulomb_factor_leaks_the_coulomb_estimate() -> None:
