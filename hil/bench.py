@@ -318,7 +318,7 @@ def body_tables(summary: dict[str, Any]) -> list[Table]:
         ("  of which solve", iso["wbc_solve"]),
         ("WBC model update (isolated)", iso["wbc_update"]),
         ("staged estimator (isolated)", iso["estimator_staged"]),
-        ("staged, QP shortcut (isolated)", iso["estimator_staged_shortcut"]),
+        ("staged, piqp every tick (isolated)", iso["estimator_staged_piqp_every_tick"]),
         ("kinematic estimator (isolated)", iso["estimator_kinematic"]),
         ("WBC step in the loop", loop["wbc_ms"]),
         ("both estimators in the loop", loop["estimators_ms"]),

@@ -77,9 +77,9 @@ def time_estimators(
     ``tick_hz`` with an IMU at 200 Hz (new sample every 5th tick at 1 kHz) and sensor noise.
 
     Returns ``{"kinematic": {"median_ms", "p99_ms"}, "staged": {...},
-    "staged_shortcut": {...}}``: ``staged`` with the default config (piqp every tick),
-    ``staged_shortcut`` with ``stage1.skip_solver_when_inactive`` (standing, the CoPs are
-    inside the feet, so piqp is skipped on most ticks)."""
+    "staged_piqp_every_tick": {...}}``: ``staged`` with the default config
+    (``stage1.skip_solver_when_inactive``: standing, the CoPs are inside the feet, so piqp is
+    skipped on most ticks), ``staged_piqp_every_tick`` with piqp solving stage 1 every tick."""
     robot = RobotModel(mjcf_path or DEFAULT_MJCF)
     config = EstimatorConfig()
     q = standing_configuration(robot)
@@ -117,15 +117,15 @@ def time_estimators(
                 imu,
             )
         )
-    shortcut = config.model_copy(
-        update={"stage1": config.stage1.model_copy(update={"skip_solver_when_inactive": True})}
+    every_tick = config.model_copy(
+        update={"stage1": config.stage1.model_copy(update={"skip_solver_when_inactive": False})}
     )
     result: dict[str, dict[str, float]] = {}
     runs: tuple[tuple[str, type[KinematicEstimator] | type[StagedEstimator], EstimatorConfig], ...]
     runs = (
         ("kinematic", KinematicEstimator, config),
         ("staged", StagedEstimator, config),
-        ("staged_shortcut", StagedEstimator, shortcut),
+        ("staged_piqp_every_tick", StagedEstimator, every_tick),
     )
     for name, cls, cfg in runs:
         est = cls(robot)

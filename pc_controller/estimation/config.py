@@ -98,10 +98,10 @@ class Stage1Weights(Frozen):
         "(zero costs) keeps the QP strictly convex; negligible against the other terms",
     )
     skip_solver_when_inactive: bool = Field(
-        False,
-        description="opt-in: return the closed-form unconstrained minimiser without calling "
-        "piqp when it already satisfies every box (then it is the QP's exact optimum, by "
-        "convexity); default False: piqp solves the QP every tick",
+        True,
+        description="return the closed-form unconstrained minimiser without calling piqp when "
+        "it already satisfies every box (then it is the QP's exact optimum, by convexity); "
+        "False: piqp solves the QP every tick",
     )
 
 

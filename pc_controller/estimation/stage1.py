@@ -15,9 +15,9 @@ The problem has 3 + 2K variables and box constraints only: piqp's dense solver i
 once and updated every tick. The Hessian is an arrow: a diagonal ẏ block coupled to one 2×2
 block per contact, so the *unconstrained* minimiser has a cheap closed form (Schur
 complement on ẏ). When it lies inside the boxes it is the QP's solution (a convex QP whose
-constraints are inactive): with the opt-in ``skip_solver_when_inactive`` the piqp call is
-then skipped, and piqp only runs when a CoP reaches the edge of its foot (the paper's rolling
-case). By default piqp solves every tick.
+constraints are inactive): with ``skip_solver_when_inactive`` (the configuration's default)
+the piqp call is then skipped, and piqp only runs when a CoP reaches the edge of its foot (the
+paper's rolling case).
 """
 
 from __future__ import annotations

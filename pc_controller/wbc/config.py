@@ -108,7 +108,7 @@ class QpSolverConfig(Frozen):
         "doubled the iterations (6–8 → 13–15) for the same optimum",
     )
     unconstrained_shortcut: bool = Field(
-        False,
+        True,
         description="first try the minimiser without inequalities (one Cholesky solve); if "
         "it satisfies every bound and row it is the QP's optimum (convexity) and piqp is "
         "skipped",

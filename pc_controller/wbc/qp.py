@@ -42,6 +42,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
+from scipy.linalg.lapack import dposv as _dposv
 
 from bus.errors import ConfigError
 from pc_controller.robot import RobotModel
@@ -272,6 +273,7 @@ class QpLayout:
         limit = self.free_torque_limit_nm
         self.h_l_template = np.concatenate([-limit, np.full(m_c, -np.inf)])
         self.h_u_template = np.concatenate([limit, self.contact_rows_upper])
+        self.base_rhs = np.zeros((6, n + 1), order="F")  # right-hand sides of the base rows
         self.E_template = np.zeros((6 + nq, n))
         self.E_template[6:, :nq] = np.eye(nq)
 
@@ -388,12 +390,15 @@ def build_qp(
 
     # Base rows solved for q̈_b: q̈_f = E x + e (step 2 of the module docstring).
     jd = layout.joint_dofs
-    M_bb_inv = np.linalg.inv(M[:6, :6])
-    E_b = np.empty((6, n))
-    np.matmul(M_bb_inv, M[:6, jd] if stiff else M[:6, 6:], out=E_b[:, :n_qdd])
-    np.negative(E_b[:, :n_qdd], out=E_b[:, :n_qdd])
-    np.matmul(M_bb_inv, J_contact[:, :6].T, out=E_b[:, n_qdd:])
-    e_b = -(M_bb_inv @ h[:6])
+    # One Cholesky solve M_bb [E_b | e_b] = [−M_bj | J_c,bᵀ | −h_b] (M_bb is SPD).
+    rhs = layout.base_rhs
+    np.negative(M[:6, jd] if stiff else M[:6, 6:], out=rhs[:, :n_qdd])
+    rhs[:, n_qdd:n] = J_contact[:, :6].T
+    np.negative(h[:6], out=rhs[:, n])
+    _, sol, info = _dposv(M[:6, :6], rhs)
+    if info != 0:  # not positive definite (NaN in the model): let the solver's checks say so
+        sol = np.full_like(rhs, np.nan)
+    E_b, e_b = sol[:, :n], sol[:, n]
 
     # τ (all joints) = T x + t (step 3).
     M_jb = M[6:, :6]

@@ -6,7 +6,7 @@ every array is checked here first and a bad one raises :class:`bus.errors.Solver
 before piqp sees it. The solver object is set up once per problem shape and only updated
 (``update``) while the shape stays the same.
 
-Optional shortcut (``QpSolverConfig.unconstrained_shortcut``): the minimiser of the cost
+Shortcut (``QpSolverConfig.unconstrained_shortcut``, on by default): the minimiser of the cost
 without inequalities, ``x = −P⁻¹c`` (one Cholesky solve; eq. 13 after the reformulation of
 :mod:`pc_controller.wbc.qp` has no equality rows), is computed first; if it satisfies every
 bound and row it is, by convexity, the QP's optimum (the KKT conditions hold with zero

@@ -163,12 +163,13 @@ def test_bad_input_shapes_raise_hil_error(coman) -> None:
 
 
 def test_shortcut_equals_piqp(coman, roll_ticks) -> None:
-    """The opt-in unconstrained shortcut returns piqp's optimum whenever it is used: the
+    """The unconstrained shortcut (on by default) returns piqp's optimum whenever it is used: the
     whole run agrees with the piqp-every-tick run."""
     q0, ticks = roll_ticks
-    base = EstimatorConfig()
-    fast = base.model_copy(
-        update={"stage1": base.stage1.model_copy(update={"skip_solver_when_inactive": True})}
+    fast = EstimatorConfig()
+    assert fast.stage1.skip_solver_when_inactive  # the default
+    base = fast.model_copy(
+        update={"stage1": fast.stage1.model_copy(update={"skip_solver_when_inactive": False})}
     )
     a, b = StagedEstimator(coman), StagedEstimator(coman)
     a.reset(base, q0)
@@ -261,7 +262,7 @@ def test_config_errors() -> None:
 
 def test_time_estimators_reports_each_estimator() -> None:
     out = time_estimators(n=200)
-    assert set(out) == {"kinematic", "staged", "staged_shortcut"}
+    assert set(out) == {"kinematic", "staged", "staged_piqp_every_tick"}
     for v in out.values():
         # the target (0.1 ms) is machine-dependent and not asserted; a gross regression is
         assert 0.0 < v["median_ms"] <= v["p99_ms"]
