@@ -90,7 +90,10 @@ def controllers(pi_gains: tuple[float, float], ffp_kp: float) -> list[Controller
 
 
 def frequencies(quick: bool) -> list[float]:
-    n = 7 if quick else 15
+    """15 log-spaced from 0.5 to 50 Hz, plus 1 Hz. ``quick`` keeps the grid (a sparser one
+    stepped over the PI's resonance peaks and chose a PI peaking at 3.7 dB) and shortens the
+    runs instead (:func:`_timing`)."""
+    n = 15
     f = set(np.round(np.logspace(math.log10(0.5), math.log10(50.0), n), 3).tolist())
     f.add(1.0)
     return sorted(f)
@@ -234,6 +237,8 @@ def run_load(
     s["bandwidth_ratio_ffp_over_pi"] = (
         s["ffp_onboard"]["bandwidth_hz"] / s["pi_onboard"]["bandwidth_hz"]
     )
+    # FF+P still above −3 dB at the top frequency: its bandwidth, and the ratio, are at least this
+    s["bandwidth_ratio_is_lower_bound"] = not s["ffp_onboard"]["bandwidth_within_range"]
     s["pc_minus_onboard_lag_ms"] = (
         s["ffp_pc_15ms"]["phase_lag_ms_at_1hz"] - s["ffp_onboard"]["phase_lag_ms_at_1hz"]
     )

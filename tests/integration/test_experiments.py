@@ -57,6 +57,16 @@ def test_bode_gains_are_best_of_documented_sweeps(bode) -> None:
     ratio = s["ffp_onboard"]["bandwidth_hz"] / s["pi_onboard"]["bandwidth_hz"]
     assert s["bandwidth_ratio_ffp_over_pi"] == pytest.approx(ratio)
     assert s["claims"]["ffp_bandwidth_above_pi"] == (ratio > 1.0)
+    assert s["bandwidth_ratio_is_lower_bound"] == (not s["ffp_onboard"]["bandwidth_within_range"])
+
+
+def test_bode_fig4a_claim_holds_on_the_moving_link(bode) -> None:
+    """The paper's condition (a joint tracking a trajectory, θ̈_ref given): the best PI of the
+    sweep has the lower bandwidth; the back-EMF it does not model costs it 3 dB at 1 Hz."""
+    _, s = bode
+    assert s["load"] == "free"
+    assert s["claims"]["ffp_bandwidth_above_pi"], s["bandwidth_ratio_ffp_over_pi"]
+    assert s["pi_onboard"]["gain_db_at_1hz"] < -2.0 < s["ffp_onboard"]["gain_db_at_1hz"]
 
 
 def test_holding_compares_fairly_and_states_the_claim(tmp_path: Path) -> None:
