@@ -123,6 +123,11 @@ def whole_body(
         f"wbc_{k}": {"median_ms": wbc[f"{k}_median_ms"], "p99_ms": wbc[f"{k}_p99_ms"]}
         for k in ("update", "build", "solve", "build_solve")
     }
+    every = time_wbc(n, mjcf_path=scenario.files.mjcf, unconstrained_shortcut=False)
+    isolated["wbc_build_solve_piqp_every_tick"] = {
+        "median_ms": every["build_solve_median_ms"],
+        "p99_ms": every["build_solve_p99_ms"],
+    }
     isolated["wbc_failures"] = wbc["failures"]
     isolated["wbc_piqp_fraction"] = wbc["piqp_fraction"]
     for name, t in est.items():
@@ -316,6 +321,7 @@ def body_tables(summary: dict[str, Any]) -> list[Table]:
         ("WBC build + solve (isolated)", iso["wbc_build_solve"]),
         ("  of which build", iso["wbc_build"]),
         ("  of which solve", iso["wbc_solve"]),
+        ("WBC build + solve, piqp every tick (isolated)", iso["wbc_build_solve_piqp_every_tick"]),
         ("WBC model update (isolated)", iso["wbc_update"]),
         ("staged estimator (isolated)", iso["estimator_staged"]),
         ("staged, piqp every tick (isolated)", iso["estimator_staged_piqp_every_tick"]),
