@@ -23,6 +23,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, fields
+from operator import attrgetter
 
 from boards.config import BoardHostConfig
 from boards.firmware import COUNTER_NAMES, Board
@@ -63,6 +64,7 @@ _BOARD_SIGNALS = (
     "faults",
     *COUNTER_NAMES,
 )
+_counter_values = attrgetter(*COUNTER_NAMES)  # the counters as a tuple, in COUNTER_NAMES order
 
 
 @dataclass(slots=True)
@@ -195,7 +197,7 @@ class BoardHost(Component[BoardHostConfig, BoardHostInputs, BoardHostOutputs]):
                 float(st.mode),
                 float(st.faults),
             )
-            values += (float(getattr(c, n)) for n in COUNTER_NAMES)
+            values += map(float, _counter_values(c))
         h = self.counters
         values += (float(h.frames_in), float(h.unknown_frames), float(h.foreign_frames))
         return dict(zip(self._keys, values, strict=True))

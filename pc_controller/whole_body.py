@@ -117,6 +117,10 @@ class WholeBodyController(Component[BodyControllerConfig, BodyPcInputs, BodyPcOu
         self.timings: dict[str, list[float]] = {"estimators_ms": [], "wbc_ms": []}
         self.estimates: dict[str, BaseEstimate] = {}
         self._signals: dict[str, float] = {}
+        self._est_keys = {n: tuple(f"pc/est/{n}/{k}" for k in _EST_SIGNALS) for n in ESTIMATORS}
+        self._joint_keys = tuple(
+            (f"pc/{j.name}/tau_ref_nm", f"pc/{j.name}/qdd_ref_rad_s2") for j in config.joints
+        )
         self._keys_ready = False
 
     def _standing_q(self, q_j: np.ndarray) -> np.ndarray:
@@ -236,8 +240,8 @@ class WholeBodyController(Component[BodyControllerConfig, BodyPcInputs, BodyPcOu
             )
             com_z = float(_com(m, q)[2])
             vals = (q[0], q[1], q[2], vw[0], vw[1], vw[2], e.yaw_rad, com_z)
-            for k, x in zip(_EST_SIGNALS, vals, strict=True):
-                s[f"pc/est/{name}/{k}"] = float(x)
+            for k, x in zip(self._est_keys[name], vals, strict=True):
+                s[k] = float(x)
         for k, x in self.refs.signals().items():
             s[k] = x
         s["pc/wbc/ok"] = self.wbc_ok
@@ -245,9 +249,11 @@ class WholeBodyController(Component[BodyControllerConfig, BodyPcInputs, BodyPcOu
         s["pc/wbc/accel_ref_clips"] = float(self.accel_clips)
         for name, fn in self.contact_normal_n.items():
             s[f"pc/wbc/{name}/normal_force_n"] = fn
-        for i, j in enumerate(self.cfg.joints):
-            s[f"pc/{j.name}/tau_ref_nm"] = float(self.tau_ref[i])
-            s[f"pc/{j.name}/qdd_ref_rad_s2"] = float(self.qdd_ref[i])
+        for (k_tau, k_qdd), tau, qdd in zip(
+            self._joint_keys, self.tau_ref.tolist(), self.qdd_ref.tolist(), strict=True
+        ):
+            s[k_tau] = tau
+            s[k_qdd] = qdd
         for k, x in self.state.counters().items():
             s[f"pc/{k}"] = float(x)
         s["pc/faults"] = float(int(self.state.faults))
