@@ -123,10 +123,9 @@ def whole_body(
         f"wbc_{k}": {"median_ms": wbc[f"{k}_median_ms"], "p99_ms": wbc[f"{k}_p99_ms"]}
         for k in ("update", "build", "solve", "build_solve")
     }
-    every = time_wbc(n, mjcf_path=scenario.files.mjcf, unconstrained_shortcut=False)
     isolated["wbc_build_solve_piqp_every_tick"] = {
-        "median_ms": every["build_solve_median_ms"],
-        "p99_ms": every["build_solve_p99_ms"],
+        "median_ms": wbc["build_solve_piqp_every_tick_median_ms"],
+        "p99_ms": wbc["build_solve_piqp_every_tick_p99_ms"],
     }
     isolated["wbc_failures"] = wbc["failures"]
     isolated["wbc_piqp_fraction"] = wbc["piqp_fraction"]

@@ -16,6 +16,7 @@ from pc_controller.robot import RobotModel
 from pc_controller.wbc.config import QpSolverConfig, WbcConfig
 from pc_controller.wbc.controller import OrientationReference, PositionReference, WholeBodyId
 from pc_controller.wbc.qp import build_qp
+from pc_controller.wbc.solver import QpSolver
 
 DEFAULT_MJCF = Path(__file__).resolve().parents[2] / "plant" / "models" / "coman.xml"
 
@@ -65,19 +66,23 @@ def time_wbc(
 ) -> dict[str, float]:
     """Median and p99 (ms) of the model update (``update``, not in the build), the task PD laws
     (``task_pd``, eq. 14–16), the eq. 13 arrays (``build_qp``), ``build`` = both, the
-    ``solve`` (checks + piqp) and ``build_solve``, over ``n`` cycles after 50 warm-up
-    cycles. ``unconstrained_shortcut``: override :class:`QpSolverConfig` (None: default)."""
+    ``solve`` (checks + the shortcut or piqp) and ``build_solve``, and
+    ``build_solve_piqp_every_tick`` (the same problem, solved again in the same cycle with
+    piqp whatever the shortcut says: a side-by-side figure), over ``n`` cycles after 50
+    warm-up cycles. ``unconstrained_shortcut``: override :class:`QpSolverConfig` (None: default)."""
     robot = RobotModel(mjcf_path)
     solver_cfg = QpSolverConfig()
     if unconstrained_shortcut is not None:
         solver_cfg = QpSolverConfig(unconstrained_shortcut=unconstrained_shortcut)
     config = WbcConfig(solver=solver_cfg)
     wbc = WholeBodyId(robot, config)
+    # the same problems, solved in the same cycle with piqp every time: a side-by-side ratio
+    every_tick = QpSolver(solver_cfg.model_copy(update={"unconstrained_shortcut": False}))
     q = standing_configuration(robot)
     robot.update(q, np.zeros(robot.nv))
     refs = standing_references(robot, config)
     rng = np.random.default_rng(seed)
-    upd, pd, qp, bld, slv, tot, piqp_used = [], [], [], [], [], [], 0
+    upd, pd, qp, bld, slv, tot, tot_piqp, piqp_used = [], [], [], [], [], [], [], 0
     failures = 0
     for i in range(n + 50):
         v = rng.normal(0.0, 0.01, robot.nv)
@@ -90,6 +95,8 @@ def time_wbc(
         t2 = time.perf_counter()
         result = wbc.solver.solve(problem)
         t3 = time.perf_counter()
+        every_tick.solve(problem)
+        t4 = time.perf_counter()
         if i < 50:
             continue
         failures += not result.ok
@@ -100,6 +107,7 @@ def time_wbc(
         bld.append(t2 - t1)
         slv.append(t3 - t2)
         tot.append(t3 - t1)
+        tot_piqp.append(t2 - t1 + t4 - t3)
     out: dict[str, float] = {
         "n": float(n),
         "failures": float(failures),
@@ -112,6 +120,7 @@ def time_wbc(
         ("build", bld),
         ("solve", slv),
         ("build_solve", tot),
+        ("build_solve_piqp_every_tick", tot_piqp),
     )
     for name, xs in series:
         arr = np.array(xs) * 1e3
