@@ -28,20 +28,14 @@ def paper_claims(metrics: Mapping[str, Mapping[str, Any]]) -> dict[str, Any]:
     staged = metrics.get(STAGED)
     if staged is not None and "estimators" in staged:
         e = staged["estimators"]
-        out["fig4e_yaw"] = _lower(
-            "yaw_rms_rad in yaw_1hz",
-            "staged",
-            float(e["staged"]["yaw_rms_rad"]),
-            "kinematic",
-            float(e["kinematic"]["yaw_rms_rad"]),
-        )
-        out["fig5_com_height"] = _lower(
-            "com_height_rms_m in yaw_1hz",
-            "staged",
-            float(e["staged"]["com_height_rms_m"]),
-            "kinematic",
-            float(e["kinematic"]["com_height_rms_m"]),
-        )
+        for key, metric in (("fig4e_yaw", "yaw_rms_rad"), ("fig5_com_height", "com_height_rms_m")):
+            out[key] = _lower(
+                f"{metric} in {STAGED}",
+                "staged",
+                float(e["staged"][metric]),
+                "kinematic",
+                float(e["kinematic"][metric]),
+            )
     kin = metrics.get(KINEMATIC)
     if staged is not None and kin is not None and "estimators" in staged and "estimators" in kin:
         for key, metric in (
