@@ -1,7 +1,9 @@
 # Rotation about the vertical axis (paper Fig. 4e-f): pelvis and torso yaw together, 0.3 rad
-# at 1.0 Hz, over the feet (the hips' yaw joints turn the whole upper body). At 1 Hz the
-# reaction moments tilt and roll the feet on their soft soles: the staged estimator (in the
-# loop) builds the legs' chains from the CoP and keeps yaw and CoM height (Fig. 4e, Fig. 5).
+# at 1.0 Hz, over the feet (the hips' yaw joints turn the whole upper body). The staged
+# estimator (in the loop) keeps the yaw better than the kinematic one (Fig. 4e). Here the
+# feet tilt only ~0.15 deg (the yaw couple moves the CoP < 1 cm), so the two CoM heights
+# differ by less than seed-to-seed noise (Fig. 5 is not reproduced; hil scenarios writes the
+# numbers in paper_claims.json).
 extends: defaults.yaml
 name: yaw_1hz
 description: pelvis + torso yaw sine, 0.3 rad at 1.0 Hz (Fig. 4e)
