@@ -181,6 +181,12 @@ class BoardHost(Component[BoardHostConfig, BoardHostInputs, BoardHostOutputs]):
         return BoardHostOutputs(voltages, tuple(out))
 
     def signals(self) -> Mapping[str, float]:
+        return dict(zip(self._keys, self.signal_values(), strict=True))
+
+    def signal_names(self) -> tuple[str, ...]:
+        return self._keys
+
+    def signal_values(self) -> tuple[float, ...]:
         values: list[float] = []
         for b in self.boards:
             c = b.counters
@@ -200,4 +206,4 @@ class BoardHost(Component[BoardHostConfig, BoardHostInputs, BoardHostOutputs]):
             values += map(float, _counter_values(c))
         h = self.counters
         values += (float(h.frames_in), float(h.unknown_frames), float(h.foreign_frames))
-        return dict(zip(self._keys, values, strict=True))
+        return tuple(values)

@@ -17,6 +17,22 @@ from pc_controller.outer_pid import PositionPid
 from pc_controller.trajectory import Reference, reference
 
 ENABLE_RETRY_NS = 100_000_000
+_JOINT_SIGNALS = (
+    "q_ref_rad",
+    "tau_ref_nm",
+    "accel_ref_rad_s2",
+    "voltage_cmd_v",
+    "status_motor_position_rad",
+    "status_link_position_rad",
+    "status_torque_nm",
+    "status_current_a",
+    "status_voltage_v",
+    "status_faults",
+    "status_state",
+    "status_seq_gaps",
+    "commands_sent",
+)
+"""Per-joint trace signals, keyed ``pc/<joint>/<signal>`` in this order."""
 
 
 class _Joint:
@@ -50,7 +66,12 @@ class SingleJointController(Component[PcControllerConfig, PcInputs, PcOutputs]):
         )
         self.joints = [_Joint(config, j.node_id, j.joint_name, dt) for j in config.joints]
         self.injector = Injector(config.injections, self.clock.period_ns)
-        self._signals: dict[str, float] = {}
+        names: list[str] = []
+        for j in self.joints:
+            names += (f"pc/{j.name}/{s}" for s in _JOINT_SIGNALS)
+        names += ("pc/malformed_frames", "pc/stale_ticks", "pc/unknown_nodes", "pc/injected_frames")
+        self._names = tuple(names)
+        self._values: tuple[float, ...] = ()  # of the last step, in the order of _names
 
     def step(self, t_ns: int, inputs: PcInputs) -> PcOutputs:
         self.assembler.update(t_ns, inputs.frames)
@@ -131,29 +152,50 @@ class SingleJointController(Component[PcControllerConfig, PcInputs, PcOutputs]):
         return min(max(v, -lim), lim)
 
     def _record(self) -> None:
-        s = self._signals
+        values: list[float] = []
+        joints = self.assembler.joints
+        nan = math.nan
         for j in self.joints:
-            js = self.assembler.joints[j.node_id]
+            js = joints[j.node_id]
             st = js.status
-            p = f"pc/{j.name}/"
-            s[p + "q_ref_rad"] = j.ref.position_rad
-            s[p + "tau_ref_nm"] = j.tau_ref_nm
-            s[p + "accel_ref_rad_s2"] = j.ref.accel_rad_s2
-            s[p + "voltage_cmd_v"] = j.voltage_cmd_v
-            s[p + "status_motor_position_rad"] = st.motor_position_rad if st else math.nan
-            s[p + "status_link_position_rad"] = st.link_position_rad if st else math.nan
-            s[p + "status_torque_nm"] = st.torque_nm if st else math.nan
-            s[p + "status_current_a"] = st.current_a if st else math.nan
-            s[p + "status_voltage_v"] = st.voltage_v if st else math.nan
-            s[p + "status_faults"] = float(int(st.faults)) if st else 0.0
-            s[p + "status_state"] = float(int(st.state)) if st else -1.0
-            s[p + "status_seq_gaps"] = float(js.seq_gaps)
-            s[p + "commands_sent"] = float(j.commands_sent)
+            ref = j.ref
+            values += (
+                ref.position_rad,
+                j.tau_ref_nm,
+                ref.accel_rad_s2,
+                j.voltage_cmd_v,
+            )
+            if st:
+                values += (
+                    st.motor_position_rad,
+                    st.link_position_rad,
+                    st.torque_nm,
+                    st.current_a,
+                    st.voltage_v,
+                    float(int(st.faults)),
+                    float(int(st.state)),
+                )
+            else:
+                values += (nan, nan, nan, nan, nan, 0.0, -1.0)
+            values += (float(js.seq_gaps), float(j.commands_sent))
         c = self.assembler.counters
-        s["pc/malformed_frames"] = float(c.malformed_frames)
-        s["pc/stale_ticks"] = float(c.stale_ticks)
-        s["pc/unknown_nodes"] = float(c.unknown_nodes)
-        s["pc/injected_frames"] = float(sum(self.injector.sent.values()))
+        values += (
+            float(c.malformed_frames),
+            float(c.stale_ticks),
+            float(c.unknown_nodes),
+            float(sum(self.injector.sent.values())),
+        )
+        self._values = tuple(values)
 
     def signals(self) -> Mapping[str, float]:
-        return self._signals
+        """The last step's signals ({} before the first step)."""
+        if not self._values:
+            return {}
+        return dict(zip(self._names, self._values, strict=True))
+
+    def signal_names(self) -> tuple[str, ...]:
+        """The keys of :meth:`signals` (fixed from ``reset``; () before the first step)."""
+        return self._names if self._values else ()
+
+    def signal_values(self) -> tuple[float, ...]:
+        return self._values

@@ -225,8 +225,15 @@ class SingleJointPlant(TickedPlant, Component[PlantConfig, PlantInputs, PlantOut
 
     def signals(self) -> Mapping[str, float]:
         """The last step's values, ``plant/<joint>/<signal>`` in the order of :data:`SIGNALS`."""
+        return dict(zip(self.signal_names(), self.signal_values(), strict=True))
+
+    def signal_names(self) -> tuple[str, ...]:
         self._require_reset()
-        return dict(zip(self._keys, self._values, strict=True))
+        return self._keys
+
+    def signal_values(self) -> tuple[float, ...]:
+        self._require_reset()
+        return self._values
 
 
 def _check_stability(config: PlantConfig, dt: float) -> None:

@@ -74,7 +74,7 @@ class BodyPlantNode:
         out = self.plant.step(k * self.period_ns, BodyPlantInputs(v, tuple(pushes)))
         self.sensors_out.put(k, out.sensors)
         self.imu_ft_out.put(k, ImuFtSample(out.sensors.t_ns, k, out.imu, out.ft))
-        return self._keys, tuple(self.plant.signals().values())
+        return self._keys, self.plant.signal_values()
 
 
 class BodyBoardsNode:
@@ -100,7 +100,7 @@ class BodyBoardsNode:
         out = self.host.step(t, BoardHostInputs(self.sensors_in.get(k - 1), frames))
         self.voltages_out.put(k, out.voltages)
         self.can.send(out.frames, t)
-        return self._keys, tuple(self.host.signals().values())
+        return self._keys, self.host.signal_values()
 
 
 class BodyPcNode:

@@ -9,7 +9,6 @@ returns the node's logged signals as ``(names, values)``.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 from typing import Any
 
 from boards import BoardHost
@@ -22,10 +21,6 @@ from plant import SingleJointPlant
 
 Signals = tuple[tuple[str, ...], tuple[float, ...]]
 """What a node logs per tick: signal names and values, in the node's declared order."""
-
-
-def _split(sig: Mapping[str, float]) -> Signals:
-    return tuple(sig), tuple(sig.values())
 
 
 class PlantNode:
@@ -43,7 +38,7 @@ class PlantNode:
         v = self.voltages_in.get(k - 1)
         out = self.plant.step(k * self.period_ns, PlantInputs(v))
         self.sensors_out.put(k, out.sensors)
-        return _split(self.plant.signals())
+        return self.plant.signal_names(), self.plant.signal_values()
 
 
 class BoardsNode:
@@ -68,7 +63,7 @@ class BoardsNode:
         out = self.host.step(t, BoardHostInputs(sensors, frames))
         self.voltages_out.put(k, out.voltages)
         self.can.send(out.frames, t)
-        return _split(self.host.signals())
+        return self.host.signal_names(), self.host.signal_values()
 
 
 class PcNode:
@@ -81,11 +76,15 @@ class PcNode:
         self.can = can
         prefix = f"can/{scenario.bus.name}/"
         self.can_names = tuple(prefix + n for n in can.COUNTERS)
+        self._pc_names: tuple[str, ...] | None = None
+        self._names = self.can_names
 
     def tick(self, k: int) -> Signals:
         t = k * self.period_ns
         frames = self.can.receive(t)
         out = self.pc.step(t, PcInputs(frames))
         self.can.send(out.frames, t)
-        sig = self.pc.signals()
-        return tuple(sig) + self.can_names, tuple(sig.values()) + self.can.counter_values()
+        names = self.pc.signal_names()
+        if names is not self._pc_names:  # fixed after the first step: joined once
+            self._pc_names, self._names = names, names + self.can_names
+        return self._names, self.pc.signal_values() + self.can.counter_values()
