@@ -65,6 +65,9 @@ class _Acc:
     uncommitted: int = 0
 
 
+_heappush, _heappop = heapq.heappush, heapq.heappop
+_new_tuple = tuple.__new__
+
 # A queued frame: (arbitration id, queued ns, insertion seq, n_bytes, tag). Tuples order in C
 # by (id, queued, seq) — unique, so n_bytes and tag are never compared.
 _Pending = tuple[int, int, int, int, Any]
@@ -141,13 +144,14 @@ class CanBusModel:
         if n_bytes not in self._frame_ns:
             self.frame_time_ns(n_bytes)  # validates the length now, not at arbitration time
         seq = self._seq
-        heapq.heappush(self._arrivals, (t_ns, seq, (arbitration_id, t_ns, seq, n_bytes, tag)))
+        _heappush(self._arrivals, (t_ns, seq, (arbitration_id, t_ns, seq, n_bytes, tag)))
         self._seq = seq + 1
         self.frames += 1
         c = t_ns // self.period_ns
-        acc = self._acc.get(c)
+        accs = self._acc
+        acc = accs.get(c)
         if acc is None:
-            acc = self._acc[c] = _Acc()
+            acc = accs[c] = _Acc()
         acc.frames += 1
         acc.uncommitted += 1
 
@@ -161,7 +165,8 @@ class CanBusModel:
             return out
         self._horizon = horizon_ns
         arr, ready = self._arrivals, self._ready
-        push, pop = heapq.heappush, heapq.heappop
+        push, pop = _heappush, _heappop
+        commit = self._commit
         free = self._free_ns  # the start of the next frame on the wire
         while True:
             while arr and arr[0][0] <= free:  # admit what was queued by then
@@ -174,7 +179,7 @@ class CanBusModel:
                     push(ready, pop(arr)[2])
             if free >= horizon_ns:
                 break
-            d = self._commit(pop(ready), free)
+            d = commit(pop(ready), free)
             free = d.end_ns
             out.append(d)
         self._free_ns = free
@@ -234,7 +239,8 @@ class CanBusModel:
             for k in range(k0, k1 + 1):
                 self._cycle(k).busy += min(end, (k + 1) * T) - max(start, k * T)
         self.busy_ns_total += end - start
-        return Delivery(tag, arbitration_id, n_bytes, queued_ns, start, end, late)
+        # Delivery(...) without the Python-level __new__ of a NamedTuple
+        return _new_tuple(Delivery, (tag, arbitration_id, n_bytes, queued_ns, start, end, late))
 
     def _cycle(self, c: int) -> _Acc:
         acc = self._acc.get(c)

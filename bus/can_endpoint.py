@@ -54,6 +54,7 @@ Role = Literal["pc", "boards"]
 ROLES: tuple[Role, ...] = ("boards", "pc")  # index = rank in the canonical order
 
 _Key = tuple[int, int, int, bytes, int]
+_heappush, _heappop = heapq.heappush, heapq.heappop
 
 
 class CanEndpoint:
@@ -115,6 +116,7 @@ class CanEndpoint:
         """Put ``frames`` on the bus at simulated time ``t_ns`` (then flush the batch)."""
         fd, send, own, max_len = self.cfg.fd, self.bus.send, self._own, self._max_len
         ts = t_ns / 1e9
+        message = can.Message
         for f in frames:
             data = bytes(f.data)
             if len(data) > max_len:
@@ -123,7 +125,7 @@ class CanEndpoint:
                     f"exceeds the {max_len} bytes of {'CAN FD' if fd else 'classic CAN'}"
                 )
             send(
-                can.Message(
+                message(
                     arbitration_id=f.arbitration_id,
                     data=data,
                     is_fd=fd,
@@ -132,7 +134,10 @@ class CanEndpoint:
                     timestamp=ts,
                 )
             )
-            own.append(CanFrame(f.arbitration_id, data, t_ns, fd))
+            # the frame as sent (frames are immutable: one that already is, is kept)
+            if type(f) is not CanFrame or f.t_ns != t_ns or f.is_fd != fd or f.data is not data:
+                f = CanFrame(f.arbitration_id, data, t_ns, fd)
+            own.append(f)
             self.frames_sent += 1
         if flush and self._flush is not None:
             self._flush()
@@ -151,39 +156,44 @@ class CanEndpoint:
         self._drain(t_ns)
         if self._own or self._rx or self._bad:
             self._queue_due(t_ns)
-        P = self.rx_period_ns
         usable = self._usable
-        for d in self.model.advance(t_ns):
-            key, frame, theirs = d.tag
-            if not theirs:
-                continue
-            delay = self.link.next_delay_ns()
-            if delay is None:
-                self.frames_lost += 1
-                continue
-            ready = max(frame.t_ns + P, d.end_ns + delay)
-            heapq.heappush(usable, (-(-ready // P) * P, key, self._n, frame))
-            self._n += 1
+        deliveries = self.model.advance(t_ns)
+        if deliveries:
+            P = self.rx_period_ns
+            next_delay = self.link.next_delay_ns
+            for d in deliveries:
+                key, frame, theirs = d.tag
+                if not theirs:
+                    continue
+                delay = next_delay()
+                if delay is None:
+                    self.frames_lost += 1
+                    continue
+                ready = frame.t_ns + P  # max(send + receiver period, delivery + delay)
+                if d.end_ns + delay > ready:
+                    ready = d.end_ns + delay
+                _heappush(usable, (-(-ready // P) * P, key, self._n, frame))
+                self._n += 1
         if not usable or usable[0][0] > t_ns:
             return ()
         out: list[tuple[_Key, CanFrame]] = []
         while usable and usable[0][0] <= t_ns:
-            _, key, _, frame = heapq.heappop(usable)
+            _, key, _, frame = _heappop(usable)
             out.append((key, frame))
         out.sort()  # keys are unique (see _queue_due): frames are never compared
         self.frames_delivered += len(out)
-        return tuple(f for _, f in out)
+        return tuple([f for _, f in out])
 
     def _messages(self) -> list[can.Message]:
-        if self._drain_all is not None:
-            return self._drain_all()  # type: ignore[no-any-return]
+        """Every message pending on the bus, one ``recv`` at a time."""
         recv, out = self.bus.recv, []
         while (msg := recv(timeout=0)) is not None:
             out.append(msg)
         return out
 
     def _drain(self, t_ns: int) -> None:
-        msgs = self._messages()
+        drain_all = self._drain_all
+        msgs = drain_all() if drain_all is not None else self._messages()
         if not msgs:
             return
         sim, max_len, rx = self.sim_timestamps, self._max_len, self._rx

@@ -14,8 +14,10 @@ Fixed-point conventions (see the DBC comment):
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from importlib import resources
-from typing import TypeVar, cast
+from operator import itemgetter
+from typing import Any, TypeVar, cast
 
 import cantools
 
@@ -115,26 +117,71 @@ def encode_command(cmd: Command, t_ns: int = 0) -> CanFrame:
     return _frame(_FC_OF_MODE[mode], cmd.node_id, values, t_ns)
 
 
+STATUS_SIGNALS = (
+    "MotorPosition",
+    "LinkPosition",
+    "MotorVelocity",
+    "Torque",
+    "Current",
+    "Voltage",
+    "Faults",
+    "StateMode",
+    "Seq",
+    "Rejected",
+    "CmdSeq",
+)
+"""The STATUS signals, in the order of :func:`_status_values` (and of the FD STATUS frame)."""
+
+
+def _picker(codec: MessageCodec, names: tuple[str, ...]) -> Callable[[tuple[float, ...]], Any]:
+    """From values in the order of ``names`` plus a trailing 0, the values of ``codec``'s
+    signals in its order (0 for a signal ``names`` lacks, as ``codec.pack`` does)."""
+    idx = [names.index(n) if n in names else len(names) for n in codec.names]
+    get = itemgetter(*idx)
+    return get if len(idx) > 1 else lambda v: (get(v),)
+
+
+_STATUS_PICK = {
+    fid: _picker(c, STATUS_SIGNALS)
+    for fid, c in CODECS.items()
+    if split_id(fid)[0] in (FC_STATUS, FC_STATUS_A, FC_STATUS_B)
+}
+
+
+def _status_values(st: Status, fd: bool) -> tuple[float, ...]:
+    """``st`` as the values of :data:`STATUS_SIGNALS`, then 0 (see :func:`_picker`)."""
+    return (
+        st.motor_position_rad,
+        st.link_position_rad,
+        st.motor_velocity_rad_s,
+        st.torque_nm,
+        st.current_a,
+        st.voltage_v,
+        int(st.faults) & (0xFFFF if fd else 0xFF),
+        (int(st.state) << 4) | int(st.mode),
+        st.seq & 0xFF,
+        min(st.rejected_count, 255),
+        st.cmd_seq & 0xFF,
+        0,
+    )
+
+
+def _status_frame(fc: int, node_id: int, values: tuple[float, ...], t_ns: int) -> CanFrame:
+    fid = frame_id(fc, node_id)
+    codec = CODECS.get(fid)
+    if codec is None:
+        raise UnknownIdError(f"node id {node_id} is outside 1..{MAX_NODE_ID}")
+    return CanFrame(fid, codec.pack_values(*_STATUS_PICK[fid](values)), t_ns, codec.is_fd)
+
+
 def encode_status(st: Status, fd: bool = True, t_ns: int = 0) -> tuple[CanFrame, ...]:
     """One 20-byte STATUS on CAN FD; STATUS_A + STATUS_B (8 bytes each) on classic CAN."""
-    values = {
-        "MotorPosition": st.motor_position_rad,
-        "LinkPosition": st.link_position_rad,
-        "MotorVelocity": st.motor_velocity_rad_s,
-        "Torque": st.torque_nm,
-        "Current": st.current_a,
-        "Voltage": st.voltage_v,
-        "Faults": int(st.faults) & (0xFFFF if fd else 0xFF),
-        "StateMode": (int(st.state) << 4) | int(st.mode),
-        "Seq": st.seq & 0xFF,
-        "Rejected": min(st.rejected_count, 255),
-        "CmdSeq": st.cmd_seq & 0xFF,
-    }
+    values = _status_values(st, fd)
     if fd:
-        return (_frame(FC_STATUS, st.node_id, values, t_ns),)
+        return (_status_frame(FC_STATUS, st.node_id, values, t_ns),)
     return (
-        _frame(FC_STATUS_A, st.node_id, values, t_ns),
-        _frame(FC_STATUS_B, st.node_id, values, t_ns),
+        _status_frame(FC_STATUS_A, st.node_id, values, t_ns),
+        _status_frame(FC_STATUS_B, st.node_id, values, t_ns),
     )
 
 
@@ -166,14 +213,15 @@ def decode_frame(arbitration_id: int, data: bytes) -> Decoded | dict[str, float]
     ``_fc``) for :func:`merge_classic_status`. Raises UnknownIdError / FrameLengthError."""
     codec = _codec(arbitration_id, len(data))
     fc, node = split_id(arbitration_id)
-    v = codec.unpack(bytes(data))
+    data = bytes(data)
+    if fc == FC_STATUS:
+        return _status(node, *codec.unpack_values(data))
+    v = codec.unpack(data)
     if fc in _MODE_OF_FC:
         mode = _MODE_OF_FC[fc]
         value = v[_VALUE_SIGNAL[mode]] if mode in _VALUE_SIGNAL else 0.0
         accel = v.get("AccelRef", 0.0)
         return Command(node, mode, int(v["Seq"]), value, accel)
-    if fc == FC_STATUS:
-        return _status(node, v, v["MotorVelocity"])
     if fc in (FC_STATUS_A, FC_STATUS_B):
         v["_fc"] = fc
         return v
@@ -188,7 +236,21 @@ def decode_frame(arbitration_id: int, data: bytes) -> Decoded | dict[str, float]
 
 def merge_classic_status(node_id: int, a: dict[str, float], b: dict[str, float]) -> Status:
     """Join a classic STATUS_A and STATUS_B pair into one Status (velocity NaN)."""
-    return _status(node_id, {**b, **a}, math.nan)
+    v = {**b, **a}
+    return _status(
+        node_id,
+        v["MotorPosition"],
+        v["LinkPosition"],
+        math.nan,
+        v["Torque"],
+        v["Current"],
+        v["Voltage"],
+        v["Faults"],
+        v["StateMode"],
+        v["Seq"],
+        v.get("Rejected", 0),
+        v.get("CmdSeq", -1),
+    )
 
 
 _STATES = {int(m): m for m in BoardState}
@@ -204,20 +266,39 @@ def _enum_of(memo: dict[int, E], cls: type[E], raw: int) -> E:
     return m
 
 
-def _status(node: int, v: dict[str, float], velocity: float) -> Status:
-    sm = int(v["StateMode"])
+def _status(
+    node: int,
+    motor_position: float,
+    link_position: float,
+    velocity: float,
+    torque: float,
+    current: float,
+    voltage: float,
+    faults: float,
+    state_mode: float,
+    seq: float,
+    rejected: float,
+    cmd_seq: float,
+) -> Status:
+    """A Status from the values of :data:`STATUS_SIGNALS` (physical, as decoded)."""
+    sm = int(state_mode)
     return Status(
         node_id=node,
-        seq=int(v["Seq"]),
+        seq=int(seq),
         state=_enum_of(_STATES, BoardState, sm >> 4),
         mode=_enum_of(_MODES, Mode, sm & 0xF),
-        faults=_enum_of(_FAULTS, Fault, int(v["Faults"])),
-        motor_position_rad=v["MotorPosition"],
-        link_position_rad=v["LinkPosition"],
+        faults=_enum_of(_FAULTS, Fault, int(faults)),
+        motor_position_rad=motor_position,
+        link_position_rad=link_position,
         motor_velocity_rad_s=velocity,
-        torque_nm=v["Torque"],
-        current_a=v["Current"],
-        voltage_v=v["Voltage"],
-        rejected_count=int(v.get("Rejected", 0)),
-        cmd_seq=int(v.get("CmdSeq", -1)),
+        torque_nm=torque,
+        current_a=current,
+        voltage_v=voltage,
+        rejected_count=int(rejected),
+        cmd_seq=int(cmd_seq),
     )
+
+
+for _fid, _c in CODECS.items():  # decode_frame reads FD STATUS by position
+    if split_id(_fid)[0] == FC_STATUS and _c.names != STATUS_SIGNALS:
+        raise ValueError(f"{_c.name}: signals {_c.names}, bus.codec expects {STATUS_SIGNALS}")

@@ -3,8 +3,9 @@
 Every message becomes a :class:`MessageCodec`: a :class:`struct.Struct` and, generated from
 the DBC at import, one ``pack`` and one ``unpack`` function with the signal names, scales,
 raw bounds and INVALID values written in as constants — no per-signal Python objects on the
-hot path. Their meaning is exactly :meth:`Sig.to_raw` / :meth:`Sig.to_phys` applied to every
-signal in byte order (tests check both against cantools and against that reference):
+hot path (each also in a positional form without dicts: ``pack_values``, ``unpack_values``).
+Their meaning is exactly :meth:`Sig.to_raw` / :meth:`Sig.to_phys` applied to every signal in
+byte order (tests check both against cantools and against that reference):
 
 * float signals: ``float(v)`` (scale must be 1);
 * unsigned signals of scale 1: ``int(v)`` (truncates, as cantools does for integers);
@@ -71,11 +72,13 @@ class Sig:
 
 
 def _pack_source(sigs: tuple[Sig, ...]) -> str:
-    body = ["def pack(values):", "    get = values.get"]
+    """``pack_values(v0, v1, …)`` (the signals' values in byte order) and ``pack(values)``
+    (a dict by name, missing signals 0), which calls it."""
+    params = ", ".join(f"v{i}" for i in range(len(sigs)))
+    body = [f"def pack_values({params}):"]
     args = []
     for i, s in enumerate(sigs):
         v, r = f"v{i}", f"r{i}"
-        body.append(f"    {v} = get({s.name!r}, 0)")
         if s.is_float:
             args.append(f"float({v})")
         elif s.plain_int:
@@ -94,60 +97,88 @@ def _pack_source(sigs: tuple[Sig, ...]) -> str:
             ]
             args.append(r)
     body.append(f"    return _pack({', '.join(args)})")
+    gets = ", ".join(f"get({s.name!r}, 0)" for s in sigs)
+    body += ["", "", "def pack(values):", "    get = values.get", f"    return pack_values({gets})"]
     return "\n".join(body)
 
 
 def _unpack_source(sigs: tuple[Sig, ...]) -> str:
+    """``unpack(data)`` (a dict by name) and ``unpack_values(data)`` (the physical values in
+    byte order, a tuple): the same expressions, in two containers."""
     raws = ", ".join(f"r{i}" for i in range(len(sigs)))
-    items = []
+    exprs = []
     for i, s in enumerate(sigs):
         r = f"r{i}"
         if s.is_float:
-            expr = f"float({r})"
+            exprs.append(f"float({r})")
         elif s.signed:
-            expr = f"_nan if {r} == {s.invalid} else {r} * {s.scale!r}"
+            exprs.append(f"_nan if {r} == {s.invalid} else {r} * {s.scale!r}")
         else:
-            expr = f"{r} * {s.scale!r}"
-        items.append(f"        {s.name!r}: {expr},")
+            exprs.append(f"{r} * {s.scale!r}")
     return "\n".join(
-        ["def unpack(data):", f"    ({raws},) = _unpack(data)", "    return {", *items, "    }"]
+        [
+            "def unpack(data):",
+            f"    ({raws},) = _unpack(data)",
+            "    return {",
+            *(f"        {s.name!r}: {e}," for s, e in zip(sigs, exprs, strict=True)),
+            "    }",
+            "",
+            "",
+            "def unpack_values(data):",
+            f"    ({raws},) = _unpack(data)",
+            "    return (",
+            *(f"        {e}," for e in exprs),
+            "    )",
+        ]
     )
 
 
-def _build(source: str, name: str, env: dict[str, object]) -> Callable[..., object]:
+def _build(source: str, name: str, env: dict[str, object]) -> dict[str, object]:
+    """Execute ``source``; returns the namespace it defined (``env`` included)."""
     namespace = dict(env)
     exec(compile(source, f"<codec {name}>", "exec"), namespace)
-    fn = namespace[source.split("(", 1)[0].removeprefix("def ")]
-    assert callable(fn)
-    return fn
+    return namespace
 
 
 @dataclass(frozen=True)
 class MessageCodec:
-    """One DBC message: a struct layout, its signals in byte order, generated pack/unpack."""
+    """One DBC message: a struct layout, its signals in byte order, generated pack/unpack.
+
+    ``pack(values)`` / ``unpack(data)`` work on dicts by signal name; ``pack_values(*v)`` /
+    ``unpack_values(data)`` on the values in the order of ``names`` (no dict: the hot path).
+    ``pack`` calls ``pack_values``; ``unpack`` and ``unpack_values`` share their expressions.
+    """
 
     name: str
     length: int
     is_fd: bool
     layout: struct.Struct
     signals: tuple[Sig, ...]
+    names: tuple[str, ...] = field(init=False, repr=False, compare=False)
     source: str = field(init=False, repr=False, compare=False)
-    _pack: Callable[[dict[str, float]], bytes] = field(init=False, repr=False, compare=False)
-    _unpack: Callable[[bytes], dict[str, float]] = field(init=False, repr=False, compare=False)
+    pack: Callable[[dict[str, float]], bytes] = field(init=False, repr=False, compare=False)
+    unpack: Callable[[bytes], dict[str, float]] = field(init=False, repr=False, compare=False)
+    pack_values: Callable[..., bytes] = field(init=False, repr=False, compare=False)
+    unpack_values: Callable[[bytes], tuple[float, ...]] = field(
+        init=False, repr=False, compare=False
+    )
 
     def __post_init__(self) -> None:
+        names = tuple(s.name for s in self.signals)
         pack_src, unpack_src = _pack_source(self.signals), _unpack_source(self.signals)
         env: dict[str, object] = {"_pack": self.layout.pack, "_unpack": self.layout.unpack}
         env.update(_round=round, _nan=math.nan)
-        object.__setattr__(self, "source", pack_src + "\n\n" + unpack_src)
-        object.__setattr__(self, "_pack", _build(pack_src, self.name, env))
-        object.__setattr__(self, "_unpack", _build(unpack_src, self.name, env))
-
-    def pack(self, values: dict[str, float]) -> bytes:
-        return self._pack(values)
-
-    def unpack(self, data: bytes) -> dict[str, float]:
-        return self._unpack(data)
+        packs, unpacks = _build(pack_src, self.name, env), _build(unpack_src, self.name, env)
+        fns = {
+            "names": names,
+            "source": pack_src + "\n\n\n" + unpack_src,
+            "pack": packs["pack"],
+            "pack_values": packs["pack_values"],
+            "unpack": unpacks["unpack"],
+            "unpack_values": unpacks["unpack_values"],
+        }
+        for k, v in fns.items():
+            object.__setattr__(self, k, v)
 
     def pack_reference(self, values: dict[str, float]) -> bytes:
         """The same as :meth:`pack`, signal by signal (slow; for tests)."""

@@ -9,7 +9,7 @@ import pytest
 
 from bus import codec
 from bus.errors import FrameLengthError, UnknownIdError
-from bus.messages import Command, Mode, Status
+from bus.messages import BoardState, Command, Fault, Mode, Status
 
 DB = codec.load_database()
 MESSAGES = sorted(DB.messages, key=lambda m: m.frame_id)
@@ -99,3 +99,61 @@ def test_wrong_length_raises_frame_length_error() -> None:
 def test_unknown_id_raises_unknown_id_error(fid: int) -> None:
     with pytest.raises(UnknownIdError, match=f"0x{fid:03X}"):
         codec.decode_frame(fid, bytes(8))
+
+
+def _status_dict(st: Status, fd: bool) -> dict[str, float]:
+    """STATUS as signal values by name (what encode_status packs)."""
+    return {
+        "MotorPosition": st.motor_position_rad,
+        "LinkPosition": st.link_position_rad,
+        "MotorVelocity": st.motor_velocity_rad_s,
+        "Torque": st.torque_nm,
+        "Current": st.current_a,
+        "Voltage": st.voltage_v,
+        "Faults": int(st.faults) & (0xFFFF if fd else 0xFF),
+        "StateMode": (int(st.state) << 4) | int(st.mode),
+        "Seq": st.seq & 0xFF,
+        "Rejected": min(st.rejected_count, 255),
+        "CmdSeq": st.cmd_seq & 0xFF,
+    }
+
+
+@pytest.mark.parametrize("fd", [True, False])
+def test_encode_status_equals_packing_the_signals_by_name(fd: bool) -> None:
+    rng = np.random.default_rng(11)
+    for _ in range(300):
+        st = Status(
+            int(rng.integers(1, codec.MAX_NODE_ID + 1)),
+            int(rng.integers(0, 1000)),
+            int(rng.integers(0, 5)),
+            Mode(int(rng.integers(0, 5))),
+            int(rng.integers(0, 512)),
+            *(float(x) for x in rng.normal(0, 5, 6)),
+            int(rng.integers(0, 400)),
+            int(rng.integers(-1, 300)),
+        )
+        frames = codec.encode_status(st, fd=fd, t_ns=7)
+        fcs = (codec.FC_STATUS,) if fd else (codec.FC_STATUS_A, codec.FC_STATUS_B)
+        assert len(frames) == len(fcs)
+        for f, fc in zip(frames, fcs, strict=True):
+            fid = codec.frame_id(fc, st.node_id)
+            c = codec.CODECS[fid]
+            assert (f.arbitration_id, f.t_ns, f.is_fd) == (fid, 7, c.is_fd)
+            assert f.data == c.pack(_status_dict(st, fd))
+        if fd:  # and the positional decoder reads it back as the signals by name say
+            v = c.unpack(frames[0].data)
+            assert codec.decode_frame(fid, frames[0].data) == Status(
+                st.node_id,
+                int(v["Seq"]),
+                BoardState(int(v["StateMode"]) >> 4),
+                Mode(int(v["StateMode"]) & 0xF),
+                Fault(int(v["Faults"])),
+                v["MotorPosition"],
+                v["LinkPosition"],
+                v["MotorVelocity"],
+                v["Torque"],
+                v["Current"],
+                v["Voltage"],
+                int(v["Rejected"]),
+                int(v["CmdSeq"]),
+            )

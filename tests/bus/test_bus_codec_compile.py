@@ -67,3 +67,17 @@ def test_generated_source_is_kept_for_inspection() -> None:
     status = codec.CODECS[0x181]
     assert "def pack(values):" in status.source and "def unpack(data):" in status.source
     assert "MotorPosition" in status.source
+
+
+@pytest.mark.parametrize("c", CODECS, ids=lambda c: c.name)
+def test_positional_forms_equal_the_dict_forms(c: MessageCodec) -> None:
+    rng = np.random.default_rng(len(c.name) * 104729 + c.length)
+    assert c.names == tuple(s.name for s in c.signals)
+    for _ in range(200):
+        values = _values(c, rng)
+        data = c.pack(values)
+        assert c.pack_values(*(values[n] for n in c.names)) == data
+        by_name, by_position = c.unpack(data), c.unpack_values(data)
+        assert len(by_position) == len(c.names)
+        for v, w in zip(by_name.values(), by_position, strict=True):
+            assert (math.isnan(v) and math.isnan(w)) or (v == w and type(v) is type(w))
