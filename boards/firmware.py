@@ -43,6 +43,10 @@ from bus.messages import BoardState, Command, ConfigParam, Enable, Fault, Mode, 
 
 _NAN = math.nan
 _HISTORY = 16  # ticks of output voltages kept to pair each sensor sample with its voltage
+# the enum members the tick uses, bound once (an Enum class attribute lookup is slow)
+_BOOT, _IDLE, _ENABLED = BoardState.BOOT, BoardState.IDLE, BoardState.ENABLED
+_FAULT = BoardState.FAULT
+_VOLTAGE, _TORQUE, _POSITION, _DAMPING = Mode.VOLTAGE, Mode.TORQUE, Mode.POSITION, Mode.DAMPING
 
 
 @dataclass(slots=True)
@@ -126,28 +130,28 @@ class Board:
             counters.rejected_nan += 1
             return
         mode = cmd.mode
-        if mode == Mode.TORQUE:
+        if mode == _TORQUE:
             ok = abs(value) <= c.torque_limit_nm and abs(accel) <= c.accel_limit_rad_s2
-        elif mode == Mode.VOLTAGE:
+        elif mode == _VOLTAGE:
             ok = abs(value) <= c.voltage_limit_v
-        elif mode == Mode.POSITION:
+        elif mode == _POSITION:
             ok = c.position_min_rad <= value <= c.position_max_rad
         else:
-            ok = mode == Mode.DAMPING
+            ok = mode == _DAMPING
         if not ok:
             self.faults |= Fault.CMD_RANGE
             counters.rejected_range += 1
             return
         counters.commands_ok += 1
-        if self.state != BoardState.ENABLED:
+        if self.state != _ENABLED:
             return
         self._last_cmd_ns = t_ns
         self.cmd_seq = cmd.seq
-        if mode != self.mode and mode == Mode.TORQUE:
+        if mode != self.mode and mode == _TORQUE:
             self.law.reset(c.torque_law, self.dt_s, c.voltage_limit_v)
         self.mode = mode
         self.value = value
-        self.accel_ref_rad_s2 = accel if mode == Mode.TORQUE else 0.0
+        self.accel_ref_rad_s2 = accel if mode == _TORQUE else 0.0
 
     def on_enable(self, t_ns: int, msg: Enable) -> None:
         if self.state == BoardState.BOOT:
@@ -240,7 +244,7 @@ class Board:
                 if not self.faults & Fault.SENSOR:
                     self.counters.sensor_faults += 1
                 self._trip(Fault.SENSOR)
-        if self.state == BoardState.ENABLED and t_ns - self._last_cmd_ns >= self._watchdog_ns:
+        if self.state == _ENABLED and t_ns - self._last_cmd_ns >= self._watchdog_ns:
             self.counters.watchdog_trips += 1
             self._trip(Fault.COMM_TIMEOUT)
 
@@ -255,8 +259,8 @@ class Board:
         self.voltage_v = v
         self._hist[(t_ns // self._period_ns) % _HISTORY] = (t_ns, v, self.cmd_seq)
         self._status = self._make_status()
-        if self.state == BoardState.BOOT:
-            self.state = BoardState.IDLE
+        if self.state == _BOOT:
+            self.state = _IDLE
         self._ticks += 1
         return v
 
@@ -272,11 +276,11 @@ class Board:
 
     def _output(self, c: BoardConfig) -> float:
         state = self.state
-        if state == BoardState.ENABLED:
+        if state == _ENABLED:
             mode = self.mode
-            if mode == Mode.VOLTAGE:
+            if mode == _VOLTAGE:
                 return self.value
-            if mode == Mode.TORQUE:
+            if mode == _TORQUE:
                 f = self.filter
                 meas = TorqueMeasurement(
                     f.velocity_rad_s,
@@ -288,16 +292,16 @@ class Board:
                 v = self.law.update(self.value, self.accel_ref_rad_s2, meas)
                 self._law_saturated = self.law.saturated
                 return v
-            if mode == Mode.POSITION:
+            if mode == _POSITION:
                 err = self.value - self.motor_position_rad
                 return (
                     c.position_kp_v_per_rad * err
                     - c.position_kd_v_s_per_rad * self.filter.velocity_rad_s
                 )
-            if mode == Mode.DAMPING:
+            if mode == _DAMPING:
                 return -c.damping_v_s_per_rad * self.filter.velocity_rad_s
             return 0.0
-        if state == BoardState.FAULT and self.mode == Mode.DAMPING:
+        if state == _FAULT and self.mode == _DAMPING:
             return -c.damping_v_s_per_rad * self.filter.velocity_rad_s
         return 0.0
 
@@ -306,7 +310,7 @@ class Board:
     @property
     def tau_ref_nm(self) -> float:
         """The torque reference in force (NaN unless ENABLED in TORQUE mode)."""
-        if self.state == BoardState.ENABLED and self.mode == Mode.TORQUE:
+        if self.state == _ENABLED and self.mode == _TORQUE:
             return self.value
         return _NAN
 

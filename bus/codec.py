@@ -54,6 +54,7 @@ _FC_OF_MODE = {
     Mode.DAMPING: FC_CMD_DAMPING,
 }
 _MODE_OF_FC = {v: k for k, v in _FC_OF_MODE.items()}
+_TORQUE = Mode.TORQUE  # bound once (an Enum class attribute lookup is slow)
 _VALUE_SIGNAL = {
     Mode.TORQUE: "TorqueRef",
     Mode.VOLTAGE: "VoltageRef",
@@ -108,13 +109,15 @@ def _frame(fc: int, node_id: int, values: dict[str, float], t_ns: int) -> CanFra
 def encode_command(cmd: Command, t_ns: int = 0) -> CanFrame:
     values: dict[str, float] = {"Seq": cmd.seq & 0xFF, "Flags": 0}
     mode = _enum_of(_MODES, Mode, cmd.mode)
-    if mode in _VALUE_SIGNAL:
-        values[_VALUE_SIGNAL[mode]] = cmd.value
-    if mode == Mode.TORQUE:
+    signal = _VALUE_SIGNAL.get(mode)
+    if signal is not None:
+        values[signal] = cmd.value
+    if mode == _TORQUE:
         values["AccelRef"] = cmd.accel_ref_rad_s2
-    if mode not in _FC_OF_MODE:
+    fc = _FC_OF_MODE.get(mode)
+    if fc is None:
         raise UnknownIdError(f"mode {mode.name} has no command frame")
-    return _frame(_FC_OF_MODE[mode], cmd.node_id, values, t_ns)
+    return _frame(fc, cmd.node_id, values, t_ns)
 
 
 STATUS_SIGNALS = (

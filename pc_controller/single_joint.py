@@ -17,6 +17,8 @@ from pc_controller.outer_pid import PositionPid
 from pc_controller.trajectory import Reference, reference
 
 ENABLE_RETRY_NS = 100_000_000
+# enum members bound once (an Enum class attribute lookup is slow)
+_ENABLED, _TORQUE, _VOLTAGE = BoardState.ENABLED, Mode.TORQUE, Mode.VOLTAGE
 _JOINT_SIGNALS = (
     "q_ref_rad",
     "tau_ref_nm",
@@ -87,7 +89,7 @@ class SingleJointController(Component[PcControllerConfig, PcInputs, PcOutputs]):
         js = self.assembler.joints[j.node_id]
         st = js.status
         out: list[CanFrame] = []
-        enabled = st is not None and st.state == BoardState.ENABLED
+        enabled = st is not None and st.state == _ENABLED
         if self.injector.reenable_due(j.node_id, t_ns):
             out.append(encode_enable(Enable(j.node_id, True, clear_faults=True), t_ns))
             j.last_enable_ns = t_ns
@@ -112,12 +114,12 @@ class SingleJointController(Component[PcControllerConfig, PcInputs, PcOutputs]):
             return out
         mode = self.cfg.mode
         if mode == "onboard":
-            cmd = Command(j.node_id, Mode.TORQUE, j.seq, j.tau_ref_nm, accel_ref)
+            cmd = Command(j.node_id, _TORQUE, j.seq, j.tau_ref_nm, accel_ref)
         elif mode == "voltage_pd":
             pd = self.cfg.voltage_pd
             v = pd.kp_v_rad * (ref.position_rad - q) + pd.kd_v_s_rad * (ref.velocity_rad_s - qd)
             j.voltage_cmd_v = self._clamp_v(v)
-            cmd = Command(j.node_id, Mode.VOLTAGE, j.seq, j.voltage_cmd_v)
+            cmd = Command(j.node_id, _VOLTAGE, j.seq, j.voltage_cmd_v)
         else:  # pc_loop: the same torque law as the board, behind the PC link
             assert st is not None
             age = self._voltage_age(j, st.cmd_seq)
@@ -133,7 +135,7 @@ class SingleJointController(Component[PcControllerConfig, PcInputs, PcOutputs]):
                 velocity_at_output_rad_s=w_out if self.cfg.pc_loop_velocity_prediction else None,
             )
             j.voltage_cmd_v = self._clamp_v(j.law.update(j.tau_ref_nm, accel_ref, meas))
-            cmd = Command(j.node_id, Mode.VOLTAGE, j.seq, j.voltage_cmd_v)
+            cmd = Command(j.node_id, _VOLTAGE, j.seq, j.voltage_cmd_v)
         j.seq = (j.seq + 1) & 0xFF
         j.commands_sent += 1
         out.append(encode_command(cmd, t_ns))

@@ -3,15 +3,16 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+
+import msgspec
 
 from pc_controller.config import TrajectoryConfig
 
 
-@dataclass(frozen=True)
-class Reference:
+class Reference(msgspec.Struct, frozen=True):
     """Reference at one instant: position (rad), velocity (rad/s), acceleration (rad/s²).
-    For ``torque_sine`` only ``torque_nm`` is meaningful."""
+    For ``torque_sine`` only ``torque_nm`` is meaningful. (A msgspec struct: one is built
+    per tick, ~10× faster than a frozen dataclass.)"""
 
     position_rad: float = 0.0
     velocity_rad_s: float = 0.0
