@@ -175,7 +175,7 @@ class BoardHost(Component[BoardHostConfig, BoardHostInputs, BoardHostOutputs]):
         sensors = inputs.sensors
         for b in self.boards:
             volts[b.config.joint_index] = b.step(t_ns, sensors)
-            out.extend(encode_status(b.status(), fd=fd, t_ns=t_ns))
+            out.extend(encode_status(b.status(), fd, t_ns))
         voltages = MotorVoltages(t_ns, self._seq, tuple(volts))
         self._seq += 1
         return BoardHostOutputs(voltages, tuple(out))
@@ -183,6 +183,7 @@ class BoardHost(Component[BoardHostConfig, BoardHostInputs, BoardHostOutputs]):
     def signals(self) -> Mapping[str, float]:
         return dict(zip(self._keys, self.signal_values(), strict=True))
 
+    @property
     def signal_names(self) -> tuple[str, ...]:
         return self._keys
 

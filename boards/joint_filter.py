@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import math
 
+_INFINITIES = (math.inf, -math.inf)
+
 
 class JointFilter:
     """Motor velocity and acceleration from the motor encoder (output side).
@@ -48,7 +50,7 @@ class JointFilter:
 
     def update(self, position_rad: float, t_ns: int | None = None) -> tuple[float, float]:
         """Feed one encoder sample; returns (θ̇, θ̈). ``t_ns``: the sample's time, if known."""
-        if position_rad != position_rad or position_rad in (math.inf, -math.inf):
+        if position_rad != position_rad or position_rad in _INFINITIES:
             return self.velocity_rad_s, self.accel_rad_s2
         if t_ns is not None and t_ns == self._t_ns:
             return self.velocity_rad_s, self.accel_rad_s2

@@ -46,6 +46,8 @@ __all__ = [
     "make_torque_law",
 ]
 
+_INFINITIES = (math.inf, -math.inf)
+
 
 _P_HISTORY = 64  # steps of P terms kept (v⁻ may be this old, e.g. behind a PC link)
 
@@ -129,7 +131,7 @@ class TorqueLaw(ABC):
         """
         v = self._compute(tau_ref_nm, accel_ref_rad_s2, meas)
         lim = self.voltage_limit_v
-        if v != v or v in (math.inf, -math.inf):
+        if v != v or v in _INFINITIES:
             self.invalid_count += 1
             self._reset_state()
             self.saturated = False

@@ -20,7 +20,7 @@ class Component(ABC, Generic[C, I, O]):
     ``step(t_ns, inputs)`` computes tick ``t_ns`` from messages of earlier ticks only.
     ``signals()`` names the scalar values of the last step that go into the trace (and its
     hash) and the telemetry; keys are ``<group>/<name>`` with units in the name.
-    ``signal_names()`` and ``signal_values()`` are the same as two tuples (keys, values in
+    ``signal_names`` and ``signal_values()`` are the same as two tuples (keys, values in
     that order): what a runtime records every tick. A component with fixed names overrides
     both (and builds ``signals()`` from them), so that no dict is built per tick.
     """
@@ -36,10 +36,11 @@ class Component(ABC, Generic[C, I, O]):
     def signals(self) -> Mapping[str, float]:
         return {}
 
+    @property
     def signal_names(self) -> tuple[str, ...]:
         """The keys of :meth:`signals`, in order."""
         return tuple(self.signals())
 
     def signal_values(self) -> tuple[float, ...]:
-        """The values of :meth:`signals`, in the order of :meth:`signal_names`."""
+        """The values of :meth:`signals`, in the order of :attr:`signal_names`."""
         return tuple(self.signals().values())

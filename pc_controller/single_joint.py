@@ -195,6 +195,7 @@ class SingleJointController(Component[PcControllerConfig, PcInputs, PcOutputs]):
             return {}
         return dict(zip(self._names, self._values, strict=True))
 
+    @property
     def signal_names(self) -> tuple[str, ...]:
         """The keys of :meth:`signals` (fixed from ``reset``; () before the first step)."""
         return self._names if self._values else ()

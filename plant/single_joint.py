@@ -225,8 +225,9 @@ class SingleJointPlant(TickedPlant, Component[PlantConfig, PlantInputs, PlantOut
 
     def signals(self) -> Mapping[str, float]:
         """The last step's values, ``plant/<joint>/<signal>`` in the order of :data:`SIGNALS`."""
-        return dict(zip(self.signal_names(), self.signal_values(), strict=True))
+        return dict(zip(self.signal_names, self.signal_values(), strict=True))
 
+    @property
     def signal_names(self) -> tuple[str, ...]:
         self._require_reset()
         return self._keys

@@ -38,7 +38,7 @@ class PlantNode:
         v = self.voltages_in.get(k - 1)
         out = self.plant.step(k * self.period_ns, PlantInputs(v))
         self.sensors_out.put(k, out.sensors)
-        return self.plant.signal_names(), self.plant.signal_values()
+        return self.plant.signal_names, self.plant.signal_values()
 
 
 class BoardsNode:
@@ -63,7 +63,7 @@ class BoardsNode:
         out = self.host.step(t, BoardHostInputs(sensors, frames))
         self.voltages_out.put(k, out.voltages)
         self.can.send(out.frames, t)
-        return self.host.signal_names(), self.host.signal_values()
+        return self.host.signal_names, self.host.signal_values()
 
 
 class PcNode:
@@ -84,7 +84,7 @@ class PcNode:
         frames = self.can.receive(t)
         out = self.pc.step(t, PcInputs(frames))
         self.can.send(out.frames, t)
-        names = self.pc.signal_names()
+        names = self.pc.signal_names
         if names is not self._pc_names:  # fixed after the first step: joined once
             self._pc_names, self._names = names, names + self.can_names
         return self._names, self.pc.signal_values() + self.can.counter_values()
