@@ -218,10 +218,11 @@ class CanBusModel:
             heapq.heappush(self._ready, heapq.heappop(arr)[2])
 
     def _commit(self, p: _Pending, start: int) -> Delivery:
+        """Put ``p`` on the wire from ``start`` (the caller keeps track of the free time)."""
         arbitration_id, queued_ns, _, n_bytes, tag = p
         T = self.period_ns
-        end = start + (self._frame_ns.get(n_bytes) or self.frame_time_ns(n_bytes))
-        self._free_ns = end
+        wire = self._frame_ns[n_bytes]  # known since queue()
+        end = start + wire
         c = queued_ns // T
         late = end > (c + 1) * T
         accs = self._acc
@@ -229,16 +230,16 @@ class CanBusModel:
             acc = accs[c]
             acc.uncommitted -= 1
             acc.late += late
-        k0, k1 = start // T, (end - 1) // T
-        if k0 == k1:  # the frame lies within one cycle
+        k0 = start // T
+        if k0 == (end - 1) // T:  # the frame lies within one cycle
             cyc = accs.get(k0)
             if cyc is None:
                 cyc = accs[k0] = _Acc()
-            cyc.busy += end - start
+            cyc.busy += wire
         else:
-            for k in range(k0, k1 + 1):
+            for k in range(k0, (end - 1) // T + 1):
                 self._cycle(k).busy += min(end, (k + 1) * T) - max(start, k * T)
-        self.busy_ns_total += end - start
+        self.busy_ns_total += wire
         # Delivery(...) without the Python-level __new__ of a NamedTuple
         return _new_tuple(Delivery, (tag, arbitration_id, n_bytes, queued_ns, start, end, late))
 
@@ -262,9 +263,10 @@ class CanBusModel:
             late = acc.late + acc.uncommitted
             self.late_frames += late
             self.deadline_misses += late > 0
-            self.bus_load = acc.busy / T
-            self.bus_load_max = max(self.bus_load_max, self.bus_load)
-            self._last = (c, c * T, acc.busy, self.bus_load, acc.frames, late)
+            self.bus_load = load = acc.busy / T
+            if load > self.bus_load_max:  # max(); loads are never NaN nor -0.0
+                self.bus_load_max = load
+            self._last = (c, c * T, acc.busy, load, acc.frames, late)
             if self.keep_reports:
                 self.reports.append(CycleReport(*self._last))
             self._next_final = c + 1

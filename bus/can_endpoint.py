@@ -134,10 +134,7 @@ class CanEndpoint:
                     timestamp=ts,
                 )
             )
-            # the frame as sent (frames are immutable: one that already is, is kept)
-            if type(f) is not CanFrame or f.t_ns != t_ns or f.is_fd != fd or f.data is not data:
-                f = CanFrame(f.arbitration_id, data, t_ns, fd)
-            own.append(f)
+            own.append(CanFrame(f.arbitration_id, data, t_ns, fd))
             self.frames_sent += 1
         if flush and self._flush is not None:
             self._flush()
@@ -219,30 +216,32 @@ class CanEndpoint:
         The canonical key ``(t_ns, id, k, data, role rank)`` is unique: ``k`` counts a
         sender's frames of the same time and id, and the rank tells the two senders apart.
         """
-        keyed: list[tuple[_Key, CanFrame, bool]] = []
+        keyed: list[tuple[_Key, CanFrame, bool]] = []  # also the frames' tags in the model
         for frames, theirs, rank in self._sources:
             if not frames:
                 continue
-            n_due = 0
-            if len(frames) == 1:  # the common case: one frame per tick
+            if len(frames) == 1:  # the common case: one frame per tick (k = 0)
                 f = frames[0]
-                if f.t_ns < t_ns:
-                    keyed.append(((f.t_ns, f.arbitration_id, 0, f.data, rank), f, theirs))
-                    frames.clear()
-                    n_due = 1
-            else:
-                seen: dict[tuple[int, int], int] = {}
-                keep = []
-                for f in frames:
-                    if f.t_ns >= t_ns:
-                        keep.append(f)
-                        continue
-                    tid = (f.t_ns, f.arbitration_id)
-                    k = seen.get(tid, 0)
-                    seen[tid] = k + 1
-                    keyed.append(((f.t_ns, f.arbitration_id, k, f.data, rank), f, theirs))
-                    n_due += 1
-                frames[:] = keep
+                if f.t_ns >= t_ns:
+                    continue
+                frames.clear()
+                keyed.append(((f.t_ns, f.arbitration_id, 0, f.data, rank), f, theirs))
+                if theirs:
+                    self.frames_received += 1
+                continue
+            n_due = 0
+            seen: dict[tuple[int, int], int] = {}
+            keep = []
+            for f in frames:
+                if f.t_ns >= t_ns:
+                    keep.append(f)
+                    continue
+                tid = (f.t_ns, f.arbitration_id)
+                k = seen.get(tid, 0)
+                seen[tid] = k + 1
+                keyed.append(((f.t_ns, f.arbitration_id, k, f.data, rank), f, theirs))
+                n_due += 1
+            frames[:] = keep
             if theirs:
                 self.frames_received += n_due
         if self._bad:
@@ -251,8 +250,9 @@ class CanEndpoint:
             self._bad = [t for t in self._bad if t >= t_ns]
         keyed.sort()  # unique keys: frames are never compared
         queue = self.model.queue
-        for key, f, theirs in keyed:
-            queue(f.t_ns, f.arbitration_id, len(f.data), (key, f, theirs))
+        for tag in keyed:
+            f = tag[1]
+            queue(f.t_ns, f.arbitration_id, len(f.data), tag)
 
     # ------------------------------------------------------------------ metrics
 

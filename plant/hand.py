@@ -38,12 +38,14 @@ class Hand:
     def torque(self, t_ns: int, q: float, q_dot: float) -> float:
         """Hand torque on the link for a substep starting at ``t_ns`` (times non-decreasing)."""
         windows = self._windows
-        while self._next < len(windows) and t_ns >= windows[self._next][1]:
-            self._next += 1  # phase over: open the hand
-        if self._next < len(windows) and t_ns >= windows[self._next][0]:
-            phase = windows[self._next][2]
-            if self._closed != self._next:
-                self._closed = self._next
+        n, nxt = len(windows), self._next
+        while nxt < n and t_ns >= windows[nxt][1]:
+            nxt += 1  # phase over: open the hand
+        self._next = nxt
+        if nxt < n and t_ns >= windows[nxt][0]:
+            phase = windows[nxt][2]
+            if self._closed != nxt:
+                self._closed = nxt
                 hold = phase.hold_position_rad
                 self.hold_position_rad = q if hold is None else hold
             assert self.hold_position_rad is not None
