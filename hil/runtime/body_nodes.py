@@ -92,7 +92,7 @@ class BodyBoardsNode:
         self.host.reset(host_config)
         self.period_ns = TickClock(host_config.tick_hz).period_ns
         self.sensors_in, self.voltages_out, self.can = sensors_in, voltages_out, can
-        self._keys = tuple(self.host.signals())
+        self._keys = self.host.signal_names
 
     def tick(self, k: int) -> Signals:
         t = k * self.period_ns
