@@ -13,6 +13,8 @@
 * ``max_foot_slip_m``: per sole frame (same FK), the largest horizontal distance from where
   the sole was when its foot's contact began (``plant/contact/<foot>`` rising) while the
   contact lasts; the maximum over both feet (``foot_slip_m`` per foot);
+* ``feet``: per foot, its tilt and how far its true CoP went toward the border of its support
+  rectangle (:mod:`hil.foot_metrics`: the precondition of the paper's Fig. 5);
 * ``estimators``: per estimator (``staged``, ``kinematic``; ``in_loop`` names the one the
   WBC used) RMS errors against truth of the base position (3-D, m), the base linear
   velocity in world (3-D, m/s; truth by central differences of the true base position: the
@@ -40,6 +42,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from bus.errors import HilError
+from hil.foot_metrics import foot_figures
 from hil.trace import TraceRecorder
 
 if TYPE_CHECKING:
@@ -202,6 +205,18 @@ def _task_name(scenario: BodyScenario, kind: str, frame: str | None = None) -> s
     return None
 
 
+def _sole_rectangle(scenario: BodyScenario, sole: str) -> tuple[float, float, float, float]:
+    """``(x_min, x_max, y_min, y_max)`` of the WBC's support rectangle of the foot contact on
+    ``sole`` (the default rectangle if no foot contact names that frame), m."""
+    from pc_controller.wbc.config import SoleRectangle
+
+    r = next(
+        (c.sole for c in scenario.pc.wbc.contacts if c.kind == "foot" and c.frame == sole),
+        SoleRectangle(),
+    )
+    return (r.x_min_m, r.x_max_m, r.y_min_m, r.y_max_m)
+
+
 def estimator_errors(
     trace: TraceRecorder, name: str, i0: int, i1: int, truth: dict[str, np.ndarray]
 ) -> dict[str, float | None]:
@@ -249,9 +264,14 @@ def body_metrics(
     torso_err = rms(ang[w])
 
     slips: dict[str, float] = {}
+    feet_figures: dict[str, Any] = {}
     for foot, sole in zip(feet.foot_bodies, feet.sole_sites, strict=True):
         contact = _columns(tr, [f"plant/contact/{foot}"])[:, 0]
         slips[foot] = foot_slip(fk[sole][0][w, :2], contact[w])
+        cop = _columns(tr, [f"plant/contact/{foot}/cop_{a}_m" for a in "xyz"])
+        feet_figures[foot] = foot_figures(
+            fk[sole][0][w], fk[sole][1][w], cop[w], contact[w], _sole_rectangle(scenario, sole)
+        )
     max_slip = max(slips.values()) if slips else 0.0
 
     pos = _columns(tr, BASE_POS)
@@ -289,6 +309,7 @@ def body_metrics(
         "fell_at_s": None if fall_row is None else float(t[fall_row]),
         **values,
         "foot_slip_m": slips,
+        "feet": feet_figures,
         "estimators": estimators,
         "wbc_solve_ms": _spread(timings.get("wbc_ms")),
         "estimator_ms": _spread(timings.get("estimators_ms")),

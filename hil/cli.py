@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 from enum import Enum
 from pathlib import Path
 from typing import Any
@@ -131,6 +132,11 @@ def body_rows(m: dict[str, Any]) -> dict[str, Any]:
         rows[f"{name}{loop} yaw / CoM z RMS"] = (
             f"{_fmt(e['yaw_rms_rad'], 'rad')} / {_fmt(e['com_height_rms_m'], 'm')}"
         )
+    for foot, f in (m.get("feet") or {}).items():
+        if f.get("contact_ticks"):
+            rows[f"{foot} max tilt / CoP reach"] = (
+                f"{math.degrees(f['max_tilt_rad']):.2f}° / {f['cop_reach_max']:.2f} of the border"
+            )
     for k in ("wbc_solve_ms", "estimator_ms"):
         t = m.get(k)
         rows[f"{k} median / p99"] = "—" if t is None else f"{t['median']:.3f} / {t['p99']:.3f}"
@@ -247,9 +253,16 @@ def scenarios(
     if claims:
         write_json(out / "paper_claims.json", json_safe(claims))
         for key, c in claims.items():
-            a, b = (v for k, v in c.items() if k not in ("holds", "metric", "ratio"))
+            a, b = (v for k, v in c.items() if k not in ("holds", "metric", "ratio", "feet"))
             verdict = "holds" if c["holds"] else "does NOT hold"
             console.print(f"{key}: {c['metric']}: {a:.4g} vs {b:.4g} -> {verdict}")
+            if "feet" in c:
+                f = c["feet"]
+                console.print(
+                    f"  feet: max tilt {f['max_tilt_deg']:.2f} deg, CoP reach "
+                    f"{f['cop_reach_max']:.2f} of the border"
+                    f"{'' if f['feet_at_border'] else ' (never at the border)'}"
+                )
         console.print(f"wrote {out / 'paper_claims.json'}")
 
 

@@ -109,7 +109,9 @@ BODY_SIGNALS = (
 """Whole-body signals after the per-joint ones; foot contact flags
 ``plant/contact/<foot>`` (1.0 touching) come between ``com`` and ``other_bodies_count``;
 ``support_normal_force_n`` is the total normal force between the robot and the world's geoms
-other than the floor (the scenario's supports), N."""
+other than the floor (the scenario's supports), N. Last, per foot, its true CoP on the floor
+in world coordinates, ``plant/contact/<foot>/cop_{x,y,z}_m`` (the floor contact points
+weighted by their normal forces; NaN while the foot does not touch)."""
 
 
 class ComanPlant(TickedPlant, Component[ComanPlantConfig, BodyPlantInputs, BodyPlantOutputs]):
@@ -227,7 +229,14 @@ class ComanPlant(TickedPlant, Component[ComanPlantConfig, BodyPlantInputs, BodyP
 
         joint_keys = tuple(f"plant/{j}/{s}" for j in names for s in JOINT_SIGNALS)
         contact_keys = tuple(f"plant/contact/{f}" for f in config.foot_bodies)
-        self._keys = (*joint_keys, *BODY_SIGNALS[:10], *contact_keys, *BODY_SIGNALS[10:])
+        cop_keys = tuple(f"plant/contact/{f}/cop_{a}_m" for f in config.foot_bodies for a in "xyz")
+        self._keys = (
+            *joint_keys,
+            *BODY_SIGNALS[:10],
+            *contact_keys,
+            *BODY_SIGNALS[10:],
+            *cop_keys,
+        )
         self._per_joint = np.zeros((len(JOINT_SIGNALS), n))
         self._body_values: list[float] = [0.0] * (len(self._keys) - self._per_joint.size)
 
@@ -374,6 +383,7 @@ class ComanPlant(TickedPlant, Component[ComanPlantConfig, BodyPlantInputs, BodyP
             support_n,
             1.0 if self._push_active else 0.0,
             float(self.nan_voltage_counts.sum()),
+            *(x for cop in cops for x in cop),
         ]
         return BodyPlantOutputs(sensors=sensors, imu=imu, ft=ft, truth=truth)
 
@@ -442,11 +452,16 @@ class ComanPlant(TickedPlant, Component[ComanPlantConfig, BodyPlantInputs, BodyP
     def signals(self) -> Mapping[str, float]:
         """The last step's values: ``plant/<joint>/<signal>`` for every joint (joint order,
         :data:`JOINT_SIGNALS` order), then base pose, CoM, foot contact flags, other bodies'
-        contact count, push flag and the total NaN-voltage count (:data:`BODY_SIGNALS`)."""
+        contact count, push flag, the total NaN-voltage count and the feet's CoPs
+        (:data:`BODY_SIGNALS`)."""
+        return dict(zip(self.signal_names, self.signal_values(), strict=True))
+
+    def signal_values(self) -> tuple[float, ...]:
+        """The values of :meth:`signals`, in the order of :attr:`signal_names`."""
         self._require_reset()
         values = self._per_joint.T.ravel().tolist()
         values += self._body_values
-        return dict(zip(self._keys, values, strict=True))
+        return tuple(values)
 
     @property
     def signal_names(self) -> tuple[str, ...]:

@@ -51,6 +51,14 @@ def synthetic(scenario: BodyScenario, fall_at_s: float | None = None) -> RunResu
     robot.update(q, np.zeros(robot.nv), dynamics=False)
     R_torso = robot.rotation("torso")
     com0 = robot.com - q[:3]
+    # true CoPs: LFoot's 80 % of the way to its toe border, RFoot's on its outer (y) border
+    cop0 = {
+        f: robot.position(s) - q[:3] + robot.rotation(s) @ np.array(local)
+        for f, s, local in (
+            ("LFoot", "l_sole", (0.11, 0.0, 0.0)),
+            ("RFoot", "r_sole", (0.03, -0.05, 0.0)),
+        )
+    }
     ref = pin.Quaternion(R_torso @ pin.exp3(np.array([TORSO_ANGLE, 0.0, 0.0])))
     ref_wxyz = (ref.w, ref.x, ref.y, ref.z)
     joints = [f"plant/{j}/link_position_rad" for j in robot.joint_names]
@@ -62,6 +70,7 @@ def synthetic(scenario: BodyScenario, fall_at_s: float | None = None) -> RunResu
         "plant/contact/LFoot",
         "plant/contact/RFoot",
         "plant/contact/other_bodies_count",
+        *(f"plant/contact/{f}/cop_{a}_m" for f in ("LFoot", "RFoot") for a in "xyz"),
     )
     est = ("base_x_m", "base_y_m", "base_z_m", "base_vx_m_s", "base_vy_m_s", "base_vz_m_s",
            "yaw_rad", "com_z_m")  # fmt: skip
@@ -82,7 +91,21 @@ def synthetic(scenario: BodyScenario, fall_at_s: float | None = None) -> RunResu
             p[2], other = 0.3, 1.0
         com = p + com0
         r_foot = 0.0 if 0.25 <= ti < 0.55 else 1.0  # lifted while the base moves in x
-        plant = (*qj, *p, 1.0, 0.0, 0.0, 0.0, *com, 1.0, r_foot, other)
+        cop_r = p + cop0["RFoot"] if r_foot else (math.nan,) * 3
+        plant = (
+            *qj,
+            *p,
+            1.0,
+            0.0,
+            0.0,
+            0.0,
+            *com,
+            1.0,
+            r_foot,
+            other,
+            *(p + cop0["LFoot"]),
+            *cop_r,
+        )
         torso = ref_wxyz if not 0.9 <= ti < 0.95 else (math.nan,) * 4  # task off: skipped
         staged = (*(p + DZ), *(vel[k] + DVX), 2 * math.pi - 0.01, com[2] + 0.001)
         kinematic = (*p, *vel[k], 0.02, com[2])
@@ -114,6 +137,13 @@ def test_synthetic_trace_gives_the_known_figures(scenario: BodyScenario) -> None
     assert m["foot_slip_m"]["LFoot"] == pytest.approx(math.hypot(0.02, 0.005), rel=1e-6)
     assert m["foot_slip_m"]["RFoot"] == pytest.approx(0.005, rel=1e-6)
     assert m["max_foot_slip_m"] == m["foot_slip_m"]["LFoot"]
+    feet = m["feet"]  # soles flat in the initial pose; the CoPs where synthetic() put them
+    assert feet["LFoot"]["cop_reach_max"] == pytest.approx(0.8, rel=1e-6)
+    assert feet["LFoot"]["cop_at_border_fraction"] == 0.0
+    assert feet["RFoot"]["cop_reach_max"] == pytest.approx(1.0, rel=1e-6)
+    assert feet["RFoot"]["cop_at_border_fraction"] == 1.0
+    assert feet["LFoot"]["contact_ticks"] == 900 and feet["RFoot"]["contact_ticks"] == 600
+    assert max(f["max_tilt_rad"] for f in feet.values()) < 1e-6
     e = m["estimators"]
     assert e["in_loop"] == "staged"
     assert e["staged"]["base_position_rms_m"] == pytest.approx(0.002, rel=1e-6)

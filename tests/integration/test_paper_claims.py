@@ -63,4 +63,9 @@ def test_paper_claims_and_squat_hold_over_10_s(tmp_path: Path) -> None:
     # lower at seed 1, higher at seeds 2 and 3. This pins the finding; feet that tilt (the
     # paper's mechanism) should make the staged estimator clearly lower and fail this.
     assert 0.95 < claims["fig5_com_height"]["ratio"] < 1.05, claims["fig5_com_height"]
-    assert "fig5_com_height" in r.output
+    # ... and the run says why: the paper's condition is absent. The CoPs stay within ~35 %
+    # of the way to the sole borders and the feet tilt ~0.2° (the pads' static sink).
+    feet = claims["fig5_com_height"]["feet"]
+    assert feet["feet_at_border"] is False and feet["cop_reach_max"] < 0.6, feet
+    assert feet["max_tilt_deg"] < 0.5, feet
+    assert "fig5_com_height" in r.output and "never at the border" in r.output

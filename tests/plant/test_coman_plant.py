@@ -137,8 +137,12 @@ def test_held_robot_stands_with_both_feet_on_the_floor(
         mujoco.mj_contactForce(m, d, i, f6)
         sums[body][0] += f6[0]
         sums[body][1] += f6[0] * c.pos
+    sig = plant.signals()
     for foot, cop in zip(("LFoot", "RFoot"), outs[-1].truth.cop_in_world_m, strict=True):
         assert cop == pytest.approx(sums[foot][1] / sums[foot][0], abs=1e-12)
+        # and the trace carries the same CoP
+        assert [sig[f"plant/contact/{foot}/cop_{a}_m"] for a in "xyz"] == list(cop)
+    assert tuple(sig) == plant.signal_names and tuple(sig.values()) == plant.signal_values()
     # each foot's centre of pressure lies under that foot
     for cop, sole in zip(
         outs[-1].truth.cop_in_world_m, outs[-1].truth.sole_position_in_world_m, strict=True
@@ -254,7 +258,8 @@ def test_signals_have_a_fixed_order() -> None:
     keys = list(plant.signals())
     assert keys == list(plant.signal_names)
     assert keys[: len(JOINT_SIGNALS)] == [f"plant/WaistSag/{s}" for s in JOINT_SIGNALS]
-    assert len(keys) == 23 * len(JOINT_SIGNALS) + 16
+    assert len(keys) == 23 * len(JOINT_SIGNALS) + 16 + 6  # + the two feet's CoP (x, y, z)
+    assert keys[-6:] == [f"plant/contact/{f}/cop_{a}_m" for f in ("LFoot", "RFoot") for a in "xyz"]
     assert all(isinstance(v, float) for v in plant.signals().values())
 
 
