@@ -166,16 +166,20 @@ class WholeBodyId:
             if ref is None:
                 raise ConfigError(f"wbc: no reference for task {t.name!r}")
             kp, kd = t.kp_per_s2, t.kd_per_s
+            has_position = t.kind in ("com", "position", "pose")
+            has_orientation = t.kind in ("orientation", "pose")
             if t.kind == "com":
                 p, v = r.com, r.com_velocity
             elif t.frame is not None:
                 vel = r.velocity(t.frame)
-                p, v = r.position(t.frame), vel[:3]
-                R, w = r.rotation(t.frame), vel[3:]
+                if has_position:
+                    p, v = r.position(t.frame), vel[:3]
+                if has_orientation:
+                    R, w = r.rotation(t.frame), vel[3:]
             pos_ref = ref.position if isinstance(ref, PoseReference) else ref
             ori_ref = ref.orientation if isinstance(ref, PoseReference) else ref
             acc = []
-            if t.kind in ("com", "position", "pose"):
+            if has_position:
                 if not isinstance(pos_ref, PositionReference):
                     raise ConfigError(f"wbc: task {t.name!r} needs a PositionReference")
                 acc.append(
@@ -189,7 +193,7 @@ class WholeBodyId:
                         kd,
                     )
                 )
-            if t.kind in ("orientation", "pose"):
+            if has_orientation:
                 if not isinstance(ori_ref, OrientationReference):
                     raise ConfigError(f"wbc: task {t.name!r} needs an OrientationReference")
                 acc.append(
