@@ -335,3 +335,47 @@ def test_a_support_touching_the_robot_at_reset_is_refused() -> None:
     with pytest.raises(ConfigError, match=r"'table' touches the robot's R\w+ in the initial pose"):
         ComanPlant(make_config(mjcf_path=None, mjcf_xml=_with_support(
             "0.08 -0.1558 0.19", "0.06 0.06 0.20")))  # fmt: skip
+
+
+def _sole_tilt_and_cop_y(out: BodyPlantOutputs) -> list[tuple[float, float]]:
+    """Per foot: the sole's tilt (its z axis against the vertical, rad) and the CoP's lateral
+    coordinate in the sole frame (m; NaN off the floor)."""
+    tr = out.truth
+    res = []
+    for q, p, cop in zip(
+        tr.sole_orientation_wxyz, tr.sole_position_in_world_m, tr.cop_in_world_m, strict=True
+    ):
+        w, x, y, z = q
+        R = np.array(
+            [
+                [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+            ]
+        )
+        local = R.T @ (np.array(cop) - np.array(p))
+        res.append((math.acos(min(1.0, R[2, 2])), float(local[1])))
+    return res
+
+
+def test_a_pushed_robot_rolls_its_feet_onto_their_edges() -> None:
+    """The soft soles (paper Fig. 3, 5): standing, the feet sit flat with the CoP well inside;
+    pushed sideways (60 N for 0.15 s, the joints held stiff, so the robot tips as one body),
+    the CoPs go to the soles' edges (±0.05 m) the push points to and the feet roll about them
+    by degrees, without leaving the floor."""
+    plant = ComanPlant(make_config())
+    push = Push(at_s=0.1, duration_s=0.15, force_n=60.0, direction=(0.0, 1.0, 0.0))
+    outs = run(plant, 0.4, hold, pushes={100: (push,)})
+    before = _sole_tilt_and_cop_y(outs[100])
+    assert all(t < math.radians(0.3) and abs(y) < 0.02 for t, y in before), before
+    during = [_sole_tilt_and_cop_y(o) for o in outs[100:]]
+    reached = []
+    for foot in range(2):
+        tilt = [d[foot][0] for d in during]
+        cop_y = [d[foot][1] for d in during]
+        assert all(math.isfinite(y) for y in cop_y)  # on the floor throughout
+        k = int(np.argmax(tilt))
+        assert math.degrees(tilt[k]) > 1.0, (foot, math.degrees(tilt[k]))
+        assert cop_y[k] > 0.04, (foot, cop_y[k])  # most tilted with the CoP at its edge
+        reached.append(max(cop_y))
+    assert max(reached) > 0.049, reached
