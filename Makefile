@@ -4,12 +4,20 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 HIL    := $(VENV)/bin/hil
 STAMP  := $(VENV)/.installed
+# The compiled tree (hil/compiled.py): `make fast` builds it; FAST=1 runs demo/unit/bench on it.
+COMPILED := build/compiled
+COMPILED_STAMP := $(COMPILED)/hil-compiled-manifest.json
+SOURCES := $(shell find bus plant boards pc_controller hil -type f ! -name '*.pyc' 2>/dev/null)
+ifeq ($(FAST),1)
+RUN := PYTHONSAFEPATH=1 PYTHONPATH=$(abspath $(COMPILED))
+FAST_DEP := $(COMPILED_STAMP)
+endif
 export OMP_NUM_THREADS := 1
 export OPENBLAS_NUM_THREADS := 1
 export MKL_NUM_THREADS := 1
 
 .DEFAULT_GOAL := help
-.PHONY: help setup demo test check lint format typecheck contracts unit bench experiments clean
+.PHONY: help setup fast demo test check lint format typecheck contracts unit bench experiments clean
 
 help: ## List the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk 'BEGIN{FS=":.*## "}{printf "  %-12s %s\n", $$1, $$2}'
@@ -22,8 +30,13 @@ $(STAMP): pyproject.toml
 
 setup: $(STAMP) ## Create .venv and install the project with its dev tools
 
-demo: $(STAMP) ## Run the default single-joint scenario (in-process, embedded defaults) and print a summary
-	$(HIL) run configs/single_joint.yaml --runtime inprocess --duration 5 --seed 1 --out out/demo --rerun save
+$(COMPILED_STAMP): $(STAMP) $(SOURCES)
+	$(HIL) compile --out $(COMPILED)
+
+fast: $(COMPILED_STAMP) ## Build the compiled tree (mypyc, needs a C compiler); FAST=1 runs demo/unit on it
+
+demo: $(STAMP) $(FAST_DEP) ## Run the default single-joint scenario (in-process, embedded defaults) and print a summary
+	$(RUN) $(HIL) run configs/single_joint.yaml --runtime inprocess --duration 5 --seed 1 --out out/demo --rerun save
 
 lint: $(STAMP) ## ruff lint and format check
 	$(VENV)/bin/ruff check .
@@ -41,12 +54,13 @@ contracts: $(STAMP) ## import-linter: the layering contract of ARCHITECTURE.md Â
 
 check: lint typecheck contracts ## All static checks
 
-unit: $(STAMP) ## The test suite only
-	$(PY) -m pytest -q
+unit: $(STAMP) $(FAST_DEP) ## The test suite only
+	$(RUN) $(PY) -m pytest -q
 
 test: check unit ## Set up, run static checks and the whole test suite
 
-bench: $(STAMP) ## Benchmarks: prints and writes out/bench/bench.json
+bench: $(STAMP) ## Benchmarks, pure and compiled builds side by side: prints and writes out/bench/bench.json
+	-@$(MAKE) --no-print-directory fast || echo "bench: no compiled tree (see above); measuring the pure build only"
 	$(HIL) bench --out out/bench
 
 experiments: $(STAMP) ## The paper's single-joint experiments (bode, holding, identification)
@@ -55,4 +69,4 @@ experiments: $(STAMP) ## The paper's single-joint experiments (bode, holding, id
 	$(HIL) identify --out out/identify
 
 clean: ## Remove the venv and outputs
-	rm -rf $(VENV) out .mypy_cache .pytest_cache .ruff_cache
+	rm -rf $(VENV) out build .mypy_cache .pytest_cache .ruff_cache

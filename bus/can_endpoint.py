@@ -39,7 +39,7 @@ from __future__ import annotations
 import heapq
 import math
 from collections.abc import Sequence
-from typing import Literal
+from typing import ClassVar, Literal
 
 import can
 
@@ -261,7 +261,7 @@ class CanEndpoint:
         """Frames of the other role received or on the wire and not yet usable."""
         return len(self._rx) + len(self._usable)
 
-    COUNTERS = (
+    COUNTERS: ClassVar[tuple[str, ...]] = (
         "frames_sent",
         "frames_received",
         "frames_delivered",

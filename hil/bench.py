@@ -24,10 +24,15 @@
   model update included, ``estimators_ms`` both estimators);
 * real-time factor of the in-process whole-body runtime on
   ``configs/scenarios/stance.yaml`` (median over ``repeats`` runs of ``body_sim_s``, by
-  default 1 s or ``sim_s`` if shorter).
+  default 1 s or ``sim_s`` if shorter);
+* ``builds``: both in-process RTFs again, pure sources beside the compiled tree of
+  :mod:`hil.compiled` (when built and fresh), alternating run by run in child processes
+  (:mod:`hil.bench_builds`), with their ratio and whether the traces are identical.
 
 Targets (the issue's): WBC build + solve median ≤ 0.3 ms and p99 ≤ 0.8 ms, estimator median
 ≤ 0.1 ms (each estimator), whole-body in-process RTF ≥ 1.0; ``targets`` says met or not.
+The in-process RTF targets are checked against the faster build of ``builds`` (the one this
+process runs is reported as it is, beside it).
 
 Wall-clock figures depend on the machine and on what else runs on it: the 1-minute load
 average before and after is recorded with them.
@@ -51,6 +56,8 @@ from bus.can_bench import bare_zenoh_round_trip, through_rate, zenoh_can_round_t
 from bus.can_transports import open_can_bus, socketcan_status
 from bus.config import CanBusConfig, ZenohConfig
 from bus.zenoh_session import loopback_endpoint
+from hil.bench_builds import best_build, compare_builds
+from hil.compiled import status
 from hil.config import CONFIG_DIR, SingleJointScenario, load_scenario
 from hil.runtime.inprocess import run_inprocess
 from hil.runtime.multiprocess import run_multiprocess
@@ -148,13 +155,15 @@ def whole_body(
     }
 
 
-def body_targets(body: dict[str, Any]) -> dict[str, Any]:
-    """Each whole-body target beside its figure, met or not."""
+def body_targets(body: dict[str, Any], builds: dict[str, Any] | None = None) -> dict[str, Any]:
+    """Each whole-body target beside its figure, met or not (the RTF: of the faster build of
+    ``builds``, a :func:`hil.bench_builds.compare_builds` entry, if given)."""
     iso = body["isolated_ms"]
+    rtf = body["inprocess_rtf"]["median"] if builds is None else best_build(builds)[1]
     figures = {
         "wbc_build_solve_median_ms": iso["wbc_build_solve"]["median_ms"],
         "wbc_build_solve_p99_ms": iso["wbc_build_solve"]["p99_ms"],
-        "body_inprocess_rtf": body["inprocess_rtf"]["median"],
+        "body_inprocess_rtf": rtf,
     }
     for name in ("staged", "kinematic"):
         figures[f"estimator_{name}_median_ms"] = iso[f"estimator_{name}"]["median_ms"]
@@ -244,6 +253,7 @@ def run_bench(
             "python": platform.python_version(),
             "load_avg_1min_before": load0,
         },
+        "build": status().as_dict(),
         "config": str(config),
         "sim_s": sim_s,
         "repeats": repeats,
@@ -251,16 +261,23 @@ def run_bench(
     summary.update(runtimes(scenario, repeats))
     summary["can_frames_per_s"] = transports(n_frames, frames_per_batch)
     summary["round_trip_us"] = round_trips(round_trip_n, frames_per_batch)
+    body_s = min(1.0, sim_s) if body_sim_s is None else body_sim_s
+    builds = compare_builds(
+        {"single_joint": (config, sim_s), "whole_body": (BODY_CONFIG, body_s)}, repeats
+    )
+    summary["builds"] = builds
     rtf = summary["rtf"]
+    ip_build, ip_rtf = best_build(builds["single_joint"])
     summary["targets"] = {
         "inprocess_rtf_min": TARGETS["inprocess_rtf"],
-        "inprocess_met": rtf["inprocess"]["median"] >= TARGETS["inprocess_rtf"],
+        "inprocess_rtf": ip_rtf,
+        "inprocess_build": ip_build,
+        "inprocess_met": ip_rtf >= TARGETS["inprocess_rtf"],
         "multiprocess_rtf_min": TARGETS["multiprocess_rtf"],
         "multiprocess_met": rtf["multiprocess"]["median"] >= TARGETS["multiprocess_rtf"],
     }
-    body_s = min(1.0, sim_s) if body_sim_s is None else body_sim_s
     summary["whole_body"] = whole_body(repeats, body_s, body_timing_n)
-    summary["whole_body_targets"] = body_targets(summary["whole_body"])
+    summary["whole_body_targets"] = body_targets(summary["whole_body"], builds["whole_body"])
     summary["machine"]["load_avg_1min_after"] = os.getloadavg()[0]
     summary["bench_wall_s"] = time.perf_counter() - t0
     out.mkdir(parents=True, exist_ok=True)

@@ -8,7 +8,7 @@ quantities *are* base-frame quantities and the controller's ``RobotModel.data`` 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import pinocchio as pin
@@ -102,7 +102,7 @@ class BaseFrameKinematics:
         for c in contacts:
             frame, geometry = _geometry(self.model, c)
             fid = self.model.addFrame(frame)
-            geometries.append(ContactGeometry(**{**geometry.__dict__, "centre_frame_id": int(fid)}))
+            geometries.append(replace(geometry, centre_frame_id=int(fid)))
         self.geometry: tuple[ContactGeometry, ...] = tuple(geometries)
         if not self.model.existFrame(imu_frame):
             raise ConfigError(f"estimator: robot model has no IMU frame {imu_frame!r}")

@@ -64,3 +64,14 @@ def test_bench_writes_a_complete_summary(tmp_path: Path) -> None:
 
     assert isinstance(on_disk["targets"]["inprocess_met"], bool)
     assert len(tables(summary)) == 4
+
+    builds = on_disk["builds"]  # pure beside compiled (when a fresh tree is built)
+    assert on_disk["build"]["build"] in ("pure", "compiled") and builds["compiled_status"]
+    for kind in ("single_joint", "whole_body"):
+        fig = builds[kind]
+        assert fig["traces_identical"] is True
+        for b in ("pure", "compiled") if builds["compiled_tree"] else ("pure",):
+            assert len(fig[b]["runs"]) == 1 and _positive(fig[b]["median"])
+    tg = on_disk["targets"]
+    assert tg["inprocess_build"] in builds["single_joint"]
+    assert tg["inprocess_rtf"] == builds["single_joint"][tg["inprocess_build"]]["median"]

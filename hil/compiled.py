@@ -1,0 +1,287 @@
+"""The optional compiled build: the loop's hot modules compiled to C extensions by mypyc.
+
+The project is pure Python, and the pure build is the reference: every test runs on it. For
+speed, :func:`build` copies the five packages into a separate tree (``build/compiled`` by
+default) and compiles :data:`MODULES` there with mypyc (it ships with mypy; it needs a C
+compiler and the Python headers). Putting that tree first on the path
+(``PYTHONPATH=build/compiled``) runs the same code compiled; the editable install and the
+source tree are never touched, so no stale ``.so`` can shadow a source file that was edited.
+
+The tree records, in ``MANIFEST``, the SHA-256 of every source file it was built from.
+:func:`check_fresh` (``hil`` calls it at start-up, and the test suite too) refuses to run a
+tree whose sources have changed since: a stale build would run old code under a new name.
+
+Compiled and pure builds give the same trace (``trace_sha256``): the bench checks it, and
+``tests/hil/test_compiled.py`` builds the tree and compares them where a compiler exists.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib
+import json
+import os
+import shutil
+import subprocess
+import sys
+import sysconfig
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from bus.errors import HilError
+
+PACKAGES = ("bus", "plant", "boards", "pc_controller", "hil")
+MANIFEST = "hil-compiled-manifest.json"
+_HERE = Path(__file__).resolve().parent.parent  # the source tree, or a compiled tree
+LINKED = ("configs",)  # source-tree folders the packages read, linked into the tree
+_PRODUCTS = {".so", ".c", ".pyc", ".o"}
+
+#: The modules compiled: the per-tick path of both lockstep runtimes (CAN model and endpoint,
+#: codecs, firmware, plant glue and actuators, PC loops, runtime nodes, trace). Everything
+#: else stays interpreted in the compiled tree too (configs, CLI, experiments, telemetry).
+MODULES = (
+    "bus.can_bus_model",
+    "bus.can_endpoint",
+    "bus.can_memory",
+    "bus.clock",
+    "bus.codec",
+    "bus.link",
+    "bus.messages",
+    "boards.firmware",
+    "boards.host",
+    "boards.joint_filter",
+    "boards.torque_laws",
+    "plant.actuator",
+    "plant.actuator_array",
+    "plant.coman_plant",
+    "plant.coman_sensors",
+    "plant.hand",
+    "plant.imu",
+    "plant.push",
+    "plant.sensors",
+    "plant.single_joint",
+    "plant.ticked",
+    "pc_controller.body_references",
+    "pc_controller.body_state",
+    "pc_controller.estimation.chains",
+    "pc_controller.estimation.common",
+    "pc_controller.estimation.cop",
+    "pc_controller.estimation.imu",
+    "pc_controller.estimation.kinematic",
+    "pc_controller.estimation.rotations",
+    "pc_controller.estimation.stage1",
+    "pc_controller.estimation.stage2",
+    "pc_controller.estimation.staged",
+    "pc_controller.estimation.vec",
+    "pc_controller.joint_state",
+    "pc_controller.outer_pid",
+    "pc_controller.single_joint",
+    "pc_controller.trajectory",
+    "pc_controller.wbc.controller",
+    "pc_controller.wbc.solver",
+    "pc_controller.wbc.tasks",
+    "pc_controller.wbc.trajectories",
+    "pc_controller.whole_body",
+    "hil.runtime.body_inprocess",
+    "hil.runtime.body_nodes",
+    "hil.runtime.inprocess",
+    "hil.runtime.nodes",
+    "hil.runtime.ports",
+    "hil.trace",
+)
+
+
+class CompiledBuildError(HilError):
+    """The compiled build could not be made (no compiler, no mypyc, a module mypyc rejects)."""
+
+
+def on_path_but_unused() -> Path | None:
+    """A compiled tree named on ``PYTHONPATH`` that this interpreter did not import from (the
+    working directory came first: run with ``PYTHONSAFEPATH=1``, or not from the sources)."""
+    for p in os.environ.get("PYTHONPATH", "").split(os.pathsep):
+        if p and (Path(p) / MANIFEST).exists() and Path(p).resolve() != _HERE:
+            return Path(p)
+    return None
+
+
+class StaleCompiledBuildError(HilError):
+    """The compiled tree on the path was built from other sources than the ones here."""
+
+
+@dataclass(frozen=True)
+class BuildStatus:
+    """What the running interpreter imported: compiled modules or pure Python."""
+
+    tree: Path | None  # the compiled tree the packages come from, or None (pure build)
+    compiled_modules: tuple[str, ...]  # modules of MODULES loaded from an extension
+
+    @property
+    def compiled(self) -> bool:
+        return bool(self.compiled_modules)
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "build": "compiled" if self.compiled else "pure",
+            "tree": None if self.tree is None else str(self.tree),
+            "compiled_modules": list(self.compiled_modules),
+        }
+
+
+def _source_files(root: Path) -> dict[str, str]:
+    """``{relative path: sha256}`` of every source and data file of :data:`PACKAGES` under
+    ``root`` (build products and caches left out)."""
+    out: dict[str, str] = {}
+    for pkg in PACKAGES:
+        for p in sorted((root / pkg).rglob("*")):
+            if p.is_file() and "__pycache__" not in p.parts and p.suffix not in _PRODUCTS:
+                out[p.relative_to(root).as_posix()] = hashlib.sha256(p.read_bytes()).hexdigest()
+    return out
+
+
+def status() -> BuildStatus:
+    """Which build this interpreter runs (imports :data:`MODULES` to find out)."""
+    tree = Path(importlib.import_module("hil").__file__ or "").resolve().parent.parent
+    compiled = []
+    for name in MODULES:
+        f = importlib.import_module(name).__file__ or ""
+        if not f.endswith(".py"):
+            compiled.append(name)
+    return BuildStatus(tree if (tree / MANIFEST).exists() else None, tuple(compiled))
+
+
+def _source_root() -> Path:
+    """The source tree: this one, or the one a compiled tree was built from."""
+    manifest = _HERE / MANIFEST
+    return Path(json.loads(manifest.read_text())["source_root"]) if manifest.exists() else _HERE
+
+
+SOURCE_ROOT = _source_root()
+DEFAULT_OUT = SOURCE_ROOT / "build" / "compiled"
+
+
+def check_fresh(tree: Path | None = None) -> None:
+    """Raise :class:`StaleCompiledBuildError` if ``tree`` (default: the tree this ``hil`` was
+    imported from, if it is a compiled one) was built from sources that have changed since."""
+    if tree is None:
+        tree = _HERE
+    manifest_path = tree / MANIFEST
+    if not manifest_path.exists():
+        return
+    manifest = json.loads(manifest_path.read_text())
+    src = Path(manifest["source_root"])
+    if not src.is_dir():
+        return  # an installed tree with no sources beside it: nothing to be stale against
+    now = _source_files(src)
+    then: dict[str, str] = manifest["files"]
+    changed = sorted(f for f in now.keys() | then.keys() if now.get(f) != then.get(f))
+    if changed:
+        shown = ", ".join(changed[:5]) + (
+            f" and {len(changed) - 5} more" if len(changed) > 5 else ""
+        )
+        raise StaleCompiledBuildError(
+            f"the compiled tree {tree} was built from older sources ({shown} changed since): "
+            f"rebuild it with `make fast` (or `hil compile`), or drop it from PYTHONPATH"
+        )
+
+
+def compiler_status() -> tuple[bool, str]:
+    """Whether this machine can build the tree: mypyc importable, a C compiler, Python.h."""
+    try:
+        importlib.import_module("mypyc.build")
+    except ImportError as e:
+        return False, f"mypyc is not installed ({e}); `pip install mypy`"
+    cc = (sysconfig.get_config_var("CC") or "cc").split()[0]
+    if shutil.which(cc) is None:
+        return False, f"no C compiler ({cc!r} not found on PATH)"
+    include = Path(sysconfig.get_paths()["include"])
+    if not (include / "Python.h").exists():
+        return False, f"no Python headers ({include / 'Python.h'} missing)"
+    return True, "ok"
+
+
+_SETUP = """
+import sys
+from setuptools import setup
+from mypyc.build import mypycify
+paths = sys.argv[1:]
+sys.argv = [sys.argv[0], "build_ext", "--inplace"]
+flags = ["--config-file", "mypy-compiled.ini", *paths]
+setup(name="humanoid_hil_compiled", ext_modules=mypycify(
+    flags, opt_level="3", multi_file=True, target_dir="_mypyc"))
+"""
+
+_MYPY_INI = """[mypy]
+python_version = {py}
+ignore_missing_imports = True
+check_untyped_defs = True
+warn_unused_ignores = False
+plugins = pydantic.mypy
+"""
+
+
+def build(out: Path = DEFAULT_OUT, sources: Path = SOURCE_ROOT) -> Path:
+    """Copy :data:`PACKAGES` from ``sources`` into ``out`` and compile :data:`MODULES` there.
+    The old tree is replaced only once the new one is complete. Returns ``out``."""
+    ok, why = compiler_status()
+    if not ok:
+        raise CompiledBuildError(f"cannot build the compiled tree: {why}")
+    out = out.resolve()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    stage = Path(tempfile.mkdtemp(prefix=".compiled-", dir=out.parent))
+    try:
+        ignore = shutil.ignore_patterns("__pycache__", "*.so", "*.c")
+        for pkg in PACKAGES:
+            shutil.copytree(sources / pkg, stage / pkg, ignore=ignore)
+        for name in LINKED:
+            (stage / name).symlink_to((sources / name).resolve(), target_is_directory=True)
+        files = _source_files(stage)
+        py = f"{sys.version_info.major}.{sys.version_info.minor}"
+        (stage / "mypy-compiled.ini").write_text(_MYPY_INI.format(py=py))
+        (stage / "_setup_compiled.py").write_text(_SETUP)
+        paths = [m.replace(".", "/") + ".py" for m in MODULES]
+        env = {**os.environ, "PYTHONPATH": str(stage)}
+        proc = subprocess.run(
+            [sys.executable, "_setup_compiled.py", *paths],
+            cwd=stage, env=env, capture_output=True, text=True,
+        )  # fmt: skip
+        if proc.returncode != 0:
+            tail = "\n".join((proc.stdout + proc.stderr).strip().splitlines()[-25:])
+            raise CompiledBuildError(f"mypyc failed to build the compiled tree:\n{tail}")
+        for junk in ("_mypyc", "build", "_setup_compiled.py", "mypy-compiled.ini", ".mypy_cache"):
+            p = stage / junk
+            if p.is_dir():
+                shutil.rmtree(p, ignore_errors=True)
+            else:
+                p.unlink(missing_ok=True)
+        for c in stage.rglob("*.c"):
+            c.unlink()
+        manifest = {
+            "source_root": str(sources.resolve()),
+            "python": sys.version.split()[0],
+            "modules": list(MODULES),
+            "files": files,
+        }
+        (stage / MANIFEST).write_text(json.dumps(manifest, indent=1))
+        if out.exists():
+            shutil.rmtree(out)
+        stage.chmod(0o755)
+        stage.rename(out)
+    finally:
+        shutil.rmtree(stage, ignore_errors=True)
+    return out
+
+
+def env_for(tree: Path | None) -> dict[str, str]:
+    """The environment of a child process that runs ``tree`` (None: the pure sources). The
+    working directory is kept off the child's path (``PYTHONSAFEPATH``, Python ≥ 3.11): a
+    ``python -m`` child started in the source tree would import the sources first."""
+    env = dict(os.environ)
+    env["PYTHONSAFEPATH"] = "1"
+    paths = [p for p in env.get("PYTHONPATH", "").split(os.pathsep) if p]
+    paths = [p for p in paths if not (Path(p) / MANIFEST).exists()]
+    if tree is not None:
+        paths.insert(0, str(tree))
+    env["PYTHONPATH"] = os.pathsep.join(paths)
+    return env

@@ -1,0 +1,133 @@
+"""The compiled build (:mod:`hil.compiled`): freshness, environments, and the same traces.
+
+The last test builds the real tree with mypyc (or reuses a fresh ``build/compiled``) and runs
+the single joint and the standing COMAN in both builds, in child processes: the traces must be
+identical and the compiled children must have imported every compiled module."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+from pathlib import Path
+
+import pytest
+
+import hil.compiled as hc
+from hil.bench_builds import compare_builds, compiled_tree
+from hil.config import CONFIG_DIR
+
+
+def _fake_sources(root: Path) -> Path:
+    for pkg in hc.PACKAGES:
+        (root / pkg).mkdir(parents=True)
+        (root / pkg / "__init__.py").write_text(f"# {pkg}\n")
+    (root / "bus" / "codec.py").write_text("X = 1\n")
+    (root / "bus" / "protocol.dbc").write_text('VERSION ""\n')
+    return root
+
+
+def _fake_tree(tree: Path, sources: Path) -> Path:
+    tree.mkdir()
+    manifest = {"source_root": str(sources), "files": hc._source_files(sources)}
+    (tree / hc.MANIFEST).write_text(json.dumps(manifest))
+    return tree
+
+
+def test_a_tree_built_from_the_sources_here_is_fresh(tmp_path: Path) -> None:
+    src = _fake_sources(tmp_path / "src")
+    hc.check_fresh(_fake_tree(tmp_path / "tree", src))  # no error
+    assert "bus/protocol.dbc" in hc._source_files(src)  # data files count too
+
+
+@pytest.mark.parametrize("change", ["edit", "delete", "add", "edit_data"])
+def test_a_tree_older_than_its_sources_is_refused_with_the_changed_file(
+    tmp_path: Path, change: str
+) -> None:
+    src = _fake_sources(tmp_path / "src")
+    tree = _fake_tree(tmp_path / "tree", src)
+    target = {
+        "edit": ("bus/codec.py", "X = 2\n"),
+        "delete": ("bus/codec.py", None),
+        "add": ("plant/new.py", "Y = 1\n"),
+        "edit_data": ("bus/protocol.dbc", 'VERSION "2"\n'),
+    }[change]
+    path = src / target[0]
+    if target[1] is None:
+        path.unlink()
+    else:
+        path.write_text(target[1])
+    with pytest.raises(hc.StaleCompiledBuildError, match=target[0].replace(".", r"\.")) as e:
+        hc.check_fresh(tree)
+    assert "make fast" in str(e.value)
+
+
+def test_build_products_and_caches_are_not_sources(tmp_path: Path) -> None:
+    src = _fake_sources(tmp_path / "src")
+    before = hc._source_files(src)
+    (src / "bus" / "codec.cpython-311-x86_64-linux-gnu.so").write_bytes(b"\0")
+    (src / "bus" / "__pycache__").mkdir()
+    (src / "bus" / "__pycache__" / "codec.cpython-311.pyc").write_bytes(b"\0")
+    assert hc._source_files(src) == before
+
+
+def test_a_plain_folder_is_not_a_compiled_tree(tmp_path: Path) -> None:
+    hc.check_fresh(tmp_path)  # no manifest: nothing to check
+    tree, why = compiled_tree(tmp_path / "none")
+    assert tree is None and "no compiled tree" in why
+
+
+def test_child_environments_put_exactly_one_tree_first(tmp_path: Path, monkeypatch) -> None:
+    old = _fake_tree(tmp_path / "old", _fake_sources(tmp_path / "src"))
+    monkeypatch.setenv("PYTHONPATH", os.pathsep.join([str(old), "/somewhere"]))
+    assert hc.env_for(None)["PYTHONPATH"] == "/somewhere"
+    new = tmp_path / "new"
+    assert hc.env_for(new)["PYTHONPATH"] == os.pathsep.join([str(new), "/somewhere"])
+
+
+def test_without_a_compiler_the_build_says_why(tmp_path: Path, monkeypatch) -> None:
+    monkeypatch.setattr(shutil, "which", lambda _: None)  # the machine's compiler: an edge
+    ok, why = hc.compiler_status()
+    assert not ok and "no C compiler" in why
+    with pytest.raises(hc.CompiledBuildError, match="no C compiler"):
+        hc.build(tmp_path / "tree")
+    assert not (tmp_path / "tree").exists()
+
+
+def test_this_interpreter_reports_the_build_it_imported() -> None:
+    s = hc.status()
+    for name in hc.MODULES:
+        mod = __import__(name, fromlist=["_"])
+        assert (name in s.compiled_modules) == (not str(mod.__file__).endswith(".py"))
+    assert (s.tree is not None) == s.compiled
+
+
+@pytest.fixture(scope="module")
+def tree(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    ok, why = hc.compiler_status()
+    if not ok:
+        pytest.skip(f"cannot build the compiled tree here: {why}")
+    fresh, _ = compiled_tree(hc.DEFAULT_OUT)
+    return fresh or hc.build(tmp_path_factory.mktemp("compiled") / "tree")
+
+
+@pytest.mark.slow
+def test_the_compiled_tree_runs_both_robots_with_the_same_traces(tree: Path) -> None:
+    manifest = json.loads((tree / hc.MANIFEST).read_text())
+    assert manifest["modules"] == list(hc.MODULES)
+    assert (tree / "configs").resolve() == (hc.SOURCE_ROOT / "configs").resolve()
+    figures = compare_builds(
+        {
+            "single_joint": (CONFIG_DIR / "single_joint.yaml", 0.3),
+            "whole_body": (CONFIG_DIR / "scenarios" / "stance.yaml", 0.1),
+        },
+        repeats=1,
+        tree=tree,
+    )
+    assert figures["compiled_tree"] == str(tree)
+    for kind in ("single_joint", "whole_body"):
+        fig = figures[kind]
+        assert fig["traces_identical"], kind
+        assert fig["pure"]["compiled_modules"] == 0
+        assert fig["compiled"]["compiled_modules"] == len(hc.MODULES)
+        assert fig["ratio_compiled_to_pure"] > 0
