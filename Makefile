@@ -17,7 +17,7 @@ export OPENBLAS_NUM_THREADS := 1
 export MKL_NUM_THREADS := 1
 
 .DEFAULT_GOAL := help
-.PHONY: help setup fast demo test check lint format typecheck contracts unit bench experiments clean
+.PHONY: help setup codecs fast demo test check lint format typecheck contracts unit bench experiments clean
 
 help: ## List the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk 'BEGIN{FS=":.*## "}{printf "  %-12s %s\n", $$1, $$2}'
@@ -29,6 +29,9 @@ $(STAMP): pyproject.toml
 	@touch $(STAMP)
 
 setup: $(STAMP) ## Create .venv and install the project with its dev tools
+
+codecs: $(STAMP) ## Regenerate bus/codec_generated.py from the DBC (after editing bus/protocol/*.dbc)
+	$(PY) -m bus.codec_compile
 
 $(COMPILED_STAMP): $(STAMP) $(SOURCES)
 	$(HIL) compile --out $(COMPILED)

@@ -57,7 +57,7 @@ class CycleReport(NamedTuple):
     late_frames: int
 
 
-@dataclass(slots=True)
+@dataclass  # no slots=True: mypyc compiles a plain dataclass to a native class
 class _Acc:
     busy: int = 0
     frames: int = 0

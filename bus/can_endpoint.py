@@ -56,6 +56,40 @@ ROLES: tuple[Role, ...] = ("boards", "pc")  # index = rank in the canonical orde
 _Key = tuple[int, int, int, bytes, int]
 _heappush, _heappop = heapq.heappush, heapq.heappop
 
+_Message = can.Message
+_new_object = object.__new__
+_MESSAGE_SLOTS = frozenset(
+    ("arbitration_id", "bitrate_switch", "channel", "data", "dlc", "error_state_indicator",
+     "is_error_frame", "is_extended_id", "is_fd", "is_remote_frame", "is_rx", "timestamp")
+)  # fmt: skip
+_FAST_MESSAGE = set(getattr(_Message, "__slots__", ())) - {"__weakref__"} == _MESSAGE_SLOTS
+
+
+def data_message(arbitration_id: int, data: bytes, fd: bool, timestamp: float) -> can.Message:
+    """``can.Message(arbitration_id=…, data=…, is_fd=fd, bitrate_switch=fd,
+    is_extended_id=False, timestamp=…)``, built slot by slot (python-can's ``__init__`` costs
+    about 3× more; used only while the Message's slots are the ones known here, and a test
+    compares every slot with the constructor's)."""
+    if not _FAST_MESSAGE:
+        return _Message(
+            arbitration_id=arbitration_id, data=data, is_fd=fd, bitrate_switch=fd,
+            is_extended_id=False, timestamp=timestamp,
+        )  # fmt: skip
+    m: can.Message = _new_object(_Message)
+    m.timestamp = timestamp
+    m.arbitration_id = arbitration_id
+    m.is_extended_id = False
+    m.is_remote_frame = False
+    m.is_error_frame = False
+    m.channel = None
+    m.is_fd = fd
+    m.is_rx = True
+    m.bitrate_switch = fd
+    m.error_state_indicator = False
+    m.data = bytearray(data)
+    m.dlc = len(data)
+    return m
+
 
 class CanEndpoint:
     """One component's view of one CAN bus, in simulated time (see the module doc)."""
@@ -116,7 +150,6 @@ class CanEndpoint:
         """Put ``frames`` on the bus at simulated time ``t_ns`` (then flush the batch)."""
         fd, send, own, max_len = self.cfg.fd, self.bus.send, self._own, self._max_len
         ts = t_ns / 1e9
-        message = can.Message
         for f in frames:
             data = bytes(f.data)
             if len(data) > max_len:
@@ -124,16 +157,7 @@ class CanEndpoint:
                     f"bus {self.cfg.name}: {len(data)}-byte frame 0x{f.arbitration_id:03X} "
                     f"exceeds the {max_len} bytes of {'CAN FD' if fd else 'classic CAN'}"
                 )
-            send(
-                message(
-                    arbitration_id=f.arbitration_id,
-                    data=data,
-                    is_fd=fd,
-                    bitrate_switch=fd,
-                    is_extended_id=False,
-                    timestamp=ts,
-                )
-            )
+            send(data_message(f.arbitration_id, data, fd, ts))
             own.append(CanFrame(f.arbitration_id, data, t_ns, fd))
             self.frames_sent += 1
         if flush and self._flush is not None:

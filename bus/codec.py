@@ -1,8 +1,10 @@
 """Hot-path codecs for the board protocol, compiled from ``protocol/humanoid_hil.dbc``.
 
-The DBC is the single definition: at import the file is read with cantools and every message
-becomes a precompiled :class:`struct.Struct` with generated pack/unpack functions
-(:mod:`bus.codec_compile`). Tests prove encode/decode byte-identical to cantools.
+The DBC is the single definition: every message is a precompiled :class:`struct.Struct` with
+pack/unpack functions generated from the DBC by :mod:`bus.codec_compile` into
+:mod:`bus.codec_generated` (checked in, so the compiled build compiles them too; the import
+refuses a generated module whose DBC hash differs from the DBC's). Tests prove encode/decode
+byte-identical to cantools and the generated module up to date.
 Fixed-point conventions (see the DBC comment):
 
 * a signed signal's most negative raw value is ``INVALID``: NaN encodes to it, and it decodes
@@ -15,14 +17,15 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from importlib import resources
 from operator import itemgetter
+from pathlib import Path
 from typing import Any, TypeVar, cast
 
 import cantools
 
-from bus.codec_compile import MessageCodec, compile_database
-from bus.errors import FrameLengthError, UnknownIdError
+from bus import codec_generated
+from bus.codec_compile import PROJECT_DBC, MessageCodec, compile_database, dbc_sha256
+from bus.errors import CodecOutOfDateError, FrameLengthError, UnknownIdError
 from bus.messages import (
     BoardState,
     CanFrame,
@@ -38,7 +41,7 @@ from bus.messages import (
 
 E = TypeVar("E", BoardState, Mode, Fault)
 
-DBC_PATH = str(resources.files("bus") / "protocol" / "humanoid_hil.dbc")
+DBC_PATH = str(PROJECT_DBC)
 MAX_NODE_ID = 8
 
 # function codes (bits 10..7 of the 11-bit id)
@@ -77,7 +80,17 @@ def load_database() -> cantools.database.Database:
     return cast(cantools.database.Database, cantools.database.load_file(DBC_PATH))
 
 
-CODECS: dict[int, MessageCodec] = compile_database(load_database())
+def check_generated(generated_sha256: str, dbc: str = DBC_PATH) -> None:
+    """Raise :class:`CodecOutOfDateError` unless the generated codecs were made from ``dbc``."""
+    if generated_sha256 != dbc_sha256(Path(dbc)):
+        raise CodecOutOfDateError(
+            f"bus/codec_generated.py was generated from another version of {dbc}: "
+            "regenerate it with `python -m bus.codec_compile` (or `make codecs`)"
+        )
+
+
+check_generated(codec_generated.DBC_SHA256)
+CODECS: dict[int, MessageCodec] = compile_database(load_database(), vars(codec_generated))
 
 
 def _codec(arbitration_id: int, length: int) -> MessageCodec:

@@ -18,12 +18,20 @@ A signal missing from the values of ``pack`` encodes as 0.
 
 from __future__ import annotations
 
+import hashlib
 import math
 import struct
+import sys
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any, cast
 
 import cantools
+
+PROJECT_DBC = Path(str(resources.files("bus") / "protocol" / "humanoid_hil.dbc"))
+GENERATED = Path(__file__).with_name("codec_generated.py")  # bus.codec_generated
 
 _FMT = {(8, False): "B", (16, False): "H", (32, False): "I", (8, True): "b", (16, True): "h"}
 _FMT[(32, True)] = "i"
@@ -71,11 +79,11 @@ class Sig:
         return raw * self.scale
 
 
-def _pack_source(sigs: tuple[Sig, ...]) -> str:
-    """``pack_values(v0, v1, …)`` (the signals' values in byte order) and ``pack(values)``
-    (a dict by name, missing signals 0), which calls it."""
+def _pack_source(sigs: tuple[Sig, ...], n: int) -> str:
+    """``pack_values_<n>(v0, v1, …)`` (the signals' values in byte order) and
+    ``pack_<n>(values)`` (a dict by name, missing signals 0), which calls it."""
     params = ", ".join(f"v{i}" for i in range(len(sigs)))
-    body = [f"def pack_values({params}):"]
+    body = [f"def pack_values_{n}({params}):"]
     args = []
     for i, s in enumerate(sigs):
         v, r = f"v{i}", f"r{i}"
@@ -96,15 +104,16 @@ def _pack_source(sigs: tuple[Sig, ...]) -> str:
                 f"            {r} = {hi}",
             ]
             args.append(r)
-    body.append(f"    return _pack({', '.join(args)})")
+    body.append(f"    return _pack_{n}({', '.join(args)})")
     gets = ", ".join(f"get({s.name!r}, 0)" for s in sigs)
-    body += ["", "", "def pack(values):", "    get = values.get", f"    return pack_values({gets})"]
+    body += ["", "", f"def pack_{n}(values):", "    get = values.get"]
+    body.append(f"    return pack_values_{n}({gets})")
     return "\n".join(body)
 
 
-def _unpack_source(sigs: tuple[Sig, ...]) -> str:
-    """``unpack(data)`` (a dict by name) and ``unpack_values(data)`` (the physical values in
-    byte order, a tuple): the same expressions, in two containers."""
+def _unpack_source(sigs: tuple[Sig, ...], n: int) -> str:
+    """``unpack_<n>(data)`` (a dict by name) and ``unpack_values_<n>(data)`` (the physical
+    values in byte order, a tuple): the same expressions, in two containers."""
     raws = ", ".join(f"r{i}" for i in range(len(sigs)))
     exprs = []
     for i, s in enumerate(sigs):
@@ -117,15 +126,15 @@ def _unpack_source(sigs: tuple[Sig, ...]) -> str:
             exprs.append(f"{r} * {s.scale!r}")
     return "\n".join(
         [
-            "def unpack(data):",
-            f"    ({raws},) = _unpack(data)",
+            f"def unpack_{n}(data):",
+            f"    ({raws},) = _unpack_{n}(data)",
             "    return {",
             *(f"        {s.name!r}: {e}," for s, e in zip(sigs, exprs, strict=True)),
             "    }",
             "",
             "",
-            "def unpack_values(data):",
-            f"    ({raws},) = _unpack(data)",
+            f"def unpack_values_{n}(data):",
+            f"    ({raws},) = _unpack_{n}(data)",
             "    return (",
             *(f"        {e}," for e in exprs),
             "    )",
@@ -133,66 +142,21 @@ def _unpack_source(sigs: tuple[Sig, ...]) -> str:
     )
 
 
-def _build(source: str, name: str, env: dict[str, object]) -> dict[str, object]:
-    """Execute ``source``; returns the namespace it defined (``env`` included)."""
-    namespace = dict(env)
-    exec(compile(source, f"<codec {name}>", "exec"), namespace)
-    return namespace
-
-
 @dataclass(frozen=True)
-class MessageCodec:
-    """One DBC message: a struct layout, its signals in byte order, generated pack/unpack.
-
-    ``pack(values)`` / ``unpack(data)`` work on dicts by signal name; ``pack_values(*v)`` /
-    ``unpack_values(data)`` on the values in the order of ``names`` (no dict: the hot path).
-    ``pack`` calls ``pack_values``; ``unpack`` and ``unpack_values`` share their expressions.
-    """
+class _Message:
+    """One DBC message's layout, checked (see :func:`_messages`)."""
 
     name: str
+    frame_id: int
     length: int
     is_fd: bool
-    layout: struct.Struct
+    fmt: str
     signals: tuple[Sig, ...]
-    names: tuple[str, ...] = field(init=False, repr=False, compare=False)
-    source: str = field(init=False, repr=False, compare=False)
-    pack: Callable[[dict[str, float]], bytes] = field(init=False, repr=False, compare=False)
-    unpack: Callable[[bytes], dict[str, float]] = field(init=False, repr=False, compare=False)
-    pack_values: Callable[..., bytes] = field(init=False, repr=False, compare=False)
-    unpack_values: Callable[[bytes], tuple[float, ...]] = field(
-        init=False, repr=False, compare=False
-    )
-
-    def __post_init__(self) -> None:
-        names = tuple(s.name for s in self.signals)
-        pack_src, unpack_src = _pack_source(self.signals), _unpack_source(self.signals)
-        env: dict[str, object] = {"_pack": self.layout.pack, "_unpack": self.layout.unpack}
-        env.update(_round=round, _nan=math.nan)
-        packs, unpacks = _build(pack_src, self.name, env), _build(unpack_src, self.name, env)
-        fns = {
-            "names": names,
-            "source": pack_src + "\n\n\n" + unpack_src,
-            "pack": packs["pack"],
-            "pack_values": packs["pack_values"],
-            "unpack": unpacks["unpack"],
-            "unpack_values": unpacks["unpack_values"],
-        }
-        for k, v in fns.items():
-            object.__setattr__(self, k, v)
-
-    def pack_reference(self, values: dict[str, float]) -> bytes:
-        """The same as :meth:`pack`, signal by signal (slow; for tests)."""
-        return self.layout.pack(*(s.to_raw(values.get(s.name, 0)) for s in self.signals))
-
-    def unpack_reference(self, data: bytes) -> dict[str, float]:
-        """The same as :meth:`unpack`, signal by signal (slow; for tests)."""
-        raws = self.layout.unpack(data)
-        return {s.name: s.to_phys(r) for s, r in zip(self.signals, raws, strict=True)}
 
 
-def compile_database(db: cantools.database.Database) -> dict[int, MessageCodec]:
+def _messages(db: cantools.database.Database) -> list[_Message]:
     """Byte-aligned little-endian signals only: the DBC is written that way on purpose."""
-    table: dict[int, MessageCodec] = {}
+    out = []
     for m in db.messages:
         fmt, sigs, pos = "<", [], 0
         for s in sorted(m.signals, key=lambda s: s.start):
@@ -207,7 +171,123 @@ def compile_database(db: cantools.database.Database) -> dict[int, MessageCodec]:
             pos += s.length
         if pos != 8 * m.length:
             raise ValueError(f"{m.name}: signals cover {pos} bits of {8 * m.length}")
+        out.append(_Message(m.name, m.frame_id, m.length, bool(m.is_fd), fmt, tuple(sigs)))
+    return out
+
+
+def _groups(messages: list[_Message]) -> dict[tuple[str, tuple[Sig, ...]], int]:
+    """One function set per distinct (layout, signals), numbered in order of appearance."""
+    groups: dict[tuple[str, tuple[Sig, ...]], int] = {}
+    for m in messages:
+        groups.setdefault((m.fmt, m.signals), len(groups))
+    return groups
+
+
+def generate_module(db: cantools.database.Database, dbc_sha256: str, dbc_name: str) -> str:
+    """The source of :mod:`bus.codec_generated`: every function set of ``db``, its struct
+    layouts, ``LAYOUTS`` (message name → set) and ``DBC_SHA256`` (of the DBC's bytes)."""
+    messages = _messages(db)
+    groups = _groups(messages)
+    out = [
+        f'"""Generated by ``python -m bus.codec_compile`` from ``{dbc_name}``: do not edit.',
+        "",
+        "The pack/unpack functions of every message layout (semantics: bus.codec_compile).",
+        '"""',
+        "",
+        "import math",
+        "import struct",
+        "",
+        f"DBC_SHA256 = {dbc_sha256!r}",
+        "_round = round",
+        "_nan = math.nan",
+    ]
+    for (fmt, sigs), n in groups.items():
+        out += ["", "", f"_S{n} = struct.Struct({fmt!r})", f"_pack_{n} = _S{n}.pack"]
+        out += [f"_unpack_{n} = _S{n}.unpack", "", ""]
+        out += [_pack_source(sigs, n), "", "", _unpack_source(sigs, n)]
+    out += ["", "", "LAYOUTS = {"]
+    out += [f"    {m.name!r}: {groups[(m.fmt, m.signals)]}," for m in messages]
+    out += ["}", ""]
+    return "\n".join(out)
+
+
+@dataclass(frozen=True)
+class MessageCodec:
+    """One DBC message: a struct layout, its signals in byte order, generated pack/unpack.
+
+    ``pack(values)`` / ``unpack(data)`` work on dicts by signal name; ``pack_values(*v)`` /
+    ``unpack_values(data)`` on the values in the order of ``names`` (no dict: the hot path).
+    ``pack`` calls ``pack_values``; ``unpack`` and ``unpack_values`` share their expressions.
+    ``source`` is the generated text of the four.
+    """
+
+    name: str
+    length: int
+    is_fd: bool
+    layout: struct.Struct
+    signals: tuple[Sig, ...]
+    pack: Callable[[dict[str, float]], bytes] = field(repr=False, compare=False)
+    unpack: Callable[[bytes], dict[str, float]] = field(repr=False, compare=False)
+    pack_values: Callable[..., bytes] = field(repr=False, compare=False)
+    unpack_values: Callable[[bytes], tuple[float, ...]] = field(repr=False, compare=False)
+    source: str = field(repr=False, compare=False)
+    names: tuple[str, ...] = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "names", tuple(s.name for s in self.signals))
+
+    def pack_reference(self, values: dict[str, float]) -> bytes:
+        """The same as :meth:`pack`, signal by signal (slow; for tests)."""
+        return self.layout.pack(*(s.to_raw(values.get(s.name, 0)) for s in self.signals))
+
+    def unpack_reference(self, data: bytes) -> dict[str, float]:
+        """The same as :meth:`unpack`, signal by signal (slow; for tests)."""
+        raws = self.layout.unpack(data)
+        return {s.name: s.to_phys(r) for s, r in zip(self.signals, raws, strict=True)}
+
+
+def compile_database(
+    db: cantools.database.Database, generated: dict[str, Any] | None = None
+) -> dict[int, MessageCodec]:
+    """Every message of ``db`` by frame id, its functions taken from ``generated`` (the
+    namespace of a module :func:`generate_module` wrote for ``db``; None: generate and
+    execute it now)."""
+    if generated is None:
+        source = generate_module(db, "", "<memory>")
+        generated = {}
+        exec(compile(source, "<bus.codec_compile>", "exec"), generated)
+    messages = _messages(db)
+    groups = _groups(messages)
+    table: dict[int, MessageCodec] = {}
+    for m in messages:
+        n = groups[(m.fmt, m.signals)]
+        layout = generated.get(f"_S{n}")
+        if (
+            generated["LAYOUTS"].get(m.name) != n
+            or not isinstance(layout, struct.Struct)
+            or layout.format != m.fmt
+        ):
+            raise ValueError(f"{m.name}: the generated codecs do not match the DBC")
         table[m.frame_id] = MessageCodec(
-            m.name, m.length, bool(m.is_fd), struct.Struct(fmt), tuple(sigs)
-        )
+            m.name, m.length, m.is_fd, layout, m.signals,
+            pack=generated[f"pack_{n}"], unpack=generated[f"unpack_{n}"],
+            pack_values=generated[f"pack_values_{n}"],
+            unpack_values=generated[f"unpack_values_{n}"],
+            source=_pack_source(m.signals, n) + "\n\n\n" + _unpack_source(m.signals, n),
+        )  # fmt: skip
     return table
+
+
+def dbc_sha256(path: Path = PROJECT_DBC) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def generated_source(path: Path = PROJECT_DBC) -> str:
+    """What :data:`GENERATED` must contain for the DBC at ``path``."""
+    db = cast(cantools.database.Database, cantools.database.load_file(str(path)))
+    return generate_module(db, dbc_sha256(path), f"bus/protocol/{path.name}")
+
+
+if __name__ == "__main__":  # python -m bus.codec_compile: regenerate bus/codec_generated.py
+    GENERATED.write_text(generated_source())
+    print(f"wrote {GENERATED}", file=sys.stderr)

@@ -26,6 +26,10 @@ class FrameLengthError(ProtocolError):
     """A frame's data length does not match the protocol's length for its id."""
 
 
+class CodecOutOfDateError(ProtocolError):
+    """The generated codecs (bus/codec_generated.py) were made from another DBC."""
+
+
 class BusCapacityError(ConfigError):
     """The frames of one CAN cycle cannot fit on the bus at its bit rates."""
 

@@ -9,7 +9,7 @@ import bus_exchange_script as script
 import can
 import pytest
 
-from bus.can_endpoint import CanEndpoint
+from bus.can_endpoint import _FAST_MESSAGE, CanEndpoint, data_message
 from bus.can_transports import open_can_bus
 from bus.config import CanBusConfig, LinkConfig
 from bus.errors import ConfigError, FrameLengthError
@@ -139,3 +139,17 @@ def test_bad_role_and_period() -> None:
     with pytest.raises(ConfigError, match="period"):
         CanEndpoint(a, CanBusConfig(name="b"), "pc", 0, 0)
     a.shutdown()
+
+
+@pytest.mark.parametrize("fd", [True, False])
+@pytest.mark.parametrize("data", [b"", b"\x01\x02\x03", bytes(range(20))])
+def test_data_message_equals_python_cans_constructor_slot_by_slot(fd: bool, data: bytes) -> None:
+    assert _FAST_MESSAGE  # python-can's Message still has the slots data_message sets
+    fast = data_message(0x181, data, fd, 1.25)
+    ref = can.Message(arbitration_id=0x181, data=data, is_fd=fd, bitrate_switch=fd,
+                      is_extended_id=False, timestamp=1.25)  # fmt: skip
+    for slot in can.Message.__slots__:
+        if slot != "__weakref__":
+            assert getattr(fast, slot) == getattr(ref, slot), slot
+            assert type(getattr(fast, slot)) is type(getattr(ref, slot)), slot
+    assert fast.equals(ref, timestamp_delta=0)

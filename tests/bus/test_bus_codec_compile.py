@@ -7,8 +7,15 @@ import math
 import numpy as np
 import pytest
 
-from bus import codec
-from bus.codec_compile import MessageCodec
+from bus import codec, codec_generated
+from bus.codec_compile import (
+    GENERATED,
+    PROJECT_DBC,
+    MessageCodec,
+    compile_database,
+    generated_source,
+)
+from bus.errors import CodecOutOfDateError
 
 CODECS = sorted(codec.CODECS.values(), key=lambda c: c.name)
 
@@ -65,8 +72,35 @@ def test_infinite_value_raises_like_the_reference() -> None:
 
 def test_generated_source_is_kept_for_inspection() -> None:
     status = codec.CODECS[0x181]
-    assert "def pack(values):" in status.source and "def unpack(data):" in status.source
+    assert "def pack_" in status.source and "def unpack_" in status.source
     assert "MotorPosition" in status.source
+    assert status.source in GENERATED.read_text()  # the functions bus.codec runs
+
+
+def test_the_generated_module_is_up_to_date_with_the_dbc_and_the_generator() -> None:
+    assert GENERATED.read_text() == generated_source(), "run `make codecs`"
+
+
+def test_generated_codecs_of_another_dbc_are_refused(tmp_path) -> None:
+    codec.check_generated(codec_generated.DBC_SHA256)  # the checked-in one matches
+    other = tmp_path / "edited.dbc"
+    other.write_bytes(PROJECT_DBC.read_bytes() + b"\n")
+    with pytest.raises(CodecOutOfDateError, match="make codecs"):
+        codec.check_generated(codec_generated.DBC_SHA256, str(other))
+
+
+def test_messages_of_one_layout_share_their_functions() -> None:
+    by_layout: dict[tuple[str, tuple], set[int]] = {}
+    for c in codec.CODECS.values():
+        by_layout.setdefault((c.layout.format, c.signals), set()).add(id(c.pack_values))
+    assert all(len(ids) == 1 for ids in by_layout.values())
+    assert len(by_layout) < len(codec.CODECS)
+
+
+def test_in_memory_generation_equals_the_module() -> None:
+    fresh = compile_database(codec.load_database())  # generated and executed now
+    for fid, c in codec.CODECS.items():
+        assert fresh[fid].source == c.source and fresh[fid].layout.format == c.layout.format
 
 
 @pytest.mark.parametrize("c", CODECS, ids=lambda c: c.name)
