@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import heapq
 from collections.abc import Sequence
-from dataclasses import dataclass
 from typing import Any, NamedTuple
 
 from bus.can_timing import cycle_capacity_check, cycle_time_ns, frame_time_ns
@@ -57,12 +56,16 @@ class CycleReport(NamedTuple):
     late_frames: int
 
 
-@dataclass  # no slots=True: mypyc compiles a plain dataclass to a native class
 class _Acc:
-    busy: int = 0
-    frames: int = 0
-    late: int = 0
-    uncommitted: int = 0
+    """One cycle's accumulators (a plain class: the compiled build makes it a native one)."""
+
+    __slots__ = ("busy", "frames", "late", "uncommitted")
+
+    def __init__(self) -> None:
+        self.busy = 0  # ns on the wire
+        self.frames = 0  # queued in the cycle
+        self.late = 0  # of those, finished after the cycle's end
+        self.uncommitted = 0  # of those, not yet on the wire
 
 
 _heappush, _heappop = heapq.heappush, heapq.heappop

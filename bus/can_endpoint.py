@@ -197,7 +197,11 @@ class CanEndpoint:
                 self._n += 1
         if not usable or usable[0][0] > t_ns:
             return ()
-        out: list[tuple[_Key, CanFrame]] = []
+        first = _heappop(usable)
+        if not usable or usable[0][0] > t_ns:  # the common case: one frame this tick
+            self.frames_delivered += 1
+            return (first[3],)
+        out: list[tuple[_Key, CanFrame]] = [(first[1], first[3])]
         while usable and usable[0][0] <= t_ns:
             _, key, _, frame = _heappop(usable)
             out.append((key, frame))
