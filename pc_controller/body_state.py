@@ -17,6 +17,9 @@ from pc_controller.body_config import BodyJointConfig
 from pc_controller.joint_state import JointState, JointStateAssembler
 
 
+_FAULTS: dict[int, Fault] = {0: Fault.NONE}  # Fault(raw), memoised
+
+
 class BodyJointState:
     """Arrays in model joint order, refreshed by :meth:`update` each PC tick.
 
@@ -59,7 +62,7 @@ class BodyJointState:
             asm = self.assemblers.get(bus)
             if asm is not None:
                 asm.update(t_ns, frames)
-        faults = Fault.NONE
+        faults = 0  # an int: Fault's own | builds an enum member per call (µs each)
         for i, js in enumerate(self._slots):
             st = js.status
             if st is None:
@@ -77,8 +80,11 @@ class BodyJointState:
                 self.torque_nm[i] = st.torque_nm
             self.state[i] = int(st.state)
             self.enabled[i] = st.state == BoardState.ENABLED
-            faults |= st.faults
-        self.faults = faults
+            faults |= int(st.faults)
+        f = _FAULTS.get(faults)
+        if f is None:
+            f = _FAULTS[faults] = Fault(faults)
+        self.faults = f
 
     def status_of(self, index: int) -> JointState:
         return self._slots[index]
