@@ -288,7 +288,11 @@ def run_bench(
 def tables(summary: dict[str, Any]) -> list[Table]:
     """The single-joint and transport part of the summary as rich tables (``hil bench``
     prints these, then :func:`body_tables`)."""
-    rtf = Table(title=f"real-time factor, {summary['sim_s']:g} s sim × {summary['repeats']} runs")
+    build = summary.get("build", {}).get("build", "pure")
+    rtf = Table(
+        title=f"real-time factor, {summary['sim_s']:g} s sim × {summary['repeats']} runs "
+        f"({build} build; both builds side by side below)"
+    )
     for col in ("runtime", "median", "min", "max", "target"):
         rtf.add_column(col, justify="right" if col != "runtime" else "left")
     targets = {"inprocess": TARGETS["inprocess_rtf"], "multiprocess": TARGETS["multiprocess_rtf"]}

@@ -409,7 +409,7 @@ def compile_cmd(
 @app.command()
 def bench(
     out: Path = typer.Option(Path("out/bench")),
-    repeats: int = typer.Option(5, help="repeated runs per figure (medians)"),
+    repeats: int = typer.Option(5, min=1, help="repeated runs per figure (medians)"),
 ) -> None:
     """Real-time factors, per-node costs, CAN frames/s, Zenoh round trips, whole-body
     controller step costs and RTF against their targets; writes OUT/bench.json."""

@@ -9,6 +9,8 @@ from __future__ import annotations
 import json
 import os
 import shutil
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -131,3 +133,38 @@ def test_the_compiled_tree_runs_both_robots_with_the_same_traces(tree: Path) -> 
         assert fig["pure"]["compiled_modules"] == 0
         assert fig["compiled"]["compiled_modules"] == len(hc.MODULES)
         assert fig["ratio_compiled_to_pure"] > 0
+
+
+def _tree_copy(tmp_path: Path) -> Path:
+    """A tree as :func:`hil.compiled.build` lays it out, without compiling (pure modules)."""
+    tree = tmp_path / "tree"
+    for pkg in hc.PACKAGES:
+        shutil.copytree(
+            hc.SOURCE_ROOT / pkg, tree / pkg, ignore=shutil.ignore_patterns("__pycache__")
+        )
+    (tree / "configs").symlink_to(hc.SOURCE_ROOT / "configs", target_is_directory=True)
+    files = hc._source_files(tree)
+    manifest = {"source_root": str(hc.SOURCE_ROOT), "modules": [], "files": files}
+    (tree / hc.MANIFEST).write_text(json.dumps(manifest))
+    return tree
+
+
+def _hil(tree: Path, *args: str) -> subprocess.CompletedProcess[str]:
+    cmd = [sys.executable, "-m", "hil.cli", *args]
+    return subprocess.run(cmd, env=hc.env_for(tree), capture_output=True, text=True, cwd=tree)
+
+
+@pytest.mark.parametrize("stale", [False, True])
+def test_hil_refuses_to_start_from_a_stale_tree(tmp_path: Path, stale: bool) -> None:
+    tree = _tree_copy(tmp_path)
+    if stale:  # the tree says it was built from a codec.py that is not the one here
+        manifest = json.loads((tree / hc.MANIFEST).read_text())
+        manifest["files"]["bus/codec.py"] = "0" * 64
+        (tree / hc.MANIFEST).write_text(json.dumps(manifest))
+    proc = _hil(tree, "bench", "--repeats", "0", "--out", str(tmp_path / "bench"))
+    if stale:
+        assert proc.returncode == 2
+        assert "older sources (bus/codec.py changed" in proc.stdout + proc.stderr
+    else:  # fresh: hil starts and bench refuses its argument itself
+        assert "older sources" not in proc.stdout + proc.stderr
+        assert proc.returncode == 2 and "greater than or equal to 1" in proc.stdout + proc.stderr
