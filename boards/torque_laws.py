@@ -29,10 +29,9 @@ import math
 from abc import ABC, abstractmethod
 from typing import ClassVar
 
-import msgspec
-
 from boards.config import TorqueLawConfig
 from boards.joint_filter import JointFilter
+from bus.messages import TorqueMeasurement
 
 __all__ = [
     "LAWS",
@@ -50,30 +49,6 @@ _INFINITIES = (math.inf, -math.inf)
 
 
 _P_HISTORY = 64  # steps of P terms kept (v⁻ may be this old, e.g. behind a PC link)
-
-
-class TorqueMeasurement(msgspec.Struct, frozen=True):
-    """What a torque law sees at one step (output side of the gear).
-
-    ``velocity_rad_s`` θ̇ and ``accel_rad_s2`` θ̈ come from :class:`JointFilter` on the motor
-    encoder; ``torque_nm`` is the torque sensor (τ of eq. 1); ``voltage_prev_v`` is v⁻ of
-    eq. 3, the voltage applied over the period that produced this sample (STATUS.voltage_v);
-    ``voltage_age_steps`` says how many law steps ago that voltage was output (1: the last
-    output; 2 on a board, whose samples are one period old). FF/FFP use it to take out the P
-    term that was inside v⁻.
-
-    ``velocity_at_output_rad_s``: θ̇ expected while the new voltage is applied, for eq. 2's
-    back-EMF and viscous terms (None: ``velocity_rad_s``). A board applies its output at
-    once; a loop behind a delayed link (the PC loop) applies it a round trip after its
-    sample, when θ̇ has moved on (eq. 3 still uses the sample's own θ̇ with its own v⁻).
-    """
-
-    velocity_rad_s: float
-    accel_rad_s2: float
-    torque_nm: float
-    voltage_prev_v: float
-    voltage_age_steps: int = 1
-    velocity_at_output_rad_s: float | None = None
 
 
 class TorqueLaw(ABC):

@@ -48,6 +48,46 @@ class Fault(IntFlag):
     BAD_CONFIG = 1 << 8
 
 
+# ----------------------------------------------------------------- inside a board or the PC loop
+# (here, with every msgspec struct: the compiled build never compiles a module that defines one,
+# since mypyc drops the class keywords such as frozen=True and tag=True)
+
+
+class TorqueMeasurement(msgspec.Struct, frozen=True):
+    """What a torque law sees at one step (output side of the gear).
+
+    ``velocity_rad_s`` θ̇ and ``accel_rad_s2`` θ̈ come from :class:`JointFilter` on the motor
+    encoder; ``torque_nm`` is the torque sensor (τ of eq. 1); ``voltage_prev_v`` is v⁻ of
+    eq. 3, the voltage applied over the period that produced this sample (STATUS.voltage_v);
+    ``voltage_age_steps`` says how many law steps ago that voltage was output (1: the last
+    output; 2 on a board, whose samples are one period old). FF/FFP use it to take out the P
+    term that was inside v⁻.
+
+    ``velocity_at_output_rad_s``: θ̇ expected while the new voltage is applied, for eq. 2's
+    back-EMF and viscous terms (None: ``velocity_rad_s``). A board applies its output at
+    once; a loop behind a delayed link (the PC loop) applies it a round trip after its
+    sample, when θ̇ has moved on (eq. 3 still uses the sample's own θ̇ with its own v⁻).
+    """
+
+    velocity_rad_s: float
+    accel_rad_s2: float
+    torque_nm: float
+    voltage_prev_v: float
+    voltage_age_steps: int = 1
+    velocity_at_output_rad_s: float | None = None
+
+
+class JointReference(msgspec.Struct, frozen=True):
+    """Reference at one instant: position (rad), velocity (rad/s), acceleration (rad/s²).
+    For ``torque_sine`` only ``torque_nm`` is meaningful. (A msgspec struct: one is built
+    per tick, ~10× faster than a frozen dataclass.)"""
+
+    position_rad: float = 0.0
+    velocity_rad_s: float = 0.0
+    accel_rad_s2: float = 0.0
+    torque_nm: float = 0.0
+
+
 # ----------------------------------------------------------------- CAN frames and decoded frames
 
 

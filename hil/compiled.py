@@ -17,6 +17,7 @@ Compiled and pure builds give the same trace (``trace_sha256``): the bench check
 
 from __future__ import annotations
 
+import ast
 import hashlib
 import importlib
 import json
@@ -49,7 +50,6 @@ MODULES = (
     "bus.codec",
     "bus.codec_generated",
     "bus.link",
-    "bus.messages",
     "boards.firmware",
     "boards.host",
     "boards.joint_filter",
@@ -188,6 +188,18 @@ def check_fresh(tree: Path | None = None) -> None:
         )
 
 
+def class_keywords(source: str, name: str = "<module>") -> list[str]:
+    """Classes of ``source`` declared with class keywords (``class S(msgspec.Struct,
+    frozen=True)``): mypyc drops those keywords, so a module that has one is never compiled
+    (its structs would lose ``frozen``/``tag``). ``["name:line Class(kw=…)"]``."""
+    out = []
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.ClassDef) and node.keywords:
+            kws = ", ".join(f"{k.arg}=…" for k in node.keywords)
+            out.append(f"{name}:{node.lineno} {node.name}({kws})")
+    return out
+
+
 def compiler_status() -> tuple[bool, str]:
     """Whether this machine can build the tree: mypyc importable, a C compiler, Python.h."""
     try:
@@ -229,6 +241,16 @@ def build(out: Path = DEFAULT_OUT, sources: Path = SOURCE_ROOT) -> Path:
     ok, why = compiler_status()
     if not ok:
         raise CompiledBuildError(f"cannot build the compiled tree: {why}")
+    bad = [
+        c
+        for m in MODULES
+        for c in class_keywords((sources / (m.replace(".", "/") + ".py")).read_text(), m)
+    ]
+    if bad:
+        raise CompiledBuildError(
+            f"mypyc would drop the class keywords of {', '.join(bad)}: move those classes "
+            "to a module that is not compiled (bus/messages.py), or drop the module from MODULES"
+        )
     out = out.resolve()
     out.parent.mkdir(parents=True, exist_ok=True)
     stage = Path(tempfile.mkdtemp(prefix=".compiled-", dir=out.parent))

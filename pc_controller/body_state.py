@@ -16,7 +16,6 @@ from bus.messages import BoardState, CanFrame, Fault
 from pc_controller.body_config import BodyJointConfig
 from pc_controller.joint_state import JointState, JointStateAssembler
 
-
 _FAULTS: dict[int, Fault] = {0: Fault.NONE}  # Fault(raw), memoised
 
 

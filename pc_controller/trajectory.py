@@ -4,20 +4,10 @@ from __future__ import annotations
 
 import math
 
-import msgspec
-
+from bus.messages import JointReference as Reference
 from pc_controller.config import TrajectoryConfig
 
-
-class Reference(msgspec.Struct, frozen=True):
-    """Reference at one instant: position (rad), velocity (rad/s), acceleration (rad/s²).
-    For ``torque_sine`` only ``torque_nm`` is meaningful. (A msgspec struct: one is built
-    per tick, ~10× faster than a frozen dataclass.)"""
-
-    position_rad: float = 0.0
-    velocity_rad_s: float = 0.0
-    accel_rad_s2: float = 0.0
-    torque_nm: float = 0.0
+__all__ = ["Reference", "reference"]
 
 
 def _fade(t: float, fade_s: float) -> tuple[float, float, float]:

@@ -73,6 +73,17 @@ def test_build_products_and_caches_are_not_sources(tmp_path: Path) -> None:
     assert hc._source_files(src) == before
 
 
+def test_no_compiled_module_declares_a_class_with_keywords() -> None:
+    for m in hc.MODULES:  # mypyc would drop msgspec's frozen=True / tag=True
+        path = hc.SOURCE_ROOT / (m.replace(".", "/") + ".py")
+        assert hc.class_keywords(path.read_text(), m) == []
+
+
+def test_class_keywords_are_found() -> None:
+    src = "class A(msgspec.Struct, frozen=True, tag=True):\n    x: int\nclass B:\n    pass\n"
+    assert hc.class_keywords(src, "m") == ["m:1 A(frozen=…, tag=…)"]
+
+
 def test_a_plain_folder_is_not_a_compiled_tree(tmp_path: Path) -> None:
     hc.check_fresh(tmp_path)  # no manifest: nothing to check
     tree, why = compiled_tree(tmp_path / "none")
