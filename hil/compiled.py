@@ -90,7 +90,6 @@ MODULES = (
     "hil.runtime.body_nodes",
     "hil.runtime.inprocess",
     "hil.runtime.nodes",
-    "hil.runtime.ports",
     "hil.trace",
 )
 
@@ -200,6 +199,39 @@ def class_keywords(source: str, name: str = "<module>") -> list[str]:
     return out
 
 
+def interpreted_subclasses(root: Path, extra: tuple[Path, ...] = ()) -> list[str]:
+    """Classes outside :data:`MODULES` (in :data:`PACKAGES` under ``root``, and in the
+    ``extra`` folders, e.g. the tests) that subclass a class of a compiled module: mypyc
+    refuses those at import ("interpreted classes cannot inherit from compiled").
+    ``["path:line Class(Base from module)"]``; bases resolved through ``from m import X``."""
+    compiled: dict[str, set[str]] = {}
+    for m in MODULES:
+        tree = ast.parse((root / (m.replace(".", "/") + ".py")).read_text())
+        compiled[m] = {n.name for n in tree.body if isinstance(n, ast.ClassDef)}
+    files = [p for pkg in PACKAGES for p in sorted((root / pkg).rglob("*.py"))]
+    files += [p for d in extra for p in sorted(d.rglob("*.py"))]
+    out = []
+    for path in files:
+        rel = path.relative_to(root) if path.is_relative_to(root) else path
+        if rel.with_suffix("").as_posix().replace("/", ".") in compiled:
+            continue
+        tree = ast.parse(path.read_text())
+        origin: dict[str, str] = {}  # local name -> compiled module it was imported from
+        for node in ast.walk(tree):
+            if isinstance(node, ast.ImportFrom) and node.module in compiled:
+                for a in node.names:
+                    if a.name in compiled[node.module]:
+                        origin[a.asname or a.name] = node.module
+        for node in ast.walk(tree):
+            if isinstance(node, ast.ClassDef):
+                for b in node.bases:
+                    base = b.value if isinstance(b, ast.Subscript) else b
+                    if isinstance(base, ast.Name) and base.id in origin:
+                        out.append(f"{rel}:{node.lineno} {node.name}({base.id} from "
+                                   f"{origin[base.id]})")  # fmt: skip
+    return out
+
+
 def compiler_status() -> tuple[bool, str]:
     """Whether this machine can build the tree: mypyc importable, a C compiler, Python.h."""
     try:
@@ -246,6 +278,12 @@ def build(out: Path = DEFAULT_OUT, sources: Path = SOURCE_ROOT) -> Path:
         for m in MODULES
         for c in class_keywords((sources / (m.replace(".", "/") + ".py")).read_text(), m)
     ]
+    bad_subclasses = interpreted_subclasses(sources)
+    if bad_subclasses:
+        raise CompiledBuildError(
+            f"{', '.join(bad_subclasses)}: an interpreted class cannot inherit from a compiled "
+            "one; compile the subclass's module too, or drop the base's module from MODULES"
+        )
     if bad:
         raise CompiledBuildError(
             f"mypyc would drop the class keywords of {', '.join(bad)}: move those classes "

@@ -79,6 +79,33 @@ def test_no_compiled_module_declares_a_class_with_keywords() -> None:
         assert hc.class_keywords(path.read_text(), m) == []
 
 
+def test_no_interpreted_class_inherits_from_a_compiled_one() -> None:
+    tests = hc.SOURCE_ROOT / "tests"
+    assert hc.interpreted_subclasses(hc.SOURCE_ROOT, (tests,)) == []
+
+
+def test_interpreted_subclasses_of_compiled_classes_are_found(tmp_path: Path) -> None:
+    root = tmp_path / "src"
+    for m in hc.MODULES:  # the compiled modules' class names, from the real sources
+        dst = root / (m.replace(".", "/") + ".py")
+        dst.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy(hc.SOURCE_ROOT / (m.replace(".", "/") + ".py"), dst)
+    extra = tmp_path / "tests"
+    extra.mkdir()
+    (extra / "test_x.py").write_text(
+        "from bus.can_endpoint import CanEndpoint\n"
+        "from boards.torque_laws import TorqueLaw as Law\n"
+        "class Mine(CanEndpoint):\n    pass\n"
+        "class Other(Law):\n    pass\n"
+        "class Fine(object):\n    pass\n"
+    )
+    found = hc.interpreted_subclasses(root, (extra,))
+    assert [f.split(" ", 1)[1] for f in found] == [
+        "Mine(CanEndpoint from bus.can_endpoint)",
+        "Other(Law from boards.torque_laws)",
+    ]
+
+
 def test_class_keywords_are_found() -> None:
     src = "class A(msgspec.Struct, frozen=True, tag=True):\n    x: int\nclass B:\n    pass\n"
     assert hc.class_keywords(src, "m") == ["m:1 A(frozen=…, tag=…)"]

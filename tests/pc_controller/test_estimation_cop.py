@@ -3,6 +3,7 @@ ramp — and the sign convention checked on the plant's own MuJoCo F/T sensors."
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import mujoco
@@ -72,7 +73,7 @@ def test_cop_with_a_sensor_rotated_about_z() -> None:
 def test_foot_weight_matters() -> None:
     """Ignoring M_sh (the 1 kg foot CoM 1 cm ahead of the sensor axis) moves the CoP by
     M_sh g × 0.01 / f_n = 1 mm here: eq. 5's term is not negligible for the foot."""
-    no_mass = ContactGeometry(**{**_geometry().__dict__, "mass_below_sensor_kg": 0.0})
+    no_mass = dataclasses.replace(_geometry(), mass_below_sensor_kg=0.0)
     cop, fn = cop_from_wrench(no_mass, (0.0, 0.0, -90.0), (2.0, 4.9, 0.0), G10)
     assert fn == pytest.approx(90.0)
     assert cop[0] == pytest.approx((4.9 - 0.0) / 90.0)  # B_y / f_n without the weight
