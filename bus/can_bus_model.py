@@ -169,7 +169,6 @@ class CanBusModel:
         self._horizon = horizon_ns
         arr, ready = self._arrivals, self._ready
         push, pop = _heappush, _heappop
-        commit = self._commit
         free = self._free_ns  # the start of the next frame on the wire
         while True:
             while arr and arr[0][0] <= free:  # admit what was queued by then
@@ -182,7 +181,7 @@ class CanBusModel:
                     push(ready, pop(arr)[2])
             if free >= horizon_ns:
                 break
-            d = commit(pop(ready), free)
+            d = self._commit(pop(ready), free)
             free = d.end_ns
             out.append(d)
         self._free_ns = free

@@ -181,12 +181,12 @@ class CanEndpoint:
         deliveries = self.model.advance(t_ns)
         if deliveries:
             P = self.rx_period_ns
-            next_delay = self.link.next_delay_ns
+            link = self.link  # a direct call: a bound method in a local is slow when compiled
             for d in deliveries:
                 key, frame, theirs = d.tag
                 if not theirs:
                     continue
-                delay = next_delay()
+                delay = link.next_delay_ns()
                 if delay is None:
                     self.frames_lost += 1
                     continue
@@ -277,10 +277,10 @@ class CanEndpoint:
             self.malformed += len(due)
             self._bad = [t for t in self._bad if t >= t_ns]
         keyed.sort()  # unique keys: frames are never compared
-        queue = self.model.queue
+        model = self.model
         for tag in keyed:
             f = tag[1]
-            queue(f.t_ns, f.arbitration_id, len(f.data), tag)
+            model.queue(f.t_ns, f.arbitration_id, len(f.data), tag)
 
     # ------------------------------------------------------------------ metrics
 

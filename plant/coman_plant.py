@@ -291,7 +291,6 @@ class ComanPlant(TickedPlant, Component[ComanPlantConfig, BodyPlantInputs, BodyP
         model, data = self._model, self._data
         act = self.actuator
         act.hold_voltages(self._v_cmd)
-        advance = act.substep_held
         tau = self._tau
         euler = mujoco.mj_Euler
         dt_ns = self._dt_ns
@@ -299,7 +298,7 @@ class ComanPlant(TickedPlant, Component[ComanPlantConfig, BodyPlantInputs, BodyP
             if k:
                 self._prepare(t0_ns + k * dt_ns)
             euler(model, data)
-            advance(tau)
+            act.substep_held(tau)
         self._prepare(t0_ns + self._n_sub * dt_ns)
 
     def _sample(self, t_ns: int) -> BodyPlantOutputs:

@@ -158,19 +158,17 @@ class SingleJointPlant(TickedPlant, Component[PlantConfig, PlantInputs, PlantOut
         v = self._v_cmd
         dt_ns = self._dt_ns
         step = mujoco.mj_step
-        spring = act.spring_torque
-        advance = act.substep
-        for k in range(self._n_sub):
+        for k in range(self._n_sub):  # act.* called directly: fast when compiled
             q = float(qpos[0])
             qd = 0.0 if clamped else float(qvel[0])
-            tau_s = spring(0, q, qd)
+            tau_s = act.spring_torque(0, q, qd)
             tau = tau_s
             if hand is not None:
                 tau += hand.torque(t0_ns + k * dt_ns, q, qd)
             if not clamped:
                 qfrc[0] = tau
                 step(model, data)
-            advance(0, v, tau_s)
+            act.substep(0, v, tau_s)
 
     def _sample(self, t_ns: int) -> PlantOutputs:
         act = self.actuator
