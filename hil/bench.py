@@ -239,9 +239,12 @@ def run_bench(
     round_trip_n: int = 1000,
     body_sim_s: float | None = None,
     body_timing_n: int = 2000,
+    builds_sim_s: float = 10.0,
 ) -> dict[str, Any]:
     """Measure everything of the module doc; write ``out/bench.json``; return the summary.
-    ``body_sim_s``: whole-body stance run length (None: 1 s, or ``sim_s`` if shorter)."""
+    ``body_sim_s``: whole-body stance run length (None: 1 s, or ``sim_s`` if shorter).
+    ``builds_sim_s``: single-joint run length of the builds comparison (a compiled 3 s run
+    lasts ~0.15 s of wall time: too short to average out a shared machine's bursts)."""
     if repeats < 1:
         raise ValueError(f"repeats must be at least 1, got {repeats}")
     scenario = load_scenario(config, duration_s=sim_s)
@@ -263,7 +266,7 @@ def run_bench(
     summary["round_trip_us"] = round_trips(round_trip_n, frames_per_batch)
     body_s = min(1.0, sim_s) if body_sim_s is None else body_sim_s
     builds = compare_builds(
-        {"single_joint": (config, sim_s), "whole_body": (BODY_CONFIG, body_s)}, repeats
+        {"single_joint": (config, builds_sim_s), "whole_body": (BODY_CONFIG, body_s)}, repeats
     )
     summary["builds"] = builds
     rtf = summary["rtf"]

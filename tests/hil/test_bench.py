@@ -17,7 +17,9 @@ def _positive(x: Any) -> bool:
 
 
 def test_bench_writes_a_complete_summary(tmp_path: Path) -> None:
-    summary = run_bench(tmp_path, repeats=1, sim_s=0.2, n_frames=300, round_trip_n=20)
+    summary = run_bench(
+        tmp_path, repeats=1, sim_s=0.2, n_frames=300, round_trip_n=20, builds_sim_s=0.3
+    )
     on_disk = json.loads((tmp_path / "bench.json").read_text())
     assert on_disk.keys() == summary.keys()
     for key in ("rtf", "inprocess_us_per_tick", "multiprocess_us_per_tick",
