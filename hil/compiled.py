@@ -17,7 +17,6 @@ Compiled and pure builds give the same trace (``trace_sha256``): the bench check
 
 from __future__ import annotations
 
-import ast
 import hashlib
 import importlib
 import json
@@ -32,6 +31,7 @@ from pathlib import Path
 from typing import Any
 
 from bus.errors import HilError
+from hil.compiled_checks import class_keywords, interpreted_subclasses
 
 PACKAGES = ("bus", "plant", "boards", "pc_controller", "hil")
 MANIFEST = "hil-compiled-manifest.json"
@@ -187,51 +187,6 @@ def check_fresh(tree: Path | None = None) -> None:
         )
 
 
-def class_keywords(source: str, name: str = "<module>") -> list[str]:
-    """Classes of ``source`` declared with class keywords (``class S(msgspec.Struct,
-    frozen=True)``): mypyc drops those keywords, so a module that has one is never compiled
-    (its structs would lose ``frozen``/``tag``). ``["name:line Class(kw=…)"]``."""
-    out = []
-    for node in ast.walk(ast.parse(source)):
-        if isinstance(node, ast.ClassDef) and node.keywords:
-            kws = ", ".join(f"{k.arg}=…" for k in node.keywords)
-            out.append(f"{name}:{node.lineno} {node.name}({kws})")
-    return out
-
-
-def interpreted_subclasses(root: Path, extra: tuple[Path, ...] = ()) -> list[str]:
-    """Classes outside :data:`MODULES` (in :data:`PACKAGES` under ``root``, and in the
-    ``extra`` folders, e.g. the tests) that subclass a class of a compiled module: mypyc
-    refuses those at import ("interpreted classes cannot inherit from compiled").
-    ``["path:line Class(Base from module)"]``; bases resolved through ``from m import X``."""
-    compiled: dict[str, set[str]] = {}
-    for m in MODULES:
-        tree = ast.parse((root / (m.replace(".", "/") + ".py")).read_text())
-        compiled[m] = {n.name for n in tree.body if isinstance(n, ast.ClassDef)}
-    files = [p for pkg in PACKAGES for p in sorted((root / pkg).rglob("*.py"))]
-    files += [p for d in extra for p in sorted(d.rglob("*.py"))]
-    out = []
-    for path in files:
-        rel = path.relative_to(root) if path.is_relative_to(root) else path
-        if rel.with_suffix("").as_posix().replace("/", ".") in compiled:
-            continue
-        tree = ast.parse(path.read_text())
-        origin: dict[str, str] = {}  # local name -> compiled module it was imported from
-        for node in ast.walk(tree):
-            if isinstance(node, ast.ImportFrom) and node.module in compiled:
-                for a in node.names:
-                    if a.name in compiled[node.module]:
-                        origin[a.asname or a.name] = node.module
-        for node in ast.walk(tree):
-            if isinstance(node, ast.ClassDef):
-                for b in node.bases:
-                    base = b.value if isinstance(b, ast.Subscript) else b
-                    if isinstance(base, ast.Name) and base.id in origin:
-                        out.append(f"{rel}:{node.lineno} {node.name}({base.id} from "
-                                   f"{origin[base.id]})")  # fmt: skip
-    return out
-
-
 def compiler_status() -> tuple[bool, str]:
     """Whether this machine can build the tree: mypyc importable, a C compiler, Python.h."""
     try:
@@ -278,7 +233,7 @@ def build(out: Path = DEFAULT_OUT, sources: Path = SOURCE_ROOT) -> Path:
         for m in MODULES
         for c in class_keywords((sources / (m.replace(".", "/") + ".py")).read_text(), m)
     ]
-    bad_subclasses = interpreted_subclasses(sources)
+    bad_subclasses = interpreted_subclasses(sources, MODULES, PACKAGES)
     if bad_subclasses:
         raise CompiledBuildError(
             f"{', '.join(bad_subclasses)}: an interpreted class cannot inherit from a compiled "

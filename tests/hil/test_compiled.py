@@ -17,6 +17,7 @@ import pytest
 
 import hil.compiled as hc
 from hil.bench_builds import compare_builds, compiled_tree
+from hil.compiled_checks import class_keywords, interpreted_subclasses
 from hil.config import CONFIG_DIR
 
 
@@ -76,12 +77,12 @@ def test_build_products_and_caches_are_not_sources(tmp_path: Path) -> None:
 def test_no_compiled_module_declares_a_class_with_keywords() -> None:
     for m in hc.MODULES:  # mypyc would drop msgspec's frozen=True / tag=True
         path = hc.SOURCE_ROOT / (m.replace(".", "/") + ".py")
-        assert hc.class_keywords(path.read_text(), m) == []
+        assert class_keywords(path.read_text(), m) == []
 
 
 def test_no_interpreted_class_inherits_from_a_compiled_one() -> None:
     tests = hc.SOURCE_ROOT / "tests"
-    assert hc.interpreted_subclasses(hc.SOURCE_ROOT, (tests,)) == []
+    assert interpreted_subclasses(hc.SOURCE_ROOT, hc.MODULES, hc.PACKAGES, (tests,)) == []
 
 
 def test_interpreted_subclasses_of_compiled_classes_are_found(tmp_path: Path) -> None:
@@ -99,7 +100,7 @@ def test_interpreted_subclasses_of_compiled_classes_are_found(tmp_path: Path) ->
         "class Other(Law):\n    pass\n"
         "class Fine(object):\n    pass\n"
     )
-    found = hc.interpreted_subclasses(root, (extra,))
+    found = interpreted_subclasses(root, hc.MODULES, hc.PACKAGES, (extra,))
     assert [f.split(" ", 1)[1] for f in found] == [
         "Mine(CanEndpoint from bus.can_endpoint)",
         "Other(Law from boards.torque_laws)",
@@ -108,7 +109,7 @@ def test_interpreted_subclasses_of_compiled_classes_are_found(tmp_path: Path) ->
 
 def test_class_keywords_are_found() -> None:
     src = "class A(msgspec.Struct, frozen=True, tag=True):\n    x: int\nclass B:\n    pass\n"
-    assert hc.class_keywords(src, "m") == ["m:1 A(frozen=…, tag=…)"]
+    assert class_keywords(src, "m") == ["m:1 A(frozen=…, tag=…)"]
 
 
 def test_a_plain_folder_is_not_a_compiled_tree(tmp_path: Path) -> None:
