@@ -227,16 +227,17 @@ class CanEndpoint:
             ts = msg.timestamp
             t = round(ts * 1e9) if sim and isfinite(ts) else t_ns - self.rx_period_ns
             data = bytes(msg.data)
+            aid = msg.arbitration_id
             if (
                 msg.is_extended_id
                 or msg.is_error_frame
                 or msg.is_remote_frame
                 or len(data) > max_len
-                or not 0 <= msg.arbitration_id <= 0x7FF
+                or not 0 <= aid <= 0x7FF
             ):
                 self._bad.append(t)
                 continue
-            rx.append(CanFrame(msg.arbitration_id, data, t, bool(msg.is_fd)))
+            rx.append(CanFrame(aid, data, t, bool(msg.is_fd)))
 
     def _queue_due(self, t_ns: int) -> None:
         """Move the frames sent before ``t_ns`` into the bus model, in canonical order.
@@ -250,10 +251,11 @@ class CanEndpoint:
                 continue
             if len(frames) == 1:  # the common case: one frame per tick (k = 0)
                 f = frames[0]
-                if f.t_ns >= t_ns:
+                ft = f.t_ns
+                if ft >= t_ns:
                     continue
                 frames.clear()
-                keyed.append(((f.t_ns, f.arbitration_id, 0, f.data, rank), f, theirs))
+                keyed.append(((ft, f.arbitration_id, 0, f.data, rank), f, theirs))
                 if theirs:
                     self.frames_received += 1
                 continue
@@ -279,8 +281,8 @@ class CanEndpoint:
         keyed.sort()  # unique keys: frames are never compared
         model = self.model
         for tag in keyed:
-            f = tag[1]
-            model.queue(f.t_ns, f.arbitration_id, len(f.data), tag)
+            key = tag[0]  # (t_ns, id, k, data, rank): no attribute lookups on the frame
+            model.queue(key[0], key[1], len(key[3]), tag)
 
     # ------------------------------------------------------------------ metrics
 

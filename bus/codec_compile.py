@@ -82,8 +82,8 @@ class Sig:
 def _pack_source(sigs: tuple[Sig, ...], n: int) -> str:
     """``pack_values_<n>(v0, v1, …)`` (the signals' values in byte order) and
     ``pack_<n>(values)`` (a dict by name, missing signals 0), which calls it."""
-    params = ", ".join(f"v{i}" for i in range(len(sigs)))
-    body = [f"def pack_values_{n}({params}):"]
+    params = ", ".join(f"v{i}: float" for i in range(len(sigs)))  # native doubles compiled
+    body = [f"def pack_values_{n}({params}) -> bytes:"]
     args = []
     for i, s in enumerate(sigs):
         v, r = f"v{i}", f"r{i}"

@@ -16,7 +16,7 @@ _pack_0 = _S0.pack
 _unpack_0 = _S0.unpack
 
 
-def pack_values_0(v0):
+def pack_values_0(v0: float) -> bytes:
     return _pack_0(int(v0))
 
 
@@ -44,7 +44,7 @@ _pack_1 = _S1.pack
 _unpack_1 = _S1.unpack
 
 
-def pack_values_1(v0):
+def pack_values_1(v0: float) -> bytes:
     return _pack_1(int(v0))
 
 
@@ -72,7 +72,7 @@ _pack_2 = _S2.pack
 _unpack_2 = _S2.unpack
 
 
-def pack_values_2(v0, v1, v2, v3, v4, v5, v6, v7, v8, v9, v10):
+def pack_values_2(v0: float, v1: float, v2: float, v3: float, v4: float, v5: float, v6: float, v7: float, v8: float, v9: float, v10: float) -> bytes:
     if v0 != v0:
         r0 = -2147483648
     else:
@@ -168,7 +168,7 @@ _pack_3 = _S3.pack
 _unpack_3 = _S3.unpack
 
 
-def pack_values_3(v0, v1, v2, v3, v4):
+def pack_values_3(v0: float, v1: float, v2: float, v3: float, v4: float) -> bytes:
     if v2 != v2:
         r2 = -32768
     else:
@@ -220,7 +220,7 @@ _pack_4 = _S4.pack
 _unpack_4 = _S4.unpack
 
 
-def pack_values_4(v0, v1, v2, v3):
+def pack_values_4(v0: float, v1: float, v2: float, v3: float) -> bytes:
     if v2 != v2:
         r2 = -32768
     else:
@@ -262,7 +262,7 @@ _pack_5 = _S5.pack
 _unpack_5 = _S5.unpack
 
 
-def pack_values_5(v0, v1, v2, v3):
+def pack_values_5(v0: float, v1: float, v2: float, v3: float) -> bytes:
     if v2 != v2:
         r2 = -2147483648
     else:
@@ -304,7 +304,7 @@ _pack_6 = _S6.pack
 _unpack_6 = _S6.unpack
 
 
-def pack_values_6(v0, v1):
+def pack_values_6(v0: float, v1: float) -> bytes:
     return _pack_6(int(v0), int(v1))
 
 
@@ -334,7 +334,7 @@ _pack_7 = _S7.pack
 _unpack_7 = _S7.unpack
 
 
-def pack_values_7(v0, v1, v2, v3):
+def pack_values_7(v0: float, v1: float, v2: float, v3: float) -> bytes:
     if v0 != v0:
         r0 = -2147483648
     else:
@@ -384,7 +384,7 @@ _pack_8 = _S8.pack
 _unpack_8 = _S8.unpack
 
 
-def pack_values_8(v0, v1, v2, v3, v4):
+def pack_values_8(v0: float, v1: float, v2: float, v3: float, v4: float) -> bytes:
     if v0 != v0:
         r0 = -32768
     else:
@@ -444,7 +444,7 @@ _pack_9 = _S9.pack
 _unpack_9 = _S9.unpack
 
 
-def pack_values_9(v0, v1):
+def pack_values_9(v0: float, v1: float) -> bytes:
     return _pack_9(int(v0), int(v1))
 
 
@@ -474,7 +474,7 @@ _pack_10 = _S10.pack
 _unpack_10 = _S10.unpack
 
 
-def pack_values_10(v0, v1, v2, v3):
+def pack_values_10(v0: float, v1: float, v2: float, v3: float) -> bytes:
     return _pack_10(int(v0), int(v1), int(v2), float(v3))
 
 
