@@ -33,6 +33,7 @@ import os
 import socket
 import threading
 import time
+import weakref
 from collections.abc import Iterable
 from typing import Any
 
@@ -47,6 +48,17 @@ from bus.zenoh_can_rx import BatchReceiver
 from bus.zenoh_session import close_session, open_session
 
 _counter = itertools.count()
+_OPEN: weakref.WeakSet[ZenohCanBus] = weakref.WeakSet()  # this process's buses not shut down
+
+
+def shutdown_open_buses() -> int:
+    """Shut down every :class:`ZenohCanBus` of this process that is still open; returns how
+    many. A node calls it before closing its session: a receive callback must never run into
+    interpreter teardown (a Zenoh thread entering Python then aborted a node here)."""
+    buses = list(_OPEN)
+    for b in buses:
+        b.shutdown()
+    return len(buses)
 
 
 def _endpoints(value: str | Iterable[str] | None) -> tuple[str, ...]:
@@ -139,6 +151,7 @@ class ZenohCanBus(can.BusABC):
                 close_session(session)
             raise
         super().__init__(channel, can_filters=can_filters, **kwargs)
+        _OPEN.add(self)
 
     # ------------------------------------------------------------------ sending
 
@@ -252,6 +265,7 @@ class ZenohCanBus(can.BusABC):
     def shutdown(self) -> None:
         if self._is_shutdown:
             return
+        _OPEN.discard(self)
         super().shutdown()
         with self._cond:
             self._cond.notify_all()

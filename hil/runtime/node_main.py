@@ -30,7 +30,7 @@ from bus.clock import TickClock
 from bus.config import ZenohConfig
 from bus.errors import PeerTimeoutError
 from bus.messages import Ack, MotorVoltages, PlantSensors, decode, encode
-from bus.zenoh_can import ZenohCanBus
+from bus.zenoh_can import ZenohCanBus, shutdown_open_buses
 from bus.zenoh_session import open_session
 from hil.config import SingleJointScenario
 from hil.runtime.multiprocess import (
@@ -195,6 +195,7 @@ def run_node(
         )
         Path(stats_path).write_bytes(msgspec.json.encode(stats))
     time.sleep(0.2)  # let the last samples leave before the session closes
+    shutdown_open_buses()  # before the session: no CAN callback into interpreter teardown
     go_sub.undeclare()
     session.close()
     return 0

@@ -104,3 +104,19 @@ def test_batch_format_round_trip_and_malformed() -> None:
         decode_batch(payload[:-3])
     with pytest.raises(ProtocolError):
         decode_batch(b"XX" + payload[2:])
+
+
+def test_a_node_shuts_down_every_open_zenoh_can_bus_before_its_session() -> None:
+    from bus.can_transports import open_can_bus
+    from bus.config import CanBusConfig
+    from bus.zenoh_can import shutdown_open_buses
+    from bus.zenoh_session import loopback_endpoint
+
+    cfg = CanBusConfig(name="shut", interface="hil_zenoh", channel="shut")
+    ep = loopback_endpoint()
+    a = open_can_bus(cfg, "a", ZenohConfig(listen=(ep,)), "shut")
+    b = open_can_bus(cfg, "b", ZenohConfig(connect=(ep,)), "shut", polled=True)
+    b.shutdown()  # already shut down: not counted again
+    assert shutdown_open_buses() == 1
+    assert a._is_shutdown and b._is_shutdown
+    assert shutdown_open_buses() == 0
