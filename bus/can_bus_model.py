@@ -71,9 +71,15 @@ class _Acc:
 _heappush, _heappop = heapq.heappush, heapq.heappop
 _new_tuple = tuple.__new__
 
-# A queued frame: (arbitration id, queued ns, insertion seq, n_bytes, tag). Tuples order in C
-# by (id, queued, seq) — unique, so n_bytes and tag are never compared.
-_Pending = tuple[int, int, int, int, Any]
+# A queued frame: (arbitration id, queued ns, insertion seq, n_bytes, tag, wire ns). Tuples
+# order in C by (id, queued, seq) — unique, so the rest is never compared.
+_Pending = tuple[int, int, int, int, Any, int]
+
+
+def _one_instant(batch: list[_Pending]) -> bool:
+    """Whether every frame of ``batch`` was queued at the same time."""
+    t = batch[0][1]
+    return all(p[1] == t for p in batch)
 
 
 class CanBusModel:
@@ -105,7 +111,8 @@ class CanBusModel:
         self.bus_load_max = 0.0
         self.busy_ns_total = 0
         # state
-        self._arrivals: list[tuple[int, int, _Pending]] = []  # (queued, seq, p)
+        self._batch: list[_Pending] = []  # queued since the last advance, in queue order
+        self._arrivals: list[tuple[int, int, _Pending]] = []  # heap by (queued, seq)
         self._ready: list[_Pending] = []  # heap by (id, queued, seq)
         self._frame_ns: dict[int, int] = {}  # wire time by data length
         self._seq = 0
@@ -113,6 +120,8 @@ class CanBusModel:
         self._horizon = 0  # everything that starts before this is decided
         self._next_final = 0  # first cycle not yet reported
         self._acc: dict[int, _Acc] = {}
+        self._cached_cycle = -1  # _cycle()'s one-entry cache (dropped when finalized)
+        self._cached_acc = _Acc()
 
     @classmethod
     def from_config(cls, cfg: CanBusConfig, keep_reports: bool = False) -> CanBusModel:
@@ -135,7 +144,7 @@ class CanBusModel:
     @property
     def backlog(self) -> int:
         """Frames queued and not yet on the wire."""
-        return len(self._arrivals) + len(self._ready)
+        return len(self._batch) + len(self._arrivals) + len(self._ready)
 
     # ------------------------------------------------------------------ scheduling
 
@@ -144,17 +153,14 @@ class CanBusModel:
         if t_ns < self._horizon:
             self.late_arrivals += 1
             t_ns = self._horizon
-        if n_bytes not in self._frame_ns:
-            self.frame_time_ns(n_bytes)  # validates the length now, not at arbitration time
+        wire = self._frame_ns.get(n_bytes)
+        if wire is None:  # validates the length now, not at arbitration time
+            wire = self.frame_time_ns(n_bytes)
         seq = self._seq
-        _heappush(self._arrivals, (t_ns, seq, (arbitration_id, t_ns, seq, n_bytes, tag)))
+        self._batch.append((arbitration_id, t_ns, seq, n_bytes, tag, wire))
         self._seq = seq + 1
         self.frames += 1
-        c = t_ns // self.period_ns
-        accs = self._acc
-        acc = accs.get(c)
-        if acc is None:
-            acc = accs[c] = _Acc()
+        acc = self._cycle(t_ns // self.period_ns)
         acc.frames += 1
         acc.uncommitted += 1
 
@@ -170,6 +176,11 @@ class CanBusModel:
         arr, ready = self._arrivals, self._ready
         push, pop = _heappush, _heappop
         free = self._free_ns  # the start of the next frame on the wire
+        batch = self._batch
+        if batch:
+            if not arr and not ready and _one_instant(batch) and batch[0][1] >= free:
+                return self._advance_batch(horizon_ns, out)
+            self._spill()
         while True:
             while arr and arr[0][0] <= free:  # admit what was queued by then
                 push(ready, pop(arr)[2])
@@ -189,8 +200,39 @@ class CanBusModel:
             self._finalize(horizon_ns)
         return out
 
+    def _advance_batch(self, horizon_ns: int, out: list[Delivery]) -> list[Delivery]:
+        """:meth:`advance` when nothing else is pending and every frame of the batch was
+        queued at one instant with the bus idle by then (the lockstep case): arbitration
+        then sends them back to back by id, from that instant. The same schedule as the
+        general loop, without its two heaps."""
+        batch = self._batch
+        self._batch = []
+        if len(batch) > 1:
+            batch.sort()  # by (id, queued, seq): unique, tags are never compared
+        free = batch[0][1]
+        for i, p in enumerate(batch):
+            if free >= horizon_ns:  # the rest starts at the horizon or later: undecided
+                for q in batch[i:]:
+                    _heappush(self._ready, q)
+                break
+            d = self._commit(p, free)
+            free = d.end_ns
+            out.append(d)
+        self._free_ns = free
+        if horizon_ns // self.period_ns > self._next_final:
+            self._finalize(horizon_ns)
+        return out
+
+    def _spill(self) -> None:
+        """Move the batch into the arrival heap (the general path)."""
+        arr = self._arrivals
+        for p in self._batch:
+            _heappush(arr, (p[1], p[2], p))
+        self._batch = []
+
     def drain(self) -> list[Delivery]:
         """Send everything queued and report every cycle up to the last frame's end."""
+        self._spill()
         out: list[Delivery] = []
         while self.backlog:
             nxt = max(self._free_ns, self._arrivals[0][0] if self._arrivals else 0)
@@ -214,30 +256,20 @@ class CanBusModel:
             ends[d.tag] = d.end_ns
         return ends
 
-    def _admit(self, t_ns: int) -> None:
-        arr = self._arrivals
-        while arr and arr[0][0] <= t_ns:
-            heapq.heappush(self._ready, heapq.heappop(arr)[2])
-
     def _commit(self, p: _Pending, start: int) -> Delivery:
         """Put ``p`` on the wire from ``start`` (the caller keeps track of the free time)."""
-        arbitration_id, queued_ns, _, n_bytes, tag = p
+        arbitration_id, queued_ns, _, n_bytes, tag, wire = p
         T = self.period_ns
-        wire = self._frame_ns[n_bytes]  # known since queue()
         end = start + wire
         c = queued_ns // T
         late = end > (c + 1) * T
-        accs = self._acc
         if c >= self._next_final:
-            acc = accs[c]
+            acc = self._cycle(c)
             acc.uncommitted -= 1
             acc.late += late
         k0 = start // T
         if k0 == (end - 1) // T:  # the frame lies within one cycle
-            cyc = accs.get(k0)
-            if cyc is None:
-                cyc = accs[k0] = _Acc()
-            cyc.busy += wire
+            self._cycle(k0).busy += wire
         else:
             for k in range(k0, (end - 1) // T + 1):
                 self._cycle(k).busy += min(end, (k + 1) * T) - max(start, k * T)
@@ -246,9 +278,13 @@ class CanBusModel:
         return _new_tuple(Delivery, (tag, arbitration_id, n_bytes, queued_ns, start, end, late))
 
     def _cycle(self, c: int) -> _Acc:
+        """Cycle ``c``'s accumulators (created on first use; the last one is cached)."""
+        if c == self._cached_cycle:
+            return self._cached_acc
         acc = self._acc.get(c)
         if acc is None:
             acc = self._acc[c] = _Acc()
+        self._cached_cycle, self._cached_acc = c, acc
         return acc
 
     def _finalize(self, horizon_ns: int) -> None:
@@ -262,6 +298,8 @@ class CanBusModel:
                 break
             c = self._next_final
             acc = self._acc.pop(c, None) or _Acc()
+            if c == self._cached_cycle:
+                self._cached_cycle = -1
             late = acc.late + acc.uncommitted
             self.late_frames += late
             self.deadline_misses += late > 0

@@ -44,6 +44,7 @@ from typing import ClassVar, Literal
 import can
 
 from bus.can_bus_model import CanBusModel
+from bus.can_message import RawFrame, data_message
 from bus.can_timing import CLASSIC_MAX, FD_MAX
 from bus.config import CanBusConfig
 from bus.errors import ConfigError, FrameLengthError
@@ -53,42 +54,41 @@ from bus.messages import CanFrame
 Role = Literal["pc", "boards"]
 ROLES: tuple[Role, ...] = ("boards", "pc")  # index = rank in the canonical order
 
-_Key = tuple[int, int, int, bytes, int]
+_Key = tuple[int, int, int, bytes, int]  # (t_ns, id, k, data, role rank): unique per frame
+_Pending = tuple[int, int, bytes, bool]  # (t_ns, id, data, fd) of a frame not yet queued
+_Tagged = tuple[_Key, "tuple[_Key, bool] | None"]  # (key, tag in the bus model)
 _heappush, _heappop = heapq.heappush, heapq.heappop
 
-_Message = can.Message
-_new_object = object.__new__
-_MESSAGE_SLOTS = frozenset(
-    ("arbitration_id", "bitrate_switch", "channel", "data", "dlc", "error_state_indicator",
-     "is_error_frame", "is_extended_id", "is_fd", "is_remote_frame", "is_rx", "timestamp")
-)  # fmt: skip
-_FAST_MESSAGE = set(getattr(_Message, "__slots__", ())) - {"__weakref__"} == _MESSAGE_SLOTS
 
-
-def data_message(arbitration_id: int, data: bytes, fd: bool, timestamp: float) -> can.Message:
-    """``can.Message(arbitration_id=…, data=…, is_fd=fd, bitrate_switch=fd,
-    is_extended_id=False, timestamp=…)``, built slot by slot (python-can's ``__init__`` costs
-    about 3× more; used only while the Message's slots are the ones known here, and a test
-    compares every slot with the constructor's)."""
-    if not _FAST_MESSAGE:
-        return _Message(
-            arbitration_id=arbitration_id, data=data, is_fd=fd, bitrate_switch=fd,
-            is_extended_id=False, timestamp=timestamp,
-        )  # fmt: skip
-    m: can.Message = _new_object(_Message)
-    m.timestamp = timestamp
-    m.arbitration_id = arbitration_id
-    m.is_extended_id = False
-    m.is_remote_frame = False
-    m.is_error_frame = False
-    m.channel = None
-    m.is_fd = fd
-    m.is_rx = True
-    m.bitrate_switch = fd
-    m.error_state_indicator = False
-    m.data = bytearray(data)
-    m.dlc = len(data)
-    return m
+def _take_due(
+    frames: list[_Pending], t_ns: int, rank: int, theirs: bool, keyed: list[_Tagged]
+) -> int:
+    """Move the frames sent before ``t_ns`` from ``frames`` to ``keyed`` as ``(key, tag)``;
+    the tag is ``(key, fd)`` for the other role's frames (delivered later), None for this
+    endpoint's own. ``k`` in the key counts a sender's frames of the same time and id (its
+    FIFO order). Returns how many were moved."""
+    if len(frames) == 1:  # the common case: one frame per tick (k = 0)
+        t, aid, data, fd = frames[0]
+        if t >= t_ns:
+            return 0
+        frames.clear()
+        key = (t, aid, 0, data, rank)
+        keyed.append((key, (key, fd) if theirs else None))
+        return 1
+    seen: dict[tuple[int, int], int] = {}
+    keep: list[_Pending] = []
+    for f in frames:
+        t, aid, data, fd = f
+        if t >= t_ns:
+            keep.append(f)
+            continue
+        k = seen.get((t, aid), 0)
+        seen[(t, aid)] = k + 1
+        key = (t, aid, k, data, rank)
+        keyed.append((key, (key, fd) if theirs else None))
+    n = len(frames) - len(keep)
+    frames[:] = keep
+    return n
 
 
 class CanEndpoint:
@@ -129,15 +129,15 @@ class CanEndpoint:
         )
         self._flush = getattr(bus, "flush_batch", None)
         self._drain_all = getattr(bus, "drain_received", None)  # all pending at once
-        self._own: list[CanFrame] = []  # sent, not yet in the bus model
-        self._rx: list[CanFrame] = []  # received, not yet in the bus model
+        # the raw path of the memory bus: frames as plain records, no can.Message built
+        self._send_frame = getattr(bus, "send_frame", None)
+        self._drain_frames = getattr(bus, "drain_frames", None)
+        self._own: list[_Pending] = []  # sent, not yet in the bus model
+        self._rx: list[_Pending] = []  # received, not yet in the bus model
         self._bad: list[int] = []  # send times of malformed messages, counted once due
-        self._usable: list[tuple[int, _Key, int, CanFrame]] = []  # heap by usable time
-        self._sources = (  # (frames, theirs, rank in the canonical order)
-            (self._own, False, ROLES.index(self.role)),
-            (self._rx, True, ROLES.index(self.other)),
-        )
-        self._n = 0  # heap tie-break
+        self._usable: list[tuple[int, _Key, bool]] = []  # heap by (usable time, key)
+        self._own_rank = ROLES.index(self.role)  # rank in the canonical order
+        self._rx_rank = ROLES.index(self.other)
         self.frames_sent = 0
         self.frames_received = 0
         self.frames_delivered = 0
@@ -149,6 +149,7 @@ class CanEndpoint:
     def send(self, frames: Sequence[CanFrame], t_ns: int, flush: bool = True) -> None:
         """Put ``frames`` on the bus at simulated time ``t_ns`` (then flush the batch)."""
         fd, send, own, max_len = self.cfg.fd, self.bus.send, self._own, self._max_len
+        send_frame = self._send_frame
         ts = t_ns / 1e9
         for f in frames:
             data = bytes(f.data)
@@ -157,8 +158,12 @@ class CanEndpoint:
                     f"bus {self.cfg.name}: {len(data)}-byte frame 0x{f.arbitration_id:03X} "
                     f"exceeds the {max_len} bytes of {'CAN FD' if fd else 'classic CAN'}"
                 )
-            send(data_message(f.arbitration_id, data, fd, ts))
-            own.append(CanFrame(f.arbitration_id, data, t_ns, fd))
+            aid = f.arbitration_id
+            if send_frame is not None:
+                send_frame(aid, data, fd, ts)
+            else:
+                send(data_message(aid, data, fd, ts))
+            own.append((t_ns, aid, data, fd))
             self.frames_sent += 1
         if flush and self._flush is not None:
             self._flush()
@@ -183,31 +188,31 @@ class CanEndpoint:
             P = self.rx_period_ns
             link = self.link  # a direct call: a bound method in a local is slow when compiled
             for d in deliveries:
-                key, frame, theirs = d.tag
-                if not theirs:
+                tag = d.tag  # None for this endpoint's own frames, else (key, fd)
+                if tag is None:
                     continue
                 delay = link.next_delay_ns()
                 if delay is None:
                     self.frames_lost += 1
                     continue
-                ready = frame.t_ns + P  # max(send + receiver period, delivery + delay)
+                key = tag[0]
+                ready = key[0] + P  # max(send + receiver period, delivery + delay)
                 if d.end_ns + delay > ready:
                     ready = d.end_ns + delay
-                _heappush(usable, (-(-ready // P) * P, key, self._n, frame))
-                self._n += 1
+                _heappush(usable, (-(-ready // P) * P, key, tag[1]))
         if not usable or usable[0][0] > t_ns:
             return ()
-        first = _heappop(usable)
+        _, key, fd = _heappop(usable)
         if not usable or usable[0][0] > t_ns:  # the common case: one frame this tick
             self.frames_delivered += 1
-            return (first[3],)
-        out: list[tuple[_Key, CanFrame]] = [(first[1], first[3])]
+            return (CanFrame(key[1], key[3], key[0], fd),)
+        out = [(key, fd)]
         while usable and usable[0][0] <= t_ns:
-            _, key, _, frame = _heappop(usable)
-            out.append((key, frame))
-        out.sort()  # keys are unique (see _queue_due): frames are never compared
+            _, key, fd = _heappop(usable)
+            out.append((key, fd))
+        out.sort()  # keys are unique (see _queue_due): fd is never compared
         self.frames_delivered += len(out)
-        return tuple([f for _, f in out])
+        return tuple([CanFrame(k[1], k[3], k[0], fd) for k, fd in out])
 
     def _messages(self) -> list[can.Message]:
         """Every message pending on the bus, one ``recv`` at a time."""
@@ -217,13 +222,25 @@ class CanEndpoint:
         return out
 
     def _drain(self, t_ns: int) -> None:
-        drain_all = self._drain_all
-        msgs = drain_all() if drain_all is not None else self._messages()
+        drain_frames, drain_all = self._drain_frames, self._drain_all
+        msgs: list[can.Message | RawFrame]
+        if drain_frames is not None:
+            msgs = drain_frames()
+        else:
+            msgs = list(drain_all() if drain_all is not None else self._messages())
         if not msgs:
             return
         sim, max_len, rx = self.sim_timestamps, self._max_len, self._rx
         isfinite = math.isfinite
         for msg in msgs:
+            if isinstance(msg, tuple):  # a data frame of the raw path
+                ts, aid, data, fd = msg
+                t = round(ts * 1e9) if sim and isfinite(ts) else t_ns - self.rx_period_ns
+                if len(data) > max_len or not 0 <= aid <= 0x7FF:
+                    self._bad.append(t)
+                else:
+                    rx.append((t, aid, data, fd))
+                continue
             ts = msg.timestamp
             t = round(ts * 1e9) if sim and isfinite(ts) else t_ns - self.rx_period_ns
             data = bytes(msg.data)
@@ -237,7 +254,7 @@ class CanEndpoint:
             ):
                 self._bad.append(t)
                 continue
-            rx.append(CanFrame(aid, data, t, bool(msg.is_fd)))
+            rx.append((t, aid, data, bool(msg.is_fd)))
 
     def _queue_due(self, t_ns: int) -> None:
         """Move the frames sent before ``t_ns`` into the bus model, in canonical order.
@@ -245,43 +262,18 @@ class CanEndpoint:
         The canonical key ``(t_ns, id, k, data, role rank)`` is unique: ``k`` counts a
         sender's frames of the same time and id, and the rank tells the two senders apart.
         """
-        keyed: list[tuple[_Key, CanFrame, bool]] = []  # also the frames' tags in the model
-        for frames, theirs, rank in self._sources:
-            if not frames:
-                continue
-            if len(frames) == 1:  # the common case: one frame per tick (k = 0)
-                f = frames[0]
-                ft = f.t_ns
-                if ft >= t_ns:
-                    continue
-                frames.clear()
-                keyed.append(((ft, f.arbitration_id, 0, f.data, rank), f, theirs))
-                if theirs:
-                    self.frames_received += 1
-                continue
-            n_due = 0
-            seen: dict[tuple[int, int], int] = {}
-            keep = []
-            for f in frames:
-                if f.t_ns >= t_ns:
-                    keep.append(f)
-                    continue
-                tid = (f.t_ns, f.arbitration_id)
-                k = seen.get(tid, 0)
-                seen[tid] = k + 1
-                keyed.append(((f.t_ns, f.arbitration_id, k, f.data, rank), f, theirs))
-                n_due += 1
-            frames[:] = keep
-            if theirs:
-                self.frames_received += n_due
+        keyed: list[_Tagged] = []
+        if self._own:
+            _take_due(self._own, t_ns, self._own_rank, False, keyed)
+        if self._rx:
+            self.frames_received += _take_due(self._rx, t_ns, self._rx_rank, True, keyed)
         if self._bad:
             due = [t for t in self._bad if t < t_ns]
             self.malformed += len(due)
             self._bad = [t for t in self._bad if t >= t_ns]
-        keyed.sort()  # unique keys: frames are never compared
+        keyed.sort()  # unique keys: tags are never compared
         model = self.model
-        for tag in keyed:
-            key = tag[0]  # (t_ns, id, k, data, rank): no attribute lookups on the frame
+        for key, tag in keyed:
             model.queue(key[0], key[1], len(key[3]), tag)
 
     # ------------------------------------------------------------------ metrics

@@ -10,8 +10,14 @@ received message keeps the sender's ``channel`` and ``is_rx`` attributes.
 The simulated send time travels in ``msg.timestamp`` (``preserve_timestamps`` is always on).
 Thread-safe: a ``recv`` with a timeout blocks until a frame arrives; after ``shutdown``
 (which wakes blocked readers) ``send`` and ``recv`` raise ``CanOperationError``, as on
-python-can's ``virtual`` bus. :meth:`drain_received`
-returns every pending frame at once (what :class:`bus.can_endpoint.CanEndpoint` uses).
+python-can's ``virtual`` bus. :meth:`drain_received` returns every pending frame at once.
+
+Besides python-can's API, a raw path for :class:`bus.can_endpoint.CanEndpoint`, which
+sends and reads nothing but 11-bit data frames: :meth:`send_frame` queues a frame as a plain
+``(timestamp, id, data, fd)`` record and :meth:`drain_frames` returns such records, so
+in-process lockstep builds no :class:`can.Message` at all. The two paths mix freely: a
+record is turned into a message (:func:`bus.can_message.data_message`) for ``recv`` and
+:meth:`drain_received`, a message into a record for :meth:`drain_frames`.
 """
 
 from __future__ import annotations
@@ -21,6 +27,8 @@ from collections import deque
 from typing import Any
 
 import can
+
+from bus.can_message import RawFrame, data_message
 
 
 class _Channel:
@@ -57,7 +65,7 @@ class MemoryCanBus(can.BusABC):
         self.receive_own_messages = receive_own_messages
         self.preserve_timestamps = True
         self._can_protocol = can.CanProtocol.CAN_FD if fd else can.CanProtocol.CAN_20
-        self._rx: deque[can.Message] = deque()
+        self._rx: deque[can.Message | RawFrame] = deque()
         self._cond = threading.Condition()
         self._waiting = 0  # receivers blocked in recv (senders notify only then)
         super().__init__(channel, can_filters=can_filters, **kwargs)
@@ -74,10 +82,22 @@ class MemoryCanBus(can.BusABC):
                     with bus._cond:
                         bus._cond.notify_all()
 
+    def send_frame(self, arbitration_id: int, data: bytes, fd: bool, timestamp: float) -> None:
+        """``send(data_message(arbitration_id, data, fd, timestamp))`` without building the
+        message (see the module doc); ``data`` must be ``bytes``."""
+        self._check_open()
+        frame = (timestamp, arbitration_id, data, fd)
+        for bus in self._wire.buses:
+            if bus is not self or self.receive_own_messages:
+                bus._rx.append(frame)
+                if bus._waiting:
+                    with bus._cond:
+                        bus._cond.notify_all()
+
     def _recv_internal(self, timeout: float | None) -> tuple[can.Message | None, bool]:
         rx = self._rx
         if rx:
-            return rx.popleft(), False
+            return _message(rx.popleft()), False
         self._check_open()
         if timeout is not None and timeout <= 0:
             return None, False
@@ -88,7 +108,7 @@ class MemoryCanBus(can.BusABC):
             finally:
                 self._waiting -= 1
         if rx:
-            return rx.popleft(), False
+            return _message(rx.popleft()), False
         self._check_open()
         return None, False
 
@@ -99,9 +119,19 @@ class MemoryCanBus(can.BusABC):
     def drain_received(self) -> list[can.Message]:
         """Every frame received and not yet read, in order (filters applied)."""
         rx = self._rx
-        out = [rx.popleft() for _ in range(len(rx))]
+        out = [_message(rx.popleft()) for _ in range(len(rx))]
         if self._filters is not None:
             out = [m for m in out if self._matches_filters(m)]
+        return out
+
+    def drain_frames(self) -> list[can.Message | RawFrame]:
+        """Every frame received and not yet read, in order, as sent: a :data:`RawFrame` for
+        what came by :meth:`send_frame`, a :class:`can.Message` for the rest (filters
+        applied to both)."""
+        rx = self._rx
+        out = [rx.popleft() for _ in range(len(rx))]
+        if self._filters is not None:
+            out = [f for f in out if self._matches_filters(_message(f))]
         return out
 
     @property
@@ -120,3 +150,10 @@ class MemoryCanBus(can.BusABC):
                 del _channels[self.channel_id]
         with self._cond:
             self._cond.notify_all()
+
+
+def _message(frame: can.Message | RawFrame) -> can.Message:
+    if isinstance(frame, tuple):
+        ts, aid, data, fd = frame
+        return data_message(aid, data, fd, ts)
+    return frame

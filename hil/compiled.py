@@ -46,6 +46,7 @@ MODULES = (
     "bus.can_bus_model",
     "bus.can_endpoint",
     "bus.can_memory",
+    "bus.can_message",
     "bus.clock",
     "bus.codec",
     "bus.codec_generated",

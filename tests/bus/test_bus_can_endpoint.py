@@ -9,7 +9,9 @@ import bus_exchange_script as script
 import can
 import pytest
 
-from bus.can_endpoint import _FAST_MESSAGE, CanEndpoint, data_message
+from bus.can_endpoint import CanEndpoint
+from bus.can_memory import MemoryCanBus
+from bus.can_message import _FAST_MESSAGE, data_message
 from bus.can_transports import open_can_bus
 from bus.config import CanBusConfig, LinkConfig
 from bus.errors import ConfigError, FrameLengthError
@@ -89,6 +91,45 @@ def test_malformed_messages_are_counted_and_dropped(wires) -> None:
     got = boards.receive(MS)
     assert [f.arbitration_id for f in got] == [0x201]
     assert boards.counters["malformed"] == 3
+
+
+@pytest.fixture
+def memory_wires() -> Iterator[tuple[MemoryCanBus, MemoryCanBus]]:
+    channel = uuid.uuid4().hex
+    a, b = MemoryCanBus(channel), MemoryCanBus(channel)
+    yield a, b
+    a.shutdown()
+    b.shutdown()
+
+
+def test_malformed_raw_frames_are_counted_and_dropped(memory_wires) -> None:
+    """The memory bus's raw path (plain records, no can.Message) gets the same checks."""
+    a, _ = memory_wires
+    pc, boards = _pair(memory_wires, CanBusConfig(name="b", pc_link=LinkConfig(latency_ns=0)))
+    a.send_frame(0x800, b"\x00", True, 0.0)  # beyond 11 bits
+    a.send_frame(0x201, bytes(65), True, 0.0)  # longer than CAN FD's 64 bytes
+    pc.send([CanFrame(0x201, bytes(8))], 0)
+    got = boards.receive(MS)
+    assert [f.arbitration_id for f in got] == [0x201]
+    assert boards.counters["malformed"] == 2
+
+
+def test_an_endpoint_on_the_memory_bus_sends_raw_frames_python_can_can_read(
+    memory_wires,
+) -> None:
+    a = memory_wires[0]
+    b = MemoryCanBus(a.channel_id)  # a third node on the wire, reading with python-can
+    pc, _ = _pair(memory_wires, CanBusConfig(name="b"))
+    pc.send([CanFrame(0x201, bytes(range(8)))], 3 * MS)
+    [raw] = b.drain_frames()
+    assert raw == (0.003, 0x201, bytes(range(8)), True)  # no can.Message was built
+    pc.send([CanFrame(0x202, b"\x07")], 4 * MS)
+    msg = b.recv(timeout=0)  # python-can's API still gets a Message
+    assert isinstance(msg, can.Message)
+    assert (msg.arbitration_id, bytes(msg.data), msg.timestamp, msg.is_fd) == (
+        0x202, b"\x07", 0.004, True,
+    )  # fmt: skip
+    b.shutdown()
 
 
 def test_classic_bus_refuses_an_fd_payload(wires) -> None:

@@ -11,6 +11,7 @@ import can
 import pytest
 
 from bus.can_memory import MemoryCanBus
+from bus.can_message import data_message
 
 
 @pytest.fixture
@@ -95,3 +96,52 @@ def test_channels_are_separate_and_freed() -> None:
     for bus in (x, y):
         bus.shutdown()
         assert bus.channel_id not in can_memory._channels
+
+
+# ---------------------------------------------------------------- the raw path
+
+
+def _slots(m: can.Message) -> dict[str, object]:
+    return {s: getattr(m, s) for s in can.Message.__slots__ if s != "__weakref__"}
+
+
+def test_a_raw_frame_reads_as_the_message_send_would_have_carried(pair) -> None:
+    a, b = pair
+    a.send_frame(0x181, bytes(range(20)), True, 1.25)
+    a.send_frame(0x201, b"\x01\x02", False, 2.5)
+    got = b.recv(timeout=0)
+    assert got is not None
+    assert _slots(got) == _slots(data_message(0x181, bytes(range(20)), True, 1.25))
+    [second] = b.drain_received()
+    assert _slots(second) == _slots(data_message(0x201, b"\x01\x02", False, 2.5))
+
+
+def test_raw_and_message_paths_mix_in_order(pair) -> None:
+    a, b = pair
+    a.send(_msg(0x10))
+    a.send_frame(0x11, b"\x11", True, 0.5)
+    a.send(_msg(0x12))
+    got = b.drain_frames()
+    assert isinstance(got[0], can.Message) and got[0].arbitration_id == 0x10
+    assert got[1] == (0.5, 0x11, b"\x11", True)
+    assert isinstance(got[2], can.Message) and got[2].arbitration_id == 0x12
+    assert b.drain_frames() == [] and b.pending == 0
+
+
+def test_raw_frames_obey_filters_and_own_message_rules() -> None:
+    channel = uuid.uuid4().hex
+    a = MemoryCanBus(channel, receive_own_messages=True)
+    b = MemoryCanBus(channel)
+    try:
+        b.set_filters([{"can_id": 0x100, "can_mask": 0x700, "extended": False}])
+        for i in (0x101, 0x201, 0x102):
+            a.send_frame(i, b"", True, 0.0)
+        assert [f[1] for f in b.drain_frames()] == [0x101, 0x102]  # type: ignore[index]
+        assert len(a.drain_frames()) == 3  # its own, on request
+        b.send_frame(0x103, b"", True, 0.0)
+        assert b.drain_frames() == [] and len(a.drain_frames()) == 1
+    finally:
+        a.shutdown()
+        b.shutdown()
+    with pytest.raises(can.CanOperationError):
+        a.send_frame(0x101, b"", True, 0.0)

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from bus.can_bus_model import CanBusModel, cycle_capacity_check
 from bus.can_timing import frame_time_ns
@@ -80,6 +82,58 @@ def test_incremental_advance_equals_one_shot() -> None:
     assert inc.late_arrivals == 0
     assert inc.reports == one.reports
     assert (inc.late_frames, inc.deadline_misses) == (one.late_frames, one.deadline_misses)
+
+
+def _lockstep_vs_one_shot(ticks: list[list[tuple[int, int, int]]]) -> None:
+    """Queue ``ticks[k]`` = [(offset ns, id, n_bytes)] tick by tick (advance to each tick
+    first, as an endpoint does) and all at once; the schedules, reports and counters must
+    agree."""
+    one = CanBusModel.from_config(CLASSIC, keep_reports=True)
+    for k, frames in enumerate(ticks):
+        for off, fid, n in sorted(frames):
+            one.queue(k * MS + off, fid, n, (k, off, fid))
+    ref = [(d.tag, d.start_ns, d.end_ns, d.late) for d in one.drain()]
+    inc = CanBusModel.from_config(CLASSIC, keep_reports=True)
+    got = []
+    for k, frames in enumerate(ticks):
+        got += inc.advance(k * MS)
+        for off, fid, n in sorted(frames):
+            inc.queue(k * MS + off, fid, n, (k, off, fid))
+    got += inc.drain()
+    assert [(d.tag, d.start_ns, d.end_ns, d.late) for d in got] == ref
+    end = (len(ticks) + 40) * MS  # both past every frame: the same cycles reported
+    one.advance(end)
+    inc.advance(end)
+    assert inc.reports == one.reports
+    assert inc.counters == one.counters
+
+
+_tick = st.lists(
+    st.tuples(st.sampled_from([0, 0, 0, 0, 1, 50_000]), st.integers(1, 0x7FF), st.integers(0, 8)),
+    max_size=14,
+)
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.lists(_tick, min_size=1, max_size=12))
+def test_lockstep_batches_schedule_as_the_general_path(ticks: list) -> None:
+    """The model's fast path (a batch queued at one instant on an idle bus) gives exactly
+    the schedule of the general two-heap loop that a one-shot drain takes: with frames at
+    one instant, at several, and cycles too full to finish (up to 14 classic frames a tick,
+    ~16 fit), so the batch is cut at the horizon and carried over."""
+    _lockstep_vs_one_shot(ticks)
+
+
+def test_lockstep_batch_leaves_nothing_pending() -> None:
+    """A lockstep batch that fits its cycle is decided whole by the next advance."""
+    m = CanBusModel.from_config(CLASSIC)
+    for fid in (0x300, 0x100, 0x200):
+        m.queue(0, fid, 8)
+    assert m.backlog == 3
+    ds = m.advance(MS)
+    assert [d.arbitration_id for d in ds] == [0x100, 0x200, 0x300]
+    assert [d.start_ns for d in ds] == [0, ds[0].end_ns, ds[1].end_ns]
+    assert m.backlog == 0
 
 
 def test_load_is_sum_of_frame_times_over_period() -> None:
