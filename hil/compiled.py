@@ -26,6 +26,7 @@ import subprocess
 import sys
 import sysconfig
 import tempfile
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -82,7 +83,9 @@ MODULES = (
     "pc_controller.outer_pid",
     "pc_controller.single_joint",
     "pc_controller.trajectory",
+    "pc_controller.robot",
     "pc_controller.wbc.controller",
+    "pc_controller.wbc.qp",
     "pc_controller.wbc.solver",
     "pc_controller.wbc.tasks",
     "pc_controller.wbc.trajectories",
@@ -267,6 +270,7 @@ def build(out: Path = DEFAULT_OUT, sources: Path = SOURCE_ROOT) -> Path:
         if proc.returncode != 0:
             tail = "\n".join((proc.stdout + proc.stderr).strip().splitlines()[-25:])
             raise CompiledBuildError(f"mypyc failed to build the compiled tree:\n{tail}")
+        check_imports(stage)
         for junk in ("_mypyc", "build", "_setup_compiled.py", "mypy-compiled.ini", ".mypy_cache"):
             p = stage / junk
             if p.is_dir():
@@ -289,6 +293,24 @@ def build(out: Path = DEFAULT_OUT, sources: Path = SOURCE_ROOT) -> Path:
     finally:
         shutil.rmtree(stage, ignore_errors=True)
     return out
+
+
+def check_imports(tree: Path, modules: Sequence[str] = MODULES) -> None:
+    """Import ``modules`` from ``tree`` in a child process (:func:`build` does, before it
+    installs a tree): mypyc builds some code that only fails at import (a dataclass field
+    annotated with the builtin ``slice`` raises ``KeyError: 'slice'``)."""
+    code = "import importlib, sys\nfor m in sys.argv[1:]:\n    importlib.import_module(m)"
+    env = env_for(tree)
+    proc = subprocess.run(
+        [sys.executable, "-c", code, *modules],
+        cwd=tree, env=env, capture_output=True, text=True,
+    )  # fmt: skip
+    if proc.returncode != 0:
+        tail = "\n".join(proc.stderr.strip().splitlines()[-12:])
+        raise CompiledBuildError(
+            "the compiled tree was built, but a compiled module fails to import (a mypyc "
+            f"limitation; fix the source or drop the module from MODULES):\n{tail}"
+        )
 
 
 def env_for(tree: Path | None) -> dict[str, str]:

@@ -135,6 +135,19 @@ def test_without_a_compiler_the_build_says_why(tmp_path: Path, monkeypatch) -> N
     assert not (tmp_path / "tree").exists()
 
 
+def test_a_module_that_fails_to_import_stops_the_build(tmp_path: Path) -> None:
+    """The import check a build runs before installing its tree (mypyc compiles some code
+    that only fails at import: a dataclass field annotated ``slice``)."""
+    (tmp_path / "pkgx").mkdir()
+    (tmp_path / "pkgx" / "__init__.py").write_text("")
+    (tmp_path / "pkgx" / "fine.py").write_text("X = 1\n")
+    (tmp_path / "pkgx" / "broken.py").write_text("raise KeyError('slice')\n")
+    hc.check_imports(tmp_path, ("pkgx.fine",))
+    with pytest.raises(hc.CompiledBuildError, match="fails to import") as e:
+        hc.check_imports(tmp_path, ("pkgx.fine", "pkgx.broken"))
+    assert "KeyError: 'slice'" in str(e.value)
+
+
 def test_this_interpreter_reports_the_build_it_imported() -> None:
     s = hc.status()
     for name in hc.MODULES:
