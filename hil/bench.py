@@ -56,7 +56,8 @@ from bus.can_bench import bare_zenoh_round_trip, through_rate, zenoh_can_round_t
 from bus.can_transports import open_can_bus, socketcan_status
 from bus.config import CanBusConfig, ZenohConfig
 from bus.zenoh_session import loopback_endpoint
-from hil.bench_builds import best_build, compare_builds
+from hil.bench_builds import CONTROLLER, best_build, compare_builds, compare_controller
+from hil.bench_controller import controller_timings
 from hil.compiled import status
 from hil.config import CONFIG_DIR, SingleJointScenario, load_scenario
 from hil.runtime.inprocess import run_inprocess
@@ -119,26 +120,10 @@ def whole_body(
     """Whole-body controller step costs and in-process RTF (see the module doc)."""
     from hil.body_scenario import load_body_scenario
     from hil.runtime.body_inprocess import run_body_inprocess
-    from pc_controller.estimation.benchmark import time_estimators
-    from pc_controller.wbc.bench import time_wbc
 
     scenario = load_body_scenario(config)
     scenario = scenario.model_copy(update={"duration_s": sim_s})
-    wbc = time_wbc(n, mjcf_path=scenario.files.mjcf)
-    est = time_estimators(n, mjcf_path=scenario.files.mjcf, tick_hz=scenario.rates.control_hz)
-    isolated: dict[str, Any] = {
-        f"wbc_{k}": {"median_ms": wbc[f"{k}_median_ms"], "p99_ms": wbc[f"{k}_p99_ms"]}
-        for k in ("update", "build", "solve", "build_solve")
-    }
-    isolated["wbc_build_solve_piqp_every_tick"] = {
-        "median_ms": wbc["build_solve_piqp_every_tick_median_ms"],
-        "p99_ms": wbc["build_solve_piqp_every_tick_p99_ms"],
-    }
-    isolated["wbc_failures"] = wbc["failures"]
-    isolated["wbc_piqp_fraction"] = wbc["piqp_fraction"]
-    for name, t in est.items():
-        isolated[f"estimator_{name}"] = t
-    isolated["n"] = n
+    isolated = controller_timings(n, scenario.files.mjcf, scenario.rates.control_hz)
     results = [run_body_inprocess(scenario) for _ in range(repeats)]
     loop: dict[str, list[float]] = {"wbc_ms": [], "estimators_ms": []}
     for r in results:
@@ -155,10 +140,16 @@ def whole_body(
     }
 
 
-def body_targets(body: dict[str, Any], builds: dict[str, Any] | None = None) -> dict[str, Any]:
-    """Each whole-body target beside its figure, met or not (the RTF: of the faster build of
-    ``builds``, a :func:`hil.bench_builds.compare_builds` entry, if given)."""
-    iso = body["isolated_ms"]
+def body_targets(
+    body: dict[str, Any],
+    builds: dict[str, Any] | None = None,
+    controller: dict[str, Any] | None = None,
+) -> dict[str, Any]:
+    """Each whole-body target beside its figure, met or not. The RTF is the faster build's
+    of ``builds`` (a :func:`hil.bench_builds.compare_builds` entry) and the step figures the
+    faster build's of ``controller`` (:func:`hil.bench_builds.compare_controller`), if
+    given; otherwise this process's own."""
+    iso = body["isolated_ms"] if controller is None else controller[controller["faster"]]
     rtf = body["inprocess_rtf"]["median"] if builds is None else best_build(builds)[1]
     figures = {
         "wbc_build_solve_median_ms": iso["wbc_build_solve"]["median_ms"],
@@ -280,7 +271,15 @@ def run_bench(
         "multiprocess_met": rtf["multiprocess"]["median"] >= TARGETS["multiprocess_rtf"],
     }
     summary["whole_body"] = whole_body(repeats, body_s, body_timing_n)
-    summary["whole_body_targets"] = body_targets(summary["whole_body"], builds["whole_body"])
+    controller = compare_controller(BODY_CONFIG, body_timing_n, repeats)
+    builds[CONTROLLER] = controller
+    summary["whole_body_targets"] = body_targets(
+        summary["whole_body"], builds["whole_body"], controller
+    )
+    summary["whole_body_targets_builds"] = {
+        "body_inprocess_rtf": best_build(builds["whole_body"])[0],
+        "controller_step": controller["faster"],
+    }
     summary["machine"]["load_avg_1min_after"] = os.getloadavg()[0]
     summary["bench_wall_s"] = time.perf_counter() - t0
     out.mkdir(parents=True, exist_ok=True)
@@ -354,6 +353,20 @@ def body_tables(summary: dict[str, Any]) -> list[Table]:
     ]
     for name, r in rows:
         t.add_row(name, f"{r['median_ms']:.3f}", f"{r['p99_ms']:.3f}")
+    by_build = Table(title="controller step by build, isolated (ms; child processes, alternating)")
+    for col in ("step", "build", "median", "p99"):
+        by_build.add_column(col, justify="left" if col in ("step", "build") else "right")
+    ctl = summary.get("builds", {}).get(CONTROLLER, {})
+    for name, key in (
+        ("staged estimator", "estimator_staged"),
+        ("kinematic estimator", "estimator_kinematic"),
+        ("WBC build + solve", "wbc_build_solve"),
+    ):
+        for b in ("pure", "compiled"):
+            if b in ctl:
+                x = ctl[b][key]
+                by_build.add_row(name, b, f"{x['median_ms']:.3f}", f"{x['p99_ms']:.3f}")
+    by_build.caption = f"targets judged on the {ctl.get('faster', 'pure')} build"
     r = body["inprocess_rtf"]
     tg = Table(title=f"whole-body targets (in-process RTF: {body['sim_s']:g} s stance runs)")
     for col in ("figure", "value", "target", "met"):
@@ -364,4 +377,4 @@ def body_tables(summary: dict[str, Any]) -> list[Table]:
             name, f"{x['value']:.3f}", f"{op} {x['target']:g}", "met" if x["met"] else "NOT met"
         )
     tg.caption = f"RTF median {r['median']:.3f} (min {r['min']:.3f}, max {r['max']:.3f})"
-    return [t, tg]
+    return [t, by_build, tg]

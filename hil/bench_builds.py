@@ -9,6 +9,10 @@ give the same trace: ``traces_identical`` says whether they did.
 
 ``KIND`` is ``single_joint`` (:func:`hil.runtime.inprocess.run_inprocess`, memory CAN) or
 ``whole_body`` (:func:`hil.runtime.body_inprocess.run_body_inprocess`).
+
+:func:`compare_controller` does the same for the whole-body controller step, isolated
+(:func:`hil.bench_controller.controller_timings`, kind ``controller``: the third argument is
+then the number of steps timed), figure by figure the median over the repeats.
 """
 
 from __future__ import annotations
@@ -25,12 +29,20 @@ from rich.table import Table
 from hil.compiled import DEFAULT_OUT, MANIFEST, check_fresh, compiler_status, env_for
 
 KINDS = ("single_joint", "whole_body")
+CONTROLLER = "controller"
 
 
 def _child(kind: str, config: Path, sim_s: float) -> dict[str, Any]:
     """Run one in-process measurement here (the child's side)."""
     from hil.compiled import status
 
+    if kind == CONTROLLER:
+        from hil.bench_controller import controller_timings
+        from hil.body_scenario import load_body_scenario
+
+        body = load_body_scenario(config)
+        timings = controller_timings(round(sim_s), body.files.mjcf, body.rates.control_hz)
+        return {"timings": timings, **status().as_dict()}
     if kind == "single_joint":
         from hil.config import load_scenario
         from hil.runtime.inprocess import run_inprocess
@@ -96,6 +108,40 @@ def compare_builds(
     return out
 
 
+def compare_controller(
+    config: Path, n: int, repeats: int, tree: Path = DEFAULT_OUT
+) -> dict[str, Any]:
+    """The isolated controller step of each build (see the module doc): ``{"pure": timings,
+    "compiled": timings, "faster": build, "compiled_status": …}``, each timing the median of
+    the repeats' medians (and p99s)."""
+    use, why = compiled_tree(tree)
+    builds: dict[str, Path | None] = {"pure": None}
+    if use is not None:
+        builds["compiled"] = use
+    runs: dict[str, list[dict[str, Any]]] = {b: [] for b in builds}
+    for _ in range(repeats):
+        for b, t in builds.items():
+            runs[b].append(_run_child(CONTROLLER, config, float(n), t))
+    out: dict[str, Any] = {"config": str(config), "n": n, "compiled_status": why}
+    for b, rs in runs.items():
+        first = rs[0]["timings"]
+        merged: dict[str, Any] = {}
+        for key, value in first.items():
+            if isinstance(value, dict):
+                merged[key] = {
+                    stat: statistics.median(r["timings"][key][stat] for r in rs) for stat in value
+                }
+            else:
+                merged[key] = value
+        merged["compiled_modules"] = len(rs[0]["compiled_modules"])
+        merged["repeats"] = len(rs)
+        out[b] = merged
+    from hil.bench_controller import step_ms
+
+    out["faster"] = min((b for b in builds), key=lambda b: step_ms(out[b]))
+    return out
+
+
 def builds_table(builds: dict[str, Any], targets: dict[str, float]) -> Table:
     """:func:`compare_builds`'s figures as a rich table (``targets``: min RTF by kind)."""
     t = Table(title="in-process RTF by build, side by side (child processes, alternating)")
@@ -129,6 +175,6 @@ def best_build(fig: dict[str, Any]) -> tuple[str, float]:
 
 if __name__ == "__main__":
     kind, config, sim_s = sys.argv[1], Path(sys.argv[2]), float(sys.argv[3])
-    if kind not in KINDS:
-        raise SystemExit(f"kind must be one of {KINDS}, got {kind!r}")
+    if kind not in (*KINDS, CONTROLLER):
+        raise SystemExit(f"kind must be one of {(*KINDS, CONTROLLER)}, got {kind!r}")
     print(json.dumps(_child(kind, config, sim_s)))

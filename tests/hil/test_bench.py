@@ -18,7 +18,13 @@ def _positive(x: Any) -> bool:
 
 def test_bench_writes_a_complete_summary(tmp_path: Path) -> None:
     summary = run_bench(
-        tmp_path, repeats=1, sim_s=0.2, n_frames=300, round_trip_n=20, builds_sim_s=0.3
+        tmp_path,
+        repeats=1,
+        sim_s=0.2,
+        n_frames=300,
+        round_trip_n=20,
+        builds_sim_s=0.3,
+        body_timing_n=30,
     )
     on_disk = json.loads((tmp_path / "bench.json").read_text())
     assert on_disk.keys() == summary.keys()
@@ -77,3 +83,16 @@ def test_bench_writes_a_complete_summary(tmp_path: Path) -> None:
     tg = on_disk["targets"]
     assert tg["inprocess_build"] in builds["single_joint"]
     assert tg["inprocess_rtf"] == builds["single_joint"][tg["inprocess_build"]]["median"]
+    ctl = builds["controller"]  # the isolated controller step, in each build too
+    names = ("pure", "compiled") if builds["compiled_tree"] else ("pure",)
+    for b in names:
+        for key in ("estimator_staged", "estimator_kinematic", "wbc_build_solve"):
+            x = ctl[b][key]
+            assert _positive(x["median_ms"]) and x["median_ms"] <= x["p99_ms"]
+        assert ctl[b]["repeats"] == 1 and ctl[b]["n"] == 30
+    assert ctl["faster"] in names
+    wt = on_disk["whole_body_targets"]
+    faster = ctl[ctl["faster"]]
+    assert wt["estimator_staged_median_ms"]["value"] == faster["estimator_staged"]["median_ms"]
+    assert wt["wbc_build_solve_p99_ms"]["value"] == faster["wbc_build_solve"]["p99_ms"]
+    assert on_disk["whole_body_targets_builds"]["controller_step"] == ctl["faster"]

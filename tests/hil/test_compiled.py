@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 
 import hil.compiled as hc
-from hil.bench_builds import compare_builds, compiled_tree
+from hil.bench_builds import compare_builds, compare_controller, compiled_tree
 from hil.compiled_checks import class_keywords, interpreted_subclasses
 from hil.config import CONFIG_DIR
 
@@ -185,6 +185,12 @@ def test_the_compiled_tree_runs_both_robots_with_the_same_traces(tree: Path) -> 
         assert fig["pure"]["compiled_modules"] == 0
         assert fig["compiled"]["compiled_modules"] == len(hc.MODULES)
         assert fig["ratio_compiled_to_pure"] > 0
+    ctl = compare_controller(CONFIG_DIR / "scenarios" / "stance.yaml", 30, repeats=1, tree=tree)
+    assert ctl["pure"]["compiled_modules"] == 0
+    assert ctl["compiled"]["compiled_modules"] == len(hc.MODULES)
+    assert ctl["faster"] in ("pure", "compiled")
+    for b in ("pure", "compiled"):
+        assert ctl[b]["wbc_failures"] == 0 and ctl[b]["estimator_staged"]["median_ms"] > 0
 
 
 def _tree_copy(tmp_path: Path) -> Path:
