@@ -27,12 +27,13 @@
   default 1 s or ``sim_s`` if shorter);
 * ``builds``: both in-process RTFs again, pure sources beside the compiled tree of
   :mod:`hil.compiled` (when built and fresh), alternating run by run in child processes
-  (:mod:`hil.bench_builds`), with their ratio and whether the traces are identical.
+  (:mod:`hil.bench_builds`), with their ratio and whether the traces are identical;
+  ``builds.controller``: the isolated controller step the same way, in both builds.
 
 Targets (the issue's): WBC build + solve median ≤ 0.3 ms and p99 ≤ 0.8 ms, estimator median
 ≤ 0.1 ms (each estimator), whole-body in-process RTF ≥ 1.0; ``targets`` says met or not.
-The in-process RTF targets are checked against the faster build of ``builds`` (the one this
-process runs is reported as it is, beside it).
+Each target is checked against the faster build for its figure, from ``builds`` (the figures
+of the build this process runs are reported as they are, beside them), and says which.
 
 Wall-clock figures depend on the machine and on what else runs on it: the 1-minute load
 average before and after is recorded with them.
@@ -145,21 +146,34 @@ def body_targets(
     builds: dict[str, Any] | None = None,
     controller: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
-    """Each whole-body target beside its figure, met or not. The RTF is the faster build's
-    of ``builds`` (a :func:`hil.bench_builds.compare_builds` entry) and the step figures the
-    faster build's of ``controller`` (:func:`hil.bench_builds.compare_controller`), if
-    given; otherwise this process's own."""
-    iso = body["isolated_ms"] if controller is None else controller[controller["faster"]]
-    rtf = body["inprocess_rtf"]["median"] if builds is None else best_build(builds)[1]
-    figures = {
-        "wbc_build_solve_median_ms": iso["wbc_build_solve"]["median_ms"],
-        "wbc_build_solve_p99_ms": iso["wbc_build_solve"]["p99_ms"],
-        "body_inprocess_rtf": rtf,
+    """Each whole-body target beside its figure, met or not, and the build it was judged on:
+    for each figure the faster build's, as for the RTF targets — the RTF from ``builds`` (a
+    :func:`hil.bench_builds.compare_builds` entry), the step figures from ``controller``
+    (:func:`hil.bench_builds.compare_controller`), if given; otherwise this process's own."""
+    own: str = "compiled" if status().compiled else "pure"
+    step = {
+        "wbc_build_solve_median_ms": ("wbc_build_solve", "median_ms"),
+        "wbc_build_solve_p99_ms": ("wbc_build_solve", "p99_ms"),
+        "estimator_staged_median_ms": ("estimator_staged", "median_ms"),
+        "estimator_kinematic_median_ms": ("estimator_kinematic", "median_ms"),
     }
-    for name in ("staged", "kinematic"):
-        figures[f"estimator_{name}_median_ms"] = iso[f"estimator_{name}"]["median_ms"]
+    figures: dict[str, tuple[float, str]] = {}
+    for name, (part, stat) in step.items():
+        if controller is None:
+            figures[name] = (body["isolated_ms"][part][stat], own)
+        else:
+            by = {b: controller[b][part][stat] for b in ("pure", "compiled") if b in controller}
+            fastest = min(by, key=lambda b: by[b])
+            figures[name] = (by[fastest], fastest)
+    if builds is None:
+        figures["body_inprocess_rtf"] = (body["inprocess_rtf"]["median"], own)
+    else:
+        rtf_build, rtf = best_build(builds)
+        figures["body_inprocess_rtf"] = (rtf, rtf_build)
     out: dict[str, Any] = {}
-    for k, v in figures.items():
+    for k in ("wbc_build_solve_median_ms", "wbc_build_solve_p99_ms", "body_inprocess_rtf",
+              "estimator_staged_median_ms", "estimator_kinematic_median_ms"):  # fmt: skip
+        v, build = figures[k]
         key = "estimator_median_ms" if k.startswith("estimator_") else k
         target = BODY_TARGETS[key]
         is_min = k.endswith("rtf")
@@ -168,6 +182,7 @@ def body_targets(
             "target": target,
             "kind": "min" if is_min else "max",
             "met": v >= target if is_min else v <= target,
+            "build": build,
         }
     return out
 
@@ -276,10 +291,6 @@ def run_bench(
     summary["whole_body_targets"] = body_targets(
         summary["whole_body"], builds["whole_body"], controller
     )
-    summary["whole_body_targets_builds"] = {
-        "body_inprocess_rtf": best_build(builds["whole_body"])[0],
-        "controller_step": controller["faster"],
-    }
     summary["machine"]["load_avg_1min_after"] = os.getloadavg()[0]
     summary["bench_wall_s"] = time.perf_counter() - t0
     out.mkdir(parents=True, exist_ok=True)
@@ -366,15 +377,14 @@ def body_tables(summary: dict[str, Any]) -> list[Table]:
             if b in ctl:
                 x = ctl[b][key]
                 by_build.add_row(name, b, f"{x['median_ms']:.3f}", f"{x['p99_ms']:.3f}")
-    by_build.caption = f"targets judged on the {ctl.get('faster', 'pure')} build"
+    by_build.caption = "each target is judged on the faster build for it (targets below)"
     r = body["inprocess_rtf"]
     tg = Table(title=f"whole-body targets (in-process RTF: {body['sim_s']:g} s stance runs)")
-    for col in ("figure", "value", "target", "met"):
-        tg.add_column(col, justify="right" if col != "figure" else "left")
+    for col in ("figure", "value", "build", "target", "met"):
+        tg.add_column(col, justify="left" if col in ("figure", "build") else "right")
     for name, x in summary["whole_body_targets"].items():
         op = "≥" if x["kind"] == "min" else "≤"
-        tg.add_row(
-            name, f"{x['value']:.3f}", f"{op} {x['target']:g}", "met" if x["met"] else "NOT met"
-        )
+        met = "met" if x["met"] else "NOT met"
+        tg.add_row(name, f"{x['value']:.3f}", x.get("build", ""), f"{op} {x['target']:g}", met)
     tg.caption = f"RTF median {r['median']:.3f} (min {r['min']:.3f}, max {r['max']:.3f})"
     return [t, by_build, tg]

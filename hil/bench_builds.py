@@ -112,8 +112,8 @@ def compare_controller(
     config: Path, n: int, repeats: int, tree: Path = DEFAULT_OUT
 ) -> dict[str, Any]:
     """The isolated controller step of each build (see the module doc): ``{"pure": timings,
-    "compiled": timings, "faster": build, "compiled_status": …}``, each timing the median of
-    the repeats' medians (and p99s)."""
+    "compiled": timings, "compiled_status": …}``, each timing the median of the repeats'
+    medians (and p99s)."""
     use, why = compiled_tree(tree)
     builds: dict[str, Path | None] = {"pure": None}
     if use is not None:
@@ -136,9 +136,6 @@ def compare_controller(
         merged["compiled_modules"] = len(rs[0]["compiled_modules"])
         merged["repeats"] = len(rs)
         out[b] = merged
-    from hil.bench_controller import step_ms
-
-    out["faster"] = min((b for b in builds), key=lambda b: step_ms(out[b]))
     return out
 
 

@@ -33,9 +33,3 @@ def controller_timings(n: int, mjcf_path: str | Path, tick_hz: float) -> dict[st
         out[f"estimator_{name}"] = t
     out["n"] = n
     return out
-
-
-def step_ms(timings: dict[str, Any]) -> float:
-    """The controller step of :func:`controller_timings`: staged estimator + WBC build and
-    solve, medians (ms) — what picks the faster build for the step targets."""
-    return float(timings["estimator_staged"]["median_ms"] + timings["wbc_build_solve"]["median_ms"])

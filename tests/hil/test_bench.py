@@ -90,9 +90,12 @@ def test_bench_writes_a_complete_summary(tmp_path: Path) -> None:
             x = ctl[b][key]
             assert _positive(x["median_ms"]) and x["median_ms"] <= x["p99_ms"]
         assert ctl[b]["repeats"] == 1 and ctl[b]["n"] == 30
-    assert ctl["faster"] in names
-    wt = on_disk["whole_body_targets"]
-    faster = ctl[ctl["faster"]]
-    assert wt["estimator_staged_median_ms"]["value"] == faster["estimator_staged"]["median_ms"]
-    assert wt["wbc_build_solve_p99_ms"]["value"] == faster["wbc_build_solve"]["p99_ms"]
-    assert on_disk["whole_body_targets_builds"]["controller_step"] == ctl["faster"]
+    wt = on_disk["whole_body_targets"]  # each judged on the faster build for it
+    for fig, (part, stat) in {
+        "estimator_staged_median_ms": ("estimator_staged", "median_ms"),
+        "wbc_build_solve_p99_ms": ("wbc_build_solve", "p99_ms"),
+    }.items():
+        assert wt[fig]["build"] in names
+        assert wt[fig]["value"] == min(ctl[b][part][stat] for b in names)
+        assert wt[fig]["value"] == ctl[wt[fig]["build"]][part][stat]
+    assert wt["body_inprocess_rtf"]["build"] in names

@@ -188,7 +188,6 @@ def test_the_compiled_tree_runs_both_robots_with_the_same_traces(tree: Path) -> 
     ctl = compare_controller(CONFIG_DIR / "scenarios" / "stance.yaml", 30, repeats=1, tree=tree)
     assert ctl["pure"]["compiled_modules"] == 0
     assert ctl["compiled"]["compiled_modules"] == len(hc.MODULES)
-    assert ctl["faster"] in ("pure", "compiled")
     for b in ("pure", "compiled"):
         assert ctl[b]["wbc_failures"] == 0 and ctl[b]["estimator_staged"]["median_ms"] > 0
 
