@@ -195,10 +195,7 @@ class CanBusModel:
             d = self._commit(pop(ready), free)
             free = d.end_ns
             out.append(d)
-        self._free_ns = free
-        if horizon_ns // self.period_ns > self._next_final:
-            self._finalize(horizon_ns)
-        return out
+        return self._settle(horizon_ns, free, out)
 
     def _advance_batch(self, horizon_ns: int, out: list[Delivery]) -> list[Delivery]:
         """:meth:`advance` when nothing else is pending and every frame of the batch was
@@ -218,7 +215,12 @@ class CanBusModel:
             d = self._commit(p, free)
             free = d.end_ns
             out.append(d)
-        self._free_ns = free
+        return self._settle(horizon_ns, free, out)
+
+    def _settle(self, horizon_ns: int, free_ns: int, out: list[Delivery]) -> list[Delivery]:
+        """The end of an :meth:`advance`: the bus is free from ``free_ns``; report the cycles
+        that ended by the horizon; return the decided frames ``out``."""
+        self._free_ns = free_ns
         if horizon_ns // self.period_ns > self._next_final:
             self._finalize(horizon_ns)
         return out

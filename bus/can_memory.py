@@ -74,19 +74,16 @@ class MemoryCanBus(can.BusABC):
             self._wire.buses = (*self._wire.buses, self)
 
     def send(self, msg: can.Message, timeout: float | None = None) -> None:
-        self._check_open()
-        for bus in self._wire.buses:
-            if bus is not self or self.receive_own_messages:
-                bus._rx.append(msg)
-                if bus._waiting:
-                    with bus._cond:
-                        bus._cond.notify_all()
+        self._put(msg)
 
     def send_frame(self, arbitration_id: int, data: bytes, fd: bool, timestamp: float) -> None:
         """``send(data_message(arbitration_id, data, fd, timestamp))`` without building the
         message (see the module doc); ``data`` must be ``bytes``."""
+        self._put((timestamp, arbitration_id, data, fd))
+
+    def _put(self, frame: can.Message | RawFrame) -> None:
+        """Hand ``frame`` to every receiver on the channel (and to this bus on request)."""
         self._check_open()
-        frame = (timestamp, arbitration_id, data, fd)
         for bus in self._wire.buses:
             if bus is not self or self.receive_own_messages:
                 bus._rx.append(frame)

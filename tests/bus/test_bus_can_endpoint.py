@@ -93,19 +93,10 @@ def test_malformed_messages_are_counted_and_dropped(wires) -> None:
     assert boards.counters["malformed"] == 3
 
 
-@pytest.fixture
-def memory_wires() -> Iterator[tuple[MemoryCanBus, MemoryCanBus]]:
-    channel = uuid.uuid4().hex
-    a, b = MemoryCanBus(channel), MemoryCanBus(channel)
-    yield a, b
-    a.shutdown()
-    b.shutdown()
-
-
-def test_malformed_raw_frames_are_counted_and_dropped(memory_wires) -> None:
+def test_malformed_raw_frames_are_counted_and_dropped(memory_pair) -> None:
     """The memory bus's raw path (plain records, no can.Message) gets the same checks."""
-    a, _ = memory_wires
-    pc, boards = _pair(memory_wires, CanBusConfig(name="b", pc_link=LinkConfig(latency_ns=0)))
+    a, _ = memory_pair
+    pc, boards = _pair(memory_pair, CanBusConfig(name="b", pc_link=LinkConfig(latency_ns=0)))
     a.send_frame(0x800, b"\x00", True, 0.0)  # beyond 11 bits
     a.send_frame(0x201, bytes(65), True, 0.0)  # longer than CAN FD's 64 bytes
     pc.send([CanFrame(0x201, bytes(8))], 0)
@@ -115,11 +106,11 @@ def test_malformed_raw_frames_are_counted_and_dropped(memory_wires) -> None:
 
 
 def test_an_endpoint_on_the_memory_bus_sends_raw_frames_python_can_can_read(
-    memory_wires,
+    memory_pair,
 ) -> None:
-    a = memory_wires[0]
+    a = memory_pair[0]
     b = MemoryCanBus(a.channel_id)  # a third node on the wire, reading with python-can
-    pc, _ = _pair(memory_wires, CanBusConfig(name="b"))
+    pc, _ = _pair(memory_pair, CanBusConfig(name="b"))
     pc.send([CanFrame(0x201, bytes(range(8)))], 3 * MS)
     [raw] = b.drain_frames()
     assert raw == (0.003, 0x201, bytes(range(8)), True)  # no can.Message was built

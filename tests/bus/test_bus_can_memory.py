@@ -5,7 +5,6 @@ from __future__ import annotations
 import threading
 import time
 import uuid
-from collections.abc import Iterator
 
 import can
 import pytest
@@ -15,12 +14,8 @@ from bus.can_message import data_message
 
 
 @pytest.fixture
-def pair() -> Iterator[tuple[MemoryCanBus, MemoryCanBus]]:
-    channel = uuid.uuid4().hex
-    a, b = MemoryCanBus(channel), MemoryCanBus(channel)
-    yield a, b
-    a.shutdown()
-    b.shutdown()
+def pair(memory_pair: tuple[MemoryCanBus, MemoryCanBus]) -> tuple[MemoryCanBus, MemoryCanBus]:
+    return memory_pair
 
 
 def _msg(i: int) -> can.Message:
