@@ -94,6 +94,7 @@ MODULES = (
     "hil.runtime.body_nodes",
     "hil.runtime.inprocess",
     "hil.runtime.nodes",
+    "hil.runtime.ports",
     "hil.trace",
 )
 

@@ -37,32 +37,10 @@ from hil.runtime.body_multiprocess import BOARDS_GROUP, body_node_names
 from hil.runtime.body_nodes import BodyBoardsNode, BodyPcNode, BodyPlantNode
 from hil.runtime.multiprocess import SUPERVISOR_LAG_TICKS, TICK_TIMEOUT_S
 from hil.runtime.node_main import Part, SupervisorGate
-from hil.runtime.ports import Port, ZenohPort
+from hil.runtime.ports import Port, SharedPort, ZenohPort
 from hil.runtime.trace_link import CHUNK_TICKS
 
 M = TypeVar("M")
-
-
-class SharedPort(Port[M]):
-    """Several readers of one subscribing port in one thread: the message of a tick is taken
-    from ``inner`` once and handed to every reader asking for that tick."""
-
-    def __init__(self, inner: Port[M]) -> None:
-        self.inner = inner
-        self._tick: int | None = None
-        self._msg: M | None = None
-
-    def put(self, tick: int, msg: M) -> None:
-        raise TypeError("a SharedPort is read-only")
-
-    def get(self, tick: int) -> M | None:
-        if tick != self._tick:
-            self._msg = self.inner.get(tick)
-            self._tick = tick
-        return self._msg
-
-    def close(self) -> None:
-        self.inner.close()
 
 
 def _publisher(session: Any, key: str, type_: type[M]) -> ZenohPort[M]:

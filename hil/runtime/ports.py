@@ -45,6 +45,28 @@ class MemoryPort(Port[M]):
         return self._msgs.get(tick) if tick >= 0 else None
 
 
+class SharedPort(Port[M]):
+    """Several readers of one subscribing port in one thread: the message of a tick is taken
+    from ``inner`` once and handed to every reader asking for that tick."""
+
+    def __init__(self, inner: Port[M]) -> None:
+        self.inner = inner
+        self._tick: int | None = None
+        self._msg: M | None = None
+
+    def put(self, tick: int, msg: M) -> None:
+        raise TypeError("a SharedPort is read-only")
+
+    def get(self, tick: int) -> M | None:
+        if tick != self._tick:
+            self._msg = self.inner.get(tick)
+            self._tick = tick
+        return self._msg
+
+    def close(self) -> None:
+        self.inner.close()
+
+
 class ZenohPort(Port[M]):
     """One Zenoh key. The publishing side calls ``put``; the subscribing side ``get``.
 
