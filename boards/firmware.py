@@ -67,6 +67,24 @@ class BoardCounters:
     overcurrent_trips: int = 0
     sensor_faults: int = 0
 
+    def as_floats(self) -> tuple[float, ...]:
+        """The counters as floats, in field order (a board's per-tick trace values)."""
+        return (
+            float(self.commands_ok),
+            float(self.rejected_nan),
+            float(self.rejected_range),
+            float(self.rejected_length),
+            float(self.rejected_unknown),
+            float(self.watchdog_trips),
+            float(self.saturations),
+            float(self.config_ok),
+            float(self.config_rejected),
+            float(self.sync_frames),
+            float(self.estops),
+            float(self.overcurrent_trips),
+            float(self.sensor_faults),
+        )
+
     @property
     def rejected(self) -> int:
         """Everything rejected: the ``Rejected`` field of STATUS (saturates at 255 on the wire)."""

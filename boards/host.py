@@ -23,7 +23,6 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, fields
-from operator import attrgetter
 
 from boards.config import BoardHostConfig
 from boards.firmware import COUNTER_NAMES, Board
@@ -64,7 +63,6 @@ _BOARD_SIGNALS = (
     "faults",
     *COUNTER_NAMES,
 )
-_counter_values = attrgetter(*COUNTER_NAMES)  # the counters as a tuple, in COUNTER_NAMES order
 
 
 @dataclass(slots=True)
@@ -190,7 +188,6 @@ class BoardHost(Component[BoardHostConfig, BoardHostInputs, BoardHostOutputs]):
     def signal_values(self) -> tuple[float, ...]:
         values: list[float] = []
         for b in self.boards:
-            c = b.counters
             st = b.status()  # state, mode and faults as reported in this tick's STATUS
             values += (
                 b.voltage_v,
@@ -204,7 +201,7 @@ class BoardHost(Component[BoardHostConfig, BoardHostInputs, BoardHostOutputs]):
                 float(st.mode),
                 float(st.faults),
             )
-            values += map(float, _counter_values(c))
+            values += b.counters.as_floats()
         h = self.counters
         values += (float(h.frames_in), float(h.unknown_frames), float(h.foreign_frames))
         return tuple(values)

@@ -120,17 +120,17 @@ def _frame(fc: int, node_id: int, values: dict[str, float], t_ns: int) -> CanFra
 
 
 def encode_command(cmd: Command, t_ns: int = 0) -> CanFrame:
-    values: dict[str, float] = {"Seq": cmd.seq & 0xFF, "Flags": 0}
     mode = _enum_of(_MODES, Mode, cmd.mode)
-    signal = _VALUE_SIGNAL.get(mode)
-    if signal is not None:
-        values[signal] = cmd.value
-    if mode == _TORQUE:
-        values["AccelRef"] = cmd.accel_ref_rad_s2
     fc = _FC_OF_MODE.get(mode)
     if fc is None:
         raise UnknownIdError(f"mode {mode.name} has no command frame")
-    return _frame(fc, cmd.node_id, values, t_ns)
+    fid = frame_id(fc, cmd.node_id)
+    codec = CODECS.get(fid)
+    if codec is None:
+        raise UnknownIdError(f"node id {cmd.node_id} is outside 1..{MAX_NODE_ID}")
+    accel = cmd.accel_ref_rad_s2 if mode == _TORQUE else 0.0
+    values = (cmd.seq & 0xFF, 0, cmd.value, accel, 0)  # in the order of _command_names(fc)
+    return CanFrame(fid, codec.pack_values(*_COMMAND_PICK[fid](values)), t_ns, codec.is_fd)
 
 
 STATUS_SIGNALS = (
@@ -157,6 +157,30 @@ def _picker(codec: MessageCodec, names: tuple[str, ...]) -> Callable[[tuple[floa
     return get if len(idx) > 1 else lambda v: (get(v),)
 
 
+def _command_names(fc: int) -> tuple[str, ...]:
+    """A command's fields in the order :func:`encode_command` gives them: seq, flags, the
+    mode's value signal (none for DAMPING) and AccelRef (TORQUE only)."""
+    mode = _MODE_OF_FC[fc]
+    return ("Seq", "Flags", _VALUE_SIGNAL.get(mode, ""), "AccelRef" if mode == _TORQUE else "")
+
+
+_COMMAND_PICK = {
+    fid: _picker(c, _command_names(split_id(fid)[0]))
+    for fid, c in CODECS.items()
+    if split_id(fid)[0] in _MODE_OF_FC
+}
+
+
+def _command_fields(fc: int) -> tuple[Mode, int, int, int]:
+    """(mode, index of Seq, of the value signal, of AccelRef) in the unpacked values of a
+    command frame with function code ``fc``; -1 where the frame has no such signal."""
+    names = next(c.names for fid, c in CODECS.items() if split_id(fid)[0] == fc)
+    seq, _, value, accel = _command_names(fc)
+    seq_i, value_i, accel_i = (names.index(n) if n in names else -1 for n in (seq, value, accel))
+    return _MODE_OF_FC[fc], seq_i, value_i, accel_i
+
+
+_COMMAND_FIELDS = {fc: _command_fields(fc) for fc in _MODE_OF_FC}
 _STATUS_PICK = {
     fid: _picker(c, STATUS_SIGNALS)
     for fid, c in CODECS.items()
@@ -229,15 +253,18 @@ def decode_frame(arbitration_id: int, data: bytes) -> Decoded | dict[str, float]
     ``_fc``) for :func:`merge_classic_status`. Raises UnknownIdError / FrameLengthError."""
     codec = _codec(arbitration_id, len(data))
     fc, node = split_id(arbitration_id)
-    data = bytes(data)
+    if type(data) is not bytes:
+        data = bytes(data)
     if fc == FC_STATUS:
-        return _status(node, *codec.unpack_values(data))
+        return _status_of(node, codec.unpack_values(data))
+    cmd_fields = _COMMAND_FIELDS.get(fc)
+    if cmd_fields is not None:
+        mode, seq_i, value_i, accel_i = cmd_fields
+        r = codec.unpack_values(data)
+        value = r[value_i] if value_i >= 0 else 0.0
+        accel = r[accel_i] if accel_i >= 0 else 0.0
+        return Command(node, mode, int(r[seq_i]), value, accel)
     v = codec.unpack(data)
-    if fc in _MODE_OF_FC:
-        mode = _MODE_OF_FC[fc]
-        value = v[_VALUE_SIGNAL[mode]] if mode in _VALUE_SIGNAL else 0.0
-        accel = v.get("AccelRef", 0.0)
-        return Command(node, mode, int(v["Seq"]), value, accel)
     if fc in (FC_STATUS_A, FC_STATUS_B):
         v["_fc"] = fc
         return v
@@ -280,6 +307,26 @@ def _enum_of(memo: dict[int, E], cls: type[E], raw: int) -> E:
     if m is None:
         m = memo[raw] = cls(raw)
     return m
+
+
+def _status_of(node: int, v: tuple[float, ...]) -> Status:
+    """A Status from the unpacked values of an FD STATUS (in :data:`STATUS_SIGNALS` order)."""
+    sm = int(v[7])
+    return Status(
+        node,
+        int(v[8]),
+        _enum_of(_STATES, BoardState, sm >> 4),
+        _enum_of(_MODES, Mode, sm & 0xF),
+        _enum_of(_FAULTS, Fault, int(v[6])),
+        v[0],
+        v[1],
+        v[2],
+        v[3],
+        v[4],
+        v[5],
+        int(v[9]),
+        int(v[10]),
+    )
 
 
 def _status(

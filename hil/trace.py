@@ -6,8 +6,10 @@ schema ``"\\0schema\\0" + node + "\\0" + "\\0".join(names)`` (UTF-8) whenever it
 changed (so at tick 0), and its values as little-endian float64. The same config and seed
 give the same ``sha256`` in every runtime.
 
-Rows are kept as the nodes gave them and converted and hashed in chunks of ticks (one numpy
-buffer per chunk, byte for byte the sequence above, so chunking never changes the hash).
+Rows are packed as they arrive (one ``struct`` call per node and tick: cheaper than a numpy
+conversion of Python floats, and no tuples held for the collector to scan) and converted and
+hashed in chunks of ticks (one numpy buffer per chunk, byte for byte the sequence above, so
+chunking never changes the hash).
 A row's values are a sequence of numbers (converted as ``float(v)``) or bytes (``bytes``,
 ``memoryview``) already packed as little-endian float64. Signal names are assumed unique
 across nodes.
@@ -16,6 +18,7 @@ across nodes.
 from __future__ import annotations
 
 import hashlib
+import struct
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from itertools import chain
@@ -51,6 +54,11 @@ class _Segment:
 _PACKED = (bytes, bytearray, memoryview)
 
 
+def _packer(width: int) -> struct.Struct:
+    """Packs ``width`` numbers as little-endian float64 (the trace's row bytes)."""
+    return struct.Struct(f"<{width}d")
+
+
 def pack_rows(rows: Sequence[Values], width: int) -> np.ndarray:
     """``rows`` as an (n, width) little-endian float64 array."""
     kinds = set(map(type, rows))
@@ -82,6 +90,7 @@ class TraceRecorder:
         self._schema: list[tuple[str, ...] | None] = [None] * n
         self._segments: list[list[_Segment]] = [[] for _ in range(n)]
         self._pending: list[list[Values]] = [[] for _ in range(n)]
+        self._packers: list[struct.Struct] = [_packer(0)] * n  # per node, for its schema
         self._pending_ticks: list[int] = []
         self._names: dict[str, None] = {}  # every signal, in order of first appearance
 
@@ -93,7 +102,7 @@ class TraceRecorder:
 
     def add_rows(self, tick: int, rows: Sequence[Row]) -> None:
         """One tick: ``rows[i] = (names, values)`` of node ``node_order[i]``."""
-        schema, pending = self._schema, self._pending
+        schema, pending, packers = self._schema, self._pending, self._packers
         if len(rows) != len(schema):
             raise ValueError(f"tick {tick}: {len(rows)} rows for nodes {self.node_order}")
         for i, (names, values) in enumerate(rows):
@@ -107,6 +116,11 @@ class TraceRecorder:
                     pend.pop()
                 self._add_with_schema(tick, rows)
                 return
+            if type(values) is tuple:
+                try:  # noqa: SIM105 - per row and tick: suppress() would cost a call
+                    values = packers[i].pack(*values)
+                except struct.error:  # not all plain numbers: converted by pack_rows
+                    pass
             pending[i].append(values)
         self._pending_ticks.append(tick)
         self.ticks.append(tick)
@@ -128,6 +142,7 @@ class TraceRecorder:
             names = tuple(names)
             if self._schema[i] != names:
                 self._schema[i] = names
+                self._packers[i] = _packer(len(names))
                 node = self.node_order[i]
                 h.update(("\x00schema\x00" + node + "\x00" + "\x00".join(names)).encode())
                 self._segments[i].append(_Segment(names, row))

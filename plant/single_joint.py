@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
+from typing import Any
 
 import mujoco
 
@@ -98,9 +99,14 @@ class SingleJointPlant(TickedPlant, Component[PlantConfig, PlantInputs, PlantOut
         self.joint = config.joint_names[0]
         self._model = build_model(config.rig, 1.0 / dt)
         self._data = mujoco.MjData(self._model)
+        # memoryviews on MjData's own arrays: an index reads a float without a numpy view
+        # and scalar per access (the arrays live as long as the MjData)
+        self._qpos = _floats(self._data.qpos)
+        self._qvel = _floats(self._data.qvel)
+        self._qfrc = _floats(self._data.qfrc_applied)
         self._clamped = config.rig.clamped
         q0 = float(config.initial_position_rad)
-        self._data.qpos[0] = q0
+        self._qpos[0] = q0
         mujoco.mj_forward(self._model, self._data)
 
         self.actuator = ActuatorModel([config.actuator], dt)
@@ -152,15 +158,15 @@ class SingleJointPlant(TickedPlant, Component[PlantConfig, PlantInputs, PlantOut
     def _integrate(self, t0_ns: int) -> None:
         act = self.actuator
         model, data = self._model, self._data
-        qpos, qvel, qfrc = data.qpos, data.qvel, data.qfrc_applied
+        qpos, qvel, qfrc = self._qpos, self._qvel, self._qfrc
         hand = self.hand if self._has_hand else None
         clamped = self._clamped
         v = self._v_cmd
         dt_ns = self._dt_ns
         step = mujoco.mj_step
         for k in range(self._n_sub):  # act.* called directly: fast when compiled
-            q = float(qpos[0])
-            qd = 0.0 if clamped else float(qvel[0])
+            q: float = qpos[0]
+            qd: float = 0.0 if clamped else qvel[0]
             tau_s = act.spring_torque(0, q, qd)
             tau = tau_s
             if hand is not None:
@@ -172,8 +178,8 @@ class SingleJointPlant(TickedPlant, Component[PlantConfig, PlantInputs, PlantOut
 
     def _sample(self, t_ns: int) -> PlantOutputs:
         act = self.actuator
-        q = float(self._data.qpos[0])
-        qd = 0.0 if self._clamped else float(self._data.qvel[0])
+        q: float = self._qpos[0]
+        qd: float = 0.0 if self._clamped else self._qvel[0]
         if self._has_hand:
             self.hand.torque(t_ns, q, qd)
         theta = act.theta[0]
@@ -233,6 +239,11 @@ class SingleJointPlant(TickedPlant, Component[PlantConfig, PlantInputs, PlantOut
     def signal_values(self) -> tuple[float, ...]:
         self._require_reset()
         return self._values
+
+
+def _floats(array: Any) -> memoryview[float]:
+    """A float64 memoryview on a contiguous 1-D array (shares its memory)."""
+    return memoryview(array).cast("B").cast("d")
 
 
 def _check_stability(config: PlantConfig, dt: float) -> None:

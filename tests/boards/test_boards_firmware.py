@@ -372,3 +372,14 @@ def test_sync_is_accepted_and_counted() -> None:
     b = Bench()
     st = b.tick(encode_sync(7), encode_sync(8))
     assert b.board.counters.sync_frames == 2 and st.faults == Fault.NONE
+
+
+def test_counter_floats_follow_the_field_order() -> None:
+    from dataclasses import astuple, fields
+
+    from boards.firmware import COUNTER_NAMES, BoardCounters
+
+    c = BoardCounters(*range(1, len(fields(BoardCounters)) + 1))
+    assert c.as_floats() == tuple(float(v) for v in astuple(c))
+    assert all(type(v) is float for v in c.as_floats())
+    assert tuple(f.name for f in fields(BoardCounters)) == COUNTER_NAMES

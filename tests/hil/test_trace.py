@@ -137,3 +137,19 @@ def test_a_chunk_out_of_order_is_an_error_not_a_wrong_trace() -> None:
     chunk = TraceChunk("pc", 5, 1, 0, ("pc/a",), np.zeros(1).tobytes())
     col.on_sample(_Sample("ack/pc", encode(chunk)))
     assert col.errors and "expected 0" in col.errors[0]
+
+
+def test_rows_struct_cannot_pack_are_converted_the_same() -> None:
+    """A row ``struct`` cannot pack (here numbers given as strings) falls back to numpy's
+    conversion: the same bytes, the same hash, the same columns."""
+    ticks = _ticks(60)
+    odd = [
+        [(n, tuple(str(v) for v in vals) if i == 1 else vals) for i, (n, vals) in enumerate(rows)]
+        for rows in ticks
+    ]
+    a, b = TraceRecorder(NODES, 1, chunk_ticks=16), TraceRecorder(NODES, 1, chunk_ticks=16)
+    for k in range(60):
+        a.add_rows(k, ticks[k])
+        b.add_rows(k, odd[k])
+    assert a.sha256 == b.sha256 == _reference_sha(ticks)
+    assert np.array_equal(a.column("boards/y"), b.column("boards/y"))
