@@ -345,18 +345,18 @@ class Board:
             vel, tau, cur = self.filter.velocity_rad_s, self.torque_nm, self.current_a
         else:
             pos = link = vel = tau = cur = _NAN
-        return Status(
-            node_id=self.config.node_id,
-            seq=self.seq,
-            state=self.state,
-            mode=self.mode,
-            faults=self.faults,
-            motor_position_rad=pos,
-            link_position_rad=link,
-            motor_velocity_rad_s=vel,
-            torque_nm=tau,
-            current_a=cur,
-            voltage_v=self.sample_voltage_v,
-            rejected_count=self.counters.rejected,
-            cmd_seq=self.sample_cmd_seq,
+        return Status(  # positional (faster than keywords): Status's field order
+            self.config.node_id,
+            self.seq,
+            self.state,
+            self.mode,
+            self.faults,
+            pos,
+            link,
+            vel,
+            tau,
+            cur,
+            self.sample_voltage_v,
+            self.counters.rejected,
+            self.sample_cmd_seq,
         )

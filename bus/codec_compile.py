@@ -10,7 +10,8 @@ byte order (tests check both against cantools and against that reference):
 * float signals: ``float(v)`` (scale must be 1);
 * unsigned signals of scale 1: ``int(v)`` (truncates, as cantools does for integers);
 * every other signal: NaN → INVALID (the most negative raw value), else
-  ``round(v / scale)`` (half to even) saturated at ``[-max, max]`` (signed) or ``[0, max]``;
+  ``round(v / scale)`` (half to even; ``_rne`` in the generated module) saturated at
+  ``[-max, max]`` (signed) or ``[0, max]``;
 * decoding: INVALID of a signed scaled signal → NaN, else ``raw * scale``; floats as read.
 
 A signal missing from the values of ``pack`` encodes as 0.
@@ -97,7 +98,7 @@ def _pack_source(sigs: tuple[Sig, ...], n: int) -> str:
                 f"    if {v} != {v}:",
                 f"        {r} = {s.invalid}",
                 "    else:",
-                f"        {r} = _round({v} / {s.scale!r})",
+                f"        {r} = _rne({v} / {s.scale!r})",
                 f"        if {r} < {lo}:",
                 f"            {r} = {lo}",
                 f"        elif {r} > {hi}:",
@@ -198,8 +199,17 @@ def generate_module(db: cantools.database.Database, dbc_sha256: str, dbc_name: s
         "import struct",
         "",
         f"DBC_SHA256 = {dbc_sha256!r}",
-        "_round = round",
         "_nan = math.nan",
+        "",
+        "",
+        "def _rne(x: float) -> int:",
+        '    """``round(x)``: half to even, OverflowError for ±inf (math.floor raises it); a',
+        '    plain function, so compiled it runs natively instead of dispatching to __round__."""',
+        "    f = math.floor(x)",
+        "    d = x - f",
+        "    if d > 0.5 or (d == 0.5 and f & 1):",
+        "        return f + 1",
+        "    return f",
     ]
     for (fmt, sigs), n in groups.items():
         out += ["", "", f"_S{n} = struct.Struct({fmt!r})", f"_pack_{n} = _S{n}.pack"]

@@ -7,8 +7,17 @@ import math
 import struct
 
 DBC_SHA256 = 'c16a8b54c700ec26d2ea0a94207f6e52b893d2104183276b5e8327ceb50f8698'
-_round = round
 _nan = math.nan
+
+
+def _rne(x: float) -> int:
+    """``round(x)``: half to even, OverflowError for ±inf (math.floor raises it); a
+    plain function, so compiled it runs natively instead of dispatching to __round__."""
+    f = math.floor(x)
+    d = x - f
+    if d > 0.5 or (d == 0.5 and f & 1):
+        return f + 1
+    return f
 
 
 _S0 = struct.Struct('<B')
@@ -76,7 +85,7 @@ def pack_values_2(v0: float, v1: float, v2: float, v3: float, v4: float, v5: flo
     if v0 != v0:
         r0 = -2147483648
     else:
-        r0 = _round(v0 / 1e-06)
+        r0 = _rne(v0 / 1e-06)
         if r0 < -2147483647:
             r0 = -2147483647
         elif r0 > 2147483647:
@@ -84,7 +93,7 @@ def pack_values_2(v0: float, v1: float, v2: float, v3: float, v4: float, v5: flo
     if v1 != v1:
         r1 = -32768
     else:
-        r1 = _round(v1 / 0.0001)
+        r1 = _rne(v1 / 0.0001)
         if r1 < -32767:
             r1 = -32767
         elif r1 > 32767:
@@ -92,7 +101,7 @@ def pack_values_2(v0: float, v1: float, v2: float, v3: float, v4: float, v5: flo
     if v2 != v2:
         r2 = -32768
     else:
-        r2 = _round(v2 / 0.001)
+        r2 = _rne(v2 / 0.001)
         if r2 < -32767:
             r2 = -32767
         elif r2 > 32767:
@@ -100,7 +109,7 @@ def pack_values_2(v0: float, v1: float, v2: float, v3: float, v4: float, v5: flo
     if v3 != v3:
         r3 = -32768
     else:
-        r3 = _round(v3 / 0.002)
+        r3 = _rne(v3 / 0.002)
         if r3 < -32767:
             r3 = -32767
         elif r3 > 32767:
@@ -108,7 +117,7 @@ def pack_values_2(v0: float, v1: float, v2: float, v3: float, v4: float, v5: flo
     if v4 != v4:
         r4 = -32768
     else:
-        r4 = _round(v4 / 0.001)
+        r4 = _rne(v4 / 0.001)
         if r4 < -32767:
             r4 = -32767
         elif r4 > 32767:
@@ -116,7 +125,7 @@ def pack_values_2(v0: float, v1: float, v2: float, v3: float, v4: float, v5: flo
     if v5 != v5:
         r5 = -32768
     else:
-        r5 = _round(v5 / 0.001)
+        r5 = _rne(v5 / 0.001)
         if r5 < -32767:
             r5 = -32767
         elif r5 > 32767:
@@ -172,7 +181,7 @@ def pack_values_3(v0: float, v1: float, v2: float, v3: float, v4: float) -> byte
     if v2 != v2:
         r2 = -32768
     else:
-        r2 = _round(v2 / 0.002)
+        r2 = _rne(v2 / 0.002)
         if r2 < -32767:
             r2 = -32767
         elif r2 > 32767:
@@ -180,7 +189,7 @@ def pack_values_3(v0: float, v1: float, v2: float, v3: float, v4: float) -> byte
     if v3 != v3:
         r3 = -32768
     else:
-        r3 = _round(v3 / 0.1)
+        r3 = _rne(v3 / 0.1)
         if r3 < -32767:
             r3 = -32767
         elif r3 > 32767:
@@ -224,7 +233,7 @@ def pack_values_4(v0: float, v1: float, v2: float, v3: float) -> bytes:
     if v2 != v2:
         r2 = -32768
     else:
-        r2 = _round(v2 / 0.001)
+        r2 = _rne(v2 / 0.001)
         if r2 < -32767:
             r2 = -32767
         elif r2 > 32767:
@@ -266,7 +275,7 @@ def pack_values_5(v0: float, v1: float, v2: float, v3: float) -> bytes:
     if v2 != v2:
         r2 = -2147483648
     else:
-        r2 = _round(v2 / 1e-06)
+        r2 = _rne(v2 / 1e-06)
         if r2 < -2147483647:
             r2 = -2147483647
         elif r2 > 2147483647:
@@ -338,7 +347,7 @@ def pack_values_7(v0: float, v1: float, v2: float, v3: float) -> bytes:
     if v0 != v0:
         r0 = -2147483648
     else:
-        r0 = _round(v0 / 1e-06)
+        r0 = _rne(v0 / 1e-06)
         if r0 < -2147483647:
             r0 = -2147483647
         elif r0 > 2147483647:
@@ -346,7 +355,7 @@ def pack_values_7(v0: float, v1: float, v2: float, v3: float) -> bytes:
     if v1 != v1:
         r1 = -32768
     else:
-        r1 = _round(v1 / 0.002)
+        r1 = _rne(v1 / 0.002)
         if r1 < -32767:
             r1 = -32767
         elif r1 > 32767:
@@ -388,7 +397,7 @@ def pack_values_8(v0: float, v1: float, v2: float, v3: float, v4: float) -> byte
     if v0 != v0:
         r0 = -32768
     else:
-        r0 = _round(v0 / 0.0001)
+        r0 = _rne(v0 / 0.0001)
         if r0 < -32767:
             r0 = -32767
         elif r0 > 32767:
@@ -396,7 +405,7 @@ def pack_values_8(v0: float, v1: float, v2: float, v3: float, v4: float) -> byte
     if v1 != v1:
         r1 = -32768
     else:
-        r1 = _round(v1 / 0.001)
+        r1 = _rne(v1 / 0.001)
         if r1 < -32767:
             r1 = -32767
         elif r1 > 32767:
@@ -404,7 +413,7 @@ def pack_values_8(v0: float, v1: float, v2: float, v3: float, v4: float) -> byte
     if v2 != v2:
         r2 = -32768
     else:
-        r2 = _round(v2 / 0.001)
+        r2 = _rne(v2 / 0.001)
         if r2 < -32767:
             r2 = -32767
         elif r2 > 32767:

@@ -6,6 +6,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from bus import codec, codec_generated
 from bus.codec_compile import (
@@ -115,3 +117,19 @@ def test_positional_forms_equal_the_dict_forms(c: MessageCodec) -> None:
         assert len(by_position) == len(c.names)
         for v, w in zip(by_name.values(), by_position, strict=True):
             assert (math.isnan(v) and math.isnan(w)) or (v == w and type(v) is type(w))
+
+
+_HALVES = st.integers(-(2**60), 2**60).map(lambda i: i / 2)  # exact halves, near ties too
+
+
+@given(st.floats(allow_nan=False, allow_infinity=False) | _HALVES)
+def test_generated_rounding_is_round_half_to_even(x: float) -> None:
+    assert codec_generated._rne(x) == round(x)
+
+
+def test_generated_rounding_refuses_infinity_like_round() -> None:
+    for x in (math.inf, -math.inf):
+        with pytest.raises(OverflowError):
+            codec_generated._rne(x)
+    ties = (0.5, 1.5, 2.5, -0.5, -1.5, -2.5)
+    assert [codec_generated._rne(x) for x in ties] == [0, 2, 2, 0, -2, -2]
