@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields
+from typing import Final
 
 from boards.config import BoardConfig
 from boards.params import apply_param
@@ -41,12 +42,22 @@ from bus.clock import TickClock
 from bus.errors import ConfigError
 from bus.messages import BoardState, Command, ConfigParam, Enable, Fault, Mode, PlantSensors, Status
 
-_NAN = math.nan
-_HISTORY = 16  # ticks of output voltages kept to pair each sensor sample with its voltage
-# the enum members the tick uses, bound once (an Enum class attribute lookup is slow)
-_BOOT, _IDLE, _ENABLED = BoardState.BOOT, BoardState.IDLE, BoardState.ENABLED
-_FAULT = BoardState.FAULT
-_VOLTAGE, _TORQUE, _POSITION, _DAMPING = Mode.VOLTAGE, Mode.TORQUE, Mode.POSITION, Mode.DAMPING
+_NAN: Final = math.nan
+_HISTORY: Final = 16  # ticks of output voltages kept to pair each sensor sample with its voltage
+# the enum members and classes the tick uses, bound once (an Enum class attribute lookup is
+# slow). Final: compiled, a Final module name is a C static; any other global is a dict
+# lookup per use
+_BOOT: Final = BoardState.BOOT
+_IDLE: Final = BoardState.IDLE
+_ENABLED: Final = BoardState.ENABLED
+_FAULT: Final = BoardState.FAULT
+_VOLTAGE: Final = Mode.VOLTAGE
+_TORQUE: Final = Mode.TORQUE
+_POSITION: Final = Mode.POSITION
+_DAMPING: Final = Mode.DAMPING
+_Status: Final = Status
+_TorqueMeasurement: Final = TorqueMeasurement
+_isfinite: Final = math.isfinite
 
 
 @dataclass(slots=True)
@@ -121,6 +132,7 @@ class Board:
         self.law = make_torque_law(config.torque_law, self.dt_s, config.voltage_limit_v)
         self.filter = JointFilter(config.torque_law.velocity_filter_hz, self.dt_s)
         self._watchdog_ns = round(config.watchdog_timeout_ms * 1e6)
+        self._take_limits(config)
         self.voltage_v = 0.0
         self.value = 0.0  # the reference in force: V, N·m or rad by mode
         self.accel_ref_rad_s2 = 0.0
@@ -141,7 +153,7 @@ class Board:
     # ------------------------------------------------------------------ frame handlers
 
     def on_command(self, t_ns: int, cmd: Command) -> None:
-        c, counters = self.config, self.counters
+        counters = self.counters
         value, accel = cmd.value, cmd.accel_ref_rad_s2
         if value != value or accel != accel:
             self.faults |= Fault.CMD_NAN
@@ -149,11 +161,11 @@ class Board:
             return
         mode = cmd.mode
         if mode == _TORQUE:
-            ok = abs(value) <= c.torque_limit_nm and abs(accel) <= c.accel_limit_rad_s2
+            ok = abs(value) <= self._tau_lim and abs(accel) <= self._accel_lim
         elif mode == _VOLTAGE:
-            ok = abs(value) <= c.voltage_limit_v
+            ok = abs(value) <= self._v_lim
         elif mode == _POSITION:
-            ok = c.position_min_rad <= value <= c.position_max_rad
+            ok = self._pos_min <= value <= self._pos_max
         else:
             ok = mode == _DAMPING
         if not ok:
@@ -166,6 +178,7 @@ class Board:
         self._last_cmd_ns = t_ns
         self.cmd_seq = cmd.seq
         if mode != self.mode and mode == _TORQUE:
+            c = self.config
             self.law.reset(c.torque_law, self.dt_s, c.voltage_limit_v)
         self.mode = mode
         self.value = value
@@ -206,6 +219,19 @@ class Board:
         if law.velocity_filter_hz != old.torque_law.velocity_filter_hz:
             self.filter.set_cutoff(law.velocity_filter_hz)
         self._watchdog_ns = round(new.watchdog_timeout_ms * 1e6)
+        self._take_limits(new)
+
+    def _take_limits(self, c: BoardConfig) -> None:
+        """The numbers the tick reads, as plain attributes (a config attribute costs a
+        lookup each time)."""
+        self._joint = c.joint_index
+        self._v_lim = c.voltage_limit_v
+        self._i_lim = c.current_limit_a
+        self._tau_lim = c.torque_limit_nm
+        self._accel_lim = c.accel_limit_rad_s2
+        self._pos_min, self._pos_max = c.position_min_rad, c.position_max_rad
+        self._pos_kp, self._pos_kd = c.position_kp_v_per_rad, c.position_kd_v_s_per_rad
+        self._damping = c.damping_v_s_per_rad
 
     def on_estop(self) -> None:
         self.state, self.mode = BoardState.ESTOP, Mode.NONE
@@ -238,23 +264,22 @@ class Board:
     def step(self, t_ns: int, sensors: PlantSensors | None) -> float:
         """Run one tick on this tick's sensor sample; returns the voltage to apply over
         ``[t_ns, t_ns + period]``. No sample (start-up) gives 0 V."""
-        c = self.config
         self.seq = self._ticks & 0xFF
         fresh = False
         if sensors is not None:
-            j = c.joint_index
+            j = self._joint
             pos = sensors.motor_position_rad[j]
             link = sensors.link_position_rad[j]
             tau = sensors.torque_nm[j]
             cur = sensors.motor_current_a[j]
-            if math.isfinite(pos + link + tau + cur):
+            if _isfinite(pos + link + tau + cur):
                 self.filter.update(pos, sensors.t_ns)
                 self.sample_voltage_v = self._voltage_during(sensors.t_ns)
                 self._sample_age = (t_ns - sensors.t_ns) // self._period_ns + 1
                 self.motor_position_rad, self.link_position_rad = pos, link
                 self.torque_nm, self.current_a = tau, cur
                 self.has_sample = fresh = True
-                if abs(cur) > c.current_limit_a:
+                if abs(cur) > self._i_lim:
                     if not self.faults & Fault.OVERCURRENT:
                         self.counters.overcurrent_trips += 1
                     self._trip(Fault.OVERCURRENT)
@@ -267,8 +292,8 @@ class Board:
             self._trip(Fault.COMM_TIMEOUT)
 
         self._law_saturated = False
-        v = self._output(c) if fresh else 0.0
-        lim = c.voltage_limit_v
+        v = self._output() if fresh else 0.0
+        lim = self._v_lim
         if v > lim or v < -lim:
             v = lim if v > lim else -lim
             self.counters.saturations += 1
@@ -292,7 +317,7 @@ class Board:
             return v
         return 0.0 if self._ticks == 0 or t < 0 else self.voltage_v
 
-    def _output(self, c: BoardConfig) -> float:
+    def _output(self) -> float:
         state = self.state
         if state == _ENABLED:
             mode = self.mode
@@ -300,7 +325,7 @@ class Board:
                 return self.value
             if mode == _TORQUE:
                 f = self.filter
-                meas = TorqueMeasurement(
+                meas = _TorqueMeasurement(
                     f.velocity_rad_s,
                     f.accel_rad_s2,
                     self.torque_nm,
@@ -312,15 +337,12 @@ class Board:
                 return v
             if mode == _POSITION:
                 err = self.value - self.motor_position_rad
-                return (
-                    c.position_kp_v_per_rad * err
-                    - c.position_kd_v_s_per_rad * self.filter.velocity_rad_s
-                )
+                return self._pos_kp * err - self._pos_kd * self.filter.velocity_rad_s
             if mode == _DAMPING:
-                return -c.damping_v_s_per_rad * self.filter.velocity_rad_s
+                return -self._damping * self.filter.velocity_rad_s
             return 0.0
         if state == _FAULT and self.mode == _DAMPING:
-            return -c.damping_v_s_per_rad * self.filter.velocity_rad_s
+            return -self._damping * self.filter.velocity_rad_s
         return 0.0
 
     # ------------------------------------------------------------------ reporting
@@ -345,7 +367,7 @@ class Board:
             vel, tau, cur = self.filter.velocity_rad_s, self.torque_nm, self.current_a
         else:
             pos = link = vel = tau = cur = _NAN
-        return Status(  # positional (faster than keywords): Status's field order
+        return _Status(  # positional (faster than keywords): Status's field order
             self.config.node_id,
             self.seq,
             self.state,

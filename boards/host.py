@@ -23,6 +23,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, fields
+from typing import Final
 
 from boards.config import BoardHostConfig
 from boards.firmware import COUNTER_NAMES, Board
@@ -49,7 +50,10 @@ from bus.messages import (
     Sync,
 )
 
-_BOARD_TO_PC = frozenset((FC_STATUS, FC_STATUS_A, FC_STATUS_B))
+# Final: compiled, a Final module name is a C static; any other global is a dict lookup per use
+_MotorVoltages: Final = MotorVoltages
+_BoardHostOutputs: Final = BoardHostOutputs
+_BOARD_TO_PC: Final = frozenset((FC_STATUS, FC_STATUS_A, FC_STATUS_B))
 _BOARD_SIGNALS = (
     "voltage_v",
     "tau_ref_nm",
@@ -174,9 +178,9 @@ class BoardHost(Component[BoardHostConfig, BoardHostInputs, BoardHostOutputs]):
         for b in self.boards:
             volts[b.config.joint_index] = b.step(t_ns, sensors)
             out.extend(encode_status(b.status(), fd, t_ns))
-        voltages = MotorVoltages(t_ns, self._seq, tuple(volts))
+        voltages = _MotorVoltages(t_ns, self._seq, tuple(volts))
         self._seq += 1
-        return BoardHostOutputs(voltages, tuple(out))
+        return _BoardHostOutputs(voltages, tuple(out))
 
     def signals(self) -> Mapping[str, float]:
         return dict(zip(self._keys, self.signal_values(), strict=True))

@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import heapq
 from collections.abc import Sequence
-from typing import Any, NamedTuple
+from typing import Any, Final, NamedTuple
 
 from bus.can_timing import cycle_capacity_check, cycle_time_ns, frame_time_ns
 from bus.config import CanBusConfig
@@ -68,8 +68,11 @@ class _Acc:
         self.uncommitted = 0  # of those, not yet on the wire
 
 
-_heappush, _heappop = heapq.heappush, heapq.heappop
-_new_tuple = tuple.__new__
+# Final: compiled, a Final module name is a C static; any other global is a dict lookup per use
+_heappush: Final = heapq.heappush
+_heappop: Final = heapq.heappop
+_new_tuple: Final = tuple.__new__
+_Delivery: Final = Delivery
 
 # A queued frame: (arbitration id, queued ns, insertion seq, n_bytes, tag, wire ns). Tuples
 # order in C by (id, queued, seq) — unique, so the rest is never compared.
@@ -277,7 +280,7 @@ class CanBusModel:
                 self._cycle(k).busy += min(end, (k + 1) * T) - max(start, k * T)
         self.busy_ns_total += wire
         # Delivery(...) without the Python-level __new__ of a NamedTuple
-        return _new_tuple(Delivery, (tag, arbitration_id, n_bytes, queued_ns, start, end, late))
+        return _new_tuple(_Delivery, (tag, arbitration_id, n_bytes, queued_ns, start, end, late))
 
     def _cycle(self, c: int) -> _Acc:
         """Cycle ``c``'s accumulators (created on first use; the last one is cached)."""

@@ -39,7 +39,7 @@ from __future__ import annotations
 import heapq
 import math
 from collections.abc import Sequence
-from typing import ClassVar, Literal
+from typing import ClassVar, Final, Literal
 
 import can
 
@@ -57,7 +57,10 @@ ROLES: tuple[Role, ...] = ("boards", "pc")  # index = rank in the canonical orde
 _Key = tuple[int, int, int, bytes, int]  # (t_ns, id, k, data, role rank): unique per frame
 _Pending = tuple[int, int, bytes, bool]  # (t_ns, id, data, fd) of a frame not yet queued
 _Tagged = tuple[_Key, "tuple[_Key, bool] | None"]  # (key, tag in the bus model)
-_heappush, _heappop = heapq.heappush, heapq.heappop
+# Final: compiled, a Final module name is a C static; any other global is a dict lookup per use
+_heappush: Final = heapq.heappush
+_heappop: Final = heapq.heappop
+_CanFrame: Final = CanFrame
 
 
 def _take_due(
@@ -205,14 +208,14 @@ class CanEndpoint:
         _, key, fd = _heappop(usable)
         if not usable or usable[0][0] > t_ns:  # the common case: one frame this tick
             self.frames_delivered += 1
-            return (CanFrame(key[1], key[3], key[0], fd),)
+            return (_CanFrame(key[1], key[3], key[0], fd),)
         out = [(key, fd)]
         while usable and usable[0][0] <= t_ns:
             _, key, fd = _heappop(usable)
             out.append((key, fd))
         out.sort()  # keys are unique (see _queue_due): fd is never compared
         self.frames_delivered += len(out)
-        return tuple([CanFrame(k[1], k[3], k[0], fd) for k, fd in out])
+        return tuple([_CanFrame(k[1], k[3], k[0], fd) for k, fd in out])
 
     def _messages(self) -> list[can.Message]:
         """Every message pending on the bus, one ``recv`` at a time."""

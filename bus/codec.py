@@ -19,7 +19,7 @@ import math
 from collections.abc import Callable
 from operator import itemgetter
 from pathlib import Path
-from typing import Any, TypeVar, cast
+from typing import Any, Final, TypeVar, cast
 
 import cantools
 
@@ -42,23 +42,38 @@ from bus.messages import (
 E = TypeVar("E", BoardState, Mode, Fault)
 
 DBC_PATH = str(PROJECT_DBC)
-MAX_NODE_ID = 8
+MAX_NODE_ID: Final = 8
 
 # function codes (bits 10..7 of the 11-bit id)
-FC_ESTOP, FC_SYNC, FC_STATUS = 0x0, 0x1, 0x3
-FC_CMD_TORQUE, FC_CMD_VOLTAGE, FC_CMD_POSITION, FC_CMD_DAMPING = 0x4, 0x5, 0x6, 0x7
-FC_STATUS_A, FC_STATUS_B, FC_ENABLE, FC_CONFIG = 0x8, 0x9, 0xA, 0xC
-ESTOP_MAGIC = 0xE5
+FC_ESTOP: Final = 0x0
+FC_SYNC: Final = 0x1
+FC_STATUS: Final = 0x3
+FC_CMD_TORQUE: Final = 0x4
+FC_CMD_VOLTAGE: Final = 0x5
+FC_CMD_POSITION: Final = 0x6
+FC_CMD_DAMPING: Final = 0x7
+FC_STATUS_A: Final = 0x8
+FC_STATUS_B: Final = 0x9
+FC_ENABLE: Final = 0xA
+FC_CONFIG: Final = 0xC
+ESTOP_MAGIC: Final = 0xE5
+# Final: compiled, a Final module name is a C static; any other global is a dict lookup per use
+_CanFrame: Final = CanFrame
+_Command: Final = Command
+_Status: Final = Status
+_BoardState: Final = BoardState
+_Mode: Final = Mode
+_Fault: Final = Fault
 
-_FC_OF_MODE = {
+_FC_OF_MODE: Final = {
     Mode.TORQUE: FC_CMD_TORQUE,
     Mode.VOLTAGE: FC_CMD_VOLTAGE,
     Mode.POSITION: FC_CMD_POSITION,
     Mode.DAMPING: FC_CMD_DAMPING,
 }
-_MODE_OF_FC = {v: k for k, v in _FC_OF_MODE.items()}
-_TORQUE = Mode.TORQUE  # bound once (an Enum class attribute lookup is slow)
-_VALUE_SIGNAL = {
+_MODE_OF_FC: Final = {v: k for k, v in _FC_OF_MODE.items()}
+_TORQUE: Final = Mode.TORQUE  # bound once (an Enum class attribute lookup is slow)
+_VALUE_SIGNAL: Final = {
     Mode.TORQUE: "TorqueRef",
     Mode.VOLTAGE: "VoltageRef",
     Mode.POSITION: "PositionRef",
@@ -90,7 +105,7 @@ def check_generated(generated_sha256: str, dbc: str = DBC_PATH) -> None:
 
 
 check_generated(codec_generated.DBC_SHA256)
-CODECS: dict[int, MessageCodec] = compile_database(load_database(), vars(codec_generated))
+CODECS: Final[dict[int, MessageCodec]] = compile_database(load_database(), vars(codec_generated))
 
 
 def _codec(arbitration_id: int, length: int) -> MessageCodec:
@@ -120,7 +135,7 @@ def _frame(fc: int, node_id: int, values: dict[str, float], t_ns: int) -> CanFra
 
 
 def encode_command(cmd: Command, t_ns: int = 0) -> CanFrame:
-    mode = _enum_of(_MODES, Mode, cmd.mode)
+    mode = _enum_of(_MODES, _Mode, cmd.mode)
     fc = _FC_OF_MODE.get(mode)
     if fc is None:
         raise UnknownIdError(f"mode {mode.name} has no command frame")
@@ -130,7 +145,7 @@ def encode_command(cmd: Command, t_ns: int = 0) -> CanFrame:
         raise UnknownIdError(f"node id {cmd.node_id} is outside 1..{MAX_NODE_ID}")
     accel = cmd.accel_ref_rad_s2 if mode == _TORQUE else 0.0
     values = (cmd.seq & 0xFF, 0, cmd.value, accel, 0)  # in the order of _command_names(fc)
-    return CanFrame(fid, codec.pack_values(*_COMMAND_PICK[fid](values)), t_ns, codec.is_fd)
+    return _CanFrame(fid, codec.pack_values(*_COMMAND_PICK[fid](values)), t_ns, codec.is_fd)
 
 
 STATUS_SIGNALS = (
@@ -164,7 +179,7 @@ def _command_names(fc: int) -> tuple[str, ...]:
     return ("Seq", "Flags", _VALUE_SIGNAL.get(mode, ""), "AccelRef" if mode == _TORQUE else "")
 
 
-_COMMAND_PICK = {
+_COMMAND_PICK: Final = {
     fid: _picker(c, _command_names(split_id(fid)[0]))
     for fid, c in CODECS.items()
     if split_id(fid)[0] in _MODE_OF_FC
@@ -180,8 +195,8 @@ def _command_fields(fc: int) -> tuple[Mode, int, int, int]:
     return _MODE_OF_FC[fc], seq_i, value_i, accel_i
 
 
-_COMMAND_FIELDS = {fc: _command_fields(fc) for fc in _MODE_OF_FC}
-_STATUS_PICK = {
+_COMMAND_FIELDS: Final = {fc: _command_fields(fc) for fc in _MODE_OF_FC}
+_STATUS_PICK: Final = {
     fid: _picker(c, STATUS_SIGNALS)
     for fid, c in CODECS.items()
     if split_id(fid)[0] in (FC_STATUS, FC_STATUS_A, FC_STATUS_B)
@@ -211,7 +226,7 @@ def _status_frame(fc: int, node_id: int, values: tuple[float, ...], t_ns: int) -
     codec = CODECS.get(fid)
     if codec is None:
         raise UnknownIdError(f"node id {node_id} is outside 1..{MAX_NODE_ID}")
-    return CanFrame(fid, codec.pack_values(*_STATUS_PICK[fid](values)), t_ns, codec.is_fd)
+    return _CanFrame(fid, codec.pack_values(*_STATUS_PICK[fid](values)), t_ns, codec.is_fd)
 
 
 def encode_status(st: Status, fd: bool = True, t_ns: int = 0) -> tuple[CanFrame, ...]:
@@ -263,7 +278,7 @@ def decode_frame(arbitration_id: int, data: bytes) -> Decoded | dict[str, float]
         r = codec.unpack_values(data)
         value = r[value_i] if value_i >= 0 else 0.0
         accel = r[accel_i] if accel_i >= 0 else 0.0
-        return Command(node, mode, int(r[seq_i]), value, accel)
+        return _Command(node, mode, int(r[seq_i]), value, accel)
     v = codec.unpack(data)
     if fc in (FC_STATUS_A, FC_STATUS_B):
         v["_fc"] = fc
@@ -296,9 +311,9 @@ def merge_classic_status(node_id: int, a: dict[str, float], b: dict[str, float])
     )
 
 
-_STATES = {int(m): m for m in BoardState}
-_MODES = {int(m): m for m in Mode}
-_FAULTS: dict[int, Fault] = {}  # memo of Fault(raw): enum construction is slow
+_STATES: Final = {int(m): m for m in BoardState}
+_MODES: Final = {int(m): m for m in Mode}
+_FAULTS: Final[dict[int, Fault]] = {}  # memo of Fault(raw): enum construction is slow
 
 
 def _enum_of(memo: dict[int, E], cls: type[E], raw: int) -> E:
@@ -312,12 +327,12 @@ def _enum_of(memo: dict[int, E], cls: type[E], raw: int) -> E:
 def _status_of(node: int, v: tuple[float, ...]) -> Status:
     """A Status from the unpacked values of an FD STATUS (in :data:`STATUS_SIGNALS` order)."""
     sm = int(v[7])
-    return Status(
+    return _Status(
         node,
         int(v[8]),
-        _enum_of(_STATES, BoardState, sm >> 4),
-        _enum_of(_MODES, Mode, sm & 0xF),
-        _enum_of(_FAULTS, Fault, int(v[6])),
+        _enum_of(_STATES, _BoardState, sm >> 4),
+        _enum_of(_MODES, _Mode, sm & 0xF),
+        _enum_of(_FAULTS, _Fault, int(v[6])),
         v[0],
         v[1],
         v[2],

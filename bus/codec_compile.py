@@ -197,9 +197,10 @@ def generate_module(db: cantools.database.Database, dbc_sha256: str, dbc_name: s
         "",
         "import math",
         "import struct",
+        "from typing import Final",
         "",
         f"DBC_SHA256 = {dbc_sha256!r}",
-        "_nan = math.nan",
+        "_nan: Final = math.nan  # Final: a C static when compiled, not a dict lookup per use",
         "",
         "",
         "def _rne(x: float) -> int:",
@@ -212,8 +213,8 @@ def generate_module(db: cantools.database.Database, dbc_sha256: str, dbc_name: s
         "    return f",
     ]
     for (fmt, sigs), n in groups.items():
-        out += ["", "", f"_S{n} = struct.Struct({fmt!r})", f"_pack_{n} = _S{n}.pack"]
-        out += [f"_unpack_{n} = _S{n}.unpack", "", ""]
+        out += ["", "", f"_S{n}: Final = struct.Struct({fmt!r})", f"_pack_{n}: Final = _S{n}.pack"]
+        out += [f"_unpack_{n}: Final = _S{n}.unpack", "", ""]
         out += [_pack_source(sigs, n), "", "", _unpack_source(sigs, n)]
     out += ["", "", "LAYOUTS = {"]
     out += [f"    {m.name!r}: {groups[(m.fmt, m.signals)]}," for m in messages]

@@ -5,9 +5,10 @@ The pack/unpack functions of every message layout (semantics: bus.codec_compile)
 
 import math
 import struct
+from typing import Final
 
 DBC_SHA256 = 'c16a8b54c700ec26d2ea0a94207f6e52b893d2104183276b5e8327ceb50f8698'
-_nan = math.nan
+_nan: Final = math.nan  # Final: a C static when compiled, not a dict lookup per use
 
 
 def _rne(x: float) -> int:
@@ -20,9 +21,9 @@ def _rne(x: float) -> int:
     return f
 
 
-_S0 = struct.Struct('<B')
-_pack_0 = _S0.pack
-_unpack_0 = _S0.unpack
+_S0: Final = struct.Struct('<B')
+_pack_0: Final = _S0.pack
+_unpack_0: Final = _S0.unpack
 
 
 def pack_values_0(v0: float) -> bytes:
@@ -48,9 +49,9 @@ def unpack_values_0(data):
     )
 
 
-_S1 = struct.Struct('<B')
-_pack_1 = _S1.pack
-_unpack_1 = _S1.unpack
+_S1: Final = struct.Struct('<B')
+_pack_1: Final = _S1.pack
+_unpack_1: Final = _S1.unpack
 
 
 def pack_values_1(v0: float) -> bytes:
@@ -76,9 +77,9 @@ def unpack_values_1(data):
     )
 
 
-_S2 = struct.Struct('<ihhhhhHBBBB')
-_pack_2 = _S2.pack
-_unpack_2 = _S2.unpack
+_S2: Final = struct.Struct('<ihhhhhHBBBB')
+_pack_2: Final = _S2.pack
+_unpack_2: Final = _S2.unpack
 
 
 def pack_values_2(v0: float, v1: float, v2: float, v3: float, v4: float, v5: float, v6: float, v7: float, v8: float, v9: float, v10: float) -> bytes:
@@ -172,9 +173,9 @@ def unpack_values_2(data):
     )
 
 
-_S3 = struct.Struct('<BBhhH')
-_pack_3 = _S3.pack
-_unpack_3 = _S3.unpack
+_S3: Final = struct.Struct('<BBhhH')
+_pack_3: Final = _S3.pack
+_unpack_3: Final = _S3.unpack
 
 
 def pack_values_3(v0: float, v1: float, v2: float, v3: float, v4: float) -> bytes:
@@ -224,9 +225,9 @@ def unpack_values_3(data):
     )
 
 
-_S4 = struct.Struct('<BBhI')
-_pack_4 = _S4.pack
-_unpack_4 = _S4.unpack
+_S4: Final = struct.Struct('<BBhI')
+_pack_4: Final = _S4.pack
+_unpack_4: Final = _S4.unpack
 
 
 def pack_values_4(v0: float, v1: float, v2: float, v3: float) -> bytes:
@@ -266,9 +267,9 @@ def unpack_values_4(data):
     )
 
 
-_S5 = struct.Struct('<BBiH')
-_pack_5 = _S5.pack
-_unpack_5 = _S5.unpack
+_S5: Final = struct.Struct('<BBiH')
+_pack_5: Final = _S5.pack
+_unpack_5: Final = _S5.unpack
 
 
 def pack_values_5(v0: float, v1: float, v2: float, v3: float) -> bytes:
@@ -308,9 +309,9 @@ def unpack_values_5(data):
     )
 
 
-_S6 = struct.Struct('<BB')
-_pack_6 = _S6.pack
-_unpack_6 = _S6.unpack
+_S6: Final = struct.Struct('<BB')
+_pack_6: Final = _S6.pack
+_unpack_6: Final = _S6.unpack
 
 
 def pack_values_6(v0: float, v1: float) -> bytes:
@@ -338,9 +339,9 @@ def unpack_values_6(data):
     )
 
 
-_S7 = struct.Struct('<ihBB')
-_pack_7 = _S7.pack
-_unpack_7 = _S7.unpack
+_S7: Final = struct.Struct('<ihBB')
+_pack_7: Final = _S7.pack
+_unpack_7: Final = _S7.unpack
 
 
 def pack_values_7(v0: float, v1: float, v2: float, v3: float) -> bytes:
@@ -388,9 +389,9 @@ def unpack_values_7(data):
     )
 
 
-_S8 = struct.Struct('<hhhBB')
-_pack_8 = _S8.pack
-_unpack_8 = _S8.unpack
+_S8: Final = struct.Struct('<hhhBB')
+_pack_8: Final = _S8.pack
+_unpack_8: Final = _S8.unpack
 
 
 def pack_values_8(v0: float, v1: float, v2: float, v3: float, v4: float) -> bytes:
@@ -448,9 +449,9 @@ def unpack_values_8(data):
     )
 
 
-_S9 = struct.Struct('<BB')
-_pack_9 = _S9.pack
-_unpack_9 = _S9.unpack
+_S9: Final = struct.Struct('<BB')
+_pack_9: Final = _S9.pack
+_unpack_9: Final = _S9.unpack
 
 
 def pack_values_9(v0: float, v1: float) -> bytes:
@@ -478,9 +479,9 @@ def unpack_values_9(data):
     )
 
 
-_S10 = struct.Struct('<BBHf')
-_pack_10 = _S10.pack
-_unpack_10 = _S10.unpack
+_S10: Final = struct.Struct('<BBHf')
+_pack_10: Final = _S10.pack
+_unpack_10: Final = _S10.unpack
 
 
 def pack_values_10(v0: float, v1: float, v2: float, v3: float) -> bytes:

@@ -5,10 +5,13 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
+from typing import Final
 
 from bus.codec import FC_STATUS_A, FC_STATUS_B, decode_frame, merge_classic_status
 from bus.errors import ProtocolError
 from bus.messages import CanFrame, Fault, Status
+
+_Status: Final = Status  # compiled: a C static, not a dict lookup per use
 
 
 @dataclass
@@ -71,7 +74,7 @@ class JointStateAssembler:
                     halves.clear()
                     self._accept(t_ns, f.t_ns, st)
                 continue
-            if isinstance(d, Status):
+            if isinstance(d, _Status):
                 self._accept(t_ns, f.t_ns, d)
             else:
                 c.foreign_frames += 1

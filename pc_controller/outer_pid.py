@@ -3,9 +3,12 @@
 from __future__ import annotations
 
 import math
+from typing import Final
 
 from pc_controller.config import OuterPidConfig
 from pc_controller.trajectory import Reference
+
+_isfinite: Final = math.isfinite  # compiled: a C static, not a module attribute lookup
 
 
 class PositionPid:
@@ -17,18 +20,22 @@ class PositionPid:
     def __init__(self, cfg: OuterPidConfig, dt_s: float) -> None:
         self.cfg, self.dt_s = cfg, dt_s
         self.integral = 0.0
+        # the gains as plain floats (read every tick; a config attribute costs a lookup)
+        self._kp, self._ki, self._kd = cfg.kp_nm_rad, cfg.ki_nm_rad_s, cfg.kd_nm_s_rad
+        self._inertia = cfg.feedforward_inertia_kg_m2
+        self._i_lim, self._tau_lim = cfg.integral_limit_nm, cfg.torque_limit_nm
 
     def update(self, ref: Reference, position_rad: float, velocity_rad_s: float) -> float:
-        c = self.cfg
-        if not (math.isfinite(position_rad) and math.isfinite(velocity_rad_s)):
+        if not (_isfinite(position_rad) and _isfinite(velocity_rad_s)):
             return 0.0
         e = ref.position_rad - position_rad
-        self.integral += c.ki_nm_rad_s * e * self.dt_s
-        self.integral = min(max(self.integral, -c.integral_limit_nm), c.integral_limit_nm)
+        i_lim, tau_lim = self._i_lim, self._tau_lim
+        self.integral += self._ki * e * self.dt_s
+        self.integral = min(max(self.integral, -i_lim), i_lim)
         tau = (
-            c.feedforward_inertia_kg_m2 * ref.accel_rad_s2
-            + c.kp_nm_rad * e
+            self._inertia * ref.accel_rad_s2
+            + self._kp * e
             + self.integral
-            + c.kd_nm_s_rad * (ref.velocity_rad_s - velocity_rad_s)
+            + self._kd * (ref.velocity_rad_s - velocity_rad_s)
         )
-        return min(max(tau, -c.torque_limit_nm), c.torque_limit_nm)
+        return min(max(tau, -tau_lim), tau_lim)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
+from typing import Final
 
 from boards.torque_laws import JointFilter, TorqueMeasurement, make_torque_law
 from bus.clock import TickClock
@@ -14,11 +15,16 @@ from pc_controller.config import PcControllerConfig
 from pc_controller.injection import Injector
 from pc_controller.joint_state import JointStateAssembler
 from pc_controller.outer_pid import PositionPid
-from pc_controller.trajectory import Reference, reference
+from pc_controller.trajectory import Reference, Trajectory
 
-ENABLE_RETRY_NS = 100_000_000
-# enum members bound once (an Enum class attribute lookup is slow)
-_ENABLED, _TORQUE, _VOLTAGE = BoardState.ENABLED, Mode.TORQUE, Mode.VOLTAGE
+ENABLE_RETRY_NS: Final = 100_000_000
+# enum members and classes bound once (an Enum class attribute lookup is slow). Final:
+# compiled, a Final module name is a C static; any other global is a dict lookup per use
+_ENABLED: Final = BoardState.ENABLED
+_TORQUE: Final = Mode.TORQUE
+_VOLTAGE: Final = Mode.VOLTAGE
+_Command: Final = Command
+_PcOutputs: Final = PcOutputs
 _JOINT_SIGNALS = (
     "q_ref_rad",
     "tau_ref_nm",
@@ -68,6 +74,9 @@ class SingleJointController(Component[PcControllerConfig, PcInputs, PcOutputs]):
         )
         self.joints = [_Joint(config, j.node_id, j.joint_name, dt) for j in config.joints]
         self.injector = Injector(config.injections, self.clock.period_ns)
+        self.trajectory = Trajectory(config.trajectory)
+        self._mode = config.mode
+        self._accel_ff = config.accel_feedforward
         names: list[str] = []
         for j in self.joints:
             names += (f"pc/{j.name}/{s}" for s in _JOINT_SIGNALS)
@@ -83,7 +92,7 @@ class SingleJointController(Component[PcControllerConfig, PcInputs, PcOutputs]):
             frames.extend(self._joint_frames(j, t_ns, t_s))
         frames.extend(self.injector.extra_frames(t_ns, self.joints[0].seq))
         self._record()
-        return PcOutputs(tuple(frames))
+        return _PcOutputs(tuple(frames))
 
     def _joint_frames(self, j: _Joint, t_ns: int, t_s: float) -> list[CanFrame]:
         js = self.assembler.joints[j.node_id]
@@ -100,26 +109,26 @@ class SingleJointController(Component[PcControllerConfig, PcInputs, PcOutputs]):
         ):
             out.append(encode_enable(Enable(j.node_id, True), t_ns))
             j.last_enable_ns = t_ns
-        j.ref = ref = reference(self.cfg.trajectory, t_s)
-        accel_ref = ref.accel_rad_s2 if self.cfg.accel_feedforward else 0.0
+        j.ref = ref = self.trajectory.at(t_s)
+        accel_ref = ref.accel_rad_s2 if self._accel_ff else 0.0
         q = st.motor_position_rad if st is not None else math.nan
         if st is not None:
             j.filter.update(st.motor_position_rad, js.t_ns)
         qd = js.velocity_rad_s
-        if self.cfg.trajectory.kind == "torque_sine":
+        if self.trajectory.kind == "torque_sine":
             j.tau_ref_nm = ref.torque_nm
         else:
             j.tau_ref_nm = j.pid.update(ref, q, qd) if st is not None else 0.0
         if not enabled or self.injector.silenced(j.node_id, t_ns):
             return out
-        mode = self.cfg.mode
+        mode = self._mode
         if mode == "onboard":
-            cmd = Command(j.node_id, _TORQUE, j.seq, j.tau_ref_nm, accel_ref)
+            cmd = _Command(j.node_id, _TORQUE, j.seq, j.tau_ref_nm, accel_ref)
         elif mode == "voltage_pd":
             pd = self.cfg.voltage_pd
             v = pd.kp_v_rad * (ref.position_rad - q) + pd.kd_v_s_rad * (ref.velocity_rad_s - qd)
             j.voltage_cmd_v = self._clamp_v(v)
-            cmd = Command(j.node_id, _VOLTAGE, j.seq, j.voltage_cmd_v)
+            cmd = _Command(j.node_id, _VOLTAGE, j.seq, j.voltage_cmd_v)
         else:  # pc_loop: the same torque law as the board, behind the PC link
             assert st is not None
             age = self._voltage_age(j, st.cmd_seq)
@@ -135,7 +144,7 @@ class SingleJointController(Component[PcControllerConfig, PcInputs, PcOutputs]):
                 velocity_at_output_rad_s=w_out if self.cfg.pc_loop_velocity_prediction else None,
             )
             j.voltage_cmd_v = self._clamp_v(j.law.update(j.tau_ref_nm, accel_ref, meas))
-            cmd = Command(j.node_id, _VOLTAGE, j.seq, j.voltage_cmd_v)
+            cmd = _Command(j.node_id, _VOLTAGE, j.seq, j.voltage_cmd_v)
         j.seq = (j.seq + 1) & 0xFF
         j.commands_sent += 1
         out.append(encode_command(cmd, t_ns))

@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 import math
+from typing import Final
 
 from bus.messages import JointReference as Reference
 from pc_controller.config import TrajectoryConfig
 
-__all__ = ["Reference", "reference"]
+_Reference: Final = Reference  # compiled: a C static, not a dict lookup per use
+
+__all__ = ["Reference", "Trajectory", "reference"]
 
 
 def _fade(t: float, fade_s: float) -> tuple[float, float, float]:
@@ -33,41 +36,64 @@ def _smoothstep(s: float) -> tuple[float, float, float]:
     )
 
 
+class Trajectory:
+    """The reference of one :class:`TrajectoryConfig` over time (its numbers copied once:
+    a controller asks every tick, and a config attribute costs a lookup each time)."""
+
+    def __init__(self, cfg: TrajectoryConfig) -> None:
+        self.kind = cfg.kind
+        self.amplitude = cfg.amplitude
+        self.frequency_hz = cfg.frequency_hz
+        self.offset = cfg.offset
+        self.ramp_s = cfg.ramp_s
+        self.hold_s = cfg.hold_s
+        self.start_s = cfg.start_s
+        self.fade_in_s = cfg.fade_in_s
+        self.torque_accel_model = cfg.torque_accel_model
+        self.spring_nm_rad = cfg.model_spring_stiffness_nm_rad
+        self.link_inertia_kg_m2 = cfg.model_link_inertia_kg_m2
+
+    def at(self, t_s: float) -> Reference:
+        """The reference at time ``t_s`` (seconds since the run started)."""
+        kind = self.kind
+        tt = t_s - self.start_s
+        if tt < 0:
+            return _Reference(position_rad=self.offset if kind != "torque_sine" else 0.0)
+        if kind == "hold":
+            return _Reference(position_rad=self.offset)
+        e, de, dde = _fade(tt, self.fade_in_s)
+        if kind == "sine" or kind == "torque_sine":
+            w = 2 * math.pi * self.frequency_hz
+            a = self.amplitude
+            s, c = math.sin(w * tt), math.cos(w * tt)
+            x, dx, ddx = a * s, a * w * c, -a * w * w * s
+        else:  # trapezoid between -A and +A
+            a, ramp, hold = self.amplitude, self.ramp_s, self.hold_s
+            period = 2 * (ramp + hold)
+            ph = tt % period
+            if ph < ramp:
+                p, dp, ddp = _smoothstep(ph / ramp)
+                x, dx, ddx = -a + 2 * a * p, 2 * a * dp / ramp, 2 * a * ddp / ramp**2
+            elif ph < ramp + hold:
+                x, dx, ddx = a, 0.0, 0.0
+            elif ph < 2 * ramp + hold:
+                p, dp, ddp = _smoothstep((ph - ramp - hold) / ramp)
+                x, dx, ddx = a - 2 * a * p, -2 * a * dp / ramp, -2 * a * ddp / ramp**2
+            else:
+                x, dx, ddx = -a, 0.0, 0.0
+        # envelope: y = e x, y' = e' x + e x', y'' = e'' x + 2 e' x' + e x''
+        y, dy, ddy = e * x, de * x + e * dx, dde * x + 2 * de * dx + e * ddx
+        if kind == "torque_sine":
+            tau = self.offset + y
+            acc = 0.0
+            if self.torque_accel_model == "held_spring":
+                acc = ddy / self.spring_nm_rad
+            elif self.torque_accel_model == "free_link":
+                acc = tau / self.link_inertia_kg_m2 + ddy / self.spring_nm_rad
+            return _Reference(accel_rad_s2=acc, torque_nm=tau)
+        return _Reference(self.offset + y, dy, ddy)
+
+
 def reference(cfg: TrajectoryConfig, t_s: float) -> Reference:
     """The reference of ``cfg`` at time ``t_s`` (seconds since the run started)."""
-    tt = t_s - cfg.start_s
-    if tt < 0:
-        return Reference(position_rad=cfg.offset if cfg.kind != "torque_sine" else 0.0)
-    if cfg.kind == "hold":
-        return Reference(position_rad=cfg.offset)
-    e, de, dde = _fade(tt, cfg.fade_in_s)
-    if cfg.kind in ("sine", "torque_sine"):
-        w = 2 * math.pi * cfg.frequency_hz
-        a = cfg.amplitude
-        s, c = math.sin(w * tt), math.cos(w * tt)
-        x, dx, ddx = a * s, a * w * c, -a * w * w * s
-    else:  # trapezoid between -A and +A
-        a, ramp, hold = cfg.amplitude, cfg.ramp_s, cfg.hold_s
-        period = 2 * (ramp + hold)
-        ph = tt % period
-        if ph < ramp:
-            p, dp, ddp = _smoothstep(ph / ramp)
-            x, dx, ddx = -a + 2 * a * p, 2 * a * dp / ramp, 2 * a * ddp / ramp**2
-        elif ph < ramp + hold:
-            x, dx, ddx = a, 0.0, 0.0
-        elif ph < 2 * ramp + hold:
-            p, dp, ddp = _smoothstep((ph - ramp - hold) / ramp)
-            x, dx, ddx = a - 2 * a * p, -2 * a * dp / ramp, -2 * a * ddp / ramp**2
-        else:
-            x, dx, ddx = -a, 0.0, 0.0
-    # envelope: y = e x, y' = e' x + e x', y'' = e'' x + 2 e' x' + e x''
-    y, dy, ddy = e * x, de * x + e * dx, dde * x + 2 * de * dx + e * ddx
-    if cfg.kind == "torque_sine":
-        tau = cfg.offset + y
-        acc = 0.0
-        if cfg.torque_accel_model == "held_spring":
-            acc = ddy / cfg.model_spring_stiffness_nm_rad
-        elif cfg.torque_accel_model == "free_link":
-            acc = tau / cfg.model_link_inertia_kg_m2 + ddy / cfg.model_spring_stiffness_nm_rad
-        return Reference(accel_rad_s2=acc, torque_nm=tau)
-    return Reference(cfg.offset + y, dy, ddy)
+    return Trajectory(cfg).at(t_s)

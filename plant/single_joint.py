@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from typing import Any
+from typing import Any, Final
 
 import mujoco
 
@@ -65,6 +65,11 @@ SIGNALS = (
 )
 """Per-joint trace signals, keyed ``plant/<joint>/<signal>`` in this order."""
 
+# Final: compiled, a Final module name is a C static; any other global is a dict lookup per use
+_mj_step: Final = mujoco.mj_step
+_PlantSensors: Final = PlantSensors
+_JointTruth: Final = JointTruth
+_PlantOutputs: Final = PlantOutputs
 _STABILITY_LIMIT = 1.0  # ω dt of the stiffest mode; the symplectic step is unstable at 2
 
 
@@ -163,7 +168,7 @@ class SingleJointPlant(TickedPlant, Component[PlantConfig, PlantInputs, PlantOut
         clamped = self._clamped
         v = self._v_cmd
         dt_ns = self._dt_ns
-        step = mujoco.mj_step
+        step = _mj_step
         for k in range(self._n_sub):  # act.* called directly: fast when compiled
             q: float = qpos[0]
             qd: float = 0.0 if clamped else qvel[0]
@@ -211,9 +216,9 @@ class SingleJointPlant(TickedPlant, Component[PlantConfig, PlantInputs, PlantOut
             m_tau,
             m_cur,
         )
-        return PlantOutputs(
-            sensors=PlantSensors(t_ns, seq, (m_pos,), (l_pos,), (m_tau,), (m_cur,)),
-            truth=JointTruth(
+        return _PlantOutputs(
+            _PlantSensors(t_ns, seq, (m_pos,), (l_pos,), (m_tau,), (m_cur,)),
+            _JointTruth(
                 t_ns,
                 (theta,),
                 (w,),

@@ -9,7 +9,7 @@ returns the node's logged signals as ``(names, values)``.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Final
 
 from boards import BoardHost
 from bus.can_endpoint import CanEndpoint
@@ -18,6 +18,11 @@ from bus.messages import BoardHostInputs, MotorVoltages, PcInputs, PlantInputs, 
 from hil.runtime.ports import Port
 from pc_controller import SingleJointController
 from plant import SingleJointPlant
+
+# compiled, a Final module name is a C static; any other global is a dict lookup per use
+_PlantInputs: Final = PlantInputs
+_BoardHostInputs: Final = BoardHostInputs
+_PcInputs: Final = PcInputs
 
 Signals = tuple[tuple[str, ...], tuple[float, ...]]
 """What a node logs per tick: signal names and values, in the node's declared order."""
@@ -36,7 +41,7 @@ class PlantNode:
 
     def tick(self, k: int) -> Signals:
         v = self.voltages_in.get(k - 1)
-        out = self.plant.step(k * self.period_ns, PlantInputs(v))
+        out = self.plant.step(k * self.period_ns, _PlantInputs(v))
         self.sensors_out.put(k, out.sensors)
         return self.plant.signal_names, self.plant.signal_values()
 
@@ -60,7 +65,7 @@ class BoardsNode:
         t = k * self.period_ns
         sensors = self.sensors_in.get(k - 1)
         frames = self.can.receive(t)
-        out = self.host.step(t, BoardHostInputs(sensors, frames))
+        out = self.host.step(t, _BoardHostInputs(sensors, frames))
         self.voltages_out.put(k, out.voltages)
         self.can.send(out.frames, t)
         return self.host.signal_names, self.host.signal_values()
@@ -82,7 +87,7 @@ class PcNode:
     def tick(self, k: int) -> Signals:
         t = k * self.period_ns
         frames = self.can.receive(t)
-        out = self.pc.step(t, PcInputs(frames))
+        out = self.pc.step(t, _PcInputs(frames))
         self.can.send(out.frames, t)
         names = self.pc.signal_names
         if names is not self._pc_names:  # fixed after the first step: joined once
