@@ -13,6 +13,17 @@ tree whose sources have changed since: a stale build would run old code under a 
 
 Compiled and pure builds give the same trace (``trace_sha256``): the bench checks it, and
 ``tests/hil/test_compiled.py`` builds the tree and compares them where a compiler exists.
+
+Writing code that compiles well (measured with ``valgrind --tool=callgrind`` on the loop:
+instruction counts do not depend on how busy the machine is):
+
+* a module-level name read on the hot path is bound ``Final`` (``_Status: Final = Status``,
+  ``_heappush: Final = heapq.heappush``, enum members): compiled, a ``Final`` name is a C
+  static, any other global (an imported class included) a dict lookup on every use;
+* a component copies the config numbers it reads every tick into plain attributes at
+  ``reset``: a pydantic attribute goes through the model's ``__getattr__`` hook;
+* msgspec structs are built positionally, and rounding uses the generated ``_rne``
+  (``round`` dispatches through ``__round__``).
 """
 
 from __future__ import annotations
