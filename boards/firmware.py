@@ -225,6 +225,7 @@ class Board:
         """The numbers the tick reads, as plain attributes (a config attribute costs a
         lookup each time)."""
         self._joint = c.joint_index
+        self._node_id = c.node_id
         self._v_lim = c.voltage_limit_v
         self._i_lim = c.current_limit_a
         self._tau_lim = c.torque_limit_nm
@@ -368,7 +369,7 @@ class Board:
         else:
             pos = link = vel = tau = cur = _NAN
         return _Status(  # positional (faster than keywords): Status's field order
-            self.config.node_id,
+            self._node_id,
             self.seq,
             self.state,
             self.mode,

@@ -53,6 +53,7 @@ from bus.messages import (
 # Final: compiled, a Final module name is a C static; any other global is a dict lookup per use
 _MotorVoltages: Final = MotorVoltages
 _BoardHostOutputs: Final = BoardHostOutputs
+_encode_status: Final = encode_status
 _BOARD_TO_PC: Final = frozenset((FC_STATUS, FC_STATUS_A, FC_STATUS_B))
 _BOARD_SIGNALS = (
     "voltage_v",
@@ -97,6 +98,8 @@ class BoardHost(Component[BoardHostConfig, BoardHostInputs, BoardHostOutputs]):
         self.counters = HostCounters()
         self._seq = 0
         self._fd = config.fd
+        self._n_joints = config.n_joints  # config numbers read once (pydantic reads are slow)
+        self._joint_of = tuple((b, b.config.joint_index) for b in self.boards)
         keys: list[str] = []
         for b in self.boards:
             keys += [f"board/{b.config.joint_name}/{s}" for s in _BOARD_SIGNALS]
@@ -171,13 +174,13 @@ class BoardHost(Component[BoardHostConfig, BoardHostInputs, BoardHostOutputs]):
     def step(self, t_ns: int, inputs: BoardHostInputs) -> BoardHostOutputs:
         for frame in inputs.frames:
             self._dispatch(t_ns, frame)
-        volts = [0.0] * self.config.n_joints
+        volts = [0.0] * self._n_joints
         out: list[CanFrame] = []
         fd = self._fd
         sensors = inputs.sensors
-        for b in self.boards:
-            volts[b.config.joint_index] = b.step(t_ns, sensors)
-            out.extend(encode_status(b.status(), fd, t_ns))
+        for b, j in self._joint_of:
+            volts[j] = b.step(t_ns, sensors)
+            out.extend(_encode_status(b.status(), fd, t_ns))
         voltages = _MotorVoltages(t_ns, self._seq, tuple(volts))
         self._seq += 1
         return _BoardHostOutputs(voltages, tuple(out))

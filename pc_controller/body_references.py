@@ -8,6 +8,9 @@ lifting a foot swaps its contact rows of eq. 13 for a floating pose task.
 
 from __future__ import annotations
 
+import bisect
+import math
+
 import numpy as np
 
 from pc_controller.body_config import BodyControllerConfig
@@ -19,18 +22,20 @@ from pc_controller.wbc.controller import TaskReference
 
 def _quat_wxyz(R: np.ndarray) -> tuple[float, float, float, float]:
     """Unit quaternion (w, x, y, z) of a rotation matrix (Shepperd's method)."""
-    tr = R[0, 0] + R[1, 1] + R[2, 2]
+    m = R.tolist()  # Python floats: a numpy scalar read costs ~0.1 µs (same IEEE arithmetic)
+    tr = m[0][0] + m[1][1] + m[2][2]
     if tr > 0:
-        s = 2.0 * np.sqrt(tr + 1.0)
-        return (0.25 * s, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s)
-    i = int(np.argmax([R[0, 0], R[1, 1], R[2, 2]]))
+        s = 2.0 * math.sqrt(tr + 1.0)
+        return (0.25 * s, (m[2][1] - m[1][2]) / s, (m[0][2] - m[2][0]) / s, (m[1][0] - m[0][1]) / s)
+    diag = [m[0][0], m[1][1], m[2][2]]
+    i = diag.index(max(diag))  # the first largest, as np.argmax
     j, k = (i + 1) % 3, (i + 2) % 3
-    s = 2.0 * np.sqrt(1.0 + R[i, i] - R[j, j] - R[k, k])
+    s = 2.0 * math.sqrt(1.0 + m[i][i] - m[j][j] - m[k][k])
     q = [0.0, 0.0, 0.0, 0.0]
-    q[0] = (R[k, j] - R[j, k]) / s
+    q[0] = (m[k][j] - m[j][k]) / s
     q[1 + i] = 0.25 * s
-    q[1 + j] = (R[j, i] + R[i, j]) / s
-    q[1 + k] = (R[k, i] + R[i, k]) / s
+    q[1 + j] = (m[j][i] + m[i][j]) / s
+    q[1 + k] = (m[k][i] + m[i][k]) / s
     if q[0] < 0:
         q = [-x for x in q]
     return (q[0], q[1], q[2], q[3])
@@ -48,13 +53,29 @@ class ReferenceSet:
         self._applied: tuple[tuple[str, ...], tuple[str, ...]] | None = None
         self.initial: dict[str, tuple[np.ndarray, np.ndarray]] = {}
         self._signals: dict[str, float] = {}
+        # read once (pydantic attribute reads and f-strings per tick are slow)
+        self._initial_contacts = tuple(config.initial_contacts)
+        self._event_times = [e.at_s for e in self.events]
+        self._events_applied = -1  # how many events (in time order) the active set reflects
+        self._kinds = {name: t.kind for name, t in self.tasks.items()}
+        self._position_keys = {
+            n: tuple(f"pc/ref/{n}/{a}" for a in ("x_m", "y_m", "z_m")) for n in self.tasks
+        }
+        self._orientation_keys = {
+            n: tuple(f"pc/ref/{n}/{a}" for a in ("qw", "qx", "qy", "qz")) for n in self.tasks
+        }
         self.update_contacts(0.0)
 
     def contact_active(self, name: str) -> bool:
         return name in self.active
 
     def update_contacts(self, t_s: float) -> None:
-        active = set(self.cfg.initial_contacts)
+        # the active set depends only on how many events (sorted by time) are due
+        n_due = bisect.bisect_right(self._event_times, t_s)
+        if n_due == self._events_applied:
+            return
+        self._events_applied = n_due
+        active = set(self._initial_contacts)
         for e in self.events:
             if e.at_s <= t_s:
                 if e.active:
@@ -84,13 +105,14 @@ class ReferenceSet:
             self._latch(q, v)
         out: dict[str, TaskReference] = {}
         s = self._signals
+        kinds = self._kinds
         for name in self.wbc.active_tasks:
-            t = self.tasks[name]
+            kind = kinds[name]
             p0, R0 = self.initial[name]
             ref = vector_reference(self.motions.get(name, ()), t_s)
-            if t.kind in ("com", "position"):
+            if kind == "com" or kind == "position":
                 out[name] = PositionReference(p0 + ref.value, ref.rate, ref.accel)
-            elif t.kind == "orientation":
+            elif kind == "orientation":
                 R = rotation_from_vector(ref.value) @ R0
                 out[name] = OrientationReference(R, ref.rate, ref.accel)
             else:  # pose: the motion moves the position, the orientation holds
@@ -98,20 +120,20 @@ class ReferenceSet:
                     PositionReference(p0 + ref.value, ref.rate, ref.accel),
                     OrientationReference(R0),
                 )
-        for name, t in self.tasks.items():
+        for name, kind in kinds.items():
             r: TaskReference | None = out.get(name)
             if isinstance(r, PoseReference):
                 r = r.position
             if isinstance(r, PositionReference):
-                x, y, z = r.position_m
-                s[f"pc/ref/{name}/x_m"], s[f"pc/ref/{name}/y_m"], s[f"pc/ref/{name}/z_m"] = x, y, z
+                kx, ky, kz = self._position_keys[name]
+                x, y, z = r.position_m.tolist()
+                s[kx], s[ky], s[kz] = x, y, z
             elif isinstance(r, OrientationReference):
-                w, qx, qy, qz = _quat_wxyz(r.rotation)
-                s[f"pc/ref/{name}/qw"], s[f"pc/ref/{name}/qx"] = w, qx
-                s[f"pc/ref/{name}/qy"], s[f"pc/ref/{name}/qz"] = qy, qz
-            elif t.kind in ("com", "position", "pose"):  # inactive (a swing task on the floor)
-                for a in ("x_m", "y_m", "z_m"):
-                    s[f"pc/ref/{name}/{a}"] = float("nan")
+                kw, kqx, kqy, kqz = self._orientation_keys[name]
+                s[kw], s[kqx], s[kqy], s[kqz] = _quat_wxyz(r.rotation)
+            elif kind in ("com", "position", "pose"):  # inactive (a swing task on the floor)
+                for k in self._position_keys[name]:
+                    s[k] = math.nan
         return out
 
     def signals(self) -> dict[str, float]:

@@ -9,6 +9,7 @@ the torque sensor. Node ids are per bus, so each bus has its own assembler.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from typing import Final
 
 import numpy as np
 
@@ -16,7 +17,8 @@ from bus.messages import BoardState, CanFrame, Fault
 from pc_controller.body_config import BodyJointConfig
 from pc_controller.joint_state import JointState, JointStateAssembler
 
-_FAULTS: dict[int, Fault] = {0: Fault.NONE}  # Fault(raw), memoised
+_FAULTS: Final[dict[int, Fault]] = {0: Fault.NONE}  # Fault(raw), memoised
+_ENABLED: Final = int(BoardState.ENABLED)
 
 
 class BodyJointState:
@@ -55,35 +57,70 @@ class BodyJointState:
         self.enabled = np.zeros(n, dtype=bool)
         self.state = np.full(n, -1, dtype=int)
         self.faults = Fault.NONE
+        # the same per joint as Python lists (the loop in update works on these)
+        self._pos: list[float] = self.position_rad.tolist()
+        self._mpos: list[float] = self.motor_position_rad.tolist()
+        self._vel: list[float] = self.velocity_rad_s.tolist()
+        self._tau: list[float] = self.torque_nm.tolist()
+        self._valid: list[bool] = [False] * n
+        self._enabled: list[bool] = [False] * n
+        self._state: list[int] = [-1] * n
 
     def update(self, t_ns: int, frames_by_bus: Mapping[str, Sequence[CanFrame]]) -> None:
         for bus, frames in frames_by_bus.items():
             asm = self.assemblers.get(bus)
             if asm is not None:
                 asm.update(t_ns, frames)
+        # per joint in Python floats (one numpy write per array below, not ~7 per joint:
+        # each numpy scalar read or write costs ~0.1 µs); the same IEEE arithmetic
+        pos, mpos, vel, tau = self._pos, self._mpos, self._vel, self._tau
+        state, enabled, valid = self._state, self._enabled, self._valid
+        alpha = self._alpha
+        enabled_state = _ENABLED
         faults = 0  # an int: Fault's own | builds an enum member per call (µs each)
         for i, js in enumerate(self._slots):
             st = js.status
             if st is None:
                 continue
-            self.valid[i] = True
+            valid[i] = True
             # a NaN field (a board still booting reports no sample) keeps the previous value
-            if st.link_position_rad == st.link_position_rad:
-                self.position_rad[i] = st.link_position_rad
-            if st.motor_position_rad == st.motor_position_rad:
-                self.motor_position_rad[i] = st.motor_position_rad
+            x = st.link_position_rad
+            if x == x:
+                pos[i] = x
+            x = st.motor_position_rad
+            if x == x:
+                mpos[i] = x
             w = js.velocity_rad_s
             if w == w:
-                self.velocity_rad_s[i] += self._alpha * (w - self.velocity_rad_s[i])
-            if st.torque_nm == st.torque_nm:
-                self.torque_nm[i] = st.torque_nm
-            self.state[i] = int(st.state)
-            self.enabled[i] = st.state == BoardState.ENABLED
+                v = vel[i]
+                vel[i] = v + alpha * (w - v)
+            x = st.torque_nm
+            if x == x:
+                tau[i] = x
+            s = int(st.state)
+            state[i] = s
+            enabled[i] = s == enabled_state
             faults |= int(st.faults)
+        self.position_rad[:] = pos
+        self.motor_position_rad[:] = mpos
+        self.velocity_rad_s[:] = vel
+        self.torque_nm[:] = tau
+        self.valid[:] = valid
+        self.enabled[:] = enabled
+        self.state[:] = state
         f = _FAULTS.get(faults)
         if f is None:
             f = _FAULTS[faults] = Fault(faults)
         self.faults = f
+
+    def state_list(self) -> list[int]:
+        """Each joint's last board state (``int(BoardState)``, -1 before any STATUS): the
+        same as :attr:`state`, as a list the caller must not modify."""
+        return self._state
+
+    def enabled_list(self) -> list[bool]:
+        """:attr:`enabled` as a list the caller must not modify."""
+        return self._enabled
 
     def status_of(self, index: int) -> JointState:
         return self._slots[index]

@@ -42,6 +42,7 @@ class RobotModel:
         self._frame_ids: dict[str, int] = {}
         self.q = pin.neutral(self.model)
         self.v = np.zeros(self.nv)
+        self._lower = np.tril_indices(self.nv, -1)
 
     # ------------------------------------------------------------------ lookups
 
@@ -85,7 +86,8 @@ class RobotModel:
         pin.jacobianCenterOfMass(m, d, self.q, False)
         if dynamics:
             pin.crba(m, d, self.q)
-            d.M = np.triu(d.M) + np.triu(d.M, 1).T
+            M = d.M  # a view of data.M: crba fills its upper triangle only
+            M[self._lower] = M.T[self._lower]  # (np.triu + np.triu.T: 4x slower)
             pin.nonLinearEffects(m, d, self.q, self.v)
 
     @property

@@ -16,8 +16,10 @@ from __future__ import annotations
 
 import time
 from collections.abc import Mapping
+from typing import Final
 
 import numpy as np
+import pinocchio as pin
 
 from bus.clock import TickClock
 from bus.codec import encode_command, encode_enable
@@ -47,7 +49,16 @@ from pc_controller.estimation import (
 from pc_controller.robot import RobotModel
 from pc_controller.wbc import WholeBodyId
 
-ENABLE_RETRY_NS = 100_000_000
+ENABLE_RETRY_NS: Final = 100_000_000
+# Final: compiled, a Final module name is a C static; any other global is a dict lookup per use
+_BOOT: Final = int(BoardState.BOOT)
+_IDLE: Final = int(BoardState.IDLE)
+_POSITION: Final = Mode.POSITION
+_TORQUE: Final = Mode.TORQUE
+_Command: Final = Command
+_Enable: Final = Enable
+_encode_command: Final = encode_command
+_encode_enable: Final = encode_enable
 ESTIMATORS = ("staged", "kinematic")
 _EST_SIGNALS = (
     "base_x_m", "base_y_m", "base_z_m", "base_vx_m_s", "base_vy_m_s", "base_vz_m_s",
@@ -101,8 +112,16 @@ class WholeBodyController(Component[BodyControllerConfig, BodyPcInputs, BodyPcOu
         zero = SensorWrench(np.zeros(3), np.zeros(3))
         self._wrenches = [zero] * len(self._contact_names)
         self.q0_j = q0_j
-        self._seq = np.zeros(self.n, dtype=int)
-        self._last_enable = np.full(self.n, -(1 << 62), dtype=np.int64)
+        # per joint, read once here (a pydantic attribute read per joint and tick is slow):
+        # (index of its bus in self._buses, node id, stiff position control?, hold angle)
+        self._buses = tuple(sorted({j.bus for j in config.joints}))
+        self._joint_plan = tuple(
+            (self._buses.index(j.bus), j.node_id, j.position_joint, q)
+            for j, q in zip(config.joints, q0_j.tolist(), strict=True)
+        )
+        self._start_ns = round(config.start_s * 1e9)
+        self._seq = [0] * self.n  # the next command seq of each board
+        self._last_enable = [-(1 << 62)] * self.n
         self.tau_ref = np.zeros(self.n)
         self.qdd_ref = np.zeros(self.n)
         self.accel_clips = 0
@@ -110,6 +129,11 @@ class WholeBodyController(Component[BodyControllerConfig, BodyPcInputs, BodyPcOu
         self._alpha_kin = self.dt_s / (self.dt_s + 1.0 / (2 * np.pi * f)) if f > 0 else 1.0
         self._v_kin = np.zeros(self.robot.nv)
         self._torque_limit = np.array([j.torque_limit_nm for j in config.joints])
+        self._neg_torque_limit = -self._torque_limit
+        self._accel_limit = float(config.accel_ref_limit_rad_s2)
+        self._in_loop = config.estimator_in_loop
+        self._posture_kp = float(config.posture.kp)
+        self._posture_kd = float(config.posture.kd)
         self.wbc_ok = 0.0
         self.qp_failures = 0
         # the QP's normal force of every configured contact (0 while inactive or failed), N
@@ -122,6 +146,11 @@ class WholeBodyController(Component[BodyControllerConfig, BodyPcInputs, BodyPcOu
             (f"pc/{j.name}/tau_ref_nm", f"pc/{j.name}/qdd_ref_rad_s2") for j in config.joints
         )
         self._keys_ready = False
+        self._normal_keys = tuple(f"pc/wbc/{n}/normal_force_n" for n in self.contact_normal_n)
+        self._counter_keys = tuple(f"pc/{k}" for k in self.state.counters())
+        self._est_counter_keys = tuple(
+            (f"pc/est/{n}/solver_failures", f"pc/est/{n}/imu_timeouts") for n in self.estimators
+        )
 
     def _standing_q(self, q_j: np.ndarray) -> np.ndarray:
         """The known start: base upright at x = y = 0, the lower sole on the floor (z = 0)."""
@@ -144,8 +173,8 @@ class WholeBodyController(Component[BodyControllerConfig, BodyPcInputs, BodyPcOu
         self._v_kin += self._alpha_kin * (v_kin - self._v_kin)
         self._v_kin[6:] = v_kin[6:]
         t1 = time.perf_counter()
-        est = self.estimates[self.cfg.estimator_in_loop]
-        v = self._v_kin if self.cfg.estimator_in_loop == "kinematic" else est.v
+        est = self.estimates[self._in_loop]
+        v = self._v_kin if self._in_loop == "kinematic" else est.v
         t_s = t_ns * 1e-9
         self.refs.update_contacts(t_s)
         refs = self.refs.references(t_s, est.q, v)
@@ -159,13 +188,14 @@ class WholeBodyController(Component[BodyControllerConfig, BodyPcInputs, BodyPcOu
         for name in self.contact_normal_n:
             w = out.contact_wrench.get(name)
             self.contact_normal_n[name] = float(w[2]) if out.ok and w is not None else 0.0
-        lim = self._torque_limit
-        self.tau_ref = np.clip(np.where(out.torque_commanded, out.torque_joint_nm, 0.0), -lim, lim)
+        # np.minimum(np.maximum()) is np.clip without its Python-level wrapper (same values)
+        tau = np.where(out.torque_commanded, out.torque_joint_nm, 0.0)
+        self.tau_ref = np.minimum(np.maximum(tau, self._neg_torque_limit), self._torque_limit)
         if out.ok and out.joint_acceleration is not None:
             qdd = np.where(out.torque_commanded, out.joint_acceleration[6:], 0.0)
-            a = self.cfg.accel_ref_limit_rad_s2
+            a = self._accel_limit
             self.accel_clips += int(np.count_nonzero(np.abs(qdd) > a))
-            self.qdd_ref = np.clip(qdd, -a, a)
+            self.qdd_ref = np.minimum(np.maximum(qdd, -a), a)
         frames = self._frames(t_ns)
         self._record(t_s)
         return BodyPcOutputs(frames)
@@ -196,34 +226,35 @@ class WholeBodyController(Component[BodyControllerConfig, BodyPcInputs, BodyPcOu
         )
 
     def _posture(self) -> np.ndarray:
-        p = self.cfg.posture
         st = self.state
-        return p.kp * (self.q0_j - st.position_rad) - p.kd * st.velocity_rad_s
+        return self._posture_kp * (self.q0_j - st.position_rad) - self._posture_kd * (
+            st.velocity_rad_s
+        )
 
     def _frames(self, t_ns: int) -> tuple[tuple[str, tuple[CanFrame, ...]], ...]:
         st = self.state
-        by_bus: dict[str, list[CanFrame]] = {}
-        started = t_ns >= round(self.cfg.start_s * 1e9)
-        for i, j in enumerate(self.cfg.joints):
-            out = by_bus.setdefault(j.bus, [])
-            state = st.state[i]
-            if state in (-1, int(BoardState.BOOT), int(BoardState.IDLE)):
-                if t_ns - self._last_enable[i] >= ENABLE_RETRY_NS:
-                    out.append(encode_enable(Enable(j.node_id, True), t_ns))
-                    self._last_enable[i] = t_ns
+        outs: list[list[CanFrame]] = [[] for _ in self._buses]
+        started = t_ns >= self._start_ns
+        states, enabled = st.state_list(), st.enabled_list()
+        seqs, last_enable = self._seq, self._last_enable
+        tau, qdd = self.tau_ref.tolist(), self.qdd_ref.tolist()
+        for i, (b, node, position_joint, q0) in enumerate(self._joint_plan):
+            state = states[i]
+            if state in (-1, _BOOT, _IDLE):
+                if t_ns - last_enable[i] >= ENABLE_RETRY_NS:
+                    outs[b].append(_encode_enable(_Enable(node, True), t_ns))
+                    last_enable[i] = t_ns
                 continue
-            if not st.enabled[i] or not started:
+            if not enabled[i] or not started:
                 continue
-            seq = int(self._seq[i])
-            if j.position_joint:
-                cmd = Command(j.node_id, Mode.POSITION, seq, float(self.q0_j[i]))
+            seq = seqs[i]
+            if position_joint:
+                cmd = _Command(node, _POSITION, seq, q0)
             else:
-                cmd = Command(
-                    j.node_id, Mode.TORQUE, seq, float(self.tau_ref[i]), float(self.qdd_ref[i])
-                )
-            self._seq[i] = (seq + 1) & 0xFF
-            out.append(encode_command(cmd, t_ns))
-        return tuple((b, tuple(f)) for b, f in sorted(by_bus.items()))
+                cmd = _Command(node, _TORQUE, seq, tau[i], qdd[i])
+            seqs[i] = (seq + 1) & 0xFF
+            outs[b].append(_encode_command(cmd, t_ns))
+        return tuple((b, tuple(f)) for b, f in zip(self._buses, outs, strict=True))
 
     # ------------------------------------------------------------------ signals
 
@@ -239,34 +270,33 @@ class WholeBodyController(Component[BodyControllerConfig, BodyPcInputs, BodyPcOu
                 else e.linear_velocity_base_in_world_m_s
             )
             com_z = float(_com(m, q)[2])
-            vals = (q[0], q[1], q[2], vw[0], vw[1], vw[2], e.yaw_rad, com_z)
+            vals = (*q[:3].tolist(), *vw.tolist(), float(e.yaw_rad), com_z)
             for k, x in zip(self._est_keys[name], vals, strict=True):
-                s[k] = float(x)
-        for k, x in self.refs.signals().items():
-            s[k] = x
+                s[k] = x
+        s.update(self.refs.signals())
         s["pc/wbc/ok"] = self.wbc_ok
         s["pc/wbc/qp_failures"] = float(self.qp_failures)
         s["pc/wbc/accel_ref_clips"] = float(self.accel_clips)
-        for name, fn in self.contact_normal_n.items():
-            s[f"pc/wbc/{name}/normal_force_n"] = fn
+        for k, fn in zip(self._normal_keys, self.contact_normal_n.values(), strict=True):
+            s[k] = fn
         for (k_tau, k_qdd), tau, qdd in zip(
             self._joint_keys, self.tau_ref.tolist(), self.qdd_ref.tolist(), strict=True
         ):
             s[k_tau] = tau
             s[k_qdd] = qdd
-        for k, x in self.state.counters().items():
-            s[f"pc/{k}"] = float(x)
+        for k, x in zip(self._counter_keys, self.state.counters().values(), strict=True):
+            s[k] = float(x)
         s["pc/faults"] = float(int(self.state.faults))
-        for name, estimator in self.estimators.items():
+        for (k_fail, k_imu), estimator in zip(
+            self._est_counter_keys, self.estimators.values(), strict=True
+        ):
             c = estimator.counters
-            s[f"pc/est/{name}/solver_failures"] = float(c.solver_failures)
-            s[f"pc/est/{name}/imu_timeouts"] = float(c.imu_timeouts)
+            s[k_fail] = float(c.solver_failures)
+            s[k_imu] = float(c.imu_timeouts)
 
     def signals(self) -> Mapping[str, float]:
         return self._signals
 
 
 def _com(model: RobotModel, q: np.ndarray) -> np.ndarray:
-    import pinocchio as pin
-
     return np.asarray(pin.centerOfMass(model.model, model.data, q, False))
