@@ -78,6 +78,20 @@ def _take_due(
         key = (t, aid, 0, data, rank)
         keyed.append((key, (key, fd) if theirs else None))
         return 1
+    t0 = frames[0][0]
+    if t0 < t_ns:  # the common case: one tick's frames, all due, one per id (k = 0)
+        ids: set[int] = set()
+        for f in frames:
+            if f[0] != t0 or f[1] in ids:
+                break
+            ids.add(f[1])
+        else:
+            for t, aid, data, fd in frames:
+                key = (t, aid, 0, data, rank)
+                keyed.append((key, (key, fd) if theirs else None))
+            n = len(frames)
+            frames.clear()
+            return n
     seen: dict[tuple[int, int], int] = {}
     keep: list[_Pending] = []
     for f in frames:
@@ -138,7 +152,10 @@ class CanEndpoint:
         self._own: list[_Pending] = []  # sent, not yet in the bus model
         self._rx: list[_Pending] = []  # received, not yet in the bus model
         self._bad: list[int] = []  # send times of malformed messages, counted once due
-        self._usable: list[tuple[int, _Key, bool]] = []  # heap by (usable time, key)
+        # frames delivered and not yet usable: (key, fd) by the tick they become usable at,
+        # and those ticks as a heap (ints: cheap to order; the keys are sorted once, on use)
+        self._usable: dict[int, list[tuple[_Key, bool]]] = {}
+        self._usable_at: list[int] = []
         self._own_rank = ROLES.index(self.role)  # rank in the canonical order
         self._rx_rank = ROLES.index(self.other)
         self.frames_sent = 0
@@ -186,6 +203,7 @@ class CanEndpoint:
         if self._own or self._rx or self._bad:
             self._queue_due(t_ns)
         usable = self._usable
+        usable_at = self._usable_at
         deliveries = self.model.advance(t_ns)
         if deliveries:
             P = self.rx_period_ns
@@ -202,17 +220,22 @@ class CanEndpoint:
                 ready = key[0] + P  # max(send + receiver period, delivery + delay)
                 if d.end_ns + delay > ready:
                     ready = d.end_ns + delay
-                _heappush(usable, (-(-ready // P) * P, key, tag[1]))
-        if not usable or usable[0][0] > t_ns:
+                at = -(-ready // P) * P
+                bucket = usable.get(at)
+                if bucket is None:
+                    usable[at] = [(key, tag[1])]
+                    _heappush(usable_at, at)
+                else:
+                    bucket.append((key, tag[1]))
+        if not usable_at or usable_at[0] > t_ns:
             return ()
-        _, key, fd = _heappop(usable)
-        if not usable or usable[0][0] > t_ns:  # the common case: one frame this tick
+        out = usable.pop(_heappop(usable_at))
+        while usable_at and usable_at[0] <= t_ns:
+            out += usable.pop(_heappop(usable_at))
+        if len(out) == 1:  # the common case on the PC side of a one-board bus
+            key, fd = out[0]
             self.frames_delivered += 1
             return (_CanFrame(key[1], key[3], key[0], fd),)
-        out = [(key, fd)]
-        while usable and usable[0][0] <= t_ns:
-            _, key, fd = _heappop(usable)
-            out.append((key, fd))
         out.sort()  # keys are unique (see _queue_due): fd is never compared
         self.frames_delivered += len(out)
         return tuple([_CanFrame(k[1], k[3], k[0], fd) for k, fd in out])
@@ -284,7 +307,7 @@ class CanEndpoint:
     @property
     def pending(self) -> int:
         """Frames of the other role received or on the wire and not yet usable."""
-        return len(self._rx) + len(self._usable)
+        return len(self._rx) + sum(len(b) for b in self._usable.values())
 
     COUNTERS: ClassVar[tuple[str, ...]] = (
         "frames_sent",

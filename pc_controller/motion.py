@@ -27,6 +27,9 @@ import numpy as np
 from pc_controller.body_config import TaskTrajectory
 from pc_controller.wbc.trajectories import smooth_step
 
+_EYE3 = np.eye(3)
+_EYE3.flags.writeable = False
+
 
 def _timed_step(t_s: float, duration_s: float) -> tuple[float, float, float, float]:
     """The smooth step over ``duration_s`` and its time derivatives (1/s, 1/s², 1/s³)."""
@@ -96,9 +99,9 @@ def vector_reference(trajectories: tuple[TaskTrajectory, ...], t_s: float) -> Ve
 
 def rotation_from_vector(phi: np.ndarray) -> np.ndarray:
     """Rodrigues: the rotation matrix of rotation vector ``phi`` (rad)."""
-    th = float(np.linalg.norm(phi))
+    th = math.sqrt(float(phi.dot(phi)))  # np.linalg.norm's own sum, without its overhead
     if th < 1e-12:
         return np.eye(3)
     k = phi / th
     kx = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
-    return np.eye(3) + math.sin(th) * kx + (1 - math.cos(th)) * (kx @ kx)
+    return _EYE3 + math.sin(th) * kx + (1 - math.cos(th)) * (kx @ kx)

@@ -15,8 +15,10 @@ multipliers) and piqp is skipped. Otherwise piqp solves the full problem.
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
+from typing import Final
 
 import numpy as np
 import piqp
@@ -41,50 +43,58 @@ class QpResult:
     used_piqp: bool
 
 
+# ufunc reductions called directly: ndarray.sum/.all/.max add a Python-level wrapper (~1 µs)
+_sum: Final = np.add.reduce
+_all: Final = np.logical_and.reduce
+_max: Final = np.maximum.reduce
+_F64: Final = np.dtype(np.float64)
+
+
 def check_problem(p: QpProblem) -> None:
     """Raise SolverError unless every array has the dimension, dtype and layout piqp needs."""
     n = p.c.shape[0] if p.c.ndim == 1 else -1
     if n <= 0:
         raise SolverError(f"QP: c must be a non-empty vector, got shape {p.c.shape}")
     m_eq, m_in = p.b.shape[0] if p.b.ndim == 1 else -1, p.h_u.shape[0] if p.h_u.ndim == 1 else -1
-    expected = {
-        "P": (p.P, (n, n)),
-        "c": (p.c, (n,)),
-        "A": (p.A, (m_eq, n)),
-        "b": (p.b, (m_eq,)),
-        "G": (p.G, (m_in, n)),
-        "h_l": (p.h_l, (m_in,)),
-        "h_u": (p.h_u, (m_in,)),
-        "x_l": (p.x_l, (n,)),
-        "x_u": (p.x_u, (n,)),
-    }
-    for name, (arr, shape) in expected.items():
-        if not isinstance(arr, np.ndarray) or arr.dtype != np.float64:
+    expected = (
+        ("P", p.P, (n, n)),
+        ("c", p.c, (n,)),
+        ("A", p.A, (m_eq, n)),
+        ("b", p.b, (m_eq,)),
+        ("G", p.G, (m_in, n)),
+        ("h_l", p.h_l, (m_in,)),
+        ("h_u", p.h_u, (m_in,)),
+        ("x_l", p.x_l, (n,)),
+        ("x_u", p.x_u, (n,)),
+    )
+    for name, arr, shape in expected:
+        if not isinstance(arr, np.ndarray) or (arr.dtype is not _F64 and arr.dtype != _F64):
             raise SolverError(f"QP: {name} must be a float64 numpy array, got {type(arr)}")
         if arr.shape != shape:
             raise SolverError(f"QP: {name} has shape {arr.shape}, expected {shape} (n = {n})")
         if arr.ndim == 2 and arr.size and not arr.flags.f_contiguous:
             raise SolverError(f"QP: {name} must be Fortran-ordered (np.asfortranarray)")
     # A sum is NaN/inf iff an entry is (or the entries overflow, also worth rejecting).
-    if not np.isfinite(p.P.sum() + p.c.sum() + p.A.sum() + p.b.sum() + p.G.sum()):
+    total = _sum(p.P, axis=None) + _sum(p.c) + _sum(p.A, axis=None) + _sum(p.b)
+    if not math.isfinite(total + _sum(p.G, axis=None)):
         raise SolverError("QP: P, c, A, b or G is not finite (NaN/inf in the model or refs)")
     # `<=` is False for NaN, so these also reject NaN bounds.
-    if not (p.h_l <= p.h_u).all():
+    if not _all(p.h_l <= p.h_u):
         raise SolverError("QP: h_l ≤ h_u violated or NaN in h_l/h_u")
-    if not (p.x_l <= p.x_u).all():
+    if not _all(p.x_l <= p.x_u):
         raise SolverError("QP: x_l ≤ x_u violated or NaN in x_l/x_u")
 
 
 def is_feasible(p: QpProblem, x: np.ndarray, tol: float = _FEASIBILITY_TOL) -> bool:
     """x satisfies every bound, row and equality of ``p`` to ``tol`` (relative to |x|)."""
-    t = tol * (1.0 + float(np.abs(x).max(initial=0.0)))
-    if not ((x >= p.x_l - t).all() and (x <= p.x_u + t).all()):
+    t = tol * (1.0 + float(_max(np.abs(x), initial=0.0)))
+    if not (_all(x >= p.x_l - t) and _all(x <= p.x_u + t)):
         return False
     if p.G.shape[0]:
         gx = p.G @ x
-        if not ((gx <= p.h_u + t).all() and (gx >= p.h_l - t).all()):
+        if not (_all(gx <= p.h_u + t) and _all(gx >= p.h_l - t)):
             return False
-    return p.A.shape[0] == 0 or bool((np.abs(p.A @ x - p.b) <= t).all())
+    return p.A.shape[0] == 0 or bool(_all(np.abs(p.A @ x - p.b) <= t))
 
 
 class QpSolver:
@@ -122,7 +132,7 @@ class QpSolver:
     def _unconstrained(p: QpProblem) -> np.ndarray | None:
         """−P⁻¹c by LAPACK's Cholesky solve (dposv); None if P is not positive definite."""
         _, x, info = _dposv(p.P, -p.c)
-        return x if info == 0 and np.isfinite(x.sum()) else None
+        return x if info == 0 and math.isfinite(_sum(x)) else None
 
     def _solve_piqp(self, p: QpProblem, t0: float) -> QpResult:
         shape = (p.c.shape[0], p.b.shape[0], p.h_u.shape[0])
