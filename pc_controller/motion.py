@@ -20,8 +20,8 @@ time; angular velocity/acceleration are then the derivatives of the rotation vec
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
+import msgspec
 import numpy as np
 
 from pc_controller.body_config import TaskTrajectory
@@ -38,8 +38,7 @@ def _timed_step(t_s: float, duration_s: float) -> tuple[float, float, float, flo
     return s0, s1 * k, s2 * k * k, s3 * k * k * k
 
 
-@dataclass(frozen=True, slots=True)
-class VectorRef:
+class VectorRef(msgspec.Struct, frozen=True):
     """A 3-D reference and its derivatives (m or rad, per s, s², s³), world axes."""
 
     value: np.ndarray
@@ -101,7 +100,7 @@ def rotation_from_vector(phi: np.ndarray) -> np.ndarray:
     """Rodrigues: the rotation matrix of rotation vector ``phi`` (rad)."""
     th = math.sqrt(float(phi.dot(phi)))  # np.linalg.norm's own sum, without its overhead
     if th < 1e-12:
-        return np.eye(3)
+        return _EYE3.copy()
     k = phi / th
     kx = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
     return _EYE3 + math.sin(th) * kx + (1 - math.cos(th)) * (kx @ kx)

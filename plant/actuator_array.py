@@ -26,6 +26,7 @@ in θ, θ̇ and i; the friction torque ``τ_co tanh(θ̇/ε)``, whose slope is `
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Final
 
 import numpy as np
 import numpy.typing as npt
@@ -36,6 +37,9 @@ _MAX_NEWTON = 60
 _R_MAX = 1.0 - 2.0**-53  # largest |b|/c below 1: atanh stays finite (ε·18.7)
 
 Array = npt.NDArray[np.float64]
+# ufunc reductions called directly: ndarray.all/.any add a Python-level wrapper (~1 µs)
+_all: Final = np.logical_and.reduce
+_any: Final = np.logical_or.reduce
 
 
 class ActuatorArray:
@@ -290,7 +294,7 @@ class ActuatorArray:
             np.subtract(s, w, out=h)  # h is free now: the step actually taken
             w, s = s, w
             np.multiply(h, h, out=h)
-            if (h <= thr).all():
+            if _all(h <= thr):
                 break
         self._b[10], self._b[14] = w, s  # keep the scratch list consistent after the swap
         np.copysign(w, b_signed, out=w)
@@ -317,7 +321,7 @@ class ActuatorArray:
         dt_t_co_inv_eps = dt_t_co * inv_eps
         stribeck = self.has_stribeck
         for _ in range(_MAX_NEWTON):
-            if not active.any():
+            if not _any(active):
                 break
             np.multiply(w, inv_eps, out=th)
             np.tanh(th, out=th)
@@ -358,7 +362,7 @@ class ActuatorArray:
             np.logical_or(bad, tmp, out=bad)
             np.greater(w_new, hi, out=tmp)
             np.logical_or(bad, tmp, out=bad)
-            if bad.any():
+            if _any(bad):
                 np.copyto(w_new, 0.5 * (lo + hi), where=bad)
             # every active joint takes w_new; those whose step was within tol stop
             np.subtract(w_new, w, out=th)  # th is free now: the step w_new - w_old

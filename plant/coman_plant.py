@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
+from typing import Final
 
 import mujoco
 import numpy as np
@@ -74,6 +75,9 @@ from plant.push import PushApplier
 from plant.ticked import TickedPlant
 
 Array = npt.NDArray[np.float64]
+# ufunc reductions called directly: ndarray.any/.sum add a Python-level wrapper (~1 µs)
+_any: Final = np.logical_or.reduce
+_sum: Final = np.add.reduce
 
 JOINT_SIGNALS = (
     "motor_position_rad",
@@ -268,7 +272,7 @@ class ComanPlant(TickedPlant, Component[ComanPlantConfig, BodyPlantInputs, BodyP
             )
         v = np.array(volts, dtype=np.float64)
         nan = np.isnan(v)
-        if nan.any():
+        if _any(nan):
             self.nan_voltage_counts += nan
             v[nan] = 0.0
         self._v_cmd = v
@@ -306,17 +310,17 @@ class ComanPlant(TickedPlant, Component[ComanPlantConfig, BodyPlantInputs, BodyP
         # per-joint state at t_ns, one row per JOINT_SIGNALS entry (also the trace's values)
         pj = self._per_joint
         theta, w, q, qd, tau, cur, volt, vcmd, nans, m_tau = pj
-        np.copyto(theta, act.theta)
-        np.copyto(w, act.theta_dot)
-        np.copyto(q, self._q)
-        np.copyto(qd, self._qd)
-        np.copyto(tau, self._tau)  # spring torques at t_ns (set by the last _prepare)
-        np.copyto(cur, act.current)
-        np.copyto(volt, act.voltage)
-        np.copyto(vcmd, self._v_cmd)
-        np.copyto(nans, self.nan_voltage_counts)
+        theta[:] = act.theta
+        w[:] = act.theta_dot
+        q[:] = self._q
+        qd[:] = self._qd
+        tau[:] = self._tau  # spring torques at t_ns (set by the last _prepare)
+        cur[:] = act.current
+        volt[:] = act.voltage
+        vcmd[:] = self._v_cmd
+        nans[:] = self.nan_voltage_counts
         m_pos, l_pos, m_tau_read, m_cur = self.sensors.read(theta, q, tau, cur)
-        np.copyto(m_tau, m_tau_read)
+        m_tau[:] = m_tau_read
         seq = self._seq
         self._seq = seq + 1
         sensors = PlantSensors(
@@ -381,7 +385,7 @@ class ComanPlant(TickedPlant, Component[ComanPlantConfig, BodyPlantInputs, BodyP
             float(others),
             support_n,
             1.0 if self._push_active else 0.0,
-            float(self.nan_voltage_counts.sum()),
+            float(_sum(self.nan_voltage_counts)),
             *(x for cop in cops for x in cop),
         ]
         return BodyPlantOutputs(sensors=sensors, imu=imu, ft=ft, truth=truth)

@@ -1,4 +1,4 @@
-"""Inputs and outputs of the estimators (plain numpy in small frozen dataclasses).
+"""Inputs and outputs of the estimators (plain numpy in small frozen msgspec Structs).
 
 Frames: world {i} (z up, g = (0, 0, −9.81) m/s²), base {b} (the ``Waist`` body, Pinocchio's
 free-flyer), contact {c} (centre of a sole's contact rectangle), F/T sensor {s}.
@@ -8,11 +8,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import msgspec
 import numpy as np
 
 
-@dataclass(frozen=True, slots=True)
-class ImuSample:
+class ImuSample(msgspec.Struct, frozen=True):
     """One IMU sample; its sensor frame is the base frame (as ``bus.messages.ImuReading``).
 
     * ``orientation_wxyz``: the IMU's fused attitude R_b^i as a unit quaternion (w, x, y, z).
@@ -30,8 +30,7 @@ class ImuSample:
     age_s: float = 0.0
 
 
-@dataclass(frozen=True, slots=True)
-class SensorWrench:
+class SensorWrench(msgspec.Struct, frozen=True):
     """One 6-axis F/T reading in its sensor frame {s}: the wrench the part **above** the sensor
     (the leg) applies to the part **below** it (the foot), about the sensor origin — MuJoCo's
     ``force``/``torque`` sensor convention. Standing, ``force_sensor_n[2]`` ≈ −(weight share −
@@ -41,8 +40,7 @@ class SensorWrench:
     torque_sensor_nm: np.ndarray
 
 
-@dataclass(frozen=True, slots=True)
-class EstimatorInputs:
+class EstimatorInputs(msgspec.Struct, frozen=True):
     """One tick of measurements.
 
     * ``joint_positions_rad`` (n_j,), ``joint_velocities_rad_s`` (n_j,): in
@@ -63,8 +61,7 @@ class EstimatorInputs:
     contact_schedule: tuple[float, ...] | None = None
 
 
-@dataclass(frozen=True, slots=True)
-class ContactEstimate:
+class ContactEstimate(msgspec.Struct, frozen=True):
     """Per contact: weight in [0, 1] (0 = disabled), normal force of the ground on the sole
     (N, along the sole normal), CoP in {c} (m, z = 0 on the sole) and in world (m)."""
 
@@ -75,8 +72,7 @@ class ContactEstimate:
     cop_in_world_m: np.ndarray
 
 
-@dataclass(frozen=True, slots=True)
-class BaseEstimate:
+class BaseEstimate(msgspec.Struct, frozen=True):
     """The base (``Waist``) state as the Pinocchio ``(q, v)`` the controller takes, with named
     views. Arrays are read-only (copy before modifying).
 

@@ -14,15 +14,16 @@ from pc_controller.wbc.config import (
     WbcConfig,
     WbcWeights,
 )
-from pc_controller.wbc.controller import (
+from pc_controller.wbc.controller import WholeBodyId
+from pc_controller.wbc.qp import QpIndex, QpLayout, QpProblem, QpSolution, build_qp
+from pc_controller.wbc.results import (
     OrientationReference,
     PoseReference,
     PositionReference,
+    QpResult,
     WbcOutput,
-    WholeBodyId,
 )
-from pc_controller.wbc.qp import QpIndex, QpLayout, QpProblem, QpSolution, build_qp
-from pc_controller.wbc.solver import QpResult, QpSolver, check_problem
+from pc_controller.wbc.solver import QpSolver, check_problem
 from pc_controller.wbc.tasks import cartesian_pd, orientation_pd
 from pc_controller.wbc.trajectories import QuaternionSlerp, SmoothTrajectory, smooth_step
 

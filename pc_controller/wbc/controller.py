@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass, field
+from typing import Final
 
 import numpy as np
 
@@ -24,62 +24,20 @@ from bus.errors import ConfigError, HilError
 from pc_controller.robot import RobotModel
 from pc_controller.wbc.config import WbcConfig
 from pc_controller.wbc.qp import QpLayout, QpProblem, QpSolution, build_qp
+from pc_controller.wbc.results import (
+    _ZERO3,
+    OrientationReference,
+    PoseReference,
+    PositionReference,
+    TaskReference,
+    WbcOutput,
+)
 from pc_controller.wbc.solver import QpResult, QpSolver
 from pc_controller.wbc.tasks import cartesian_pd, orientation_pd
 
-_ZERO3 = np.zeros(3)
-_ZERO3.flags.writeable = False
-
-
-@dataclass(frozen=True)
-class PositionReference:
-    """Reference of a CoM or position task, world axes: m, m/s, m/s²."""
-
-    position_m: np.ndarray
-    velocity_m_s: np.ndarray = field(default_factory=lambda: _ZERO3)
-    acceleration_m_s2: np.ndarray = field(default_factory=lambda: _ZERO3)
-
-
-@dataclass(frozen=True)
-class OrientationReference:
-    """Reference of an orientation task: rotation world ← frame, world-axes rad/s, rad/s²."""
-
-    rotation: np.ndarray
-    angular_velocity_rad_s: np.ndarray = field(default_factory=lambda: _ZERO3)
-    angular_acceleration_rad_s2: np.ndarray = field(default_factory=lambda: _ZERO3)
-
-
-@dataclass(frozen=True)
-class PoseReference:
-    position: PositionReference
-    orientation: OrientationReference
-
-
-TaskReference = PositionReference | OrientationReference | PoseReference
-
-
-@dataclass(frozen=True)
-class WbcOutput:
-    """One step. ``torque_joint_nm`` is what to send (the last safe torques if ``ok`` is
-    False); the other arrays are this step's solution (None when it failed)."""
-
-    ok: bool
-    status: str
-    torque_joint_nm: np.ndarray
-    torque_commanded: np.ndarray  # bool per joint: False for stiff joints
-    qp_failures: int
-    joint_acceleration: np.ndarray | None = None
-    torque_solution_nm: np.ndarray | None = None  # all joints, incl. what stiff ones supply
-    contact_wrench: Mapping[str, np.ndarray] = field(default_factory=dict)
-    task_acceleration: Mapping[str, np.ndarray] = field(default_factory=dict)
-    task_slack: Mapping[str, np.ndarray] = field(default_factory=dict)
-    iterations: int = 0
-    build_ms: float = 0.0
-    solve_ms: float = 0.0
-
-    @property
-    def fault(self) -> bool:
-        return not self.ok
+# ufunc reductions called directly: ndarray.all/.any add a Python-level wrapper (~1 µs)
+_all: Final = np.logical_and.reduce
+_any: Final = np.logical_or.reduce
 
 
 class WholeBodyId:
@@ -104,6 +62,8 @@ class WholeBodyId:
         self._active = tuple(c.name for c in self.config.contacts)
         self._tasks = tuple(t.name for t in self.config.tasks)
         self._anchors: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+        self._commanded_mask: np.ndarray | None = None
+        self._mask_for: tuple[int, ...] = ()
         self.layout = self._layout()
         self.last_safe_torque_nm = np.zeros(robot.n_joints)
         self.qp_failures = 0
@@ -245,9 +205,13 @@ class WholeBodyId:
         )
 
     def _commanded(self) -> np.ndarray:
-        mask = np.ones(self.robot.n_joints, dtype=bool)
-        mask[list(self._stiff)] = False
-        return mask
+        """True for every joint whose torque is commanded (not stiff): a new array."""
+        mask = self._commanded_mask
+        if mask is None or self._mask_for != self._stiff:
+            mask = np.ones(self.robot.n_joints, dtype=bool)
+            mask[list(self._stiff)] = False
+            self._commanded_mask, self._mask_for = mask, self._stiff
+        return mask.copy()
 
     def step(
         self,
@@ -265,7 +229,7 @@ class WholeBodyId:
             return self._fail(
                 f"state has shape q{q.shape} v{v.shape}, expected q({r.nq},) v({r.nv},)", t0
             )
-        if not (np.isfinite(q).all() and np.isfinite(v).all()):
+        if not (_all(np.isfinite(q)) and _all(np.isfinite(v))):
             return self._fail("state is not finite (NaN/inf in q or v)", t0)
         try:
             r.update(q, v)
@@ -284,9 +248,8 @@ class WholeBodyId:
         commanded = self._commanded()
         limit = self.layout.torque_limit_nm
         tau = sol.torque_joint_nm
-        if (
-            not np.isfinite(tau).all()
-            or (np.abs(tau[commanded]) > limit[commanded] * (1 + 1e-6) + 1e-6).any()
+        if not _all(np.isfinite(tau)) or _any(
+            np.abs(tau[commanded]) > limit[commanded] * (1 + 1e-6) + 1e-6
         ):
             return self._fail(
                 "QP solution violates the torque limits or is not finite", t0, build_ms

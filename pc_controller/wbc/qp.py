@@ -39,6 +39,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Final
 
 import numpy as np
 import pinocchio as pin
@@ -48,6 +49,7 @@ from bus.errors import ConfigError
 from pc_controller.robot import RobotModel
 from pc_controller.wbc.config import ContactConfig, TaskConfig, WbcConfig
 
+_any: Final = np.logical_or.reduce  # ndarray.any adds a Python-level wrapper (~1 µs)
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 _LOCAL = pin.ReferenceFrame.LOCAL
 _FOOT_ROWS = 6
@@ -330,7 +332,7 @@ def joint_limit_bounds(
     ahead = qj + vj * h
     near_hi = np.maximum(qj, ahead) > hi - cfg.zone_rad
     near_lo = np.minimum(qj, ahead) < lo + cfg.zone_rad
-    if not (near_hi.any() or near_lo.any()):
+    if not (_any(near_hi) or _any(near_lo)):
         return layout.x_l, layout.x_u
     a = cfg.max_acceleration_rad_s2
     x_l, x_u = layout.x_l.copy(), layout.x_u.copy()

@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
 from typing import Final
 
 import numpy as np
@@ -27,20 +26,9 @@ from scipy.linalg.lapack import dposv as _dposv
 from bus.errors import SolverError
 from pc_controller.wbc.config import QpSolverConfig
 from pc_controller.wbc.qp import QpProblem
+from pc_controller.wbc.results import QpResult
 
 _FEASIBILITY_TOL = 1e-9
-
-
-@dataclass(frozen=True)
-class QpResult:
-    """Outcome of one solve: ``ok`` iff an optimum was found and x is finite."""
-
-    ok: bool
-    status: str
-    x: np.ndarray
-    iterations: int
-    solve_time_ms: float
-    used_piqp: bool
 
 
 # ufunc reductions called directly: ndarray.sum/.all/.max add a Python-level wrapper (~1 µs)
@@ -156,7 +144,7 @@ class QpSolver:
         status = self._solver.solve()
         result = self._solver.result
         x = np.array(result.x, dtype=float)
-        ok = status == piqp.PIQP_SOLVED and bool(np.isfinite(x).all())
+        ok = status == piqp.PIQP_SOLVED and bool(_all(np.isfinite(x)))
         ms = (time.perf_counter() - t0) * 1e3
         text = str(status).removeprefix("Status.")
         return QpResult(ok, text, x, int(result.info.iter), ms, True)

@@ -3,8 +3,7 @@ optional QP shortcut against piqp, config errors, and the timing entry point."""
 
 from __future__ import annotations
 
-import dataclasses
-
+import msgspec
 import numpy as np
 import pytest
 from test_estimation_truth import (
@@ -51,7 +50,7 @@ def _garbage_left(tick, rng, coman: RobotModel):
         qj[i] += rng.normal(0, 0.3)
         dqj[i] = rng.normal(0, 5.0)
     wr = (SensorWrench(rng.normal(0, 300, 3), rng.normal(0, 20, 3)), tick.inputs.wrenches[1])
-    return dataclasses.replace(
+    return msgspec.structs.replace(
         tick.inputs, joint_positions_rad=qj, joint_velocities_rad_s=dqj, wrenches=wr
     )
 
@@ -74,7 +73,7 @@ def test_disabled_contact_does_not_influence_the_estimate(coman, roll_ticks, cls
         outs = []
         for tick in ticks:
             inp = _garbage_left(tick, rng, coman) if garbage else tick.inputs
-            outs.append(est.step(dataclasses.replace(inp, contact_schedule=schedule)))
+            outs.append(est.step(msgspec.structs.replace(inp, contact_schedule=schedule)))
         runs[label] = np.array([np.concatenate((o.q[:7], o.v[:6])) for o in outs])
         assert est.counters.solver_failures == 0
     assert np.array_equal(runs["clean"], runs["garbage_off"])
@@ -89,12 +88,12 @@ def test_zero_normal_force_disables_without_a_schedule(coman, roll_ticks) -> Non
     b.reset(EstimatorConfig(), q0)
     rng = np.random.default_rng(1)
     for tick in ticks[:500]:
-        inp = dataclasses.replace(tick.inputs, contact_schedule=None)
+        inp = msgspec.structs.replace(tick.inputs, contact_schedule=None)
         bad = _garbage_left(tick, rng, coman)
-        bad = dataclasses.replace(
+        bad = msgspec.structs.replace(
             bad, wrenches=(SensorWrench(np.zeros(3), np.zeros(3)), bad.wrenches[1])
         )
-        oa, ob = a.step(inp), b.step(dataclasses.replace(bad, contact_schedule=None))
+        oa, ob = a.step(inp), b.step(msgspec.structs.replace(bad, contact_schedule=None))
         assert oa.contacts[0].weight == 0.0 and oa.contacts[1].weight == 1.0
         assert np.array_equal(oa.q[:7], ob.q[:7]) and np.array_equal(oa.v[:6], ob.v[:6])
 
@@ -107,7 +106,7 @@ def test_nan_wrench_falls_back_and_recovers(coman, roll_ticks) -> None:
         inp = tick.inputs
         if 200 <= k < 210:
             nan = SensorWrench(np.full(3, np.nan), np.zeros(3))
-            inp = dataclasses.replace(inp, wrenches=(inp.wrenches[0], nan))
+            inp = msgspec.structs.replace(inp, wrenches=(inp.wrenches[0], nan))
         out = est.step(inp)
         assert np.isfinite(out.q).all() and np.isfinite(out.v).all()
         assert out.solver_ok == (not 200 <= k < 210)
@@ -153,11 +152,11 @@ def test_bad_input_shapes_raise_hil_error(coman) -> None:
     est.reset(EstimatorConfig(), q0)
     tick = next(iter(simulate(coman, q_of_t, wrenches_of, 0.0)))
     with pytest.raises(HilError, match="joint_positions_rad"):
-        est.step(dataclasses.replace(tick.inputs, joint_positions_rad=np.zeros(22)))
+        est.step(msgspec.structs.replace(tick.inputs, joint_positions_rad=np.zeros(22)))
     with pytest.raises(HilError, match="wrenches"):
-        est.step(dataclasses.replace(tick.inputs, wrenches=tick.inputs.wrenches[:1]))
+        est.step(msgspec.structs.replace(tick.inputs, wrenches=tick.inputs.wrenches[:1]))
     with pytest.raises(HilError, match="dt_s"):
-        est.step(dataclasses.replace(tick.inputs, dt_s=0.0))
+        est.step(msgspec.structs.replace(tick.inputs, dt_s=0.0))
     with pytest.raises(ConfigError):
         est.reset(EstimatorConfig(), np.zeros(coman.nq))  # zero quaternion
 
@@ -192,7 +191,7 @@ def test_without_imu_the_staged_estimator_degrades_gracefully(coman) -> None:
     est.reset(EstimatorConfig(), q0)
     worst = 0.0
     for tick in simulate(coman, q_of_t, wrenches_of, 1.5, seed=4):
-        inp = tick.inputs if tick.t_s < 0.5 else dataclasses.replace(tick.inputs, imu=None)
+        inp = tick.inputs if tick.t_s < 0.5 else msgspec.structs.replace(tick.inputs, imu=None)
         out = est.step(inp)
         worst = max(worst, float(np.linalg.norm(out.q[:3] - tick.q[:3])))
     c = est.counters
