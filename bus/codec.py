@@ -22,6 +22,7 @@ from pathlib import Path
 from typing import Any, Final, TypeVar, cast
 
 import cantools
+import msgspec
 
 from bus import codec_generated
 from bus.codec_compile import PROJECT_DBC, MessageCodec, compile_database, dbc_sha256
@@ -61,6 +62,7 @@ ESTOP_MAGIC: Final = 0xE5
 _CanFrame: Final = CanFrame
 _Command: Final = Command
 _Status: Final = Status
+_astuple: Final = msgspec.structs.astuple
 _BoardState: Final = BoardState
 _Mode: Final = Mode
 _Fault: Final = Fault
@@ -196,6 +198,12 @@ def _command_fields(fc: int) -> tuple[Mode, int, int, int]:
 
 
 _COMMAND_FIELDS: Final = {fc: _command_fields(fc) for fc in _MODE_OF_FC}
+# FD STATUS: its signals are STATUS_SIGNALS in order, so its pack takes the values as they are
+_FD_STATUS_PACK: Final = {
+    fid: c.pack_values
+    for fid, c in CODECS.items()
+    if split_id(fid)[0] == FC_STATUS and c.names == STATUS_SIGNALS and c.is_fd
+}
 _STATUS_PICK: Final = {
     fid: _picker(c, STATUS_SIGNALS)
     for fid, c in CODECS.items()
@@ -205,18 +213,20 @@ _STATUS_PICK: Final = {
 
 def _status_values(st: Status, fd: bool) -> tuple[float, ...]:
     """``st`` as the values of :data:`STATUS_SIGNALS`, then 0 (see :func:`_picker`)."""
+    # one C call for every field (an attribute read of a Struct is a generic lookup compiled)
+    _node, seq, state, mode, faults, pos, link, vel, tau, cur, volt, rej, cmd_seq = _astuple(st)
     return (
-        st.motor_position_rad,
-        st.link_position_rad,
-        st.motor_velocity_rad_s,
-        st.torque_nm,
-        st.current_a,
-        st.voltage_v,
-        int(st.faults) & (0xFFFF if fd else 0xFF),
-        (int(st.state) << 4) | int(st.mode),
-        st.seq & 0xFF,
-        min(st.rejected_count, 255),
-        st.cmd_seq & 0xFF,
+        pos,
+        link,
+        vel,
+        tau,
+        cur,
+        volt,
+        int(faults) & (0xFFFF if fd else 0xFF),
+        (int(state) << 4) | int(mode),
+        seq & 0xFF,
+        min(rej, 255),
+        cmd_seq & 0xFF,
         0,
     )
 
@@ -233,7 +243,12 @@ def encode_status(st: Status, fd: bool = True, t_ns: int = 0) -> tuple[CanFrame,
     """One 20-byte STATUS on CAN FD; STATUS_A + STATUS_B (8 bytes each) on classic CAN."""
     values = _status_values(st, fd)
     if fd:
-        return (_status_frame(FC_STATUS, st.node_id, values, t_ns),)
+        fid = frame_id(FC_STATUS, st.node_id)
+        pack = _FD_STATUS_PACK.get(fid)
+        if pack is None:  # not a STATUS id of the protocol: _status_frame says why
+            return (_status_frame(FC_STATUS, st.node_id, values, t_ns),)
+        v0, v1, v2, v3, v4, v5, v6, v7, v8, v9, v10, _ = values  # positional: no * call
+        return (_CanFrame(fid, pack(v0, v1, v2, v3, v4, v5, v6, v7, v8, v9, v10), t_ns, True),)
     return (
         _status_frame(FC_STATUS_A, st.node_id, values, t_ns),
         _status_frame(FC_STATUS_B, st.node_id, values, t_ns),

@@ -134,8 +134,13 @@ def _unpack_source(sigs: tuple[Sig, ...], n: int) -> str:
             "    }",
             "",
             "",
-            f"def unpack_values_{n}(data):",
-            f"    ({raws},) = _unpack_{n}(data)",
+            # typed raw values: compiled, the comparisons and products are native, not boxed
+            f"def unpack_values_{n}(data: bytes) -> tuple[float, ...]:",
+            f"    raw = _unpack_{n}(data)",
+            *(
+                f"    r{i}: {'float' if s.is_float else 'int'} = raw[{i}]"
+                for i, s in enumerate(sigs)
+            ),
             "    return (",
             *(f"        {e}," for e in exprs),
             "    )",

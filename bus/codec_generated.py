@@ -42,8 +42,9 @@ def unpack_0(data):
     }
 
 
-def unpack_values_0(data):
-    (r0,) = _unpack_0(data)
+def unpack_values_0(data: bytes) -> tuple[float, ...]:
+    raw = _unpack_0(data)
+    r0: int = raw[0]
     return (
         r0 * 1.0,
     )
@@ -70,8 +71,9 @@ def unpack_1(data):
     }
 
 
-def unpack_values_1(data):
-    (r0,) = _unpack_1(data)
+def unpack_values_1(data: bytes) -> tuple[float, ...]:
+    raw = _unpack_1(data)
+    r0: int = raw[0]
     return (
         r0 * 1.0,
     )
@@ -156,8 +158,19 @@ def unpack_2(data):
     }
 
 
-def unpack_values_2(data):
-    (r0, r1, r2, r3, r4, r5, r6, r7, r8, r9, r10,) = _unpack_2(data)
+def unpack_values_2(data: bytes) -> tuple[float, ...]:
+    raw = _unpack_2(data)
+    r0: int = raw[0]
+    r1: int = raw[1]
+    r2: int = raw[2]
+    r3: int = raw[3]
+    r4: int = raw[4]
+    r5: int = raw[5]
+    r6: int = raw[6]
+    r7: int = raw[7]
+    r8: int = raw[8]
+    r9: int = raw[9]
+    r10: int = raw[10]
     return (
         _nan if r0 == -2147483648 else r0 * 1e-06,
         _nan if r1 == -32768 else r1 * 0.0001,
@@ -214,8 +227,13 @@ def unpack_3(data):
     }
 
 
-def unpack_values_3(data):
-    (r0, r1, r2, r3, r4,) = _unpack_3(data)
+def unpack_values_3(data: bytes) -> tuple[float, ...]:
+    raw = _unpack_3(data)
+    r0: int = raw[0]
+    r1: int = raw[1]
+    r2: int = raw[2]
+    r3: int = raw[3]
+    r4: int = raw[4]
     return (
         r0 * 1.0,
         r1 * 1.0,
@@ -257,8 +275,12 @@ def unpack_4(data):
     }
 
 
-def unpack_values_4(data):
-    (r0, r1, r2, r3,) = _unpack_4(data)
+def unpack_values_4(data: bytes) -> tuple[float, ...]:
+    raw = _unpack_4(data)
+    r0: int = raw[0]
+    r1: int = raw[1]
+    r2: int = raw[2]
+    r3: int = raw[3]
     return (
         r0 * 1.0,
         r1 * 1.0,
@@ -299,8 +321,12 @@ def unpack_5(data):
     }
 
 
-def unpack_values_5(data):
-    (r0, r1, r2, r3,) = _unpack_5(data)
+def unpack_values_5(data: bytes) -> tuple[float, ...]:
+    raw = _unpack_5(data)
+    r0: int = raw[0]
+    r1: int = raw[1]
+    r2: int = raw[2]
+    r3: int = raw[3]
     return (
         r0 * 1.0,
         r1 * 1.0,
@@ -331,8 +357,10 @@ def unpack_6(data):
     }
 
 
-def unpack_values_6(data):
-    (r0, r1,) = _unpack_6(data)
+def unpack_values_6(data: bytes) -> tuple[float, ...]:
+    raw = _unpack_6(data)
+    r0: int = raw[0]
+    r1: int = raw[1]
     return (
         r0 * 1.0,
         r1 * 1.0,
@@ -379,8 +407,12 @@ def unpack_7(data):
     }
 
 
-def unpack_values_7(data):
-    (r0, r1, r2, r3,) = _unpack_7(data)
+def unpack_values_7(data: bytes) -> tuple[float, ...]:
+    raw = _unpack_7(data)
+    r0: int = raw[0]
+    r1: int = raw[1]
+    r2: int = raw[2]
+    r3: int = raw[3]
     return (
         _nan if r0 == -2147483648 else r0 * 1e-06,
         _nan if r1 == -32768 else r1 * 0.002,
@@ -438,8 +470,13 @@ def unpack_8(data):
     }
 
 
-def unpack_values_8(data):
-    (r0, r1, r2, r3, r4,) = _unpack_8(data)
+def unpack_values_8(data: bytes) -> tuple[float, ...]:
+    raw = _unpack_8(data)
+    r0: int = raw[0]
+    r1: int = raw[1]
+    r2: int = raw[2]
+    r3: int = raw[3]
+    r4: int = raw[4]
     return (
         _nan if r0 == -32768 else r0 * 0.0001,
         _nan if r1 == -32768 else r1 * 0.001,
@@ -471,8 +508,10 @@ def unpack_9(data):
     }
 
 
-def unpack_values_9(data):
-    (r0, r1,) = _unpack_9(data)
+def unpack_values_9(data: bytes) -> tuple[float, ...]:
+    raw = _unpack_9(data)
+    r0: int = raw[0]
+    r1: int = raw[1]
     return (
         r0 * 1.0,
         r1 * 1.0,
@@ -503,8 +542,12 @@ def unpack_10(data):
     }
 
 
-def unpack_values_10(data):
-    (r0, r1, r2, r3,) = _unpack_10(data)
+def unpack_values_10(data: bytes) -> tuple[float, ...]:
+    raw = _unpack_10(data)
+    r0: int = raw[0]
+    r1: int = raw[1]
+    r2: int = raw[2]
+    r3: float = raw[3]
     return (
         r0 * 1.0,
         r1 * 1.0,
