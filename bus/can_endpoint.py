@@ -22,7 +22,8 @@ or later that have already arrived are kept for later, so a fast peer changes no
 2. queues every frame — own and received — with send time ``< t`` into the bus model in
    the canonical order ``(t_ns, id, k, data, role)`` (``k``: the frame's rank among the
    same sender's frames with that time and id, which keeps a sender's FIFO order), so both
-   ends of the bus model the same wire: same arbitration, load, late frames;
+   ends of the bus model the same wire: same arbitration, load, late frames (the order only
+   matters where two frames share a send time and an id, so the sort is skipped otherwise);
 3. advances the :class:`~bus.can_bus_model.CanBusModel` to ``t``; each frame of the other
    role, in wire order, then passes the PC link (``cfg.pc_link``, seeded by run seed and
    direction; a loss is counted) and becomes usable at the first receiver tick
@@ -297,7 +298,17 @@ class CanEndpoint:
             due = [t for t in self._bad if t < t_ns]
             self.malformed += len(due)
             self._bad = [t for t in self._bad if t >= t_ns]
-        keyed.sort()  # unique keys: tags are never compared
+        # The model's schedule depends on the insertion order only where two frames share an
+        # id and a send time (its tie-break); without such a pair any order gives the same
+        # schedule, so only then sort into the canonical order.
+        if len(keyed) > 1:
+            pairs: set[int] = set()
+            for key, _ in keyed:
+                pair = (key[0] << 11) | key[1]  # (t, id): ids are 11-bit
+                if pair in pairs:
+                    keyed.sort()  # unique keys: tags are never compared
+                    break
+                pairs.add(pair)
         model = self.model
         for key, tag in keyed:
             model.queue(key[0], key[1], len(key[3]), tag)
