@@ -25,6 +25,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass, fields
 from typing import Final
 
+import msgspec
+
 from boards.config import BoardHostConfig
 from boards.firmware import COUNTER_NAMES, Board
 from bus.codec import (
@@ -54,6 +56,7 @@ from bus.messages import (
 _MotorVoltages: Final = MotorVoltages
 _BoardHostOutputs: Final = BoardHostOutputs
 _encode_status: Final = encode_status
+_astuple: Final = msgspec.structs.astuple
 _BOARD_TO_PC: Final = frozenset((FC_STATUS, FC_STATUS_A, FC_STATUS_B))
 _BOARD_SIGNALS = (
     "voltage_v",
@@ -195,7 +198,9 @@ class BoardHost(Component[BoardHostConfig, BoardHostInputs, BoardHostOutputs]):
     def signal_values(self) -> tuple[float, ...]:
         values: list[float] = []
         for b in self.boards:
-            st = b.status()  # state, mode and faults as reported in this tick's STATUS
+            # state, mode and faults as reported in this tick's STATUS (one C call for the
+            # fields: a Struct attribute read is a generic lookup when compiled)
+            f = _astuple(b.status())  # Status fields: node, seq, state, mode, faults, ...
             values += (
                 b.voltage_v,
                 b.tau_ref_nm,
@@ -204,9 +209,9 @@ class BoardHost(Component[BoardHostConfig, BoardHostInputs, BoardHostOutputs]):
                 b.filter.velocity_rad_s,
                 b.current_a,
                 b.law.friction_estimate_nm,
-                float(st.state),
-                float(st.mode),
-                float(st.faults),
+                float(f[2]),
+                float(f[3]),
+                float(f[4]),
             )
             values += b.counters.as_floats()
         h = self.counters

@@ -218,9 +218,11 @@ class CanEndpoint:
                     self.frames_lost += 1
                     continue
                 key = tag[0]
-                ready = key[0] + P  # max(send + receiver period, delivery + delay)
-                if d.end_ns + delay > ready:
-                    ready = d.end_ns + delay
+                sent: int = key[0]  # typed: native integer arithmetic when compiled
+                end: int = d.end_ns
+                ready = sent + P  # max(send + receiver period, delivery + delay)
+                if end + delay > ready:
+                    ready = end + delay
                 at = -(-ready // P) * P
                 bucket = usable.get(at)
                 if bucket is None:

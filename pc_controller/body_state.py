@@ -11,6 +11,7 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from typing import Final
 
+import msgspec
 import numpy as np
 
 from bus.messages import BoardState, CanFrame, Fault
@@ -19,6 +20,7 @@ from pc_controller.joint_state import JointState, JointStateAssembler
 
 _FAULTS: Final[dict[int, Fault]] = {0: Fault.NONE}  # Fault(raw), memoised
 _ENABLED: Final = int(BoardState.ENABLED)
+_astuple: Final = msgspec.structs.astuple
 
 
 class BodyJointState:
@@ -83,24 +85,27 @@ class BodyJointState:
             if st is None:
                 continue
             valid[i] = True
+            # Status fields (one C call: a Struct attribute read is a generic lookup compiled):
+            # node, seq, state, mode, faults, motor pos, link pos, motor vel, torque, ...
+            fs = _astuple(st)
             # a NaN field (a board still booting reports no sample) keeps the previous value
-            x = st.link_position_rad
+            x = fs[6]
             if x == x:
                 pos[i] = x
-            x = st.motor_position_rad
+            x = fs[5]
             if x == x:
                 mpos[i] = x
             w = js.velocity_rad_s
             if w == w:
                 v = vel[i]
                 vel[i] = v + alpha * (w - v)
-            x = st.torque_nm
+            x = fs[8]
             if x == x:
                 tau[i] = x
-            s = int(st.state)
+            s = int(fs[2])
             state[i] = s
             enabled[i] = s == enabled_state
-            faults |= int(st.faults)
+            faults |= int(fs[4])
         self.position_rad[:] = pos
         self.motor_position_rad[:] = mpos
         self.velocity_rad_s[:] = vel

@@ -23,8 +23,21 @@ All vectors in world axes unless the name says otherwise; m, m/s, m/s², rad, ra
 
 from __future__ import annotations
 
+from typing import Any, Final
+
 import numpy as np
 import pinocchio as pin
+
+_F64: Final = np.dtype(np.float64)
+_ndarray: Final = np.ndarray
+_log3: Final = pin.log3
+
+
+def _f64(x: Any) -> np.ndarray:
+    """``np.asarray(x, dtype=float)`` without its keyword parsing when x already is one."""
+    if type(x) is _ndarray and x.dtype is _F64:
+        return x  # type: ignore[no-any-return]
+    return np.asarray(x, dtype=float)
 
 
 def skew(w: np.ndarray) -> np.ndarray:
@@ -50,7 +63,7 @@ def cartesian_pd(
 ) -> np.ndarray:
     """Eq. 14: desired task acceleration ẍ_e in m/s² (any vector dimension)."""
     return (
-        np.asarray(acceleration_ref_m_s2, dtype=float)
+        _f64(acceleration_ref_m_s2)
         + kp_per_s2 * (np.asarray(position_ref_m) - position_m)
         + kd_per_s * (np.asarray(velocity_ref_m_s) - velocity_m_s)
     )
@@ -74,9 +87,9 @@ def orientation_pd(
 
     ``rotation_*`` are world ← frame rotation matrices; angular velocities and the reference
     acceleration are in world axes."""
-    R_ref = np.asarray(rotation_ref, dtype=float)
+    R_ref = _f64(rotation_ref)
     R_ref_t = R_ref.T
-    theta = np.asarray(pin.log3(R_ref_t @ rotation_e))  # θ_e^ref
+    theta = np.asarray(_log3(R_ref_t @ rotation_e))  # θ_e^ref
     omega_rel_in_ref = R_ref_t @ (angular_velocity_e_rad_s - angular_velocity_ref_rad_s)
     alpha_rel_in_ref = -kp_per_s2 * theta - kd_per_s * omega_rel_in_ref  # (15)
     return relative_angular_acceleration_to_world(  # (16)
@@ -97,9 +110,9 @@ def relative_angular_acceleration_to_world(
 ) -> np.ndarray:
     """Eq. 16 alone: α_e^i from a relative motion (ω_e^ref, α_e^ref) seen from the reference
     frame, rad/s², world axes."""
-    R_ref = np.asarray(rotation_ref, dtype=float)
+    R_ref = _f64(rotation_ref)
     w_ref = R_ref.T @ angular_velocity_ref_rad_s
-    w_rel = np.asarray(angular_velocity_rel_in_ref_rad_s, dtype=float)
+    w_rel = _f64(angular_velocity_rel_in_ref_rad_s)
     inner = _cross(w_ref + 2.0 * w_rel, w_rel)  # S(ω^ref + 2ω_e^ref) ω_e^ref
     inner += angular_acceleration_rel_in_ref_rad_s2
     return R_ref @ inner + angular_acceleration_ref_rad_s2
