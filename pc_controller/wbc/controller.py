@@ -88,13 +88,28 @@ class WholeBodyId:
         self.layout = self._layout()
 
     def _layout(self) -> QpLayout:
-        return QpLayout(
+        layout = QpLayout(
             self.robot,
             self.config,
             active_contacts=self._active,
             stiff_joints=self._stiff,
             active_tasks=self._tasks,
         )
+        # per floating task, what task_accelerations reads every tick (config read once):
+        # (name, kind, frame, kp, kd, has position, has orientation)
+        self._task_plan = tuple(
+            (
+                t.name,
+                t.kind,
+                t.frame,
+                t.kp_per_s2,
+                t.kd_per_s,
+                t.kind in ("com", "position", "pose"),
+                t.kind in ("orientation", "pose"),
+            )
+            for t in layout.tasks
+        )
+        return layout
 
     @property
     def active_tasks(self) -> tuple[str, ...]:
@@ -121,27 +136,24 @@ class WholeBodyId:
         eq. 15–16 (orientations); world axes."""
         r = self.robot
         out: dict[str, np.ndarray] = {}
-        for t in self.layout.tasks:
-            ref = references.get(t.name)
+        for name, kind, frame, kp, kd, has_position, has_orientation in self._task_plan:
+            ref = references.get(name)
             if ref is None:
-                raise ConfigError(f"wbc: no reference for task {t.name!r}")
-            kp, kd = t.kp_per_s2, t.kd_per_s
-            has_position = t.kind in ("com", "position", "pose")
-            has_orientation = t.kind in ("orientation", "pose")
-            if t.kind == "com":
+                raise ConfigError(f"wbc: no reference for task {name!r}")
+            if kind == "com":
                 p, v = r.com, r.com_velocity
-            elif t.frame is not None:
-                vel = r.velocity(t.frame)
+            elif frame is not None:
+                vel = r.velocity(frame)
                 if has_position:
-                    p, v = r.position(t.frame), vel[:3]
+                    p, v = r.position(frame), vel[:3]
                 if has_orientation:
-                    R, w = r.rotation(t.frame), vel[3:]
+                    R, w = r.rotation(frame), vel[3:]
             pos_ref = ref.position if isinstance(ref, PoseReference) else ref
             ori_ref = ref.orientation if isinstance(ref, PoseReference) else ref
             acc = []
             if has_position:
                 if not isinstance(pos_ref, PositionReference):
-                    raise ConfigError(f"wbc: task {t.name!r} needs a PositionReference")
+                    raise ConfigError(f"wbc: task {name!r} needs a PositionReference")
                 acc.append(
                     cartesian_pd(
                         pos_ref.position_m,
@@ -155,7 +167,7 @@ class WholeBodyId:
                 )
             if has_orientation:
                 if not isinstance(ori_ref, OrientationReference):
-                    raise ConfigError(f"wbc: task {t.name!r} needs an OrientationReference")
+                    raise ConfigError(f"wbc: task {name!r} needs an OrientationReference")
                 acc.append(
                     orientation_pd(
                         ori_ref.rotation,
@@ -167,7 +179,7 @@ class WholeBodyId:
                         kd,
                     )
                 )
-            out[t.name] = acc[0] if len(acc) == 1 else np.concatenate(acc)
+            out[name] = acc[0] if len(acc) == 1 else np.concatenate(acc)
         return out
 
     def _contact_accelerations(self) -> dict[str, np.ndarray] | None:

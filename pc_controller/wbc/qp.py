@@ -311,6 +311,13 @@ class QpLayout:
         hi = robot.model.upperPositionLimit[7:][self.free_joints]
         self.joint_limits = cfg.joint_limits
         self.position_limits_rad = (lo.copy(), hi.copy())
+        # what joint_limit_bounds reads every tick, computed once
+        self.q_free_index = 7 + self.free_joints  # q of the free joints
+        jl = cfg.joint_limits
+        if jl is not None:
+            self.limit_horizon_s = float(jl.horizon_s)
+            self.limit_zone_hi_rad = hi - jl.zone_rad
+            self.limit_zone_lo_rad = lo + jl.zone_rad
         self.A, self.b = np.zeros((0, self.n), order="F"), np.zeros(0)
         for arr in (C, C_u, x_l, x_u, self.A, self.b):
             arr.flags.writeable = False
@@ -326,12 +333,12 @@ def joint_limit_bounds(
     if cfg is None:
         return layout.x_l, layout.x_u
     lo, hi = layout.position_limits_rad
-    qj = q[7:][layout.free_joints]
-    vj = v[6:][layout.free_joints]
-    h = cfg.horizon_s
+    qj = q[layout.q_free_index]
+    vj = v[layout.joint_dofs]
+    h = layout.limit_horizon_s
     ahead = qj + vj * h
-    near_hi = np.maximum(qj, ahead) > hi - cfg.zone_rad
-    near_lo = np.minimum(qj, ahead) < lo + cfg.zone_rad
+    near_hi = np.maximum(qj, ahead) > layout.limit_zone_hi_rad
+    near_lo = np.minimum(qj, ahead) < layout.limit_zone_lo_rad
     if not (_any(near_hi) or _any(near_lo)):
         return layout.x_l, layout.x_u
     a = cfg.max_acceleration_rad_s2
