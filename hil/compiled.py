@@ -23,7 +23,20 @@ instruction counts do not depend on how busy the machine is):
 * a component copies the config numbers it reads every tick into plain attributes at
   ``reset``: a pydantic attribute goes through the model's ``__getattr__`` hook;
 * msgspec structs are built positionally, and rounding uses the generated ``_rne``
-  (``round`` dispatches through ``__round__``).
+  (``round`` dispatches through ``__round__``);
+* a record built every tick is a frozen msgspec Struct, not a frozen dataclass: the
+  dataclass's generated ``__init__`` is interpreted Python even in a compiled module. Such
+  Structs live in interpreted modules (``pc_controller/wbc/results.py``,
+  ``estimation/types.py``): mypyc drops class keywords (``frozen=True``);
+* reading several fields of a Struct: one ``msgspec.structs.astuple`` call (each attribute
+  read is a generic lookup when compiled);
+* locals that hold numbers are annotated (``sent: int = key[0]``; the generated unpackers
+  type their raw values): an untyped local is a boxed object and its arithmetic generic;
+* no Python-level numpy wrapper on the hot path: ``np.logical_and.reduce(x)`` for
+  ``x.all()``, ``np.add.reduce`` for ``x.sum()``, ``a[:] = b`` for ``np.copyto`` (a
+  dispatcher), ``np.minimum(np.maximum())`` for ``np.clip``; ``np.triu`` cost 16 µs per tick.
+  A census of the interpreted calls that remain (``sys.setprofile`` on a run of the compiled
+  tree: only interpreted frames report ``call``) finds them.
 """
 
 from __future__ import annotations
