@@ -20,7 +20,8 @@
   velocity in world (3-D, m/s; truth by central differences of the true base position: the
   plant logs no base velocity), yaw (rad, wrapped to (−π, π]) and CoM height (m);
 * ``wbc_solve_ms`` / ``estimator_ms``: median and p99 of the PC's per-tick wall times
-  (``result.extra["pc_timings_ms"]``; every tick, not in the trace hash; None if absent);
+  (``result.extra["pc_timings_ms"]``; every tick, at most the last
+  ``pc_controller.whole_body.TIMING_WINDOW_TICKS``; not in the trace hash; None if absent);
 * ``qp_failures`` (the PC's counter at the last tick), ``trace_sha256``;
 * ``within_bounds``: per bound of ``scenario.bounds`` ``{value, bound, ok}``; ``passed``:
   not fallen and every bound met.

@@ -15,6 +15,7 @@ propagated); a board in FAULT is reported in ``pc/faults``.
 from __future__ import annotations
 
 import time
+from collections import deque
 from collections.abc import Mapping
 from typing import Final
 
@@ -50,6 +51,7 @@ from pc_controller.robot import RobotModel
 from pc_controller.wbc import WholeBodyId
 
 ENABLE_RETRY_NS: Final = 100_000_000
+TIMING_WINDOW_TICKS: Final = 600_000  # 10 min at 1 kHz: 4.8 MB per series of wall times
 # Final: compiled, a Final module name is a C static; any other global is a dict lookup per use
 _BOOT: Final = int(BoardState.BOOT)
 _IDLE: Final = int(BoardState.IDLE)
@@ -138,7 +140,12 @@ class WholeBodyController(Component[BodyControllerConfig, BodyPcInputs, BodyPcOu
         self.qp_failures = 0
         # the QP's normal force of every configured contact (0 while inactive or failed), N
         self.contact_normal_n = {c.name: 0.0 for c in self.wbc.config.contacts}
-        self.timings: dict[str, list[float]] = {"estimators_ms": [], "wbc_ms": []}
+        # wall times of the last TIMING_WINDOW_TICKS ticks (bounded: a long real-time run
+        # would otherwise keep every tick's)
+        self.timings: dict[str, deque[float]] = {
+            "estimators_ms": deque(maxlen=TIMING_WINDOW_TICKS),
+            "wbc_ms": deque(maxlen=TIMING_WINDOW_TICKS),
+        }
         self.estimates: dict[str, BaseEstimate] = {}
         self._signals: dict[str, float] = {}
         self._est_keys = {n: tuple(f"pc/est/{n}/{k}" for k in _EST_SIGNALS) for n in ESTIMATORS}

@@ -13,6 +13,7 @@ from hil.body_scenario import load_body_scenario
 from hil.config import CONFIG_DIR
 from hil.runtime.body_inprocess import body_node_names, run_body_inprocess
 from hil.telemetry import read_scalar_series
+from pc_controller.whole_body import TIMING_WINDOW_TICKS
 
 STANCE = CONFIG_DIR / "scenarios" / "stance.yaml"
 
@@ -87,3 +88,12 @@ def test_rerun_recording_holds_the_whole_body_selection(tmp_path) -> None:  # ty
     # the selection: no per-board internals (the trace has them, the recording need not)
     assert not any(k.startswith("/signals/board/") for k in series)
     assert len(series) < len(r.trace.names()) / 2
+
+
+def test_pc_wall_times_are_kept_per_tick_in_a_bounded_window(runs) -> None:
+    _, r, _ = runs
+    timings = r.extra["pc_timings_ms"]
+    for key in ("wbc_ms", "estimators_ms"):
+        series = timings[key]
+        assert len(series) == 400 and min(series) > 0.0, key  # one per tick of the 0.4 s run
+        assert series.maxlen == TIMING_WINDOW_TICKS  # a long real-time run stays bounded
