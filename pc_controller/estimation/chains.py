@@ -15,7 +15,7 @@ import pinocchio as pin
 
 from bus.errors import ConfigError
 from pc_controller.estimation.config import ContactConfig
-from pc_controller.estimation.vec import M3, V3
+from pc_controller.estimation.vec import IDENTITY, M3, V3
 from pc_controller.robot import RobotModel
 
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -87,7 +87,7 @@ def _geometry(model: pin.Model, c: ContactConfig) -> tuple[pin.Frame, ContactGeo
 class BaseFrameKinematics:
     """Per tick: ``update(q_j, θ̇_j)``; then per contact k (lists of float sequences):
 
-    * ``centre_in_base_m[k]``: x_c^b (m);
+    * ``centre_in_base_m[k]``: x_c^b (m), a float 3-tuple (:mod:`.vec`), as all of these;
     * ``rotation_contact_to_base[k]``: R_c^b;
     * ``centre_velocity_in_base_m_s[k]``: ẋ_c^b, the centre's velocity due to the joints (m/s);
     * ``contact_angular_velocity_in_base_rad_s[k]``: the foot's angular velocity relative to
@@ -116,14 +116,11 @@ class BaseFrameKinematics:
         self._v = np.zeros(self.model.nv)
         self._ids = [g.centre_frame_id for g in self.geometry]
         k = len(self.geometry)
-        self.centre_in_base_m: list[list[float]] = [[0.0] * 3 for _ in range(k)]
-        self.rotation_contact_to_base: list[list[list[float]]] = [
-            [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]] for _ in range(k)
-        ]
-        self.centre_velocity_in_base_m_s: list[list[float]] = [[0.0] * 3 for _ in range(k)]
-        self.contact_angular_velocity_in_base_rad_s: list[list[float]] = [
-            [0.0] * 3 for _ in range(k)
-        ]
+        zero: V3 = (0.0, 0.0, 0.0)
+        self.centre_in_base_m: list[V3] = [zero] * k
+        self.rotation_contact_to_base: list[M3] = [IDENTITY] * k
+        self.centre_velocity_in_base_m_s: list[V3] = [zero] * k
+        self.contact_angular_velocity_in_base_rad_s: list[V3] = [zero] * k
 
     def update(self, joint_positions_rad: np.ndarray, joint_velocities_rad_s: np.ndarray) -> None:
         """Forward kinematics (and joint-induced velocities) with the base at the origin."""
@@ -133,8 +130,12 @@ class BaseFrameKinematics:
         pin.forwardKinematics(m, d, self._q, self._v)
         for k, fid in enumerate(self._ids):
             r0, r1, r2, _ = pin.updateFramePlacement(m, d, fid).homogeneous.tolist()
-            self.centre_in_base_m[k] = [r0[3], r1[3], r2[3]]
-            self.rotation_contact_to_base[k] = [r0[:3], r1[:3], r2[:3]]
-            tw = pin.getFrameVelocity(m, d, fid, LWA).vector.tolist()
-            self.centre_velocity_in_base_m_s[k] = tw[:3]
-            self.contact_angular_velocity_in_base_rad_s[k] = tw[3:]
+            self.centre_in_base_m[k] = (r0[3], r1[3], r2[3])
+            self.rotation_contact_to_base[k] = (
+                (r0[0], r0[1], r0[2]),
+                (r1[0], r1[1], r1[2]),
+                (r2[0], r2[1], r2[2]),
+            )
+            t0, t1, t2, t3, t4, t5 = pin.getFrameVelocity(m, d, fid, LWA).vector.tolist()
+            self.centre_velocity_in_base_m_s[k] = (t0, t1, t2)
+            self.contact_angular_velocity_in_base_rad_s[k] = (t3, t4, t5)

@@ -11,7 +11,7 @@ from pc_controller.estimation.chains import BaseFrameKinematics
 from pc_controller.estimation.config import EstimatorConfig
 from pc_controller.estimation.rotations import matrix_to_quat_xyzw, quat_xyzw_to_matrix
 from pc_controller.estimation.types import BaseEstimate, EstimatorInputs
-from pc_controller.estimation.vec import M3, V3, Mat, Vec, add, mm, mv
+from pc_controller.estimation.vec import IDENTITY, M3, V3, Mat, Vec, add, mm, mv
 
 
 def check_inputs(inputs: EstimatorInputs, n_joints: int, n_contacts: int) -> None:
@@ -59,7 +59,7 @@ class Anchors:
     def __init__(self, kin: BaseFrameKinematics, x_b: Vec, R_b: Mat) -> None:
         k = len(kin.geometry)
         self.position_in_world_m: list[V3] = [(0.0, 0.0, 0.0)] * k
-        self.rotation_contact_to_world: list[M3] = [((1.0, 0, 0), (0, 1.0, 0), (0, 0, 1.0))] * k
+        self.rotation_contact_to_world: list[M3] = [IDENTITY] * k
         self.active = [True] * k
         for i in range(k):
             self.set(i, kin, x_b, R_b)
@@ -85,42 +85,44 @@ def make_estimate(
     solver_ok: bool,
 ) -> BaseEstimate:
     """A fresh :class:`BaseEstimate` (no array in it aliases the estimator's state);
-    ``yaw_rad`` None: the ZYX yaw of ``R_b``."""
+    ``yaw_rad`` None: the ZYX yaw of ``R_b``.
+
+    Its arrays are views of one new buffer, filled from one list and frozen once: seven
+    arrays each made and frozen cost ~3x as much (``flags.writeable = False`` alone ~0.8 µs
+    per array)."""
     qx, qy, qz, qw = matrix_to_quat_xyzw(R_b)
     n_j = joint_positions_rad.shape[0]
-    q = np.empty(7 + n_j)
-    q[:7] = (x_b[0], x_b[1], x_b[2], qx, qy, qz, qw)
-    q[7:] = joint_positions_rad
-    v = np.empty(6 + n_j)
-    v[:6] = (ydot_base[0], ydot_base[1], ydot_base[2], omega_base[0], omega_base[1], omega_base[2])
-    v[6:] = joint_velocities_rad_s
     r0, r1, r2 = R_b
-    R = np.array((*r0, *r1, *r2)).reshape(3, 3)
-    cop_c: list[float] = []
+    vals: list[float] = [x_b[0], x_b[1], x_b[2], qx, qy, qz, qw]
+    vals += joint_positions_rad.tolist()
+    vals += (ydot_base[0], ydot_base[1], ydot_base[2], omega_base[0], omega_base[1])
+    vals.append(omega_base[2])
+    vals += joint_velocities_rad_s.tolist()
+    vals += (*r0, *r1, *r2)
+    vals += weights
+    vals += normal_forces_n
+    k = len(cops_in_contact)
     cop_w: list[float] = []
-    for i in range(len(cops_in_contact)):
+    for i in range(k):
         px, py = cops_in_contact[i]
-        cop_c += (px, py, 0.0)
+        vals += (px, py, 0.0)
         p_b = add(kin.centre_in_base_m[i], mv(kin.rotation_contact_to_base[i], (px, py, 0.0)))
         cop_w += add(x_b, mv(R_b, p_b))
-    k = len(cops_in_contact)
-    arrays = (
-        q,
-        v,
-        R,
-        np.array(weights),
-        np.array(normal_forces_n),
-        np.array(cop_c).reshape(k, 3),
-        np.array(cop_w).reshape(k, 3),
-    )
-    for a in arrays:
-        a.flags.writeable = False
+    vals += cop_w
+    buf = np.array(vals)
+    buf.setflags(write=False)  # views taken afterwards are read-only too
+    o_v = 7 + n_j  # offsets of v, R, then the per-contact arrays
+    o_r = o_v + 6 + n_j
+    o_k = o_r + 9
     return BaseEstimate(
-        q,
-        v,
-        R,
+        buf[:o_v],
+        buf[o_v:o_r],
+        buf[o_r:o_k].reshape(3, 3),
         math.atan2(R_b[1][0], R_b[0][0]) if yaw_rad is None else float(yaw_rad),
-        tuple(c.name for c in config.contacts),
-        *arrays[3:],
+        tuple(contact.name for contact in config.contacts),
+        buf[o_k : o_k + k],
+        buf[o_k + k : o_k + 2 * k],
+        buf[o_k + 2 * k : o_k + 5 * k].reshape(k, 3),
+        buf[o_k + 5 * k : o_k + 8 * k].reshape(k, 3),
         solver_ok,
     )

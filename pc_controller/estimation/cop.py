@@ -25,7 +25,7 @@ import numpy as np
 
 from pc_controller.estimation.chains import ContactGeometry
 from pc_controller.estimation.config import ContactDetectionConfig
-from pc_controller.estimation.vec import V3, Vec, add, as_floats, cross, mv, scale
+from pc_controller.estimation.vec import V3, Vec, add, as_v3, cross, mv, scale
 
 
 def cop_moment_terms(
@@ -59,9 +59,9 @@ def cop_from_wrench(
     and the centre (0, 0) is returned."""
     F, B = cop_moment_terms(
         geometry,
-        as_floats(force_sensor_n),
-        as_floats(torque_sensor_nm),
-        as_floats(gravity_in_contact_m_s2),
+        as_v3(force_sensor_n),
+        as_v3(torque_sensor_nm),
+        as_v3(gravity_in_contact_m_s2),
     )
     normal = -F[2]
     if normal < min_normal_force_n:

@@ -20,7 +20,7 @@ from pc_controller.estimation.rotations import (
     rotation_roll_pitch,
 )
 from pc_controller.estimation.types import ImuSample
-from pc_controller.estimation.vec import IDENTITY, M3, V3, Vec, as_floats, cross, mm
+from pc_controller.estimation.vec import IDENTITY, M3, V3, Vec, as_floats, as_v3, cross, mm
 
 
 class ImuTracker:
@@ -33,7 +33,7 @@ class ImuTracker:
         self, gravity_m_s2: float, imu_in_base_m: Vec, lever_arm: bool, timeout_s: float
     ) -> None:
         self.g = float(gravity_m_s2)
-        self.r_imu = tuple(imu_in_base_m) if lever_arm else None
+        self.r_imu: V3 | None = as_v3(imu_in_base_m) if lever_arm else None
         self.timeout_s = timeout_s
         self.has_sample = False
         self.valid = False
@@ -54,7 +54,7 @@ class ImuTracker:
         self._clock_s += dt_s
         if sample is not None:
             self.rotation = quat_wxyz_to_matrix(as_floats(sample.orientation_wxyz))
-            w = as_floats(sample.gyro_base_rad_s)
+            w = as_v3(sample.gyro_base_rad_s)
             # ω̇ from this and the previous sample (none across a lost IMU or a first sample)
             t_sample = self._clock_s - float(sample.age_s)
             spacing = t_sample - self._sample_time_s
@@ -69,7 +69,7 @@ class ImuTracker:
                 self.angular_accel_base_rad_s2 = (0.0, 0.0, 0.0)
             self._sample_time_s = t_sample
             self.gyro_base_rad_s = w
-            self.specific_force_base_m_s2 = as_floats(sample.specific_force_base_m_s2)
+            self.specific_force_base_m_s2 = as_v3(sample.specific_force_base_m_s2)
             self.age_s = float(sample.age_s)
             if self.age_s > 0.0:
                 a = self.age_s

@@ -25,7 +25,7 @@ from pc_controller.estimation.config import EstimatorConfig
 from pc_controller.estimation.cop import contact_weight, cop_moment_terms
 from pc_controller.estimation.rotations import matrix_to_quat_xyzw, quat_xyzw_to_matrix
 from pc_controller.estimation.types import BaseEstimate, EstimatorCounters, EstimatorInputs
-from pc_controller.estimation.vec import V3, as_floats, cross, mmt, mtv, mv, solve_sym3, sub
+from pc_controller.estimation.vec import V3, as_v3, cross, mmt, mtv, mv, solve_sym3, sub
 from pc_controller.robot import RobotModel
 
 
@@ -69,9 +69,7 @@ class KinematicEstimator:
         for i in range(K):
             wr, geo = inputs.wrenches[i], kin.geometry[i]
             g_c = mtv(anchors.rotation_contact_to_world[i], self.g)
-            F, B = cop_moment_terms(
-                geo, as_floats(wr.force_sensor_n), as_floats(wr.torque_sensor_nm), g_c
-            )
+            F, B = cop_moment_terms(geo, as_v3(wr.force_sensor_n), as_v3(wr.torque_sensor_nm), g_c)
             normals[i] = fn = -F[2]
             if fn > 1e-3:
                 a, b = geo.cop_bounds_m
@@ -147,11 +145,13 @@ class KinematicEstimator:
                 xm[j] += wk * x[j]
                 am[j] += wk * a[j]
                 bs[j] -= weights[i] * b[j]
+        xm3: V3 = (xm[0], xm[1], xm[2])
+        am3: V3 = (am[0], am[1], am[2])
         H = [[W, 0.0, 0.0], [0.0, W, 0.0], [0.0, 0.0, W]]
         for i in idx:
             wk = weights[i]
-            dx, dy, dz = sub(kin.centre_in_base_m[i], xm)
-            e = sub(kin.centre_velocity_in_base_m_s[i], am)
+            dx, dy, dz = sub(kin.centre_in_base_m[i], xm3)
+            e = sub(kin.centre_velocity_in_base_m_s[i], am3)
             # S(d)ᵀS(d) = |d|² I − d dᵀ;  S(d)ᵀ e = e × d
             dd = dx * dx + dy * dy + dz * dz
             H[0][0] += wk * (dd - dx * dx)
@@ -165,7 +165,11 @@ class KinematicEstimator:
             bs[1] += wk * ed[1]
             bs[2] += wk * ed[2]
         H[1][0], H[2][0], H[2][1] = H[0][1], H[0][2], H[1][2]
-        omega = solve_sym3(H, bs)
-        wx = cross(omega, xm)
+        H0, H1, H2 = H
+        omega = solve_sym3(
+            ((H0[0], H0[1], H0[2]), (H1[0], H1[1], H1[2]), (H2[0], H2[1], H2[2])),
+            (bs[0], bs[1], bs[2]),
+        )
+        wx = cross(omega, (xm[0], xm[1], xm[2]))
         self.omega = omega
         self.ydot = (-am[0] - wx[0], -am[1] - wx[1], -am[2] - wx[2])

@@ -178,7 +178,11 @@ class VelocityQp:
                 Sj[1] -= m0 * au[1] + m1 * av[1]
                 Sj[2] -= m0 * au[2] + m1 * av[2]
                 rhs[j] += m0 * c0 + m1 * c1
-        yd = solve_sym3(S, rhs)
+        S0, S1, S2 = S
+        yd = solve_sym3(
+            ((S0[0], S0[1], S0[2]), (S1[0], S1[1], S1[2]), (S2[0], S2[1], S2[2])),
+            (rhs[0], rhs[1], rhs[2]),
+        )
         z = [yd[0], yd[1], yd[2]]
         for k in range(self.n_contacts):
             au, av = self.E[k]

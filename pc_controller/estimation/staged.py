@@ -38,7 +38,7 @@ from pc_controller.estimation.vec import (
     V3,
     Vec,
     add,
-    as_floats,
+    as_v3,
     column,
     cross,
     is_finite,
@@ -133,8 +133,8 @@ class StagedEstimator:
             wr, R_cb = inputs.wrenches[i], kin.rotation_contact_to_base[i]
             F, B = cop_moment_terms(
                 kin.geometry[i],
-                as_floats(wr.force_sensor_n),
-                as_floats(wr.torque_sensor_nm),
+                as_v3(wr.force_sensor_n),
+                as_v3(wr.torque_sensor_nm),
                 mtv(R_cb, g_base),
             )
             normals[i] = -F[2]

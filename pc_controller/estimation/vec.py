@@ -1,8 +1,12 @@
-"""3-vector and 3×3 algebra on plain Python floats (tuples / nested lists).
+"""3-vector and 3×3 algebra on plain Python floats (fixed-size tuples).
 
 The estimators run every tick on 3-vectors; on this machine one numpy call on a 3-vector
 costs 0.7–2 µs (``np.cross`` ~20 µs) against ~0.05 µs per float operation, so the hot path is
-written with floats. ``Vec`` is any length-3 sequence of floats, ``Mat`` a 3-sequence of rows.
+written with floats. ``Vec`` is a 3-tuple of floats, ``Mat`` a 3-tuple of such rows: compiled
+(mypyc), a fixed-size tuple is passed between functions unboxed, as three C doubles, and
+``mv`` costs ~70 ns against ~640 ns on lists and ~1.5 µs on tuples typed as ``Sequence``
+(measured here). Build them with :func:`as_v3` from arrays; a list where a ``Vec`` is
+expected is a ``TypeError`` in the compiled build.
 """
 
 from __future__ import annotations
@@ -12,10 +16,10 @@ from collections.abc import Sequence
 
 import numpy as np
 
-Vec = Sequence[float]
-Mat = Sequence[Sequence[float]]
 V3 = tuple[float, float, float]
 M3 = tuple[V3, V3, V3]
+Vec = V3
+Mat = M3
 
 IDENTITY: M3 = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
 
@@ -23,6 +27,12 @@ IDENTITY: M3 = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
 def as_floats(x: np.ndarray | Sequence[float]) -> list[float]:
     """A float list of a vector (numpy scalars are slow in float arithmetic)."""
     return x.tolist() if isinstance(x, np.ndarray) else [float(v) for v in x]
+
+
+def as_v3(x: np.ndarray | Sequence[float]) -> V3:
+    """A float 3-tuple of a length-3 vector (array or sequence)."""
+    a, b, c = x.tolist() if isinstance(x, np.ndarray) else x
+    return (float(a), float(b), float(c))
 
 
 def add(a: Vec, b: Vec) -> V3:
