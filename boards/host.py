@@ -146,14 +146,20 @@ class BoardHost(Component[BoardHostConfig, BoardHostInputs, BoardHostOutputs]):
         except (ProtocolError, ValueError):
             self._unknown()
             return
-        if isinstance(msg, Estop):
+        # decode_frame returns exactly these types: compare types, not isinstance (a failed
+        # isinstance on a msgspec Struct class costs ~0.2 µs, twice per command frame)
+        if type(msg) is Command:
+            if board is not None:
+                board.on_command(t_ns, msg)
+                return
+        elif type(msg) is Estop:
             for b in self.boards:
                 if msg.magic == ESTOP_MAGIC:
                     b.on_estop()
                 else:
                     b.reject_range()
             return
-        if isinstance(msg, Sync):
+        elif type(msg) is Sync:
             for b in self.boards:
                 b.on_sync()
             return
@@ -163,11 +169,9 @@ class BoardHost(Component[BoardHostConfig, BoardHostInputs, BoardHostOutputs]):
             else:
                 self._unknown()
             return
-        if isinstance(msg, Command):
-            board.on_command(t_ns, msg)
-        elif isinstance(msg, Enable):
+        if type(msg) is Enable:
             board.on_enable(t_ns, msg)
-        elif isinstance(msg, ConfigParam):
+        elif type(msg) is ConfigParam:
             board.on_config(msg)
         else:  # pragma: no cover - every board-bound frame type is handled above
             self._unknown()

@@ -122,13 +122,15 @@ class ReferenceSet:
                 )
         for name, kind in kinds.items():
             r: TaskReference | None = out.get(name)
-            if isinstance(r, PoseReference):
+            # built above from exactly these classes: type checks (a failed isinstance on a
+            # msgspec Struct class costs ~0.2 µs)
+            if type(r) is PoseReference:
                 r = r.position
-            if isinstance(r, PositionReference):
+            if type(r) is PositionReference:
                 kx, ky, kz = self._position_keys[name]
                 x, y, z = r.position_m.tolist()
                 s[kx], s[ky], s[kz] = x, y, z
-            elif isinstance(r, OrientationReference):
+            elif type(r) is OrientationReference:
                 kw, kqx, kqy, kqz = self._orientation_keys[name]
                 s[kw], s[kqx], s[kqy], s[kqz] = _quat_wxyz(r.rotation)
             elif kind in ("com", "position", "pose"):  # inactive (a swing task on the floor)

@@ -40,6 +40,16 @@ _all: Final = np.logical_and.reduce
 _any: Final = np.logical_or.reduce
 
 
+def _parts(ref: TaskReference) -> tuple[TaskReference, TaskReference]:
+    """(position part, orientation part) of a task reference: a pose's two parts, any other
+    reference itself twice. Exact types first: a failed isinstance on a msgspec Struct class
+    costs ~0.2 µs, and most tasks are not poses."""
+    t = type(ref)
+    if t is PositionReference or t is OrientationReference or not isinstance(ref, PoseReference):
+        return ref, ref
+    return ref.position, ref.orientation
+
+
 class WholeBodyId:
     """Eq. 13–16 on a :class:`RobotModel`: references in, torques out, never raising on a
     bad solve."""
@@ -148,8 +158,7 @@ class WholeBodyId:
                     p, v = r.position(frame), vel[:3]
                 if has_orientation:
                     R, w = r.rotation(frame), vel[3:]
-            pos_ref = ref.position if isinstance(ref, PoseReference) else ref
-            ori_ref = ref.orientation if isinstance(ref, PoseReference) else ref
+            pos_ref, ori_ref = _parts(ref)
             acc = []
             if has_position:
                 if not isinstance(pos_ref, PositionReference):
