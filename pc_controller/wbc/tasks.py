@@ -28,6 +28,8 @@ from typing import Any, Final
 import numpy as np
 import pinocchio as pin
 
+from pc_controller.estimation.vec import M3, V3, add, as_v3, cross, mm, mv, sub, transpose
+
 _F64: Final = np.dtype(np.float64)
 _ndarray: Final = np.ndarray
 _log3: Final = pin.log3
@@ -43,13 +45,6 @@ def _f64(x: Any) -> np.ndarray:
 def skew(w: np.ndarray) -> np.ndarray:
     """S(w): S(w) a = w × a."""
     return np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
-
-
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a × b for 3-vectors (np.cross is ~10× slower at this size)."""
-    a0, a1, a2 = a.tolist()
-    b0, b1, b2 = b.tolist()
-    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
 
 
 def cartesian_pd(
@@ -74,6 +69,13 @@ def orientation_error_in_ref_rad(rotation_ref: np.ndarray, rotation_e: np.ndarra
     return np.asarray(pin.log3(rotation_ref.T @ rotation_e))
 
 
+def _rows(R: Any) -> M3:
+    """A 3×3 rotation (array or nested sequence) as float row tuples (:mod:`~pc_controller.
+    estimation.vec`)."""
+    r0, r1, r2 = _f64(R).tolist()
+    return ((r0[0], r0[1], r0[2]), (r1[0], r1[1], r1[2]), (r2[0], r2[1], r2[2]))
+
+
 def orientation_pd(
     rotation_ref: np.ndarray,
     angular_velocity_ref_rad_s: np.ndarray,
@@ -86,19 +88,29 @@ def orientation_pd(
     """Eq. 15–16: desired angular acceleration α_e^i of the end-effector, world axes, rad/s².
 
     ``rotation_*`` are world ← frame rotation matrices; angular velocities and the reference
-    acceleration are in world axes."""
-    R_ref = _f64(rotation_ref)
-    R_ref_t = R_ref.T
-    theta = np.asarray(_log3(R_ref_t @ rotation_e))  # θ_e^ref
-    omega_rel_in_ref = R_ref_t @ (angular_velocity_e_rad_s - angular_velocity_ref_rad_s)
-    alpha_rel_in_ref = -kp_per_s2 * theta - kd_per_s * omega_rel_in_ref  # (15)
-    return relative_angular_acceleration_to_world(  # (16)
-        R_ref,
-        angular_velocity_ref_rad_s,
-        angular_acceleration_ref_rad_s2,
-        omega_rel_in_ref,
-        alpha_rel_in_ref,
+    acceleration are in world axes. Computed on float tuples (numpy on 3-vectors costs ~1 µs
+    a call); only the log map goes through Pinocchio."""
+    R_ref = _rows(rotation_ref)
+    R_ref_t = transpose(R_ref)
+    t0, t1, t2 = _log3(np.array(mm(R_ref_t, _rows(rotation_e)))).tolist()  # θ_e^ref
+    w_ref = as_v3(angular_velocity_ref_rad_s)
+    w_rel = mv(R_ref_t, sub(as_v3(angular_velocity_e_rad_s), w_ref))  # ω_e^ref
+    alpha_rel = (  # (15)
+        -kp_per_s2 * t0 - kd_per_s * w_rel[0],
+        -kp_per_s2 * t1 - kd_per_s * w_rel[1],
+        -kp_per_s2 * t2 - kd_per_s * w_rel[2],
     )
+    return np.array(  # (16)
+        _eq16(R_ref, R_ref_t, w_ref, as_v3(angular_acceleration_ref_rad_s2), w_rel, alpha_rel)
+    )
+
+
+def _eq16(R_ref: M3, R_ref_t: M3, w_ref: V3, a_ref: V3, w_rel: V3, alpha_rel: V3) -> V3:
+    """α_e^i = R_ref [S(ω^ref + 2 ω_e^ref) ω_e^ref + α_e^ref] + α_ref^i, ω^ref = R_refᵀ ω_ref."""
+    w_ref_in_ref = mv(R_ref_t, w_ref)
+    wr, wx = w_ref_in_ref, w_rel
+    inner = cross((wr[0] + 2.0 * wx[0], wr[1] + 2.0 * wx[1], wr[2] + 2.0 * wx[2]), w_rel)
+    return add(mv(R_ref, add(inner, alpha_rel)), a_ref)
 
 
 def relative_angular_acceleration_to_world(
@@ -110,9 +122,14 @@ def relative_angular_acceleration_to_world(
 ) -> np.ndarray:
     """Eq. 16 alone: α_e^i from a relative motion (ω_e^ref, α_e^ref) seen from the reference
     frame, rad/s², world axes."""
-    R_ref = _f64(rotation_ref)
-    w_ref = R_ref.T @ angular_velocity_ref_rad_s
-    w_rel = _f64(angular_velocity_rel_in_ref_rad_s)
-    inner = _cross(w_ref + 2.0 * w_rel, w_rel)  # S(ω^ref + 2ω_e^ref) ω_e^ref
-    inner += angular_acceleration_rel_in_ref_rad_s2
-    return R_ref @ inner + angular_acceleration_ref_rad_s2
+    R_ref = _rows(rotation_ref)
+    return np.array(
+        _eq16(
+            R_ref,
+            transpose(R_ref),
+            as_v3(angular_velocity_ref_rad_s),
+            as_v3(angular_acceleration_ref_rad_s2),
+            as_v3(angular_velocity_rel_in_ref_rad_s),
+            as_v3(angular_acceleration_rel_in_ref_rad_s2),
+        )
+    )
