@@ -36,7 +36,16 @@ instruction counts do not depend on how busy the machine is):
   ``x.all()``, ``np.add.reduce`` for ``x.sum()``, ``a[:] = b`` for ``np.copyto`` (a
   dispatcher), ``np.minimum(np.maximum())`` for ``np.clip``; ``np.triu`` cost 16 µs per tick.
   A census of the interpreted calls that remain (``sys.setprofile`` on a run of the compiled
-  tree: only interpreted frames report ``call``) finds them.
+  tree: only interpreted frames report ``call``) finds them;
+* small vectors are fixed-size tuples typed as such (``tuple[float, float, float]``,
+  :mod:`pc_controller.estimation.vec`): compiled, they pass between functions unboxed, and a
+  3×3 times 3-vector costs ~70 ns against ~640 ns on lists and ~1.5 µs on tuples typed as
+  ``Sequence`` (the estimators' steps went from ~480 k to ~300 k instructions);
+* the class of a message is tested with ``type(x) is C`` where the producer makes exactly
+  ``C``: a *failed* ``isinstance`` against a msgspec Struct class costs ~0.2 µs (its
+  metaclass's ``__instancecheck__``);
+* ufuncs keep their ``out=`` keyword: passing ``out`` positionally is faster interpreted but
+  cost 44 % more instructions compiled (the actuators' substep, measured).
 """
 
 from __future__ import annotations
