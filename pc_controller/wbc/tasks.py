@@ -33,6 +33,7 @@ from pc_controller.estimation.vec import M3, V3, add, as_v3, cross, mm, mv, sub,
 _F64: Final = np.dtype(np.float64)
 _ndarray: Final = np.ndarray
 _log3: Final = pin.log3
+_SHAPE3: Final = (3,)
 
 
 def _f64(x: Any) -> np.ndarray:
@@ -56,7 +57,24 @@ def cartesian_pd(
     kp_per_s2: float,
     kd_per_s: float,
 ) -> np.ndarray:
-    """Eq. 14: desired task acceleration ẍ_e in m/s² (any vector dimension)."""
+    """Eq. 14: desired task acceleration ẍ_e in m/s² (any vector dimension). Float
+    3-vectors (the usual case) are computed on Python floats, the same operations in the
+    same order as numpy's (the same bits), at a fifth of the cost."""
+    args = (acceleration_ref_m_s2, position_ref_m, position_m, velocity_ref_m_s, velocity_m_s)
+    if all(type(x) is _ndarray and x.dtype is _F64 and x.shape == _SHAPE3 for x in args):
+        a0, a1, a2 = acceleration_ref_m_s2.tolist()
+        r0, r1, r2 = position_ref_m.tolist()
+        p0, p1, p2 = position_m.tolist()
+        s0, s1, s2 = velocity_ref_m_s.tolist()
+        v0, v1, v2 = velocity_m_s.tolist()
+        kp, kd = kp_per_s2, kd_per_s
+        return np.array(
+            (
+                a0 + kp * (r0 - p0) + kd * (s0 - v0),
+                a1 + kp * (r1 - p1) + kd * (s1 - v1),
+                a2 + kp * (r2 - p2) + kd * (s2 - v2),
+            )
+        )
     return (
         _f64(acceleration_ref_m_s2)
         + kp_per_s2 * (np.asarray(position_ref_m) - position_m)

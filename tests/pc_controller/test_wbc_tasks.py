@@ -21,6 +21,21 @@ def test_cartesian_pd_is_eq14() -> None:
     assert acc == pytest.approx([5.0, 4.0, 3.0])
 
 
+def test_cartesian_pd_float_path_gives_numpy_bits() -> None:
+    """Float 3-vectors take the Python-float path; it must give numpy's bits exactly (the
+    traces depend on it) and numpy's answer for other shapes."""
+    rng = np.random.default_rng(3)
+    for _ in range(500):
+        vecs = [rng.normal(0.0, 10.0 ** rng.integers(-6, 3), 3) for _ in range(5)]
+        kp, kd = float(rng.uniform(0, 500)), float(rng.uniform(0, 50))
+        r, s, a, p, v = vecs
+        fast = cartesian_pd(r, s, a, p, v, kp, kd)
+        slow = a + kp * (r - p) + kd * (s - v)
+        assert fast.dtype == np.float64 and fast.tobytes() == slow.tobytes()
+    six = [rng.normal(size=6) for _ in range(5)]
+    assert cartesian_pd(*six, 2.0, 3.0).shape == (6,)
+
+
 def test_cartesian_pd_tracks_a_moving_reference_on_a_double_integrator() -> None:
     traj = SmoothTrajectory([0.0, 0.0, 0.5], [0.1, -0.2, 0.4], start_time_s=0.2, duration_s=1.0)
     x, v, dt = np.array([0.05, 0.03, 0.45]), np.zeros(3), 1e-4
