@@ -318,6 +318,16 @@ class QpLayout:
             self.limit_horizon_s = float(jl.horizon_s)
             self.limit_zone_hi_rad = hi - jl.zone_rad
             self.limit_zone_lo_rad = lo + jl.zone_rad
+            # per free joint (q index, v index, zone edges) for the per-tick test in floats
+            self.limit_plan: tuple[tuple[int, int, float, float], ...] = tuple(
+                zip(
+                    self.q_free_index.tolist(),
+                    self.joint_dofs.tolist(),
+                    self.limit_zone_hi_rad.tolist(),
+                    self.limit_zone_lo_rad.tolist(),
+                    strict=True,
+                )
+            )
         self.A, self.b = np.zeros((0, self.n), order="F"), np.zeros(0)
         for arr in (C, C_u, x_l, x_u, self.A, self.b):
             arr.flags.writeable = False
@@ -332,15 +342,23 @@ def joint_limit_bounds(
     cfg = layout.joint_limits
     if cfg is None:
         return layout.x_l, layout.x_u
+    h = layout.limit_horizon_s
+    # is any joint near a limit? On floats (~2 µs against ~10 µs of numpy calls), the same
+    # operations as below; NaN compares False in both
+    ql, vl = q.tolist(), v.tolist()
+    for iq, iv, zone_hi, zone_lo in layout.limit_plan:
+        x: float = ql[iq]
+        ahead_x = x + vl[iv] * h
+        if (x if x > ahead_x else ahead_x) > zone_hi or (x if x < ahead_x else ahead_x) < zone_lo:
+            break
+    else:
+        return layout.x_l, layout.x_u
     lo, hi = layout.position_limits_rad
     qj = q[layout.q_free_index]
     vj = v[layout.joint_dofs]
-    h = layout.limit_horizon_s
     ahead = qj + vj * h
     near_hi = np.maximum(qj, ahead) > layout.limit_zone_hi_rad
     near_lo = np.minimum(qj, ahead) < layout.limit_zone_lo_rad
-    if not (_any(near_hi) or _any(near_lo)):
-        return layout.x_l, layout.x_u
     a = cfg.max_acceleration_rad_s2
     x_l, x_u = layout.x_l.copy(), layout.x_u.copy()
     k = 2.0 / (h * h)

@@ -326,6 +326,36 @@ def test_joint_limits_bound_the_acceleration_near_a_limit_only(robot: RobotModel
     assert results["none"] > bound + 1.0
 
 
+def test_joint_limit_test_on_floats_agrees_with_numpy(robot: RobotModel) -> None:
+    """The per-tick "any joint near a limit?" runs on floats; it decides exactly as the numpy
+    expression does, NaN included (NaN is never near)."""
+    cfg = WbcConfig(joint_limits=JointLimitConfig(horizon_s=0.1, zone_rad=0.15))
+    layout = QpLayout(robot, cfg)
+    lo, hi = layout.position_limits_rad
+    rng = np.random.default_rng(11)
+    q0 = standing_configuration(robot)
+    decided = set()
+    for k in range(400):
+        q, v = q0.copy(), np.zeros(robot.nv)
+        j = rng.integers(layout.n_qdd, size=3)
+        q[layout.q_free_index[j]] = rng.uniform(lo[j] - 0.1, hi[j] + 0.1)
+        v[layout.joint_dofs[j]] = rng.normal(0.0, 2.0, 3)
+        if k % 7 == 0:
+            q[layout.q_free_index[j[0]]] = np.nan
+        if k % 11 == 0:
+            v[layout.joint_dofs[j[1]]] = np.nan
+        qj, vj = q[layout.q_free_index], v[layout.joint_dofs]
+        ahead = qj + vj * 0.1
+        near = bool(
+            np.any(np.maximum(qj, ahead) > layout.limit_zone_hi_rad)
+            or np.any(np.minimum(qj, ahead) < layout.limit_zone_lo_rad)
+        )
+        x_l, x_u = joint_limit_bounds(layout, q, v)
+        assert (x_l is not layout.x_l) == near and (x_u is not layout.x_u) == near
+        decided.add(near)
+    assert decided == {True, False}
+
+
 def test_joint_limit_bounds_stay_ordered_past_a_limit(robot: RobotModel) -> None:
     """A joint beyond its limit (the estimate can be) gets a clipped, still ordered box."""
     cfg = WbcConfig(joint_limits=JointLimitConfig(max_acceleration_rad_s2=200.0))
