@@ -345,9 +345,10 @@ def joint_limit_bounds(
     h = layout.limit_horizon_s
     # is any joint near a limit? On floats (~2 µs against ~10 µs of numpy calls), the same
     # operations as below; NaN compares False in both
-    ql, vl = q.tolist(), v.tolist()
+    ql: list[float] = q.tolist()  # typed: arithmetic on .tolist()'s Any is generic compiled
+    vl: list[float] = v.tolist()
     for iq, iv, zone_hi, zone_lo in layout.limit_plan:
-        x: float = ql[iq]
+        x = ql[iq]
         ahead_x = x + vl[iv] * h
         if (x if x > ahead_x else ahead_x) > zone_hi or (x if x < ahead_x else ahead_x) < zone_lo:
             break

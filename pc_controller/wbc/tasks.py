@@ -62,17 +62,19 @@ def cartesian_pd(
     same order as numpy's (the same bits), at a fifth of the cost."""
     args = (acceleration_ref_m_s2, position_ref_m, position_m, velocity_ref_m_s, velocity_m_s)
     if all(type(x) is _ndarray and x.dtype is _F64 and x.shape == _SHAPE3 for x in args):
-        a0, a1, a2 = acceleration_ref_m_s2.tolist()
-        r0, r1, r2 = position_ref_m.tolist()
-        p0, p1, p2 = position_m.tolist()
-        s0, s1, s2 = velocity_ref_m_s.tolist()
-        v0, v1, v2 = velocity_m_s.tolist()
-        kp, kd = kp_per_s2, kd_per_s
+        # typed: .tolist() is Any, and arithmetic on Any is generic when compiled
+        a: list[float] = acceleration_ref_m_s2.tolist()
+        r: list[float] = position_ref_m.tolist()
+        p: list[float] = position_m.tolist()
+        s: list[float] = velocity_ref_m_s.tolist()
+        v: list[float] = velocity_m_s.tolist()
+        kp: float = kp_per_s2
+        kd: float = kd_per_s
         return np.array(
             (
-                a0 + kp * (r0 - p0) + kd * (s0 - v0),
-                a1 + kp * (r1 - p1) + kd * (s1 - v1),
-                a2 + kp * (r2 - p2) + kd * (s2 - v2),
+                a[0] + kp * (r[0] - p[0]) + kd * (s[0] - v[0]),
+                a[1] + kp * (r[1] - p[1]) + kd * (s[1] - v[1]),
+                a[2] + kp * (r[2] - p[2]) + kd * (s[2] - v[2]),
             )
         )
     return (
@@ -90,7 +92,8 @@ def orientation_error_in_ref_rad(rotation_ref: np.ndarray, rotation_e: np.ndarra
 def _rows(R: Any) -> M3:
     """A 3×3 rotation (array or nested sequence) as float row tuples (:mod:`~pc_controller.
     estimation.vec`)."""
-    r0, r1, r2 = _f64(R).tolist()
+    rows: list[list[float]] = _f64(R).tolist()
+    r0, r1, r2 = rows[0], rows[1], rows[2]
     return ((r0[0], r0[1], r0[2]), (r1[0], r1[1], r1[2]), (r2[0], r2[1], r2[2]))
 
 
@@ -110,7 +113,8 @@ def orientation_pd(
     a call); only the log map goes through Pinocchio."""
     R_ref = _rows(rotation_ref)
     R_ref_t = transpose(R_ref)
-    t0, t1, t2 = _log3(np.array(mm(R_ref_t, _rows(rotation_e)))).tolist()  # θ_e^ref
+    theta: list[float] = _log3(np.array(mm(R_ref_t, _rows(rotation_e)))).tolist()  # θ_e^ref
+    t0, t1, t2 = theta[0], theta[1], theta[2]
     w_ref = as_v3(angular_velocity_ref_rad_s)
     w_rel = mv(R_ref_t, sub(as_v3(angular_velocity_e_rad_s), w_ref))  # ω_e^ref
     alpha_rel = (  # (15)
