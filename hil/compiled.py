@@ -44,6 +44,9 @@ instruction counts do not depend on how busy the machine is):
 * the class of a message is tested with ``type(x) is C`` where the producer makes exactly
   ``C``: a *failed* ``isinstance`` against a msgspec Struct class costs ~0.2 µs (its
   metaclass's ``__instancecheck__``);
+* a ``.tolist()`` result used in arithmetic is annotated (``q: list[float] = a.tolist()``):
+  it is ``Any``, and arithmetic on ``Any`` is generic even when compiled (the WBC's
+  joint-limit test went from ~42 k to a few k instructions with the annotation alone);
 * ufuncs keep their ``out=`` keyword: passing ``out`` positionally is faster interpreted but
   cost 44 % more instructions compiled (the actuators' substep, measured).
 """
