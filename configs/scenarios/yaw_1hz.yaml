@@ -3,7 +3,9 @@
 # estimator (in the loop) keeps the yaw better than the kinematic one (Fig. 4e). Here the
 # feet tilt only ~0.15 deg (the yaw couple moves the CoP < 1 cm), so the two CoM heights
 # differ by less than seed-to-seed noise (Fig. 5 is not reproduced; hil scenarios writes the
-# numbers in paper_claims.json).
+# numbers in paper_claims.json). Even at a CoP near the border the sole pad keeps full
+# contact and sinks most under the CoP, which favours the kinematic estimator's fixed foot
+# centre (tests/plant/test_plant_sole_pad.py).
 extends: defaults.yaml
 name: yaw_1hz
 description: pelvis + torso yaw sine, 0.3 rad at 1.0 Hz (Fig. 4e)

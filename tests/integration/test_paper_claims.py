@@ -61,7 +61,8 @@ def test_paper_claims_and_squat_hold_over_10_s(tmp_path: Path) -> None:
     # Fig. 5 is not reproduced beyond noise: the feet stay flat (CoP well inside the soles),
     # both CoM heights carry the same ~1.05 mm sole compression and differ by < 3 %, staged
     # lower at seed 1, higher at seeds 2 and 3. This pins the finding; feet that tilt (the
-    # paper's mechanism) should make the staged estimator clearly lower and fail this.
+    # paper's mechanism) should make the staged estimator clearly lower and fail this
+    # (tests/plant/test_plant_sole_pad.py shows why the pad does not do it).
     assert 0.95 < claims["fig5_com_height"]["ratio"] < 1.05, claims["fig5_com_height"]
     # ... and the run says why: the paper's condition is absent. The CoPs stay within ~35 %
     # of the way to the sole borders and the feet tilt ~0.2° (the pads' static sink).
