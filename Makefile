@@ -4,6 +4,9 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 HIL    := $(VENV)/bin/hil
 STAMP  := $(VENV)/.installed
+# the native hardware side (native/, Rust + PyO3 built by maturin): rebuilt when a source changes
+NATIVE_STAMP := $(VENV)/.native-installed
+NATIVE_SOURCES := native/Cargo.toml native/pyproject.toml $(wildcard native/src/*.rs)
 # The compiled tree (hil/compiled.py): `make fast` builds it; FAST=1 runs demo/unit/bench on it.
 COMPILED := build/compiled
 COMPILED_STAMP := $(COMPILED)/hil-compiled-manifest.json
@@ -28,17 +31,21 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install --quiet -e '.[dev]'
 	@touch $(STAMP)
 
-setup: $(STAMP) ## Create .venv and install the project with its dev tools
+$(NATIVE_STAMP): $(STAMP) $(NATIVE_SOURCES)
+	$(PY) -m pip install --quiet ./native
+	@touch $(NATIVE_STAMP)
+
+setup: $(STAMP) $(NATIVE_STAMP) ## Create .venv and install the project, its native module and dev tools
 
 codecs: $(STAMP) ## Regenerate bus/codec_generated.py from the DBC (after editing bus/protocol/*.dbc)
 	$(PY) -m bus.codec_compile
 
-$(COMPILED_STAMP): $(STAMP) $(SOURCES)
+$(COMPILED_STAMP): $(STAMP) $(NATIVE_STAMP) $(SOURCES)
 	$(HIL) compile --out $(COMPILED)
 
 fast: $(COMPILED_STAMP) ## Build the compiled tree (mypyc, needs a C compiler); FAST=1 runs demo/unit on it
 
-demo: $(STAMP) $(FAST_DEP) ## Run the default single-joint scenario (in-process, embedded defaults) and print a summary
+demo: $(STAMP) $(NATIVE_STAMP) $(FAST_DEP) ## Run the default single-joint scenario (in-process, embedded defaults) and print a summary
 	$(RUN) $(HIL) run configs/single_joint.yaml --runtime inprocess --duration 5 --seed 1 --out out/demo --rerun save
 
 lint: $(STAMP) ## ruff lint and format check
@@ -49,7 +56,7 @@ format: $(STAMP) ## Apply ruff formatting and safe fixes
 	$(VENV)/bin/ruff format .
 	$(VENV)/bin/ruff check --fix .
 
-typecheck: $(STAMP) ## mypy on the packages
+typecheck: $(STAMP) $(NATIVE_STAMP) ## mypy on the packages
 	$(VENV)/bin/mypy
 
 contracts: $(STAMP) ## import-linter: the layering contract of ARCHITECTURE.md ยง1
@@ -57,16 +64,16 @@ contracts: $(STAMP) ## import-linter: the layering contract of ARCHITECTURE.md ย
 
 check: lint typecheck contracts ## All static checks
 
-unit: $(STAMP) $(FAST_DEP) ## The test suite only
+unit: $(STAMP) $(NATIVE_STAMP) $(FAST_DEP) ## The test suite only
 	$(RUN) $(PY) -m pytest -q
 
 test: check unit ## Set up, run static checks and the whole test suite
 
-bench: $(STAMP) ## Benchmarks, pure and compiled builds side by side: prints and writes out/bench/bench.json
+bench: $(STAMP) $(NATIVE_STAMP) ## Benchmarks, pure and compiled builds side by side: prints and writes out/bench/bench.json
 	-@$(MAKE) --no-print-directory fast || echo "bench: no compiled tree (see above); measuring the pure build only"
 	$(HIL) bench --out out/bench
 
-experiments: $(STAMP) ## The paper's single-joint experiments (bode, holding, identification)
+experiments: $(STAMP) $(NATIVE_STAMP) ## The paper's single-joint experiments (bode, holding, identification)
 	$(HIL) experiment bode --out out/bode
 	$(HIL) experiment holding --out out/holding
 	$(HIL) identify --out out/identify
