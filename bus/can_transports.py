@@ -6,9 +6,10 @@
     bus down before a second run in the same process opens the same channel, or give each
     run its own ``namespace``.
 ``memory``
-    :class:`bus.can_memory.MemoryCanBus`: like ``virtual`` (in-process, channels
-    process-global, ``namespace`` applies) but without a deep copy per frame and receiver;
-    the in-process runtime's default.
+    :class:`bus.can_memory.MemoryCanBus`, registered with python-can as the interface
+    ``hil_memory`` (``can.Bus(interface="hil_memory", channel=...)``): like ``virtual``
+    (in-process, channels process-global, ``namespace`` applies) but without a deep copy per
+    frame and receiver; the in-process runtime's default.
 ``hil_zenoh``
     this project's Zenoh interface (:class:`bus.zenoh_can.ZenohCanBus`) through python-can's
     ``can.interface`` entry point. Pass an open Zenoh session to share it (one per process
@@ -57,6 +58,17 @@ def socketcan_available(channel: str = "vcan0") -> bool:
     return socketcan_status(channel)[0]
 
 
+def _registered(cfg: CanBusConfig, interface: str, **kwargs: Any) -> can.BusABC:
+    """A bus of one of the project's python-can interfaces, through its entry point."""
+    try:
+        return can.Bus(interface=interface, ignore_config=True, **kwargs)
+    except can.CanInterfaceNotImplementedError as e:
+        raise TransportError(
+            f"CAN bus '{cfg.name}': the {interface} interface is not registered ({e}); "
+            "reinstall the project (make setup) so its can.interface entry point exists"
+        ) from e
+
+
 def open_can_bus(
     cfg: CanBusConfig,
     node: str,
@@ -86,9 +98,12 @@ def open_can_bus(
             ignore_config=True,
         )
     if cfg.interface == "memory":
-        from bus.can_memory import MemoryCanBus
-
-        return MemoryCanBus(f"{namespace}/{channel}" if namespace else channel, fd=cfg.fd)
+        return _registered(
+            cfg,
+            "hil_memory",
+            channel=f"{namespace}/{channel}" if namespace else channel,
+            fd=cfg.fd,
+        )
     if cfg.interface == "hil_zenoh":
         kwargs: dict[str, Any] = {"node": node, "fd": cfg.fd, "polled": polled}
         if isinstance(zenoh, ZenohConfig):
@@ -101,13 +116,7 @@ def open_can_bus(
             kwargs["robot"] = robot or "rig"
         else:
             kwargs["robot"] = robot or "rig"
-        try:
-            return can.Bus(interface="hil_zenoh", channel=channel, ignore_config=True, **kwargs)
-        except can.CanInterfaceNotImplementedError as e:
-            raise TransportError(
-                f"CAN bus '{cfg.name}': the hil_zenoh interface is not registered ({e}); "
-                "reinstall the project (pip install -e .) so its can.interface entry point exists"
-            ) from e
+        return _registered(cfg, "hil_zenoh", channel=channel, **kwargs)
     # socketcan
     sc_channel = cfg.channel or "vcan0"
     ok, reason = socketcan_status(sc_channel)

@@ -230,15 +230,6 @@ class JointTruth(msgspec.Struct, frozen=True):
 # ----------------------------------------------------------------- component input/output bundles
 
 
-class PlantInputs(msgspec.Struct, frozen=True):
-    voltages: MotorVoltages | None = None
-
-
-class PlantOutputs(msgspec.Struct, frozen=True):
-    sensors: PlantSensors
-    truth: JointTruth
-
-
 class BoardHostInputs(msgspec.Struct, frozen=True):
     sensors: PlantSensors | None
     frames: tuple[CanFrame, ...] = ()
@@ -246,14 +237,6 @@ class BoardHostInputs(msgspec.Struct, frozen=True):
 
 class BoardHostOutputs(msgspec.Struct, frozen=True):
     voltages: MotorVoltages
-    frames: tuple[CanFrame, ...] = ()
-
-
-class PcInputs(msgspec.Struct, frozen=True):
-    frames: tuple[CanFrame, ...] = ()
-
-
-class PcOutputs(msgspec.Struct, frozen=True):
     frames: tuple[CanFrame, ...] = ()
 
 
@@ -297,7 +280,7 @@ def decode(data: bytes, type_: type[T]) -> T:
     return msgspec.msgpack.decode(data, type=type_)
 
 
-# ----------------------------------------------------------------- whole-body plant (COMAN)
+# ----------------------------------------------------------- plant and PC tick bundles, IMU and F/T
 
 
 class FtReading(msgspec.Struct, frozen=True):
@@ -346,25 +329,26 @@ class BodyTruth(msgspec.Struct, frozen=True):
     push_active: bool = False
 
 
-class BodyPlantInputs(msgspec.Struct, frozen=True):
-    """One tick of the whole-body plant: the boards' voltages (held when None) and live
-    pushes (``hil/<robot>/push``; ``at_s`` in simulated time)."""
+class PlantInputs(msgspec.Struct, frozen=True):
+    """One plant tick: the boards' voltages (held when None) and live pushes
+    (``hil/<robot>/push``; ``at_s`` in simulated time; a plant without pushes refuses them)."""
 
     voltages: MotorVoltages | None = None
     pushes: tuple[Push, ...] = ()
 
 
-class BodyPlantOutputs(msgspec.Struct, frozen=True):
-    """Raw joint sensors (23 joints), the IMU reading when the IMU ticked, F/T samples (one per
-    sensor, in the config's order) and ground truth."""
+class PlantOutputs(msgspec.Struct, frozen=True):
+    """Raw joint sensors (every joint), the IMU reading when the IMU ticked (None otherwise, and
+    always on a robot without an IMU), F/T samples (one per sensor, in the config's order) and
+    ground truth (telemetry and scoring only)."""
 
     sensors: PlantSensors
-    imu: ImuReading | None
-    ft: tuple[FtReading, ...]
-    truth: BodyTruth
+    truth: JointTruth | BodyTruth
+    imu: ImuReading | None = None
+    ft: tuple[FtReading, ...] = ()
 
 
-# ----------------------------------------------------------------- whole-body PC (COMAN)
+# ----------------------------------------------------------------- plant -> PC (not CAN)
 
 
 class ImuFtSample(msgspec.Struct, frozen=True):
@@ -377,16 +361,16 @@ class ImuFtSample(msgspec.Struct, frozen=True):
     ft: tuple[FtReading, ...]
 
 
-class BodyPcInputs(msgspec.Struct, frozen=True):
+class PcInputs(msgspec.Struct, frozen=True):
     """One PC tick: per bus (sorted by name) the CAN frames usable now, the IMU sample if a
-    new one arrived, and the latest F/T samples."""
+    new one arrived, and the latest F/T samples (none on a robot without them)."""
 
     frames: tuple[tuple[str, tuple[CanFrame, ...]], ...] = ()
     imu: ImuReading | None = None
     ft: tuple[FtReading, ...] = ()
 
 
-class BodyPcOutputs(msgspec.Struct, frozen=True):
+class PcOutputs(msgspec.Struct, frozen=True):
     """Per bus (sorted by name) the frames the PC sends this tick."""
 
     frames: tuple[tuple[str, tuple[CanFrame, ...]], ...] = ()

@@ -24,9 +24,9 @@ services:
     <<: *node
     command: ["node", "plant", "--config", "configs/single_joint.yaml", "--connect", "tcp/zenohd:7447"]
 
-  boards_rig:
+  boards:
     <<: *node
-    command: ["node", "boards/rig", "--config", "configs/single_joint.yaml", "--connect", "tcp/zenohd:7447"]
+    command: ["node", "boards", "--config", "configs/single_joint.yaml", "--connect", "tcp/zenohd:7447"]
 
   pc:
     <<: *node
@@ -34,7 +34,7 @@ services:
 
   supervisor:
     <<: *node
-    depends_on: [zenohd, plant, boards_rig, pc]
+    depends_on: [zenohd, plant, boards, pc]
     command: ["supervise", "configs/single_joint.yaml", "--connect", "tcp/zenohd:7447",
               "--out", "/out", "--rerun", "serve"]
     ports: ["9090:9090"]

@@ -120,12 +120,11 @@ def whole_body(
 ) -> dict[str, Any]:
     """Whole-body controller step costs and in-process RTF (see the module doc)."""
     from hil.body_scenario import load_body_scenario
-    from hil.runtime.body_inprocess import run_body_inprocess
 
     scenario = load_body_scenario(config)
     scenario = scenario.model_copy(update={"duration_s": sim_s})
     isolated = controller_timings(n, scenario.files.mjcf, scenario.rates.control_hz)
-    results = [run_body_inprocess(scenario) for _ in range(repeats)]
+    results = [run_inprocess(scenario) for _ in range(repeats)]
     loop: dict[str, list[float]] = {"wbc_ms": [], "estimators_ms": []}
     for r in results:
         for k in loop:

@@ -8,7 +8,7 @@ modules it imported compiled), the run's ``rtf`` and ``trace_sha256``. The two b
 give the same trace: ``traces_identical`` says whether they did.
 
 ``KIND`` is ``single_joint`` (:func:`hil.runtime.inprocess.run_inprocess`, memory CAN) or
-``whole_body`` (:func:`hil.runtime.body_inprocess.run_body_inprocess`).
+``whole_body`` (:func:`hil.runtime.inprocess.run_inprocess`).
 
 :func:`compare_controller` does the same for the whole-body controller step, isolated
 (:func:`hil.bench_controller.controller_timings`, kind ``controller``: the third argument is
@@ -50,10 +50,10 @@ def _child(kind: str, config: Path, sim_s: float) -> dict[str, Any]:
         r = run_inprocess(load_scenario(config, duration_s=sim_s))
     else:
         from hil.body_scenario import load_body_scenario
-        from hil.runtime.body_inprocess import run_body_inprocess
+        from hil.runtime.inprocess import run_inprocess
 
         scenario = load_body_scenario(config).model_copy(update={"duration_s": sim_s})
-        r = run_body_inprocess(scenario)
+        r = run_inprocess(scenario)
     return {"rtf": r.rtf, "trace_sha256": r.trace.sha256, **status().as_dict()}
 
 

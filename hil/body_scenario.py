@@ -10,7 +10,7 @@ robot files, the standing pose, the boards' torque law, the estimators and the W
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any, ClassVar, Literal
 
 from pydantic import Field, ValidationError
 
@@ -126,6 +126,9 @@ class BodyScenario(Frozen):
     bounds: Bounds
     fell_base_height_m: float = Field(0.35, gt=0, description="base below this: fallen")
     zenoh: ZenohConfig = Field(default_factory=lambda: ZenohConfig(robot="coman"))
+
+    plant_to_pc: ClassVar[bool] = True
+    """IMU and F/T samples go from the plant to the PC (the ``imu`` key, not CAN)."""
 
     # ------------------------------------------------------------ derived
 

@@ -7,7 +7,7 @@ No component reads files; this module does, and turns every problem into a
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any, ClassVar, Literal
 
 import yaml
 from pydantic import Field, ValidationError
@@ -66,7 +66,16 @@ class SingleJointScenario(Frozen):
     pc: PcSection = Field(default_factory=PcSection)
     zenoh: ZenohConfig = Field(default_factory=ZenohConfig)
 
+    plant_to_pc: ClassVar[bool] = False
+    """The rig has no IMU or F/T sensors: nothing goes from the plant to the PC but CAN."""
+
     # ------------------------------------------------------------ component configs
+
+    def bus_configs(self) -> dict[str, CanBusConfig]:
+        return {self.bus.name: self.bus}
+
+    def board_host_configs(self) -> list[BoardHostConfig]:
+        return [self.board_host_config()]
 
     def plant_config(self) -> PlantConfig:
         return PlantConfig(
@@ -94,6 +103,7 @@ class SingleJointScenario(Frozen):
         return PcControllerConfig(
             seed=self.seed,
             tick_hz=self.rates.control_hz,
+            bus=self.bus.name,
             bus_fd=self.bus.fd,
             mode=self.pc.mode,
             joints=(

@@ -85,6 +85,7 @@ class PcControllerConfig(Frozen):
 
     seed: int = 0
     tick_hz: float = 1000.0
+    bus: str = Field("rig", description="the CAN bus of the joints (frames in and out)")
     bus_fd: bool = True
     mode: Literal["onboard", "pc_loop", "voltage_pd"] = "onboard"
     joints: tuple[JointControlConfig, ...] = (JointControlConfig(node_id=1),)

@@ -76,6 +76,7 @@ class SingleJointController(Component[PcControllerConfig, PcInputs, PcOutputs]):
         self.injector = Injector(config.injections, self.clock.period_ns)
         self.trajectory = Trajectory(config.trajectory)
         self._mode = config.mode
+        self._bus = config.bus
         self._accel_ff = config.accel_feedforward
         names: list[str] = []
         for j in self.joints:
@@ -85,14 +86,14 @@ class SingleJointController(Component[PcControllerConfig, PcInputs, PcOutputs]):
         self._values: tuple[float, ...] = ()  # of the last step, in the order of _names
 
     def step(self, t_ns: int, inputs: PcInputs) -> PcOutputs:
-        self.assembler.update(t_ns, inputs.frames)
+        self.assembler.update(t_ns, [f for _, fs in inputs.frames for f in fs])
         t_s = t_ns * 1e-9
         frames: list[CanFrame] = []
         for j in self.joints:
             frames.extend(self._joint_frames(j, t_ns, t_s))
         frames.extend(self.injector.extra_frames(t_ns, self.joints[0].seq))
         self._record()
-        return _PcOutputs(tuple(frames))
+        return _PcOutputs(((self._bus, tuple(frames)),))
 
     def _joint_frames(self, j: _Joint, t_ns: int, t_s: float) -> list[CanFrame]:
         js = self.assembler.joints[j.node_id]

@@ -27,14 +27,14 @@ from bus.codec import encode_command, encode_enable
 from bus.component import Component
 from bus.messages import (
     BoardState,
-    BodyPcInputs,
-    BodyPcOutputs,
     CanFrame,
     Command,
     Enable,
     FtReading,
     ImuReading,
     Mode,
+    PcInputs,
+    PcOutputs,
 )
 from pc_controller.body_config import BodyControllerConfig
 from pc_controller.body_references import ReferenceSet
@@ -68,7 +68,7 @@ _EST_SIGNALS = (
 )  # fmt: skip
 
 
-class WholeBodyController(Component[BodyControllerConfig, BodyPcInputs, BodyPcOutputs]):
+class WholeBodyController(Component[BodyControllerConfig, PcInputs, PcOutputs]):
     name = "pc"
 
     def reset(self, config: BodyControllerConfig) -> None:
@@ -169,7 +169,7 @@ class WholeBodyController(Component[BodyControllerConfig, BodyPcInputs, BodyPcOu
 
     # ------------------------------------------------------------------ the tick
 
-    def step(self, t_ns: int, inputs: BodyPcInputs) -> BodyPcOutputs:
+    def step(self, t_ns: int, inputs: PcInputs) -> PcOutputs:
         st = self.state
         st.update(t_ns, dict(inputs.frames))
         t0 = time.perf_counter()
@@ -205,7 +205,7 @@ class WholeBodyController(Component[BodyControllerConfig, BodyPcInputs, BodyPcOu
             self.qdd_ref = np.minimum(np.maximum(qdd, -a), a)
         frames = self._frames(t_ns)
         self._record(t_s)
-        return BodyPcOutputs(frames)
+        return PcOutputs(frames)
 
     def _estimator_inputs(
         self, imu: ImuReading | None, ft: tuple[FtReading, ...], t_ns: int
@@ -303,6 +303,14 @@ class WholeBodyController(Component[BodyControllerConfig, BodyPcInputs, BodyPcOu
 
     def signals(self) -> Mapping[str, float]:
         return self._signals
+
+    @property
+    def signal_names(self) -> tuple[str, ...]:
+        """The keys of :meth:`signals` (fixed after the first step)."""
+        return tuple(self._signals)
+
+    def signal_values(self) -> tuple[float, ...]:
+        return tuple(self._signals.values())
 
 
 def _com(model: RobotModel, q: np.ndarray) -> np.ndarray:

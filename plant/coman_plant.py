@@ -46,10 +46,10 @@ from bus.clock import TickClock, substeps
 from bus.component import Component
 from bus.errors import ConfigError
 from bus.messages import (
-    BodyPlantInputs,
-    BodyPlantOutputs,
     BodyTruth,
     MotorVoltages,
+    PlantInputs,
+    PlantOutputs,
     PlantSensors,
     Push,
 )
@@ -118,7 +118,7 @@ in world coordinates, ``plant/contact/<foot>/cop_{x,y,z}_m`` (the floor contact 
 weighted by their normal forces; NaN while the foot does not touch)."""
 
 
-class ComanPlant(TickedPlant, Component[ComanPlantConfig, BodyPlantInputs, BodyPlantOutputs]):
+class ComanPlant(TickedPlant, Component[ComanPlantConfig, PlantInputs, PlantOutputs]):
     """The COMAN body of ARCHITECTURE.md §6; ``reset(config)`` before the first step."""
 
     name = "plant"
@@ -252,7 +252,7 @@ class ComanPlant(TickedPlant, Component[ComanPlantConfig, BodyPlantInputs, BodyP
 
     # ------------------------------------------------------------------ stepping
 
-    def step(self, t_ns: int, inputs: BodyPlantInputs) -> BodyPlantOutputs:
+    def step(self, t_ns: int, inputs: PlantInputs) -> PlantOutputs:
         last = self._next_tick(t_ns)
         if inputs.voltages is not None:
             self._take_voltages(inputs.voltages)
@@ -305,7 +305,7 @@ class ComanPlant(TickedPlant, Component[ComanPlantConfig, BodyPlantInputs, BodyP
             act.substep_held(tau)
         self._prepare(t0_ns + self._n_sub * dt_ns)
 
-    def _sample(self, t_ns: int) -> BodyPlantOutputs:
+    def _sample(self, t_ns: int) -> PlantOutputs:
         act = self.actuator
         # per-joint state at t_ns, one row per JOINT_SIGNALS entry (also the trace's values)
         pj = self._per_joint
@@ -388,7 +388,7 @@ class ComanPlant(TickedPlant, Component[ComanPlantConfig, BodyPlantInputs, BodyP
             float(_sum(self.nan_voltage_counts)),
             *(x for cop in cops for x in cop),
         ]
-        return BodyPlantOutputs(sensors=sensors, imu=imu, ft=ft, truth=truth)
+        return PlantOutputs(sensors=sensors, imu=imu, ft=ft, truth=truth)
 
     def _contacts(
         self,

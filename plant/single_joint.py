@@ -102,6 +102,7 @@ class SingleJointPlant(TickedPlant, Component[PlantConfig, PlantInputs, PlantOut
         self._period_ns = tick.period_ns
         self._dt_ns = physics.period_ns
         self.joint = config.joint_names[0]
+        self.joint_names: tuple[str, ...] = (self.joint,)
         self._model = build_model(config.rig, 1.0 / dt)
         self._data = mujoco.MjData(self._model)
         # memoryviews on MjData's own arrays: an index reads a float without a numpy view
@@ -139,6 +140,10 @@ class SingleJointPlant(TickedPlant, Component[PlantConfig, PlantInputs, PlantOut
     # ------------------------------------------------------------------ stepping
 
     def step(self, t_ns: int, inputs: PlantInputs) -> PlantOutputs:
+        if inputs.pushes:
+            raise PlantInputError(
+                "plant: the single-joint rig takes no pushes (its hand is configured in rig.hand)"
+            )
         last = self._next_tick(t_ns)
         if inputs.voltages is not None:
             self._take_voltages(inputs.voltages)

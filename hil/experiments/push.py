@@ -71,7 +71,7 @@ def trial(job: tuple[PushSettings, str, float]) -> dict[str, Any]:
     impulse 0); the trial's record (in a spawned process)."""
     from hil.body_metrics import body_metrics
     from hil.body_scenario import load_body_scenario
-    from hil.runtime.body_inprocess import run_body_inprocess
+    from hil.runtime.inprocess import run_inprocess
     from plant.body_config import PushConfig
 
     s, direction, impulse = job
@@ -96,7 +96,7 @@ def trial(job: tuple[PushSettings, str, float]) -> dict[str, Any]:
                 "plant": sc.plant.model_copy(update={"pushes": pushes}),
             }
         )
-        result = run_body_inprocess(sc)
+        result = run_inprocess(sc)
         m = body_metrics(result, sc)
         rec.update(
             survived=not m["fell"],

@@ -24,16 +24,14 @@ def run_scenario(
     rerun: RerunMode = "none",
     can_interface: Literal["memory", "virtual"] = "memory",
 ) -> RunResult:
-    """Run ``scenario`` in the named lockstep runtime (``inprocess`` or ``multiprocess``);
-    single-joint or whole-body by the scenario's type.
+    """Run ``scenario`` (any robot) in the named lockstep runtime (``inprocess`` or
+    ``multiprocess``).
 
     ``can_interface``: the in-process CAN bus, ``memory`` (default) or ``virtual``; the
     multi-process runtime always uses ``hil_zenoh``.
     """
     if runtime not in RUNTIMES:
         raise ConfigError(f"runtime must be one of {list(RUNTIMES)}, got {runtime!r}")
-    if not isinstance(scenario, SingleJointScenario):
-        return _run_body(scenario, runtime, out_dir, rerun, can_interface)
     if runtime == "inprocess":
         from hil.runtime.inprocess import run_inprocess
 
@@ -41,32 +39,6 @@ def run_scenario(
     from hil.runtime.multiprocess import run_multiprocess
 
     return run_multiprocess(scenario, out_dir=out_dir, rerun=rerun)
-
-
-def _run_body(
-    scenario: BodyScenario,
-    runtime: str,
-    out_dir: Path | None,
-    rerun: RerunMode,
-    can_interface: Literal["memory", "virtual"],
-) -> RunResult:
-    if runtime == "inprocess":
-        from hil.runtime.body_inprocess import run_body_inprocess
-
-        return run_body_inprocess(
-            scenario, out_dir=out_dir, rerun=rerun, can_interface=can_interface
-        )
-    try:
-        from hil.runtime.body_multiprocess import run_body_multiprocess
-    except ModuleNotFoundError as e:
-        if e.name != "hil.runtime.body_multiprocess":
-            raise
-        raise ConfigError(
-            f"scenario {scenario.name!r}: the whole-body multiprocess runtime "
-            "(hil.runtime.body_multiprocess) is not available in this version; "
-            "use --runtime inprocess"
-        ) from e
-    return run_body_multiprocess(scenario, out_dir=out_dir, rerun=rerun)
 
 
 def load_any_scenario(path: str | Path, **overrides: Any) -> SingleJointScenario | BodyScenario:

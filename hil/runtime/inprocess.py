@@ -1,7 +1,9 @@
 """The in-process lockstep runtime: every node in one process, deterministic, fast.
 
-CAN runs over the ``memory`` bus by default (no copy per frame); ``can_interface="virtual"``
-selects python-can's own in-process bus instead — the trace is the same either way.
+The node graph is :func:`hil.runtime.topology.topology`'s, bound to memory ports and one
+in-process CAN bus per bus: the ``memory`` bus by default (no copy per frame), or
+python-can's own ``virtual`` bus with ``can_interface="virtual"`` — the trace is the same
+either way.
 """
 
 from __future__ import annotations
@@ -11,56 +13,73 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any, Literal, TypeVar
 
+import can
+
 from bus.can_endpoint import CanEndpoint
 from bus.can_transports import open_can_bus
 from bus.clock import TickClock
 from bus.errors import ConfigError
-from bus.messages import MotorVoltages, PlantSensors
-from hil.config import SingleJointScenario
+from bus.messages import ImuFtSample, MotorVoltages, PlantSensors
+from hil.runtime.components import make_controller, make_plant
 from hil.runtime.nodes import BoardsNode, PcNode, PlantNode
 from hil.runtime.ports import MemoryPort
 from hil.runtime.result import RunResult
+from hil.runtime.timing import SINK_FLUSH_TICKS
+from hil.runtime.topology import topology
 from hil.telemetry import RerunMode, RerunSink, telemetry_selection
 from hil.trace import TraceRecorder
 
-CHUNK_TICKS = 500
 InProcessCan = Literal["memory", "virtual"]
 R = TypeVar("R")
 
 
 def run_inprocess(
-    scenario: SingleJointScenario,
+    scenario: Any,
     *,
     out_dir: Path | None = None,
     rerun: RerunMode = "none",
     can_interface: InProcessCan = "memory",
     timings: dict[str, list[float]] | None = None,
 ) -> RunResult:
-    """Run ``scenario`` for ``scenario.duration_s`` in lockstep; returns the trace and timing.
+    """Run ``scenario`` (any robot) for ``scenario.duration_s`` in lockstep; returns the trace
+    and timing. Node order of the trace: ``plant``, ``boards/<bus>`` (sorted), ``pc``.
 
     ``timings``: if given, filled with each node's (and the trace's) wall time per tick, s.
     """
     if can_interface not in ("memory", "virtual"):
         raise ConfigError(f"in-process CAN must be 'memory' or 'virtual', got {can_interface!r}")
+    graph = topology(scenario)
     clock = TickClock(scenario.rates.control_hz)
-    bus_cfg = scenario.bus.model_copy(update={"interface": can_interface})
+    period = clock.period_ns
     ns = f"inprocess-{id(scenario)}-{time.monotonic_ns()}"
     sensors: MemoryPort[PlantSensors] = MemoryPort()
-    voltages: MemoryPort[MotorVoltages] = MemoryPort()
-    bus_boards = open_can_bus(bus_cfg, node=f"boards/{bus_cfg.name}", namespace=ns)
-    bus_pc = open_can_bus(bus_cfg, node="pc", namespace=ns)
+    imu_ft: MemoryPort[ImuFtSample] | None = MemoryPort() if "imu" in graph.ports else None
+    volts: dict[str, MemoryPort[MotorVoltages]] = {b: MemoryPort() for b in graph.buses}
+    opened: list[can.BusABC] = []
     try:
-        ep_boards = CanEndpoint(bus_boards, bus_cfg, "boards", scenario.seed, clock.period_ns)
-        ep_pc = CanEndpoint(bus_pc, bus_cfg, "pc", scenario.seed, clock.period_ns)
-        nodes = [
-            PlantNode(scenario, sensors, voltages),
-            BoardsNode(scenario, sensors, voltages, ep_boards),
-            PcNode(scenario, ep_pc),
-        ]
-        return _loop(scenario, clock, nodes, out_dir, rerun, timings)
+        pc_eps: dict[str, CanEndpoint] = {}
+        board_nodes: list[BoardsNode] = []
+        for b, cfg in graph.buses.items():
+            cfg = cfg.model_copy(update={"interface": can_interface})
+            bus_b = open_can_bus(cfg, node=f"boards/{b}", namespace=ns)
+            bus_p = open_can_bus(cfg, node="pc", namespace=ns)
+            opened += [bus_b, bus_p]
+            ep_b = CanEndpoint(bus_b, cfg, "boards", scenario.seed, period)
+            pc_eps[b] = CanEndpoint(bus_p, cfg, "pc", scenario.seed, period)
+            board_nodes.append(BoardsNode(graph.hosts[b], sensors, volts[b], ep_b))
+        indices = {b: graph.joint_indices(b) for b in graph.buses}
+        plant = PlantNode(make_plant(scenario), period, sensors, volts, indices, imu_ft)
+        pc = PcNode(make_controller(scenario), period, pc_eps, imu_ft)
+        nodes: list[PlantNode | BoardsNode | PcNode] = [plant, *board_nodes, pc]
+        assert [n.name for n in nodes] == graph.node_names
+        result = _loop(scenario, clock, nodes, out_dir, rerun, timings)
+        pc_timings = getattr(pc.pc, "timings", None)
+        if pc_timings is not None:
+            result.extra["pc_timings_ms"] = pc_timings
+        return result
     finally:
-        for b in (bus_boards, bus_pc):
-            b.shutdown()
+        for bus in opened:
+            bus.shutdown()
 
 
 def _timed(fn: Callable[..., R], into: list[float]) -> Callable[..., R]:
@@ -90,7 +109,7 @@ def _loop(scenario, clock, nodes, out_dir, rerun, timings) -> RunResult:  # type
     t0 = time.perf_counter()
     for k in range(n_ticks):
         add(k, [tick(k) for tick in ticks])
-        if (k + 1) % CHUNK_TICKS == 0:
+        if (k + 1) % SINK_FLUSH_TICKS == 0:
             sink.flush(trace)
     sink.flush(trace)
     trace.sha256  # noqa: B018 - the last chunk is hashed inside the timed run

@@ -15,10 +15,12 @@ the same bytes as the in-process runtime — streams them to Rerun, and acks the
 hashed on ``ack/supervisor``; the plant never runs more than ``SUPERVISOR_LAG_TICKS`` ahead.
 Nodes are started with ``subprocess`` (never ``fork`` after opening Zenoh).
 
-The same runtime runs the whole-body robot (``scenario.kind == "whole_body"``,
-:mod:`hil.runtime.body_multiprocess`): trace nodes ``plant``, ``boards/<bus>``…, ``pc``; one
-OS process may host several trace nodes (the five board hosts share one "boards" process by
-default), each still with its own CAN endpoint and its own trace stream.
+The node graph is :func:`hil.runtime.topology.topology`'s, the same for every robot: trace
+nodes ``plant``, ``boards/<bus>``…, ``pc``; one OS process may host several trace nodes (the
+board hosts share one "boards" process by default), each still with its own CAN endpoint
+and its own trace stream. On the 2-core machine this was built on, five board processes
+instead of one each paid their own Zenoh overhead and added wake-ups to every tick (measured
+18 ms/tick against 6 ms/tick grouped, 0.2 s of whole-body stance, same trace_sha256).
 """
 
 from __future__ import annotations
@@ -44,7 +46,15 @@ from bus.messages import Ack, encode
 from bus.zenoh_session import free_tcp_port, open_session
 from hil.config import SingleJointScenario
 from hil.runtime.result import RunResult
-from hil.runtime.trace_link import CHUNK_TICKS, ChunkCollector
+from hil.runtime.timing import (
+    EXIT_GRACE_S,
+    SINK_FLUSH_TICKS,
+    START_TIMEOUT_S,
+    SUPERVISOR_TIMEOUT_S,
+    TRACE_CHUNK_TICKS,
+)
+from hil.runtime.topology import topology
+from hil.runtime.trace_link import ChunkCollector
 from hil.telemetry import RerunMode, RerunSink, telemetry_selection
 from hil.trace import TraceRecorder
 
@@ -54,30 +64,17 @@ if TYPE_CHECKING:
 Scenario = Union[SingleJointScenario, "BodyScenario"]
 
 SUPERVISOR = "supervisor"
-SUPERVISOR_LAG_TICKS = 1000  # the plant may run this far ahead of the hashed trace
-SINK_TICKS = 500  # telemetry flush period
-START_TIMEOUT_S = 60.0
-TICK_TIMEOUT_S = 20.0  # a node waiting this long for a peer's tick fails, naming the peer
-SUPERVISOR_TIMEOUT_S = TICK_TIMEOUT_S + 10.0  # longer: a stalled node's peers report it first
 
 
 def node_names(scenario: Scenario) -> list[str]:
     """The fixed node order of the trace (the same as in-process)."""
-    if scenario.kind == "whole_body":
-        from hil.runtime.body_multiprocess import body_node_names
-
-        return body_node_names(scenario)
-    return ["plant", f"boards/{scenario.bus.name}", "pc"]
+    return topology(scenario).node_names
 
 
 def process_roles(scenario: Scenario) -> list[str]:
-    """The default OS processes of a run (each a ``node_main`` role): one per trace node for
-    the single-joint bench; see :func:`hil.runtime.body_multiprocess.body_process_roles`."""
-    if scenario.kind == "whole_body":
-        from hil.runtime.body_multiprocess import body_process_roles
-
-        return body_process_roles(scenario)
-    return node_names(scenario)
+    """The default OS processes of a run (each a ``node_main`` role): ``plant``, ``boards``
+    (every board host), ``pc``."""
+    return list(topology(scenario).processes)
 
 
 def node_env() -> dict[str, str]:
@@ -126,6 +123,7 @@ def run_multiprocess(
     """
     names = node_names(scenario)
     procs_roles = list(roles) if roles is not None else process_roles(scenario)
+    topology(scenario).check_roles(procs_roles)
     clock = TickClock(scenario.rates.control_hz)
     n_ticks = clock.ticks_for(scenario.duration_s)
     ports = {n: free_tcp_port() for n in [*procs_roles, SUPERVISOR]}
@@ -194,7 +192,6 @@ def _read_stats(path: Path) -> dict[str, float]:
     }
 
 
-EXIT_GRACE_S = 1.0
 _EXC_LINE = re.compile(r"^[A-Za-z_][\w.]*(Error|Exception|Exit|Interrupt)\b.*$", re.M)
 
 
@@ -264,7 +261,7 @@ def _supervise(scenario, session, names, n_ticks, clock, procs, logs, out_dir, r
                     check()
                     raise PeerTimeoutError(
                         f"no trace of tick {done} within {SUPERVISOR_TIMEOUT_S:g} s; the traces "
-                        f"stop at {_behind(col)} (in chunks of {CHUNK_TICKS} ticks)"
+                        f"stop at {_behind(col)} (in chunks of {TRACE_CHUNK_TICKS} ticks)"
                     )
                 if time.monotonic() - last > 1.0:
                     check()
@@ -273,7 +270,7 @@ def _supervise(scenario, session, names, n_ticks, clock, procs, logs, out_dir, r
         for k, rows in col.take(upto):
             trace.add_rows(k, rows)
         pub_ack.put(encode(Ack(SUPERVISOR, upto)))
-        if upto // SINK_TICKS > done // SINK_TICKS:
+        if upto // SINK_FLUSH_TICKS > done // SINK_FLUSH_TICKS:
             sink.flush(trace)
         done = upto
     trace.sha256  # noqa: B018 - the last chunk is hashed inside the timed run

@@ -1,10 +1,22 @@
 """Entry point of one node process of the multi-process runtime (also used by docker compose).
 
 ``python -m hil.runtime.node_main ROLE --scenario FILE.json --ticks N --listen EP --connect EP…``
-ROLE is ``plant``, ``boards/<bus>`` or ``pc``; for a whole-body scenario (``"kind":
-"whole_body"`` in the JSON) also ``boards`` (every board host in this one process, see
-:mod:`hil.runtime.body_node_main`). A process runs one or more *parts*, each one trace node
-with its own wait, tick and trace stream.
+ROLE is a process of :func:`hil.runtime.topology.topology` (``plant``, ``boards`` — every
+board host in this one process —, ``pc``) or a single node's name (``boards/<bus>``). A
+process runs one or more *parts*, each one trace node with its own wait, tick and trace
+stream, wired to Zenoh ports and ``hil_zenoh`` CAN:
+
+``plant``
+    publishes ``plant/sensors`` (to every board host) and, where the robot has them, ``imu``
+    (IMU + F/T, to the PC); reads ``plant/voltages/<bus>`` of tick k−1 from each board host.
+``boards/<bus>``
+    the board host of one bus; several in one process share one ``plant/sensors``
+    subscriber, each keeps its own CAN endpoint, voltages key and trace stream.
+``pc``
+    sees the robot only through the CAN buses (and the ``imu`` key).
+
+Lockstep: tick k of a node waits for its peers' tick k−1 (the ports wait for their
+message; the CAN endpoints for the peer's batch k−1).
 """
 
 from __future__ import annotations
@@ -18,31 +30,30 @@ import time
 import traceback
 from collections.abc import Callable
 from pathlib import Path
-from typing import NamedTuple
+from typing import Any, NamedTuple, TypeVar
 
 import msgspec
 import zenoh
 
 from bus import keys
-from bus.can_endpoint import CanEndpoint
+from bus.can_endpoint import CanEndpoint, Role
 from bus.can_transports import open_can_bus
 from bus.clock import TickClock
 from bus.config import ZenohConfig
 from bus.errors import PeerTimeoutError
 from bus.messages import Ack, MotorVoltages, PlantSensors, decode, encode
 from bus.zenoh_can import ZenohCanBus, shutdown_open_buses
-from bus.zenoh_session import open_session
+from bus.zenoh_session import open_session, wait_until_matched
 from hil.config import SingleJointScenario
-from hil.runtime.multiprocess import (
-    SUPERVISOR,
-    SUPERVISOR_LAG_TICKS,
-    TICK_TIMEOUT_S,
-    Scenario,
-    node_names,
-)
+from hil.runtime.components import make_controller, make_plant
+from hil.runtime.multiprocess import SUPERVISOR, Scenario
 from hil.runtime.nodes import BoardsNode, PcNode, PlantNode, Signals
-from hil.runtime.ports import ZenohPort
-from hil.runtime.trace_link import CHUNK_TICKS, ChunkWriter
+from hil.runtime.ports import Port, SharedPort, ZenohPort
+from hil.runtime.timing import SUPERVISOR_LAG_TICKS, TICK_TIMEOUT_S, TRACE_CHUNK_TICKS
+from hil.runtime.topology import PortSpec, Topology, topology
+from hil.runtime.trace_link import ChunkWriter
+
+M = TypeVar("M")
 
 
 class SupervisorGate:
@@ -91,66 +102,97 @@ class NodeStats(msgspec.Struct, frozen=True):
     main_thread_cpu_s: float
 
 
-def build_node(
-    role: str, scenario: SingleJointScenario, session
-) -> tuple[Node, Callable[[int], None]]:  # type: ignore[no-untyped-def]
-    """The node's tick function and what it waits for before tick k (beyond its ports)."""
+def _publisher(session: Any, spec: PortSpec) -> ZenohPort[Any]:
+    port: ZenohPort[Any] = ZenohPort(session, spec.key, spec.message, publish=True, subscribe=False)
+    # declarations travel asynchronously: a sample put before the reader's subscription
+    # has reached this session is lost (the supervisor's go comes only after every ready)
+    assert port._pub is not None
+    wait_until_matched(port._pub, timeout_s=TICK_TIMEOUT_S)
+    return port
+
+
+def _subscriber(session: Any, spec: PortSpec) -> ZenohPort[Any]:
+    return ZenohPort(
+        session,
+        spec.key,
+        spec.message,
+        publish=False,
+        subscribe=True,
+        peer=spec.producer,
+        timeout_s=TICK_TIMEOUT_S,
+    )
+
+
+def _can_node(side: Role, bus: str) -> str:
+    """The sender name on a bus: ``pc`` or ``boards.<bus>``."""
+    return "pc" if side == "pc" else f"boards.{bus}"
+
+
+def _other(side: Role) -> Role:
+    return "boards" if side == "pc" else "pc"
+
+
+def build_parts(role: str, scenario: Scenario, session: Any) -> list[Part]:
+    """The trace nodes ``role`` runs, in trace order (see the module doc)."""
+    graph: Topology = topology(scenario)
+    specs = graph.nodes_of(role)  # a ConfigError for an unknown role
     robot = scenario.robot
     period = TickClock(scenario.rates.control_hz).period_ns
-    names = node_names(scenario)
-    boards_name = names[1]
+    cfgs = {b: c.model_copy(update={"interface": "hil_zenoh"}) for b, c in graph.buses.items()}
 
-    if role == "plant":
-        sensors = ZenohPort(
-            session, keys.plant_sensors(robot), PlantSensors, publish=True, subscribe=False
+    def endpoint(bus: str, side: Role) -> CanEndpoint:
+        can = open_can_bus(
+            cfgs[bus], node=_can_node(side, bus), zenoh=session, robot=robot, polled=True
         )
-        volts = ZenohPort(
-            session, keys.plant_voltages(robot), MotorVoltages, publish=False, subscribe=True,
-            peer=boards_name, timeout_s=TICK_TIMEOUT_S,
-        )  # fmt: skip
-        gate = SupervisorGate(session, robot, SUPERVISOR_LAG_TICKS)
+        assert isinstance(can, ZenohCanBus)
+        # no batch may leave before its reader's subscription has arrived
+        can.wait_for_nodes([_can_node(_other(side), bus)], timeout_s=TICK_TIMEOUT_S)
+        return CanEndpoint(can, cfgs[bus], side, scenario.seed, period)
 
-        def pace(k: int) -> None:
-            if k % CHUNK_TICKS == 0:
-                gate.wait(k)
+    def waiter(eps: dict[str, CanEndpoint], side: Role) -> Callable[[int], None]:
+        """Before tick k: the peer's CAN batch k−1 on every bus of ``eps``."""
+        peers = [(ep, [_can_node(_other(side), b)]) for b, ep in eps.items()]
 
-        return PlantNode(scenario, sensors, volts).tick, pace
-    bus_cfg = scenario.bus.model_copy(update={"interface": "hil_zenoh"})
-    bus = open_can_bus(
-        bus_cfg, node=role.replace("/", "."), zenoh=session, robot=robot, polled=True
-    )
-    peer = "pc" if role == boards_name else boards_name.replace("/", ".")
+        def wait_can(k: int) -> None:
+            if k > 0:
+                for ep, peer in peers:
+                    ep.wait_for(peer, k - 1, TICK_TIMEOUT_S)
 
-    ep = CanEndpoint(bus, bus_cfg, "boards" if role == boards_name else "pc", scenario.seed, period)
-    assert isinstance(bus, ZenohCanBus)
-    bus.wait_for_nodes([peer], timeout_s=TICK_TIMEOUT_S)  # no batch may leave before its reader
+        return wait_can
 
-    def wait_can(k: int) -> None:
-        if k > 0:
-            ep.wait_for([peer], k - 1, TICK_TIMEOUT_S)
+    imu = graph.ports.get("imu")
+    parts: list[Part] = []
+    sensors_in: Port[PlantSensors] | None = None
+    for spec in specs:
+        if spec.kind == "plant":
+            sensors = _publisher(session, graph.ports["sensors"])
+            imu_ft = _publisher(session, imu) if imu is not None else None
+            volts: dict[str, Port[MotorVoltages]] = {
+                b: _subscriber(session, graph.ports[f"voltages/{b}"]) for b in graph.buses
+            }
+            indices = {b: graph.joint_indices(b) for b in graph.buses}
+            plant = PlantNode(make_plant(scenario), period, sensors, volts, indices, imu_ft)
+            gate = SupervisorGate(session, robot, SUPERVISOR_LAG_TICKS)
 
-    if role == boards_name:
-        sensors = ZenohPort(
-            session, keys.plant_sensors(robot), PlantSensors, publish=False, subscribe=True,
-            peer="plant", timeout_s=TICK_TIMEOUT_S,
-        )  # fmt: skip
-        volts = ZenohPort(
-            session, keys.plant_voltages(robot), MotorVoltages, publish=True, subscribe=False
-        )
-        return BoardsNode(scenario, sensors, volts, ep).tick, wait_can
-    if role == "pc":
-        return PcNode(scenario, ep).tick, wait_can
-    raise SystemExit(f"unknown role {role!r}; expected one of {names}")
+            def pace(k: int, gate: SupervisorGate = gate) -> None:
+                if k % TRACE_CHUNK_TICKS == 0:
+                    gate.wait(k)
 
-
-def build_parts(role: str, scenario: Scenario, session) -> list[Part]:  # type: ignore[no-untyped-def]
-    """The trace nodes ``role`` runs, in trace order."""
-    if scenario.kind == "whole_body":
-        from hil.runtime.body_node_main import build_body_parts
-
-        return build_body_parts(role, scenario, session)
-    tick, wait = build_node(role, scenario, session)
-    return [Part(role, wait, tick)]
+            parts.append(Part(spec.name, pace, plant.tick))
+        elif spec.kind == "boards":
+            assert spec.bus is not None
+            if sensors_in is None:  # one subscriber for every host of this process
+                sensors_in = SharedPort(_subscriber(session, graph.ports["sensors"]))
+            out = _publisher(session, graph.ports[f"voltages/{spec.bus}"])
+            ep = endpoint(spec.bus, "boards")
+            node = BoardsNode(graph.hosts[spec.bus], sensors_in, out, ep)
+            parts.append(Part(spec.name, waiter({spec.bus: ep}, "boards"), node.tick))
+        else:
+            imu_in = _subscriber(session, imu) if imu is not None else None
+            eps = {b: endpoint(b, "pc") for b in graph.buses}
+            pc = PcNode(make_controller(scenario), period, eps, imu_in)
+            parts.append(Part(spec.name, waiter(eps, "pc"), pc.tick))
+    return parts
 
 
 def run_node(

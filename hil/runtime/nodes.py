@@ -1,95 +1,146 @@
-"""The nodes of the single-joint bench: a component wrapped with its ports and CAN endpoint.
+"""The nodes of every robot: a component wrapped with its ports and CAN endpoints.
 
 The same node code runs in the in-process runtime (memory ports, the ``memory`` or python-can
 ``virtual`` CAN bus) and in the multi-process runtime (Zenoh ports, the ``hil_zenoh`` CAN
 interface): only the transports differ, which is what makes the traces of both bit-identical.
-At tick ``k`` every node consumes what the others produced at tick ``k−1``; ``tick(k)``
-returns the node's logged signals as ``(names, values)``.
+At tick ``k`` every node consumes what the others produced at tick ``k − 1``; ``tick(k)``
+returns the node's logged signals as ``(names, values)``. The wiring is
+:mod:`hil.runtime.topology`'s; which component a node runs is the scenario's
+(:mod:`hil.runtime.components`).
 """
 
 from __future__ import annotations
 
-from typing import Any, Final
+from collections.abc import Mapping, Sequence
+from typing import Any
 
 from boards import BoardHost
+from boards.config import BoardHostConfig
 from bus.can_endpoint import CanEndpoint
 from bus.clock import TickClock
-from bus.messages import BoardHostInputs, MotorVoltages, PcInputs, PlantInputs, PlantSensors
+from bus.messages import (
+    BoardHostInputs,
+    ImuFtSample,
+    MotorVoltages,
+    PcInputs,
+    PlantInputs,
+    PlantSensors,
+    Push,
+)
 from hil.runtime.ports import Port
-from pc_controller import SingleJointController
-from plant import SingleJointPlant
-
-# compiled, a Final module name is a C static; any other global is a dict lookup per use
-_PlantInputs: Final = PlantInputs
-_BoardHostInputs: Final = BoardHostInputs
-_PcInputs: Final = PcInputs
 
 Signals = tuple[tuple[str, ...], tuple[float, ...]]
 """What a node logs per tick: signal names and values, in the node's declared order."""
 
 
 class PlantNode:
+    """The plant: voltages of tick k−1 from every board host in, sensors (and IMU/F/T) out."""
+
     name = "plant"
 
     def __init__(
-        self, scenario: Any, sensors_out: Port[PlantSensors], voltages_in: Port[MotorVoltages]
-    ):
-        self.plant = SingleJointPlant()
-        self.plant.reset(scenario.plant_config())
-        self.period_ns = TickClock(scenario.rates.control_hz).period_ns
-        self.sensors_out, self.voltages_in = sensors_out, voltages_in
+        self,
+        plant: Any,
+        period_ns: int,
+        sensors_out: Port[PlantSensors],
+        voltages_in: Mapping[str, Port[MotorVoltages]],
+        joint_indices: Mapping[str, tuple[int, ...]],
+        imu_ft_out: Port[ImuFtSample] | None = None,
+        pushes_in: Any = None,
+    ) -> None:
+        self.plant = plant
+        self.period_ns = period_ns
+        self.n = len(plant.joint_names)
+        self.sensors_out, self.imu_ft_out = sensors_out, imu_ft_out
+        self.voltages_in, self.joint_indices = voltages_in, joint_indices
+        self.pushes_in = pushes_in  # an external source of Push messages (the `push` key)
+        self._volts = [0.0] * self.n
+        self._keys = plant.signal_names
+
+    def _merge(self, k: int) -> MotorVoltages | None:
+        """One joint-ordered MotorVoltages from the hosts' messages of tick ``k`` (None when
+        none arrived: the plant holds the last ones)."""
+        got = False
+        volts = self._volts
+        for bus, port in self.voltages_in.items():
+            msg = port.get(k)
+            if msg is None:
+                continue
+            got = True
+            for j in self.joint_indices[bus]:
+                volts[j] = msg.voltage_v[j]
+        return MotorVoltages(k * self.period_ns, k, tuple(volts)) if got else None
 
     def tick(self, k: int) -> Signals:
-        v = self.voltages_in.get(k - 1)
-        out = self.plant.step(k * self.period_ns, _PlantInputs(v))
+        v = self._merge(k - 1)
+        pushes: Sequence[Push] = self.pushes_in.take() if self.pushes_in is not None else ()
+        out = self.plant.step(k * self.period_ns, PlantInputs(v, tuple(pushes)))
         self.sensors_out.put(k, out.sensors)
-        return self.plant.signal_names, self.plant.signal_values()
+        if self.imu_ft_out is not None:
+            self.imu_ft_out.put(k, ImuFtSample(out.sensors.t_ns, k, out.imu, out.ft))
+        return self._keys, self.plant.signal_values()
 
 
 class BoardsNode:
+    """The board host of one bus."""
+
     def __init__(
         self,
-        scenario: Any,
+        host_config: BoardHostConfig,
         sensors_in: Port[PlantSensors],
         voltages_out: Port[MotorVoltages],
         can: CanEndpoint,
-    ):
-        cfg = scenario.board_host_config()
-        self.name = f"boards/{cfg.bus}"
+    ) -> None:
+        self.name = f"boards/{host_config.bus}"
         self.host = BoardHost()
-        self.host.reset(cfg)
-        self.period_ns = TickClock(cfg.tick_hz).period_ns
+        self.host.reset(host_config)
+        self.period_ns = TickClock(host_config.tick_hz).period_ns
         self.sensors_in, self.voltages_out, self.can = sensors_in, voltages_out, can
+        self._keys = self.host.signal_names
 
     def tick(self, k: int) -> Signals:
         t = k * self.period_ns
-        sensors = self.sensors_in.get(k - 1)
         frames = self.can.receive(t)
-        out = self.host.step(t, _BoardHostInputs(sensors, frames))
+        out = self.host.step(t, BoardHostInputs(self.sensors_in.get(k - 1), frames))
         self.voltages_out.put(k, out.voltages)
         self.can.send(out.frames, t)
-        return self.host.signal_names, self.host.signal_values()
+        return self._keys, self.host.signal_values()
 
 
 class PcNode:
+    """The PC: every CAN bus (and the plant's IMU/F/T where the robot has them)."""
+
     name = "pc"
 
-    def __init__(self, scenario: Any, can: CanEndpoint):
-        self.pc = SingleJointController()
-        self.pc.reset(scenario.pc_config())
-        self.period_ns = TickClock(scenario.rates.control_hz).period_ns
-        self.can = can
-        prefix = f"can/{scenario.bus.name}/"
-        self.can_names = tuple(prefix + n for n in can.COUNTERS)
-        self._pc_names: tuple[str, ...] | None = None
-        self._names = self.can_names
+    def __init__(
+        self,
+        controller: Any,
+        period_ns: int,
+        cans: Mapping[str, CanEndpoint],
+        imu_ft_in: Port[ImuFtSample] | None = None,
+    ) -> None:
+        self.pc = controller
+        self.period_ns = period_ns
+        self.imu_ft_in, self.cans = imu_ft_in, cans
+        self.buses = tuple(sorted(cans))
+        self.can_names = tuple(f"can/{b}/{n}" for b in self.buses for n in CanEndpoint.COUNTERS)
+        self._keys: tuple[str, ...] | None = None
 
     def tick(self, k: int) -> Signals:
         t = k * self.period_ns
-        frames = self.can.receive(t)
-        out = self.pc.step(t, _PcInputs(frames))
-        self.can.send(out.frames, t)
-        names = self.pc.signal_names
-        if names is not self._pc_names:  # fixed after the first step: joined once
-            self._pc_names, self._names = names, names + self.can_names
-        return self._names, self.pc.signal_values() + self.can.counter_values()
+        frames = tuple((b, self.cans[b].receive(t)) for b in self.buses)
+        s = self.imu_ft_in.get(k - 1) if self.imu_ft_in is not None else None
+        inputs = PcInputs(frames, s.imu, s.ft) if s is not None else PcInputs(frames)
+        out = self.pc.step(t, inputs)
+        sent = dict(out.frames)
+        for b in self.buses:
+            self.cans[b].send(sent.get(b, ()), t)
+        if self._keys is None:  # fixed after the first step
+            self._keys = self.pc.signal_names + self.can_names
+        values = self.pc.signal_values()
+        for b in self.buses:
+            values += self.cans[b].counter_values()
+        return self._keys, values
+
+
+__all__ = ["BoardsNode", "PcNode", "PlantNode", "Signals"]

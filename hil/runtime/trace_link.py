@@ -18,9 +18,9 @@ from typing import Any
 import msgspec
 
 from bus.messages import Ack, TraceChunk, encode
+from hil.runtime.timing import TRACE_CHUNK_TICKS
 from hil.trace import Row, pack_rows
 
-CHUNK_TICKS = 100
 _decoder = msgspec.msgpack.Decoder(TraceChunk | Ack)
 
 
@@ -28,7 +28,7 @@ class ChunkWriter:
     """Node side: ``add`` every tick's row, ``flush`` at the end."""
 
     def __init__(
-        self, put: Callable[[bytes], Any], node: str, chunk_ticks: int = CHUNK_TICKS
+        self, put: Callable[[bytes], Any], node: str, chunk_ticks: int = TRACE_CHUNK_TICKS
     ) -> None:
         self._put, self.node, self.chunk_ticks = put, node, chunk_ticks
         self._names: tuple[str, ...] | None = None

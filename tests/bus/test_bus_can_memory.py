@@ -140,3 +140,18 @@ def test_raw_frames_obey_filters_and_own_message_rules() -> None:
         b.shutdown()
     with pytest.raises(can.CanOperationError):
         a.send_frame(0x101, b"", True, 0.0)
+
+
+def test_registered_as_a_python_can_interface() -> None:
+    """``hil_memory`` opens through python-can's own ``can.Bus`` like any interface, and two
+    buses on one channel hear each other."""
+    a = can.Bus(interface="hil_memory", channel="registered-test", ignore_config=True)
+    b = can.Bus(interface="hil_memory", channel="registered-test", ignore_config=True)
+    try:
+        assert isinstance(a, MemoryCanBus)
+        a.send(can.Message(arbitration_id=0x123, data=b"\x01\x02", is_extended_id=False))
+        got = b.recv(timeout=1.0)
+        assert got is not None and got.arbitration_id == 0x123 and bytes(got.data) == b"\x01\x02"
+    finally:
+        a.shutdown()
+        b.shutdown()

@@ -43,7 +43,7 @@ def test_bench_writes_a_complete_summary(tmp_path: Path) -> None:
     assert all(_positive(v) for v in per_tick.values())
     assert per_tick["total"] >= max(v for k, v in per_tick.items() if k != "total")
     mp = on_disk["multiprocess_us_per_tick"]
-    assert set(mp) == {"plant", "boards/rig", "pc"}
+    assert set(mp) == {"plant", "boards", "pc"}  # the default processes
     for figures in mp.values():
         assert figures.keys() == {
             "wall_us_per_tick",

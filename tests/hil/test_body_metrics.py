@@ -18,7 +18,7 @@ from hil.bench import body_targets, whole_body
 from hil.body_metrics import body_metrics, foot_slip, rms, wrap_angle
 from hil.body_scenario import BodyScenario, load_body_scenario
 from hil.config import CONFIG_DIR
-from hil.runtime.body_inprocess import run_body_inprocess
+from hil.runtime.inprocess import run_inprocess
 from hil.runtime.result import RunResult
 from hil.trace import TraceRecorder
 from pc_controller.robot import RobotModel
@@ -185,7 +185,7 @@ def test_synthetic_fall_is_found_and_output_is_nan_free(scenario: BodyScenario) 
 @pytest.fixture(scope="module")
 def stance_run(scenario: BodyScenario) -> tuple[RunResult, BodyScenario]:
     sc = scenario.model_copy(update={"duration_s": 0.3})
-    return run_body_inprocess(sc), sc
+    return run_inprocess(sc), sc
 
 
 def test_real_stance_run(stance_run: tuple[RunResult, BodyScenario]) -> None:

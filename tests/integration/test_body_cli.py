@@ -6,7 +6,6 @@ from __future__ import annotations
 import json
 import math
 import re
-import sys
 from pathlib import Path
 
 import pytest
@@ -16,7 +15,7 @@ from bus.errors import ConfigError
 from hil.cli import app
 from hil.config import CONFIG_DIR
 from hil.experiments.push import DIRECTIONS, run_push
-from hil.runtime import load_any_scenario, run_scenario
+from hil.runtime import load_any_scenario
 
 SCENARIOS = CONFIG_DIR / "scenarios"
 runner = CliRunner()
@@ -69,13 +68,6 @@ def test_bad_whole_body_file_names_file_and_field(tmp_path: Path) -> None:
     g = _copy(tmp_path, ("name: stance", "kind: walking\nname: stance"))
     with pytest.raises(ConfigError, match=r"bad_stance\.yaml: kind: expected"):
         load_any_scenario(g)
-
-
-def test_multiprocess_without_the_runtime_is_a_clear_error(monkeypatch) -> None:  # type: ignore[no-untyped-def]
-    sc = load_any_scenario(SCENARIOS / "stance.yaml", duration_s=0.1)
-    monkeypatch.setitem(sys.modules, "hil.runtime.body_multiprocess", None)
-    with pytest.raises(ConfigError, match=r"multiprocess runtime .* not available"):
-        run_scenario(sc, runtime="multiprocess")
 
 
 def test_scenarios_sweep_in_parallel(tmp_path: Path) -> None:

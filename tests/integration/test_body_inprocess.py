@@ -11,7 +11,8 @@ import pytest
 from bus.messages import BoardState, Mode
 from hil.body_scenario import load_body_scenario
 from hil.config import CONFIG_DIR
-from hil.runtime.body_inprocess import body_node_names, run_body_inprocess
+from hil.runtime.inprocess import run_inprocess
+from hil.runtime.topology import topology
 from hil.telemetry import read_scalar_series
 from pc_controller.whole_body import TIMING_WINDOW_TICKS
 
@@ -21,7 +22,7 @@ STANCE = CONFIG_DIR / "scenarios" / "stance.yaml"
 @pytest.fixture(scope="module")
 def runs():
     s = load_body_scenario(STANCE).model_copy(update={"duration_s": 0.4})
-    return s, run_body_inprocess(s), run_body_inprocess(s)
+    return s, run_inprocess(s), run_inprocess(s)
 
 
 def test_same_seed_same_trace(runs) -> None:
@@ -61,7 +62,7 @@ def test_the_robot_stands_and_the_controller_tracks(runs) -> None:
 
 def test_trace_has_every_node_in_order(runs) -> None:
     s, r, _ = runs
-    assert body_node_names(s) == ["plant", *(f"boards/{b}" for b in sorted(s.buses)), "pc"]
+    assert topology(s).node_names == ["plant", *(f"boards/{b}" for b in sorted(s.buses)), "pc"]
     names = r.trace.names()
     for prefix in ("plant/", "board/", "boardhost/", "pc/", "can/"):
         assert any(n.startswith(prefix) for n in names), prefix
@@ -69,7 +70,7 @@ def test_trace_has_every_node_in_order(runs) -> None:
 
 def test_rerun_recording_holds_the_whole_body_selection(tmp_path) -> None:  # type: ignore[no-untyped-def]
     s = load_body_scenario(STANCE).model_copy(update={"duration_s": 0.15})
-    r = run_body_inprocess(s, out_dir=tmp_path, rerun="save")
+    r = run_inprocess(s, out_dir=tmp_path, rerun="save")
     series = read_scalar_series(tmp_path / "recording.rrd")
     for signal in (
         "plant/base/position_z_m",

@@ -14,10 +14,11 @@ from bus.errors import TransportError
 from hil.body_scenario import BodyScenario, load_body_scenario
 from hil.config import CONFIG_DIR
 from hil.runtime import multiprocess
-from hil.runtime.body_inprocess import body_node_names, run_body_inprocess
-from hil.runtime.body_multiprocess import body_process_roles, run_body_multiprocess
+from hil.runtime.inprocess import run_inprocess
+from hil.runtime.multiprocess import process_roles, run_multiprocess
 from hil.runtime.node_main import load_scenario_json
 from hil.runtime.result import RunResult
+from hil.runtime.topology import topology
 from hil.runtime.trace_link import ChunkCollector
 
 STANCE = CONFIG_DIR / "scenarios" / "stance.yaml"
@@ -30,19 +31,20 @@ def short() -> BodyScenario:
 
 @pytest.fixture(scope="module")
 def inprocess(short: BodyScenario) -> RunResult:
-    return run_body_inprocess(short)
+    return run_inprocess(short)
 
 
 def test_scenario_survives_the_json_the_nodes_read(short: BodyScenario) -> None:
     again = load_scenario_json(short.model_dump_json())
     assert isinstance(again, BodyScenario) and again == short
-    assert multiprocess.node_names(short) == body_node_names(short)
-    assert body_process_roles(short) == ["plant", "boards", "pc"]
-    assert body_process_roles(short, group_boards=False) == body_node_names(short)
+    names = topology(short).node_names
+    assert multiprocess.node_names(short) == names
+    assert process_roles(short) == ["plant", "boards", "pc"]
+    topology(short).check_roles(names)  # one process per node hosts each node once
 
 
 def test_multiprocess_matches_inprocess(short: BodyScenario, inprocess: RunResult) -> None:
-    m = run_body_multiprocess(short)
+    m = run_multiprocess(short)
     assert m.runtime == "multiprocess"
     assert len(m.trace.ticks) == len(inprocess.trace.ticks) == 250
     assert m.trace.names() == inprocess.trace.names()
@@ -86,8 +88,8 @@ def test_a_node_that_dies_mid_run_fails_the_run_naming_it(
     monkeypatch.setattr(multiprocess, "ChunkCollector", KillOnFirstChunk)
     long = short.model_copy(update={"duration_s": 30.0})
     with pytest.raises(TransportError, match=rf"node '{victim}' exited with code -9") as e:
-        run_body_multiprocess(long)
+        run_multiprocess(long)
     assert killed.is_set()
-    others = [r for r in body_process_roles(short) if r != victim]
+    others = [r for r in process_roles(short) if r != victim]
     assert f"still running: {', '.join(others)}" in str(e.value)  # they were waiting on it
     assert _children("plant") == []  # every other node was stopped too

@@ -13,7 +13,17 @@ from bus.codec import (
     encode_status,
     split_id,
 )
-from bus.messages import BoardState, Command, Enable, Fault, Mode, PcInputs, Status
+from bus.messages import (
+    BoardState,
+    CanFrame,
+    Command,
+    Enable,
+    Fault,
+    Mode,
+    PcInputs,
+    PcOutputs,
+    Status,
+)
 from pc_controller import PcControllerConfig, SingleJointController
 from pc_controller.config import InjectionConfig, TrajectoryConfig
 
@@ -27,6 +37,12 @@ def _status(state: BoardState, seq: int, cmd_seq: int = 0) -> tuple:
     return encode_status(st, fd=True, t_ns=seq * MS)
 
 
+def _sent(out: PcOutputs) -> tuple[CanFrame, ...]:
+    """The frames of the one bus the controller drives (``rig``, the config's default)."""
+    assert [b for b, _ in out.frames] == ["rig"]
+    return out.frames[0][1]
+
+
 def _run(cfg: PcControllerConfig, ticks: int, state: BoardState = BoardState.ENABLED):
     pc = SingleJointController()
     pc.reset(cfg)
@@ -36,7 +52,7 @@ def _run(cfg: PcControllerConfig, ticks: int, state: BoardState = BoardState.ENA
         out.append(
             [
                 decode_frame(f.arbitration_id, f.data)
-                for f in pc.step(k * MS, PcInputs(frames)).frames
+                for f in _sent(pc.step(k * MS, PcInputs((("rig", frames),))))
             ]
         )
     return pc, out
@@ -77,7 +93,7 @@ def test_nan_and_out_of_range_injections_reach_the_wire_as_commands() -> None:
     pc.reset(PcControllerConfig(injections=injs))
     frames = {}
     for k in range(6):
-        frames[k] = pc.step(k * MS, PcInputs(_status(BoardState.ENABLED, k))).frames
+        frames[k] = _sent(pc.step(k * MS, PcInputs((("rig", _status(BoardState.ENABLED, k)),))))
     torque = [f for f in frames[3] if split_id(f.arbitration_id)[0] == FC_CMD_TORQUE]
     assert any(math.isnan(decode_frame(f.arbitration_id, f.data).value) for f in torque)
     big = [

@@ -13,7 +13,7 @@ import pytest
 import yaml
 
 from bus.errors import ConfigError
-from bus.messages import BodyPlantInputs, BodyPlantOutputs, MotorVoltages, Push
+from bus.messages import MotorVoltages, PlantInputs, PlantOutputs, Push
 from plant.body_config import ComanPlantConfig
 from plant.coman_model import MODEL
 from plant.coman_plant import JOINT_SIGNALS, ComanPlant, JointSensorArray
@@ -32,10 +32,10 @@ def make_config(**fields: Any) -> ComanPlantConfig:
     )
 
 
-Controller = Callable[[ComanPlant, BodyPlantOutputs], np.ndarray]
+Controller = Callable[[ComanPlant, PlantOutputs], np.ndarray]
 
 
-def hold(plant: ComanPlant, out: BodyPlantOutputs) -> np.ndarray:
+def hold(plant: ComanPlant, out: PlantOutputs) -> np.ndarray:
     """Voltages that hold every rotor at its initial angle: the motor torque is the spring
     torque (feed-forward) plus a PD on the motor angle, inverted through the motor model
     (``v = R i + k_e N θ̇``), computed from the truth."""
@@ -48,7 +48,7 @@ def hold(plant: ComanPlant, out: BodyPlantOutputs) -> np.ndarray:
     return np.asarray(r * tau / a.kt_n + a.ke_n * w)
 
 
-def zero(plant: ComanPlant, out: BodyPlantOutputs) -> np.ndarray:
+def zero(plant: ComanPlant, out: PlantOutputs) -> np.ndarray:
     return np.zeros(plant.n_joints)
 
 
@@ -57,21 +57,21 @@ def run(
     seconds: float,
     controller: Controller = zero,
     pushes: dict[int, tuple[Push, ...]] | None = None,
-) -> list[BodyPlantOutputs]:
+) -> list[PlantOutputs]:
     """Step a freshly reset plant from t = 0; voltages from ``controller`` each tick."""
-    out = plant.step(0, BodyPlantInputs())
+    out = plant.step(0, PlantInputs())
     plant.theta0 = np.array(out.truth.motor_position_rad)  # type: ignore[attr-defined]
     outs = [out]
     for k in range(1, round(seconds * 1000) + 1):
         v = controller(plant, out)
         msg = MotorVoltages(k * MS, k, tuple(v.tolist()))
-        out = plant.step(k * MS, BodyPlantInputs(msg, (pushes or {}).get(k, ())))
+        out = plant.step(k * MS, PlantInputs(msg, (pushes or {}).get(k, ())))
         outs.append(out)
     return outs
 
 
 @pytest.fixture(scope="module")
-def standing() -> tuple[ComanPlant, list[BodyPlantOutputs]]:
+def standing() -> tuple[ComanPlant, list[PlantOutputs]]:
     plant = ComanPlant(make_config())
     return plant, run(plant, 1.5, hold)
 
@@ -91,7 +91,7 @@ def test_joints_are_the_mjcf_hinges_and_the_mjcf_adds_no_damping() -> None:
 
 def test_springs_balance_gravity_at_t0_and_the_robot_does_not_drop() -> None:
     relaxed = ComanPlant(make_config())
-    out = relaxed.step(0, BodyPlantInputs())
+    out = relaxed.step(0, PlantInputs())
     tau = np.array(out.truth.spring_torque_nm)
     assert tau == pytest.approx(relaxed.gravity_torque_nm, abs=1e-9)
     knee = relaxed.joint_names.index("RKneeSag")
@@ -113,7 +113,7 @@ def test_springs_balance_gravity_at_t0_and_the_robot_does_not_drop() -> None:
 
 
 def test_held_robot_stands_with_both_feet_on_the_floor(
-    standing: tuple[ComanPlant, list[BodyPlantOutputs]],
+    standing: tuple[ComanPlant, list[PlantOutputs]],
 ) -> None:
     plant, outs = standing
     z0 = outs[0].truth.base_position_in_world_m[2]
@@ -165,7 +165,7 @@ def test_zero_voltage_collapses_onto_other_bodies() -> None:
 
 
 def test_ankle_ft_carries_the_weight_standing_still(
-    standing: tuple[ComanPlant, list[BodyPlantOutputs]],
+    standing: tuple[ComanPlant, list[PlantOutputs]],
 ) -> None:
     plant, outs = standing
     m = plant.model
@@ -179,7 +179,7 @@ def test_ankle_ft_carries_the_weight_standing_still(
     assert np.std([o.ft[0].force_n[0] for o in outs[-200:]]) > 0.1
 
 
-def test_imu_arrives_at_its_own_rate(standing: tuple[ComanPlant, list[BodyPlantOutputs]]) -> None:
+def test_imu_arrives_at_its_own_rate(standing: tuple[ComanPlant, list[PlantOutputs]]) -> None:
     _, outs = standing
     ticks = [k for k, o in enumerate(outs) if o.imu is not None]
     assert ticks[:4] == [0, 5, 10, 15] and all(b - a == 5 for a, b in itertools.pairwise(ticks))
@@ -216,31 +216,31 @@ def test_push_changes_the_momentum_by_force_times_duration(runtime: bool) -> Non
 
 def test_bad_voltages() -> None:
     plant = ComanPlant(make_config())
-    plant.step(0, BodyPlantInputs())
+    plant.step(0, PlantInputs())
     with pytest.raises(PlantInputError, match="carries 3 voltages, expected 23"):
-        plant.step(MS, BodyPlantInputs(MotorVoltages(0, 0, (0.0, 0.0, 0.0))))
+        plant.step(MS, PlantInputs(MotorVoltages(0, 0, (0.0, 0.0, 0.0))))
     v = [0.0] * 23
     v[4] = math.nan
-    out = plant.step(MS, BodyPlantInputs(MotorVoltages(0, 0, tuple(v))))
+    out = plant.step(MS, PlantInputs(MotorVoltages(0, 0, tuple(v))))
     assert out.truth.applied_voltage_v[4] == 0.0
     sig = plant.signals()
     assert sig[f"plant/{plant.joint_names[4]}/nan_voltage_count"] == 1.0
     assert sig["plant/nan_voltage_count"] == 1.0
     with pytest.raises(PlantInputError, match="expected t_ns=2000000"):
-        plant.step(5 * MS, BodyPlantInputs())
+        plant.step(5 * MS, PlantInputs())
     with pytest.raises(PlantInputError, match="reset"):
-        ComanPlant().step(0, BodyPlantInputs())
+        ComanPlant().step(0, PlantInputs())
 
 
 def test_same_seed_same_outputs_other_seed_other_noise() -> None:
-    def trace(seed: int) -> tuple[list[BodyPlantOutputs], list[list[float]]]:
+    def trace(seed: int) -> tuple[list[PlantOutputs], list[list[float]]]:
         plant = ComanPlant(make_config(seed=seed, pushes=({"at_s": 0.02, "duration_s": 0.02,
                                                           "force_n": 30.0},)))  # fmt: skip
         rng = np.random.default_rng(3)
-        outs, sigs = [plant.step(0, BodyPlantInputs())], []
+        outs, sigs = [plant.step(0, PlantInputs())], []
         for k in range(1, 60):
             v = tuple(rng.normal(0.0, 2.0, 23).tolist())
-            outs.append(plant.step(k * MS, BodyPlantInputs(MotorVoltages(k * MS, k, v))))
+            outs.append(plant.step(k * MS, PlantInputs(MotorVoltages(k * MS, k, v))))
             sigs.append(list(plant.signals().values()))
         return outs, sigs
 
@@ -254,7 +254,7 @@ def test_same_seed_same_outputs_other_seed_other_noise() -> None:
 
 def test_signals_have_a_fixed_order() -> None:
     plant = ComanPlant(make_config())
-    plant.step(0, BodyPlantInputs())
+    plant.step(0, PlantInputs())
     keys = list(plant.signals())
     assert keys == list(plant.signal_names)
     assert keys[: len(JOINT_SIGNALS)] == [f"plant/WaistSag/{s}" for s in JOINT_SIGNALS]
@@ -337,7 +337,7 @@ def test_a_support_touching_the_robot_at_reset_is_refused() -> None:
             "0.08 -0.1558 0.19", "0.06 0.06 0.20")))  # fmt: skip
 
 
-def _sole_tilt_and_cop_y(out: BodyPlantOutputs) -> list[tuple[float, float]]:
+def _sole_tilt_and_cop_y(out: PlantOutputs) -> list[tuple[float, float]]:
     """Per foot: the sole's tilt (its z axis against the vertical, rad) and the CoP's lateral
     coordinate in the sole frame (m; NaN off the floor)."""
     tr = out.truth

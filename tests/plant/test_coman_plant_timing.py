@@ -13,7 +13,7 @@ import mujoco
 import numpy as np
 import yaml
 
-from bus.messages import BodyPlantInputs, BodyPlantOutputs, MotorVoltages
+from bus.messages import MotorVoltages, PlantInputs, PlantOutputs
 from plant.body_config import ComanPlantConfig
 from plant.coman_model import MODEL
 from plant.coman_plant import ComanPlant
@@ -22,7 +22,7 @@ MS = 1_000_000
 ACTUATORS = yaml.safe_load((MODEL.parents[2] / "configs/robots/coman_actuators.yaml").read_text())
 
 
-def hold(plant: ComanPlant, out: BodyPlantOutputs, theta0: np.ndarray) -> np.ndarray:
+def hold(plant: ComanPlant, out: PlantOutputs, theta0: np.ndarray) -> np.ndarray:
     """Spring torque feed-forward + PD on the motor angle, through ``v = R i + k_e N θ̇``."""
     a = plant.actuator
     tr = out.truth
@@ -46,12 +46,12 @@ def test_plant_step_cost() -> None:
     plant = ComanPlant(
         ComanPlantConfig.model_validate({"actuators": ACTUATORS, "mjcf_path": str(MODEL)})
     )
-    out = plant.step(0, BodyPlantInputs())
+    out = plant.step(0, PlantInputs())
     theta0 = np.array(out.truth.motor_position_rad)
     k = 0
     steps, signals = [], []
     for k in range(1, 3001):  # standing, held by voltages computed from the truth
-        msg = BodyPlantInputs(MotorVoltages(k * MS, k, tuple(hold(plant, out, theta0).tolist())))
+        msg = PlantInputs(MotorVoltages(k * MS, k, tuple(hold(plant, out, theta0).tolist())))
         t0 = time.perf_counter()
         out = plant.step(k * MS, msg)
         t1 = time.perf_counter()

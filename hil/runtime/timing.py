@@ -1,0 +1,29 @@
+"""The runtimes' timing constants, in one place: chunking, pacing and timeouts.
+
+Simulated-time rates (physics, control, IMU) are configuration (``rates:`` in a scenario);
+these are properties of the runtimes themselves.
+"""
+
+from __future__ import annotations
+
+TRACE_CHUNK_TICKS = 100
+"""Ticks of signals a node process sends in one trace chunk (``ack/<node>``)."""
+
+SINK_FLUSH_TICKS = 500
+"""Ticks between two flushes of the trace to the telemetry sink (Rerun)."""
+
+SUPERVISOR_LAG_TICKS = 1000
+"""The plant may run this many ticks ahead of the trace the supervisor has hashed."""
+
+START_TIMEOUT_S = 60.0
+"""Every node must report ready within this (imports, model loading, Zenoh discovery)."""
+
+TICK_TIMEOUT_S = 20.0
+"""A node waiting this long for a peer's tick fails, naming the peer."""
+
+SUPERVISOR_TIMEOUT_S = TICK_TIMEOUT_S + 10.0
+"""The supervisor's patience for the next trace chunk: longer than a node's, so that a
+stalled node's peers report it first."""
+
+EXIT_GRACE_S = 1.0
+"""After a node exits, how long the supervisor waits for its peers' errors before reporting."""
