@@ -4,31 +4,28 @@
 # board on a CAN FD bus (1 / 5 Mbit/s), the PC closing a low-gain position PID that produces
 # τ_ref and θ̈_ref for the board's on-board FF+P torque loop (paper eq. 2–4). The link tracks a
 # 1 Hz sine; from 2 s to 3.5 s a "hand" holds the link (paper Fig. 4b–c) and then lets go.
-kind: single_joint
+name: single_joint
+description: one joint on the test rig tracking a 1 Hz sine, held by a hand for 1.5 s
 robot: rig
 seed: 1
 duration_s: 5.0
 rates: {physics_hz: 2000, control_hz: 1000}
-actuators: actuators.yaml
+files:
+  buses: robots/rig_buses.yaml
+  actuators: robots/rig_actuators.yaml
+pc_link: {latency_ns: 0}
 
-rig:
-  link_mass_kg: 1.0
-  link_length_m: 0.3
-  link_inertia_kg_m2: 0.01
-  gravity: false
-  hand:
-    - {start_s: 2.0, end_s: 3.5, stiffness_nm_rad: 40.0, damping_nm_s_rad: 1.0}
+plant:
+  rig:
+    link_mass_kg: 1.0
+    link_length_m: 0.3
+    link_inertia_kg_m2: 0.01
+    gravity: false
+    hand:
+      - {start_s: 2.0, end_s: 3.5, stiffness_nm_rad: 40.0, damping_nm_s_rad: 1.0}
+  initial: {joint_positions_rad: {joint: 0.0}}
 
-bus:
-  name: rig
-  fd: true
-  arbitration_bitrate: 1000000
-  data_bitrate: 5000000
-  pc_link: {latency_ns: 0}
-
-board:
-  node_id: 1
-  joint_name: joint
+boards:
   watchdog_timeout_ms: 20
   torque_law:
     law: ffp
@@ -36,6 +33,7 @@ board:
     coulomb_factor: 0.95
 
 pc:
+  controller: joint
   mode: onboard
   trajectory: {kind: sine, amplitude: 0.3, frequency_hz: 1.0, start_s: 0.05, fade_in_s: 0.5}
   outer_pid: {kp_nm_rad: 30.0, kd_nm_s_rad: 1.5, feedforward_inertia_kg_m2: 0.1}

@@ -60,7 +60,7 @@ from bus.zenoh_session import loopback_endpoint
 from hil.bench_builds import CONTROLLER, best_build, compare_builds, compare_controller
 from hil.bench_controller import controller_timings
 from hil.compiled import status
-from hil.config import CONFIG_DIR, SingleJointScenario, load_scenario
+from hil.config import CONFIG_DIR, Scenario, load_scenario
 from hil.runtime.inprocess import run_inprocess
 from hil.runtime.multiprocess import run_multiprocess
 from hil.runtime.result import json_safe
@@ -88,7 +88,7 @@ def _rtf(
     return _spread([r.rtf for r in results]), results
 
 
-def runtimes(scenario: SingleJointScenario, repeats: int) -> dict[str, Any]:
+def runtimes(scenario: Scenario, repeats: int) -> dict[str, Any]:
     """Real-time factors and per-node costs of both lockstep runtimes (see the module doc)."""
     hashes: set[str] = set()
     timings: dict[str, list[float]] = {}
@@ -119,11 +119,11 @@ def whole_body(
     repeats: int, sim_s: float = 1.0, n: int = 2000, config: Path = BODY_CONFIG
 ) -> dict[str, Any]:
     """Whole-body controller step costs and in-process RTF (see the module doc)."""
-    from hil.body_scenario import load_body_scenario
+    from hil.config import load_scenario
 
-    scenario = load_body_scenario(config)
+    scenario = load_scenario(config)
     scenario = scenario.model_copy(update={"duration_s": sim_s})
-    isolated = controller_timings(n, scenario.files.mjcf, scenario.rates.control_hz)
+    isolated = controller_timings(n, scenario.mjcf, scenario.rates.control_hz)
     results = [run_inprocess(scenario) for _ in range(repeats)]
     loop: dict[str, list[float]] = {"wbc_ms": [], "estimators_ms": []}
     for r in results:

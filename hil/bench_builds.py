@@ -38,10 +38,10 @@ def _child(kind: str, config: Path, sim_s: float) -> dict[str, Any]:
 
     if kind == CONTROLLER:
         from hil.bench_controller import controller_timings
-        from hil.body_scenario import load_body_scenario
+        from hil.config import load_scenario
 
-        body = load_body_scenario(config)
-        timings = controller_timings(round(sim_s), body.files.mjcf, body.rates.control_hz)
+        body = load_scenario(config)
+        timings = controller_timings(round(sim_s), body.mjcf, body.rates.control_hz)
         return {"timings": timings, **status().as_dict()}
     if kind == "single_joint":
         from hil.config import load_scenario
@@ -49,10 +49,10 @@ def _child(kind: str, config: Path, sim_s: float) -> dict[str, Any]:
 
         r = run_inprocess(load_scenario(config, duration_s=sim_s))
     else:
-        from hil.body_scenario import load_body_scenario
+        from hil.config import load_scenario
         from hil.runtime.inprocess import run_inprocess
 
-        scenario = load_body_scenario(config).model_copy(update={"duration_s": sim_s})
+        scenario = load_scenario(config).model_copy(update={"duration_s": sim_s})
         r = run_inprocess(scenario)
     return {"rtf": r.rtf, "trace_sha256": r.trace.sha256, **status().as_dict()}
 

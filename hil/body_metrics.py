@@ -45,9 +45,10 @@ import numpy as np
 from bus.errors import HilError
 from hil.foot_metrics import foot_figures
 from hil.trace import TraceRecorder
+from plant.body_config import ComanPlantConfig
 
 if TYPE_CHECKING:
-    from hil.body_scenario import BodyScenario
+    from hil.config import Scenario
     from hil.runtime.result import RunResult
 
 SKIP_S = 0.1
@@ -199,20 +200,24 @@ def _window(t: np.ndarray, fall_row: int | None, skip_s: float) -> tuple[int, in
     return i0, i1
 
 
-def _task_name(scenario: BodyScenario, kind: str, frame: str | None = None) -> str | None:
-    for t in scenario.pc.wbc.tasks:
+def _task_name(scenario: Scenario, kind: str, frame: str | None = None) -> str | None:
+    for t in scenario.whole_body_pc.wbc.tasks:
         if t.kind == kind and (frame is None or t.frame == frame):
             return t.name
     return None
 
 
-def _sole_rectangle(scenario: BodyScenario, sole: str) -> tuple[float, float, float, float]:
+def _sole_rectangle(scenario: Scenario, sole: str) -> tuple[float, float, float, float]:
     """``(x_min, x_max, y_min, y_max)`` of the WBC's support rectangle of the foot contact on
     ``sole`` (the default rectangle if no foot contact names that frame), m."""
     from pc_controller.wbc.config import SoleRectangle
 
     r = next(
-        (c.sole for c in scenario.pc.wbc.contacts if c.kind == "foot" and c.frame == sole),
+        (
+            c.sole
+            for c in scenario.whole_body_pc.wbc.contacts
+            if c.kind == "foot" and c.frame == sole
+        ),
         SoleRectangle(),
     )
     return (r.x_min_m, r.x_max_m, r.y_min_m, r.y_max_m)
@@ -236,7 +241,7 @@ def estimator_errors(
 
 
 def body_metrics(
-    result: RunResult, scenario: BodyScenario, *, skip_s: float = SKIP_S
+    result: RunResult, scenario: Scenario, *, skip_s: float = SKIP_S
 ) -> dict[str, Any]:
     """The whole-body figures of a run (see the module doc for each field and the windows)."""
     tr = result.trace
@@ -254,9 +259,10 @@ def body_metrics(
     com_err = rms((com_true - com_ref)[w])
 
     feet = scenario.plant_config()
+    assert isinstance(feet, ComanPlantConfig)  # a whole-body robot has an MJCF
     torso_task = _task_name(scenario, "orientation", "torso") or "torso"
     frames = ("torso", *feet.sole_sites)
-    fk = true_frames(tr, scenario.files.mjcf, frames)
+    fk = true_frames(tr, scenario.mjcf, frames)
     q_ref = _columns(tr, [f"pc/ref/{torso_task}/q{a}" for a in "wxyz"])
     ok = np.all(np.isfinite(q_ref), axis=1) & np.all(np.isfinite(fk["torso"][1]), axis=(1, 2))
     ang = np.full(n, np.nan)
@@ -284,7 +290,7 @@ def body_metrics(
         "yaw": yaw_from_wxyz(_columns(tr, BASE_QUAT)),
         "com": com_true,
     }
-    estimators: dict[str, Any] = {"in_loop": scenario.pc.estimator_in_loop}
+    estimators: dict[str, Any] = {"in_loop": scenario.whole_body_pc.estimator_in_loop}
     for name in ESTIMATORS:
         estimators[name] = estimator_errors(tr, name, i0, i1, truth)
 
@@ -295,6 +301,7 @@ def body_metrics(
         "torso_rms_error_rad": torso_err,
         "max_foot_slip_m": max_slip,
     }
+    assert scenario.bounds is not None  # the schema requires them for whole_body
     bounds = scenario.bounds.model_dump()
     within = {
         k: {
@@ -323,7 +330,7 @@ def body_metrics(
     }
 
 
-def body_run_metrics(result: RunResult, scenario: BodyScenario) -> dict[str, Any]:
+def body_run_metrics(result: RunResult, scenario: Scenario) -> dict[str, Any]:
     """``metrics.json`` of a whole-body run: :meth:`RunResult.run_info` (runtime, seed, hash,
     ticks, sim_time_s, wall_time_s, rtf), the runtime's ``extra`` figures but the raw PC
     timings, :func:`body_metrics` and the board faults raised."""

@@ -1,5 +1,7 @@
 """The robot's CAN wiring (``configs/robots/<robot>_buses.yaml``): which joints sit on which
-bus, checked against the robot's joint list and against each bus's capacity for one cycle."""
+bus, checked against the robot's joint list (its model's, or the parameters file the wiring
+names; a robot with neither, the single-joint rig, is defined by its wiring) and against each
+bus's capacity for one cycle."""
 
 from __future__ import annotations
 
@@ -12,13 +14,13 @@ from pydantic import Field, ValidationError
 from bus.can_timing import cycle_capacity_check
 from bus.config import CanBusConfig, Frozen
 from bus.errors import BusCapacityError, ConfigError
-from hil.config import format_validation_error, read_yaml
+from hil.config_io import format_validation_error, read_yaml
 
 COMMAND_BYTES, STATUS_FD_BYTES, STATUS_CLASSIC_BYTES = 8, 20, 8
 
 
 class BusLayoutFile(Frozen):
-    robot_parameters: str
+    robot_parameters: str | None = None
     defaults: dict[str, Any] = Field(default_factory=dict)
     buses: dict[str, tuple[str, ...]]
 
@@ -32,18 +34,24 @@ def frames_per_cycle(n_joints: int, fd: bool) -> list[tuple[int, int]]:
 
 
 def load_bus_layout(
-    path: str | Path, **default_overrides: Any
+    path: str | Path, joints: tuple[str, ...] | None = None, **default_overrides: Any
 ) -> dict[str, tuple[CanBusConfig, tuple[str, ...]]]:
-    """Bus name → (bus config, joints). Raises ConfigError (BusCapacityError for a bus whose
-    cycle does not fit), naming the file."""
+    """Bus name → (bus config, joints). ``joints``: the robot's actuated joints (from its
+    model), which the wiring must place exactly once each. Raises ConfigError
+    (BusCapacityError for a bus whose cycle does not fit), naming the file."""
     p = Path(path)
     try:
         layout = BusLayoutFile.model_validate(read_yaml(p))
     except ValidationError as e:
         raise ConfigError(format_validation_error(p, e)) from e
-    robot = yaml.safe_load((p.parent / layout.robot_parameters).read_text())
-    wanted = list(robot["actuated_joints"])
-    placed = [j for joints in layout.buses.values() for j in joints]
+    placed = [j for js in layout.buses.values() for j in js]
+    if joints is not None:
+        wanted = list(joints)
+    elif layout.robot_parameters is not None:
+        robot = yaml.safe_load((p.parent / layout.robot_parameters).read_text())
+        wanted = list(robot["actuated_joints"])
+    else:
+        wanted = placed
     missing = sorted(set(wanted) - set(placed))
     unknown = sorted(set(placed) - set(wanted))
     twice = sorted({j for j in placed if placed.count(j) > 1})
@@ -53,16 +61,16 @@ def load_bus_layout(
             f"missing {missing}, not joints of the robot {unknown}, on two buses {twice}"
         )
     out: dict[str, tuple[CanBusConfig, tuple[str, ...]]] = {}
-    for name, joints in layout.buses.items():
+    for name, bus_joints in layout.buses.items():
         try:
             cfg = CanBusConfig(name=name, **{**layout.defaults, **default_overrides})
         except ValidationError as e:
             raise ConfigError(format_validation_error(f"{p} (bus {name})", e)) from e
-        if len(joints) > 8:
-            raise ConfigError(f"{p}: bus {name} has {len(joints)} joints; node ids allow 8")
+        if len(bus_joints) > 8:
+            raise ConfigError(f"{p}: bus {name} has {len(bus_joints)} joints; node ids allow 8")
         try:
-            cycle_capacity_check(frames_per_cycle(len(joints), cfg.fd), cfg)
+            cycle_capacity_check(frames_per_cycle(len(bus_joints), cfg.fd), cfg)
         except BusCapacityError as e:
             raise BusCapacityError(f"{p}: {e}") from e
-        out[name] = (cfg, tuple(joints))
+        out[name] = (cfg, tuple(bus_joints))
     return out

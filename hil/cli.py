@@ -73,13 +73,12 @@ def run(
         InProcessCan.memory, help="in-process CAN bus: memory, or python-can's virtual"
     ),
 ) -> None:
-    """Run a scenario (single-joint or ``kind: whole_body``); writes OUT/metrics.json (and
+    """Run a scenario (any robot and controller); writes OUT/metrics.json (and
     OUT/recording.rrd with --rerun save)."""
-    from hil.config import SingleJointScenario
-    from hil.runtime import load_any_scenario, run_scenario, scenario_metrics
+    from hil.runtime import load_scenario, run_scenario, scenario_metrics
 
     try:
-        scenario = load_any_scenario(config, **_overrides(duration, seed))
+        scenario = load_scenario(config, **_overrides(duration, seed))
         result = run_scenario(
             scenario,
             runtime=runtime.value,
@@ -91,7 +90,7 @@ def run(
     except HilError as e:
         _fail(e)
         return
-    if not isinstance(scenario, SingleJointScenario):
+    if scenario.pc.controller == "whole_body":
         console.print(summary_table(f"hil run {config}", body_rows(m)))
         console.print(f"wrote {out / 'metrics.json'}")
         return
@@ -290,11 +289,11 @@ def node(
 ) -> None:
     """Run one node of the multi-process lockstep (one container each in docker compose)."""
     from bus.clock import TickClock
-    from hil.runtime import load_any_scenario
+    from hil.runtime import load_scenario
     from hil.runtime.node_main import run_node
 
     try:
-        s = load_any_scenario(config, **_overrides(duration, seed))
+        s = load_scenario(config, **_overrides(duration, seed))
         ticks = TickClock(s.rates.control_hz).ticks_for(s.duration_s)
         code = run_node(role, s, ticks, listen=tuple(listen), connect=tuple(connect))
     except HilError as e:
@@ -314,11 +313,11 @@ def supervise(
     rerun: Rerun = typer.Option(Rerun.none),
 ) -> None:
     """Supervise nodes started with ``hil node``: release tick 0, hash, write metrics.json."""
-    from hil.runtime import load_any_scenario, scenario_metrics
+    from hil.runtime import load_scenario, scenario_metrics
     from hil.runtime.multiprocess import supervise_external
 
     try:
-        s = load_any_scenario(config, **_overrides(duration, seed))
+        s = load_scenario(config, **_overrides(duration, seed))
         r = supervise_external(
             s, listen=tuple(listen), connect=tuple(connect), out_dir=out, rerun=rerun.value
         )

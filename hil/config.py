@@ -1,20 +1,40 @@
-"""The one configuration loader: YAML in ``configs/`` → pydantic → plain config objects.
+"""The one scenario schema and its loader: YAML in ``configs/`` → pydantic → the plain
+component configs handed to ``reset``.
 
-No component reads files; this module does, and turns every problem into a
+Every robot is described the same way: its **files** (the CAN wiring: which joints on which
+bus; the per-joint actuators and sensors; the MJCF, or none for the single-joint test rig,
+whose MuJoCo model is built from ``plant.rig``), then what the scenario sets: rates, seed and
+duration, the PC link, the plant (initial state, pushes, supports, IMU, F/T, the rig's link
+and hand), the boards' firmware (torque law, watchdog, gains) and the PC (``pc.controller:
+joint`` — the single-joint outer loop, PC-side torque loop and voltage PD — or
+``whole_body`` — estimators and QP inverse dynamics, with the ``bounds`` a run must meet).
+
+A file may start with ``extends: <file>`` (relative to itself): the named file is loaded
+first and this one is deep-merged over it (mappings merge key by key, lists and scalars
+replace). No component reads files; this module does, and turns every problem into a
 :class:`bus.errors.ConfigError` naming the file, the field and what was expected.
 """
 
 from __future__ import annotations
 
+import xml.etree.ElementTree as ET
 from pathlib import Path
-from typing import Any, ClassVar, Literal
+from typing import Annotated, Any, Literal
 
-import yaml
-from pydantic import Field, ValidationError
+from pydantic import Field, ValidationError, model_validator
 
-from boards.config import BoardConfig, BoardHostConfig, MotorModel
-from bus.config import CanBusConfig, Frozen, ZenohConfig
+from boards.config import BoardConfig, BoardHostConfig, MotorModel, TorqueLawConfig
+from bus.config import CanBusConfig, Frozen, LinkConfig, ZenohConfig
 from bus.errors import ConfigError
+from hil.bus_layout import load_bus_layout
+from hil.config_io import format_validation_error, read_with_extends, read_yaml
+from pc_controller.body_config import (
+    BodyControllerConfig,
+    BodyJointConfig,
+    ContactEvent,
+    PostureConfig,
+    TaskMotion,
+)
 from pc_controller.config import (
     InjectionConfig,
     JointControlConfig,
@@ -23,7 +43,16 @@ from pc_controller.config import (
     TrajectoryConfig,
     VoltagePdConfig,
 )
-from plant.config import ActuatorParams, PlantConfig, RigConfig, SensorParams
+from pc_controller.estimation.config import EstimatorConfig
+from pc_controller.wbc.config import WbcConfig
+from plant.body_config import (
+    BodyActuatorsConfig,
+    ComanPlantConfig,
+    FtParams,
+    InitialState,
+    PushConfig,
+)
+from plant.config import ActuatorParams, ImuParams, PlantConfig, RigConfig
 
 CONFIG_DIR = Path(__file__).resolve().parent.parent / "configs"
 
@@ -33,7 +62,67 @@ class RatesConfig(Frozen):
     control_hz: float = Field(1000.0, gt=0, description="boards, CAN cycle and PC rate")
 
 
-class PcSection(Frozen):
+class RobotFiles(Frozen):
+    """The robot's files, relative to the scenario file that names them (absolute once
+    loaded): ``buses`` (joints per CAN bus), ``actuators`` (per-joint actuator and sensor
+    parameters) and ``mjcf`` (the model; none for the single-joint rig)."""
+
+    buses: str
+    actuators: str
+    mjcf: str | None = None
+
+
+class SupportBox(Frozen):
+    """A fixed support in the world a hand can lean on (``three_contacts``): a box, m."""
+
+    name: str = Field(pattern=r"^[a-z][a-z0-9_]*$")
+    position_m: tuple[float, float, float]
+    half_size_m: tuple[float, float, float]
+    friction: float = Field(0.8, gt=0)
+
+    def mjcf(self) -> str:
+        p, h = self.position_m, self.half_size_m
+        # a static body of its own, not a world geom: the feet's contacts with the world body
+        # are the MJCF's explicit sole-floor pairs (plant/coman_model.py), and a foot must
+        # still be able to stand on a support
+        return (
+            f'<body name="{self.name}" pos="{p[0]} {p[1]} {p[2]}">'
+            f'<geom name="{self.name}" type="box" size="{h[0]} {h[1]} {h[2]}" '
+            f'friction="{self.friction} 0.005 0.0001" contype="1" conaffinity="1" '
+            'rgba="0.6 0.5 0.4 1"/></body>'
+        )
+
+
+class PlantSection(Frozen):
+    """The plant's scenario settings (sensors per joint come with the actuators). ``rig``:
+    the single-joint rig's link, load and hand (robots without an MJCF only)."""
+
+    rig: RigConfig | None = None
+    supports: tuple[SupportBox, ...] = ()
+    imu: ImuParams = Field(default_factory=ImuParams)
+    ft: FtParams = Field(default_factory=FtParams)
+    initial: InitialState = Field(default_factory=InitialState)
+    pushes: tuple[PushConfig, ...] = ()
+
+
+class BoardsSection(Frozen):
+    """Firmware settings shared by every board. The model each law inverts (eq. 1) is
+    ``model`` when given, else each joint's own data-sheet model from the actuator file;
+    ``torque_law.model`` is always replaced by it."""
+
+    torque_law: TorqueLawConfig = Field(default_factory=TorqueLawConfig)
+    model: MotorModel | None = None
+    watchdog_timeout_ms: float = Field(20.0, gt=0)
+    position_kp_v_per_rad: float = Field(400.0, ge=0)
+    position_kd_v_s_per_rad: float = Field(4.0, ge=0)
+
+
+class JointPcSection(Frozen):
+    """``pc.controller: joint``: per joint an outer position PID (or a torque sine) giving
+    τ_ref and θ̈_ref to the board's torque loop (``onboard``), the same torque law on the PC
+    behind the link (``pc_loop``), or a voltage PD (``voltage_pd``, identification)."""
+
+    controller: Literal["joint"] = "joint"
     mode: Literal["onboard", "pc_loop", "voltage_pd"] = "onboard"
     accel_feedforward: bool = True
     pc_loop_velocity_prediction: bool = True
@@ -43,85 +132,265 @@ class PcSection(Frozen):
     injections: tuple[InjectionConfig, ...] = ()
 
 
-class ActuatorsFile(Frozen):
-    """``configs/actuators.yaml``: the COMAN-like actuator and sensor parameters."""
+class WholeBodyPcSection(Frozen):
+    """``pc.controller: whole_body``: both estimators and the QP inverse dynamics (eq. 13)."""
 
-    actuator: ActuatorParams = Field(default_factory=ActuatorParams)
-    sensors: SensorParams = Field(default_factory=SensorParams)
+    controller: Literal["whole_body"] = "whole_body"
+    estimator_in_loop: Literal["staged", "kinematic"] = "staged"
+    position_joints: tuple[str, ...] = ()
+    initial_contacts: tuple[str, ...] = ("l_foot", "r_foot")
+    contact_events: tuple[ContactEvent, ...] = ()
+    motions: tuple[TaskMotion, ...] = ()
+    posture: PostureConfig = Field(default_factory=PostureConfig)
+    joint_velocity_filter_hz: float = Field(0.0, ge=0)
+    kinematic_base_velocity_filter_hz: float = Field(0.0, ge=0)
+    estimators: EstimatorConfig = Field(default_factory=EstimatorConfig)
+    wbc: WbcConfig = Field(default_factory=WbcConfig)
 
 
-class SingleJointScenario(Frozen):
-    """A single-joint bench scenario (``configs/single_joint.yaml``)."""
+class Bounds(Frozen):
+    """The tracking bounds a whole-body run must meet (stated per scenario, justified there)."""
 
-    kind: Literal["single_joint"] = "single_joint"
-    robot: str = Field("rig", pattern=r"^[a-z][a-z0-9_]*$")
+    com_rms_error_m: float = Field(gt=0)
+    torso_rms_error_rad: float = Field(gt=0)
+    max_foot_slip_m: float = Field(gt=0)
+
+
+PcSection = Annotated[JointPcSection | WholeBodyPcSection, Field(discriminator="controller")]
+
+
+class Scenario(Frozen):
+    """One run of one robot (see the module doc). ``buses``, ``actuators`` and ``joint_order``
+    are filled by :func:`load_scenario` from the robot files."""
+
+    name: str = "scenario"
+    description: str = ""
+    robot: str = Field(pattern=r"^[a-z][a-z0-9_]*$")
     seed: int = 1
-    duration_s: float = Field(5.0, gt=0)
+    duration_s: float = Field(10.0, gt=0)
     rates: RatesConfig = Field(default_factory=RatesConfig)
-    actuators: ActuatorsFile = Field(default_factory=ActuatorsFile)
-    rig: RigConfig = Field(default_factory=RigConfig)
-    initial_position_rad: float = 0.0
-    bus: CanBusConfig = Field(default_factory=lambda: CanBusConfig(name="rig"))
-    board: BoardConfig = Field(default_factory=lambda: BoardConfig(node_id=1))
-    pc: PcSection = Field(default_factory=PcSection)
+    files: RobotFiles
+    buses: dict[str, tuple[CanBusConfig, tuple[str, ...]]]
+    pc_link: LinkConfig = Field(default_factory=LinkConfig)
+    actuators: BodyActuatorsConfig
+    joint_order: tuple[str, ...] = Field(min_length=1)
+    plant: PlantSection = Field(default_factory=PlantSection)
+    boards: BoardsSection = Field(default_factory=BoardsSection)
+    pc: PcSection = Field(default_factory=JointPcSection)
+    bounds: Bounds | None = None
+    fell_base_height_m: float = Field(0.35, gt=0, description="base below this: fallen")
     zenoh: ZenohConfig = Field(default_factory=ZenohConfig)
 
-    plant_to_pc: ClassVar[bool] = False
-    """The rig has no IMU or F/T sensors: nothing goes from the plant to the PC but CAN."""
+    @model_validator(mode="after")
+    def _consistent(self) -> Scenario:
+        if self.files.mjcf is None and self.plant.rig is None:
+            raise ValueError("plant.rig: a robot without an MJCF is the single-joint rig: give it")
+        if self.pc.controller == "whole_body" and self.bounds is None:
+            raise ValueError("bounds: a whole-body scenario states the bounds its runs must meet")
+        if self.pc.controller == "joint" and len(self.buses) != 1:
+            raise ValueError(f"pc.controller joint drives one CAN bus, got {sorted(self.buses)}")
+        return self
 
-    # ------------------------------------------------------------ component configs
+    # ------------------------------------------------------------ derived
+
+    @property
+    def joint_pc(self) -> JointPcSection:
+        """``pc`` of a ``controller: joint`` scenario (ConfigError for another)."""
+        if not isinstance(self.pc, JointPcSection):
+            raise ConfigError(f"scenario {self.name!r}: needs pc.controller joint")
+        return self.pc
+
+    @property
+    def whole_body_pc(self) -> WholeBodyPcSection:
+        """``pc`` of a ``controller: whole_body`` scenario (ConfigError for another)."""
+        if not isinstance(self.pc, WholeBodyPcSection):
+            raise ConfigError(f"scenario {self.name!r}: needs pc.controller whole_body")
+        return self.pc
+
+    @property
+    def mjcf(self) -> str:
+        """The robot's MJCF file (ConfigError for the rig, which has none)."""
+        if self.files.mjcf is None:
+            raise ConfigError(f"scenario {self.name!r}: robot {self.robot!r} has no MJCF")
+        return self.files.mjcf
+
+    @property
+    def rig(self) -> RigConfig:
+        """The single-joint rig's link and hand (ConfigError for a robot with an MJCF)."""
+        if self.plant.rig is None:
+            raise ConfigError(f"scenario {self.name!r}: robot {self.robot!r} is not the rig")
+        return self.plant.rig
+
+    @property
+    def plant_to_pc(self) -> bool:
+        """Whether IMU and F/T samples go from the plant to the PC (the ``imu`` key, not
+        CAN): robots with an MJCF have them, the rig has none."""
+        return self.files.mjcf is not None
 
     def bus_configs(self) -> dict[str, CanBusConfig]:
-        return {self.bus.name: self.bus}
+        return {
+            b: cfg.model_copy(update={"pc_link": self.pc_link})
+            for b, (cfg, _) in self.buses.items()
+        }
 
-    def board_host_configs(self) -> list[BoardHostConfig]:
-        return [self.board_host_config()]
+    def initial_joint_positions(self) -> tuple[float, ...]:
+        pose = self.plant.initial.joint_positions_rad
+        return tuple(float(pose.get(j, 0.0)) for j in self.joint_order)
 
-    def plant_config(self) -> PlantConfig:
-        return PlantConfig(
+    def actuator(self, joint: str) -> ActuatorParams:
+        return self.actuators.actuator(joint)
+
+    def motor_model(self, joint: str) -> MotorModel:
+        """The model the boards (and the PC-side loop) invert for ``joint``."""
+        if self.boards.model is not None:
+            return self.boards.model
+        return model_from_actuator(self.actuator(joint))
+
+    def plant_config(self) -> PlantConfig | ComanPlantConfig:
+        if self.files.mjcf is None:
+            assert self.plant.rig is not None  # the validator's
+            (joint,) = self.joint_order
+            return PlantConfig(
+                seed=self.seed,
+                physics_hz=self.rates.physics_hz,
+                tick_hz=self.rates.control_hz,
+                joint_names=(joint,),
+                actuator=self.actuator(joint),
+                sensors=self.actuators.sensors(joint),
+                rig=self.plant.rig,
+                initial_position_rad=self.initial_joint_positions()[0],
+            )
+        model: dict[str, str] = {"mjcf_path": self.files.mjcf}
+        if self.plant.supports:  # world geometry only: the controller's model is unchanged
+            xml = Path(self.files.mjcf).read_text()
+            anchor = "<worldbody>"
+            if anchor not in xml:
+                raise ConfigError(f"{self.files.mjcf}: no <worldbody> to add supports to")
+            geoms = "".join(b.mjcf() for b in self.plant.supports)
+            model = {"mjcf_xml": xml.replace(anchor, anchor + geoms, 1)}
+        return ComanPlantConfig(
             seed=self.seed,
             physics_hz=self.rates.physics_hz,
             tick_hz=self.rates.control_hz,
-            joint_names=(self.board.joint_name,),
-            actuator=self.actuators.actuator,
-            sensors=self.actuators.sensors,
-            rig=self.rig,
-            initial_position_rad=self.initial_position_rad,
+            **model,
+            actuators=self.actuators,
+            imu=self.plant.imu,
+            ft=self.plant.ft,
+            initial=self.plant.initial,
+            pushes=self.plant.pushes,
         )
 
-    def board_host_config(self) -> BoardHostConfig:
-        return BoardHostConfig(
-            seed=self.seed,
-            bus=self.bus.name,
-            fd=self.bus.fd,
-            tick_hz=self.rates.control_hz,
-            n_joints=1,
-            boards=(self.board,),
-        )
+    def board_host_configs(self) -> list[BoardHostConfig]:
+        """One board host per bus; node ids 1… in the bus's joint order."""
+        out = []
+        index = {j: i for i, j in enumerate(self.joint_order)}
+        for bus, (cfg, joints) in self.buses.items():
+            boards = []
+            for node, j in enumerate(joints, start=1):
+                a = self.actuator(j)
+                law = self.boards.torque_law.model_copy(update={"model": self.motor_model(j)})
+                boards.append(
+                    BoardConfig(
+                        node_id=node,
+                        joint_index=index[j],
+                        joint_name=j,
+                        torque_law=law,
+                        watchdog_timeout_ms=self.boards.watchdog_timeout_ms,
+                        torque_limit_nm=a.torque_limit_nm,
+                        voltage_limit_v=a.supply_voltage_v,
+                        # trips on a current the driver failed to limit (limit + sense noise)
+                        current_limit_a=a.current_limit_a + 1.0,
+                        position_kp_v_per_rad=self.boards.position_kp_v_per_rad,
+                        position_kd_v_s_per_rad=self.boards.position_kd_v_s_per_rad,
+                    )
+                )
+            out.append(
+                BoardHostConfig(
+                    seed=self.seed,
+                    bus=bus,
+                    fd=cfg.fd,
+                    tick_hz=self.rates.control_hz,
+                    n_joints=len(self.joint_order),
+                    boards=tuple(boards),
+                )
+            )
+        return out
 
-    def pc_config(self) -> PcControllerConfig:
+    def pc_config(self) -> PcControllerConfig | BodyControllerConfig:
+        if isinstance(self.pc, JointPcSection):
+            return self._joint_pc_config(self.pc)
+        return self._whole_body_pc_config(self.pc)
+
+    def _joint_pc_config(self, pc: JointPcSection) -> PcControllerConfig:
+        ((bus, (cfg, joints)),) = self.buses.items()
+        first = joints[0]  # the PC-side torque law: the first joint's model and limit
+        law = self.boards.torque_law.model_copy(update={"model": self.motor_model(first)})
         return PcControllerConfig(
             seed=self.seed,
             tick_hz=self.rates.control_hz,
-            bus=self.bus.name,
-            bus_fd=self.bus.fd,
-            mode=self.pc.mode,
-            joints=(
-                JointControlConfig(node_id=self.board.node_id, joint_name=self.board.joint_name),
+            bus=bus,
+            bus_fd=cfg.fd,
+            mode=pc.mode,
+            joints=tuple(
+                JointControlConfig(node_id=n, joint_name=j) for n, j in enumerate(joints, 1)
             ),
-            trajectory=self.pc.trajectory,
-            outer_pid=self.pc.outer_pid,
-            voltage_pd=self.pc.voltage_pd,
-            torque_law=self.board.torque_law,
-            voltage_limit_v=self.board.voltage_limit_v,
-            accel_feedforward=self.pc.accel_feedforward,
-            pc_loop_velocity_prediction=self.pc.pc_loop_velocity_prediction,
-            injections=self.pc.injections,
+            trajectory=pc.trajectory,
+            outer_pid=pc.outer_pid,
+            voltage_pd=pc.voltage_pd,
+            torque_law=law,
+            voltage_limit_v=self.actuator(first).supply_voltage_v,
+            accel_feedforward=pc.accel_feedforward,
+            pc_loop_velocity_prediction=pc.pc_loop_velocity_prediction,
+            injections=pc.injections,
+        )
+
+    def _whole_body_pc_config(self, pc: WholeBodyPcSection) -> BodyControllerConfig:
+        if self.files.mjcf is None:
+            raise ConfigError("pc.controller whole_body needs the robot's MJCF (files.mjcf)")
+        where = {j: (b, n) for b, (_, js) in self.buses.items() for n, j in enumerate(js, 1)}
+        pos = set(pc.position_joints)
+        joints = []
+        for j in self.joint_order:
+            a = self.actuator(j)
+            b, n = where[j]
+            joints.append(
+                BodyJointConfig(
+                    name=j,
+                    bus=b,
+                    node_id=n,
+                    spring_stiffness_nm_rad=a.spring_stiffness_nm_rad,
+                    torque_limit_nm=a.torque_limit_nm,
+                    position_joint=j in pos,
+                )
+            )
+        return BodyControllerConfig(
+            seed=self.seed,
+            tick_hz=self.rates.control_hz,
+            robot_mjcf=self.files.mjcf,
+            joints=tuple(joints),
+            bus_fd={b: cfg.fd for b, (cfg, _) in self.buses.items()},
+            initial_joint_positions_rad=self.initial_joint_positions(),
+            estimator_in_loop=pc.estimator_in_loop,
+            initial_contacts=pc.initial_contacts,
+            contact_events=pc.contact_events,
+            motions=pc.motions,
+            posture=pc.posture,
+            joint_velocity_filter_hz=pc.joint_velocity_filter_hz,
+            kinematic_base_velocity_filter_hz=pc.kinematic_base_velocity_filter_hz,
+            estimators=pc.estimators,
+            wbc=pc.wbc.model_copy(
+                update={
+                    "joint_torque_limits_nm": {
+                        j: self.actuator(j).torque_limit_nm for j in self.joint_order
+                    },
+                    "stiff_joints": tuple(pc.position_joints),
+                }
+            ),
         )
 
 
 def model_from_actuator(a: ActuatorParams) -> MotorModel:
-    """Data-sheet motor model matching the plant's actuator (what eq. 1 can represent)."""
+    """Data-sheet motor model matching the actuator (what eq. 1 can represent)."""
     return MotorModel(
         gear_ratio=a.gear_ratio,
         torque_constant_nm_a=a.torque_constant_nm_a,
@@ -133,57 +402,89 @@ def model_from_actuator(a: ActuatorParams) -> MotorModel:
     )
 
 
-def read_yaml(path: Path) -> dict[str, Any]:
-    try:
-        text = path.read_text()
-    except OSError as e:
-        raise ConfigError(f"{path}: cannot read ({e.strerror}); check the path") from e
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as e:
-        raise ConfigError(f"{path}: not valid YAML: {e}") from e
-    if data is None:
-        return {}
-    if not isinstance(data, dict):
-        raise ConfigError(f"{path}: expected a mapping at the top level, got {type(data).__name__}")
-    return data
+# ---------------------------------------------------------------- loading
 
 
-def format_validation_error(path: Path | str, err: ValidationError) -> str:
-    lines = [f"{path}: {err.error_count()} invalid field(s)"]
-    for e in err.errors():
-        loc = ".".join(str(p) for p in e["loc"]) or "<root>"
-        got = e.get("input")
-        got_s = repr(got) if not isinstance(got, dict) else "a mapping"
-        lines.append(f"  {loc}: {e['msg']} (got {got_s[:80]})")
-    return "\n".join(lines)
-
-
-def load_scenario(path: str | Path, **overrides: Any) -> SingleJointScenario:
-    """Load a scenario file. ``actuators:`` may name another YAML file (relative to this one).
-    A board torque law without ``model:`` gets the data-sheet model of the actuator."""
+def load_scenario(path: str | Path, **overrides: Any) -> Scenario:
+    """Load a scenario file: resolve ``extends`` and the robot files. ``overrides`` (e.g.
+    ``duration_s``, ``seed``) replace top-level fields before validation. Every problem is a
+    ConfigError naming the file and field."""
     p = Path(path)
-    data = read_yaml(p)
-    act = data.get("actuators", "actuators.yaml")
-    if isinstance(act, str):
-        act_path = (p.parent / act) if not Path(act).is_absolute() else Path(act)
-        act_data = read_yaml(act_path)
-        try:
-            actuators = ActuatorsFile.model_validate(act_data)
-        except ValidationError as e:
-            raise ConfigError(format_validation_error(act_path, e)) from e
-        data["actuators"] = actuators.model_dump()
+    data = read_with_extends(p)
     data.update(overrides)
+    zenoh = data.get("zenoh")
+    if zenoh is None or isinstance(zenoh, dict):  # the key space follows the robot's name
+        data["zenoh"] = {"robot": data.get("robot"), **(zenoh or {})}
+    files = data.get("files")
+    if not isinstance(files, dict):
+        raise ConfigError(f"{p}: files: expected a mapping with buses, actuators (and mjcf)")
     try:
-        scenario = SingleJointScenario.model_validate(data)
+        rf = RobotFiles.model_validate(files)
     except ValidationError as e:
         raise ConfigError(format_validation_error(p, e)) from e
-    law_data = ((data.get("board") or {}).get("torque_law")) or {}
-    if "model" not in law_data:
-        law = scenario.board.torque_law.model_copy(
-            update={"model": model_from_actuator(scenario.actuators.actuator)}
+    # read_with_extends made the paths absolute, relative to the file that declared them
+    resolved = {k: str((p.parent / v).resolve()) for k, v in rf.model_dump().items() if v}
+    for k, v in resolved.items():
+        if not Path(v).is_file():
+            raise ConfigError(f"{p}: files.{k}: {v} does not exist")
+    joint_order = _joint_order(resolved["mjcf"]) if "mjcf" in resolved else None
+    layout = load_bus_layout(
+        resolved["buses"], joint_order, **(data.pop("bus_overrides", None) or {})
+    )
+    if joint_order is None:  # the rig: the joints are the wiring's
+        joint_order = tuple(j for _, joints in layout.values() for j in joints)
+    act_path = Path(resolved["actuators"])
+    try:
+        actuators = BodyActuatorsConfig.model_validate(read_yaml(act_path))
+    except ValidationError as e:
+        raise ConfigError(format_validation_error(act_path, e)) from e
+    law = ((data.get("boards") or {}).get("torque_law")) or {}
+    if isinstance(law, dict) and "model" in law:
+        raise ConfigError(
+            f"{p}: boards.torque_law.model: give the model the boards invert as boards.model "
+            "(default: each joint's data-sheet model from the actuator file)"
         )
-        scenario = scenario.model_copy(
-            update={"board": scenario.board.model_copy(update={"torque_law": law})}
+    data = {
+        **data,
+        "files": resolved,
+        "buses": {b: (cfg.model_dump(), js) for b, (cfg, js) in layout.items()},
+        "actuators": actuators.model_dump(),
+        "joint_order": joint_order,
+    }
+    try:
+        sc = Scenario.model_validate(data)
+    except ValidationError as e:
+        raise ConfigError(format_validation_error(p, e)) from e
+    unknown = sorted(set(sc.plant.initial.joint_positions_rad) - set(joint_order))
+    if isinstance(sc.pc, WholeBodyPcSection):
+        unknown += sorted(set(sc.pc.position_joints) - set(joint_order))
+    unknown += sorted(set(actuators.joints) ^ set(joint_order))
+    if unknown:
+        raise ConfigError(
+            f"{p}: not joints of the robot, or joints without an actuator: {unknown}; "
+            f"joints: {list(joint_order)}"
         )
-    return scenario
+    for part, build in (
+        ("pc", sc.pc_config),
+        ("plant", sc.plant_config),
+        ("boards", sc.board_host_configs),
+    ):
+        try:
+            build()  # cross-field checks of the component configs, reported against the file
+        except ValidationError as e:
+            raise ConfigError(format_validation_error(f"{p} ({part})", e)) from e
+    return sc
+
+
+def _joint_order(mjcf: str) -> tuple[str, ...]:
+    """Actuated joints in the MJCF's depth-first order (the plant's and Pinocchio's order)."""
+    root = ET.parse(mjcf).getroot()
+    names = [
+        j.get("name", "")
+        for j in root.iter("joint")
+        if j.get("type", "hinge") in ("hinge", "slide")
+    ]
+    return tuple(names)
+
+
+__all__ = ["CONFIG_DIR", "Scenario", "load_scenario", "model_from_actuator"]

@@ -41,7 +41,7 @@ def select_signals(patterns: Sequence[str]) -> Callable[[Sequence[str]], list[st
 
 def telemetry_selection(scenario: object) -> Callable[[Sequence[str]], list[str]] | None:
     """The whole body records :data:`BODY_SIGNALS`; the single joint records everything."""
-    if getattr(scenario, "kind", "") == "whole_body":
+    if getattr(getattr(scenario, "pc", None), "controller", "") == "whole_body":
         return select_signals(BODY_SIGNALS)
     return None
 

@@ -1,7 +1,8 @@
 """Plant configuration: actuator physics, sensors, the single-joint rig and its hand.
 
-Values come from ``configs/actuators.yaml`` through ``hil.config``; the YAML says where each
-number comes from. All quantities are SI; "output side" means after the harmonic drive.
+Values come from the robots' actuator files (``configs/robots/*_actuators.yaml``) through
+``hil.config``; the YAML says where each number comes from. All quantities are SI; "output
+side" means after the harmonic drive.
 """
 
 from __future__ import annotations

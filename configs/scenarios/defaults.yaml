@@ -6,7 +6,6 @@
 # (staged in the loop, kinematic in the shadow) and the QP inverse dynamics (eq. 13) with the
 # paper's weights. Sensor noise and IMU yaw drift are on (the actuator file's sensor groups and
 # plant.imu below).
-kind: whole_body
 robot: coman
 seed: 1
 duration_s: 10.0
@@ -28,6 +27,7 @@ plant:
   imu: {rate_hz: 200, yaw_drift_rad_s: 0.01, yaw_noise_std_rad: 0.005}
 
 pc:
+  controller: whole_body
   estimator_in_loop: staged
   # joints not in the motion: stiff position control on the board (the paper's arms)
   position_joints: [RShSag, RShLat, RShYaw, RElbj, LShSag, LShLat, LShYaw, LElbj]

@@ -33,7 +33,7 @@ from typing import Any
 
 import numpy as np
 
-from hil.config import SingleJointScenario
+from hil.config import Scenario
 from hil.experiments.common import (
     base_scenario,
     deep_update,
@@ -106,25 +106,26 @@ def _timing(freq: float, quick: bool) -> tuple[float, float]:
     return max(0.4, 2.0 / freq), max(1.0, 3.0 / freq)
 
 
-def _link_inertia(base: SingleJointScenario) -> float:
+def _link_inertia(base: Scenario) -> float:
     """The link's inertia about the joint, kg m² (data sheet: rotor side excluded)."""
     return base.rig.link_inertia_kg_m2 + base.rig.link_mass_kg * base.rig.link_length_m**2
 
 
 def scenario_for(
-    base: SingleJointScenario, c: Controller, freq: float, quick: bool, load: str = PRIMARY_LOAD
-) -> SingleJointScenario:
+    base: Scenario, c: Controller, freq: float, quick: bool, load: str = PRIMARY_LOAD
+) -> Scenario:
     settle, measure = _timing(freq, quick)
     duration = settle + measure
-    law = {**base.board.torque_law.model_dump(), **c.law}
-    k_s = base.actuators.actuator.spring_stiffness_nm_rad  # the data sheet's, as the PC knows it
+    law = {**base.boards.torque_law.model_dump(), **c.law}
+    # the data sheet's, as the PC knows it
+    k_s = base.actuator(base.joint_order[0]).spring_stiffness_nm_rad
     inertia = _link_inertia(base)
     hand = [{"start_s": 0.0, "end_s": duration + 1.0, "stiffness_nm_rad": HOLD_STIFFNESS,
              "damping_nm_s_rad": HOLD_DAMPING, "hold_position_rad": 0.0}]  # fmt: skip
     changes: dict[str, Any] = {
         "duration_s": duration,
-        "rig.hand": hand if load == "held" else [],
-        "board.torque_law": law,
+        "plant.rig.hand": hand if load == "held" else [],
+        "boards.torque_law": law,
         "pc.mode": "pc_loop" if c.pc_loop else "onboard",
         "pc.trajectory": {
             "kind": "torque_sine",
@@ -137,14 +138,14 @@ def scenario_for(
             "model_link_inertia_kg_m2": inertia,
         },
         "pc.injections": [],
-        "bus.pc_link.latency_ns": PC_LINK_ONE_WAY_NS if c.pc_loop else 0,
+        "pc_link.latency_ns": PC_LINK_ONE_WAY_NS if c.pc_loop else 0,
     }  # fmt: skip
     return deep_update(base, changes)
 
 
 def _measure(job: tuple[str, bool, float, float]) -> complex:
     scenario_json, pc_loop, freq, settle_s = job
-    s = SingleJointScenario.model_validate_json(scenario_json)
+    s = Scenario.model_validate_json(scenario_json)
     tr = run_scenario(s).trace
     side = "pc" if pc_loop else "board"
     ref = tr.column(f"{side}/joint/tau_ref_nm")
@@ -159,7 +160,7 @@ def _measure(job: tuple[str, bool, float, float]) -> complex:
 
 
 def response(
-    base: SingleJointScenario, cs: list[Controller], freqs: list[float], quick: bool, load: str
+    base: Scenario, cs: list[Controller], freqs: list[float], quick: bool, load: str
 ) -> dict[str, np.ndarray]:
     jobs = []
     for c in cs:
@@ -205,14 +206,14 @@ def best_of(rows: list[dict[str, Any]]) -> dict[str, Any]:
 
 
 def sweep(
-    base: SingleJointScenario, cs: list[Controller], freqs: list[float], quick: bool, load: str
+    base: Scenario, cs: list[Controller], freqs: list[float], quick: bool, load: str
 ) -> list[dict[str, Any]]:
     hs = response(base, cs, freqs, quick, load)
     return [{**c.law, **summarise(freqs, hs[c.key])} for c in cs]
 
 
 def run_load(
-    base: SingleJointScenario, freqs: list[float], quick: bool, load: str
+    base: Scenario, freqs: list[float], quick: bool, load: str
 ) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
     pi_rows = sweep(base, [pi(kp, ki) for kp, ki in PI_SWEEP], freqs, quick, load)
     ffp_rows = sweep(base, [ffp(kp) for kp in FFP_SWEEP], freqs, quick, load)
@@ -277,9 +278,9 @@ def run_bode(out: Path, quick: bool = False) -> dict[str, Any]:
         "reference_amplitude_nm": AMPLITUDE_NM,
         "frequencies_hz": freqs,
         "pc_link_one_way_ms": PC_LINK_ONE_WAY_NS / 1e6,
-        "spring_stiffness_nm_rad": base.actuators.actuator.spring_stiffness_nm_rad,
-        "reflected_rotor_inertia_kg_m2": base.actuators.actuator.rotor_inertia_kg_m2
-        * base.actuators.actuator.gear_ratio**2,
+        "spring_stiffness_nm_rad": base.actuator(base.joint_order[0]).spring_stiffness_nm_rad,
+        "reflected_rotor_inertia_kg_m2": base.actuator(base.joint_order[0]).rotor_inertia_kg_m2
+        * base.actuator(base.joint_order[0]).gear_ratio ** 2,
         "quick": quick,
     }
     write_json(out / "summary.json", summary)

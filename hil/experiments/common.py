@@ -12,13 +12,13 @@ from typing import Any, TypeVar
 
 import numpy as np
 
-from hil.config import CONFIG_DIR, SingleJointScenario, load_scenario
+from hil.config import CONFIG_DIR, Scenario, load_scenario
 
 T = TypeVar("T")
 R = TypeVar("R")
 
 
-def base_scenario(name: str = "single_joint.yaml") -> SingleJointScenario:
+def base_scenario(name: str = "single_joint.yaml") -> Scenario:
     return load_scenario(CONFIG_DIR / name)
 
 

@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from hil.config import SingleJointScenario
+from hil.config import Scenario
 from hil.experiments.common import (
     base_scenario,
     deep_update,
@@ -43,20 +43,18 @@ MAX_LAG_S = 0.1  # xcorr search window: well under half the 1 Hz period
 LE_TIEN_GAINS = (10.0, 20.0, 50.0, 100.0, 200.0, 400.0)  # observer gain L, rad/s
 
 
-def scenario(
-    base: SingleJointScenario, law: dict[str, Any], accel_ff: bool = True
-) -> SingleJointScenario:
+def scenario(base: Scenario, law: dict[str, Any], accel_ff: bool = True) -> Scenario:
     return deep_update(
         base,
         {
             "duration_s": DURATION_S,
-            "rig.hand": [{"start_s": HOLD_START_S, "end_s": HOLD_END_S,
+            "plant.rig.hand": [{"start_s": HOLD_START_S, "end_s": HOLD_END_S,
                           "stiffness_nm_rad": HOLD_STIFFNESS, "damping_nm_s_rad": HOLD_DAMPING}],
-            "board.torque_law": {**base.board.torque_law.model_dump(), **law},
+            "boards.torque_law": {**base.boards.torque_law.model_dump(), **law},
             "pc.mode": "onboard",
             "pc.accel_feedforward": accel_ff,
             "pc.trajectory": TRAJECTORY,
-            "pc.outer_pid": {**base.pc.outer_pid.model_dump(), **OUTER},
+            "pc.outer_pid": {**base.joint_pc.outer_pid.model_dump(), **OUTER},
             "pc.injections": [],
         },
     )  # fmt: skip
@@ -70,7 +68,7 @@ def _phase_lag_ms(t: np.ndarray, ref: np.ndarray, tau: np.ndarray) -> float:
 
 
 def _evaluate(scenario_json: str) -> dict[str, Any]:
-    s = SingleJointScenario.model_validate_json(scenario_json)
+    s = Scenario.model_validate_json(scenario_json)
     tr = run_scenario(s).trace
     t = tr.time_s()
     ref = tr.column("board/joint/tau_ref_nm")

@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from hil.config import SingleJointScenario
+from hil.config import Scenario
 from hil.experiments.common import base_scenario, deep_update, parallel_map, write_json
 from hil.runtime import run_scenario
 from pc_controller.identification import IdentificationData, fit_motor_model
@@ -37,7 +37,7 @@ SKIP_S = 0.8  # the fade-in
 
 
 def _run(scenario_json: str) -> dict[str, list[float]]:
-    s = SingleJointScenario.model_validate_json(scenario_json)
+    s = Scenario.model_validate_json(scenario_json)
     tr = run_scenario(s).trace
     keep = tr.time_s() >= SKIP_S
     return {
@@ -54,7 +54,7 @@ def run_identify(out: Path) -> dict[str, Any]:
             base,
             {
                 "duration_s": DURATION_S,
-                "rig.hand": hand,
+                "plant.rig.hand": hand,
                 "pc.mode": "voltage_pd",
                 "pc.voltage_pd": PD,
                 "pc.trajectory": {**traj, "start_s": 0.05, "fade_in_s": 0.5},
@@ -63,7 +63,7 @@ def run_identify(out: Path) -> dict[str, Any]:
         )
         jobs.append(s.model_dump_json())
     runs = parallel_map(_run, jobs)
-    a = base.actuators.actuator
+    a = base.actuator(base.joint_order[0])
     fits = []
     # each run is differentiated on its own, then all samples enter one least-squares problem
     data = [

@@ -70,7 +70,7 @@ def trial(job: tuple[PushSettings, str, float]) -> dict[str, Any]:
     """One run: ``impulse`` N·s along ``direction`` (a key of :data:`DIRECTIONS`; any for
     impulse 0); the trial's record (in a spawned process)."""
     from hil.body_metrics import body_metrics
-    from hil.body_scenario import load_body_scenario
+    from hil.config import load_scenario
     from hil.runtime.inprocess import run_inprocess
     from plant.body_config import PushConfig
 
@@ -78,7 +78,7 @@ def trial(job: tuple[PushSettings, str, float]) -> dict[str, Any]:
     rec: dict[str, Any] = {"impulse_n_s": impulse, "force_n": impulse / s.push_duration_s}
     t0 = time.perf_counter()
     try:
-        sc = load_body_scenario(s.scenario)
+        sc = load_scenario(s.scenario)
         pushes: tuple[PushConfig, ...] = ()
         if impulse > 0:
             push = PushConfig(

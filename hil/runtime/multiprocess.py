@@ -35,7 +35,6 @@ import tempfile
 import time
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Union
 
 import zenoh
 
@@ -44,7 +43,7 @@ from bus.clock import TickClock
 from bus.errors import PeerTimeoutError, TransportError
 from bus.messages import Ack, encode
 from bus.zenoh_session import free_tcp_port, open_session
-from hil.config import SingleJointScenario
+from hil.config import Scenario
 from hil.runtime.result import RunResult
 from hil.runtime.timing import (
     EXIT_GRACE_S,
@@ -57,11 +56,6 @@ from hil.runtime.topology import topology
 from hil.runtime.trace_link import ChunkCollector
 from hil.telemetry import RerunMode, RerunSink, telemetry_selection
 from hil.trace import TraceRecorder
-
-if TYPE_CHECKING:
-    from hil.body_scenario import BodyScenario
-
-Scenario = Union[SingleJointScenario, "BodyScenario"]
 
 SUPERVISOR = "supervisor"
 

@@ -22,7 +22,6 @@ message; the CAN endpoints for the peer's batch k−1).
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 import threading
@@ -44,9 +43,9 @@ from bus.errors import PeerTimeoutError
 from bus.messages import Ack, MotorVoltages, PlantSensors, decode, encode
 from bus.zenoh_can import ZenohCanBus, shutdown_open_buses
 from bus.zenoh_session import open_session, wait_until_matched
-from hil.config import SingleJointScenario
+from hil.config import Scenario
 from hil.runtime.components import make_controller, make_plant
-from hil.runtime.multiprocess import SUPERVISOR, Scenario
+from hil.runtime.multiprocess import SUPERVISOR
 from hil.runtime.nodes import BoardsNode, PcNode, PlantNode, Signals
 from hil.runtime.ports import Port, SharedPort, ZenohPort
 from hil.runtime.timing import SUPERVISOR_LAG_TICKS, TICK_TIMEOUT_S, TRACE_CHUNK_TICKS
@@ -244,12 +243,8 @@ def run_node(
 
 
 def load_scenario_json(text: str) -> Scenario:
-    """A scenario from its ``model_dump_json``, of the type its ``kind`` names."""
-    if json.loads(text).get("kind") == "whole_body":
-        from hil.body_scenario import BodyScenario
-
-        return BodyScenario.model_validate_json(text)
-    return SingleJointScenario.model_validate_json(text)
+    """A scenario from its ``model_dump_json`` (what the supervisor hands every node)."""
+    return Scenario.model_validate_json(text)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -16,8 +16,7 @@ import pytest
 
 from hil.bench import body_targets, whole_body
 from hil.body_metrics import body_metrics, foot_slip, rms, wrap_angle
-from hil.body_scenario import BodyScenario, load_body_scenario
-from hil.config import CONFIG_DIR
+from hil.config import CONFIG_DIR, Scenario, load_scenario
 from hil.runtime.inprocess import run_inprocess
 from hil.runtime.result import RunResult
 from hil.trace import TraceRecorder
@@ -32,8 +31,8 @@ DVX = np.array([0.01, 0.0, 0.0])  # staged base velocity error
 
 
 @pytest.fixture(scope="module")
-def scenario() -> BodyScenario:
-    return load_body_scenario(STANCE)
+def scenario() -> Scenario:
+    return load_scenario(STANCE)
 
 
 def _base_xy(t: float) -> tuple[float, float]:
@@ -43,7 +42,7 @@ def _base_xy(t: float) -> tuple[float, float]:
     return x, y
 
 
-def synthetic(scenario: BodyScenario, fall_at_s: float | None = None) -> RunResult:
+def synthetic(scenario: Scenario, fall_at_s: float | None = None) -> RunResult:
     robot = RobotModel(scenario.files.mjcf)
     qj = np.array(scenario.initial_joint_positions())
     q = robot.neutral(qj)
@@ -126,7 +125,7 @@ def test_helpers() -> None:
     assert foot_slip(xy, np.zeros(5)) == 0.0
 
 
-def test_synthetic_trace_gives_the_known_figures(scenario: BodyScenario) -> None:
+def test_synthetic_trace_gives_the_known_figures(scenario: Scenario) -> None:
     m = body_metrics(synthetic(scenario), scenario)
     assert m["fell"] is False and m["fell_at_s"] is None
     assert m["rms_window_s"] == pytest.approx([0.1, 0.999])
@@ -162,7 +161,7 @@ def test_synthetic_trace_gives_the_known_figures(scenario: BodyScenario) -> None
     assert m["passed"] is False
 
 
-def test_synthetic_fall_is_found_and_output_is_nan_free(scenario: BodyScenario) -> None:
+def test_synthetic_fall_is_found_and_output_is_nan_free(scenario: Scenario) -> None:
     loose = scenario.model_copy(
         update={
             "bounds": scenario.bounds.model_copy(update={"max_foot_slip_m": 0.1}),
@@ -183,12 +182,12 @@ def test_synthetic_fall_is_found_and_output_is_nan_free(scenario: BodyScenario) 
 
 
 @pytest.fixture(scope="module")
-def stance_run(scenario: BodyScenario) -> tuple[RunResult, BodyScenario]:
+def stance_run(scenario: Scenario) -> tuple[RunResult, Scenario]:
     sc = scenario.model_copy(update={"duration_s": 0.3})
     return run_inprocess(sc), sc
 
 
-def test_real_stance_run(stance_run: tuple[RunResult, BodyScenario]) -> None:
+def test_real_stance_run(stance_run: tuple[RunResult, Scenario]) -> None:
     result, sc = stance_run
     m = body_metrics(result, sc)
     json.dumps(m, allow_nan=False)

@@ -8,8 +8,8 @@ from pathlib import Path
 import pytest
 
 from bus.errors import ConfigError
-from hil.body_scenario import load_body_scenario, read_with_extends
-from hil.config import CONFIG_DIR
+from hil.config import CONFIG_DIR, load_scenario
+from hil.config_io import read_with_extends
 
 SCENARIOS = sorted(p for p in (CONFIG_DIR / "scenarios").glob("*.yaml") if p.stem != "defaults")
 EXPECTED = {
@@ -24,7 +24,7 @@ def test_the_papers_scenarios_are_there() -> None:
 
 @pytest.mark.parametrize("path", SCENARIOS, ids=lambda p: p.stem)
 def test_scenario_loads_and_builds_every_component_config(path: Path) -> None:
-    s = load_body_scenario(path)
+    s = load_scenario(path)
     assert s.name == path.stem
     hosts = s.board_host_configs()
     assert sorted(h.bus for h in hosts) == sorted(s.buses)
@@ -38,8 +38,8 @@ def test_scenario_loads_and_builds_every_component_config(path: Path) -> None:
 
 
 def test_kinematic_variant_inherits_yaw_1hz() -> None:
-    a = load_body_scenario(CONFIG_DIR / "scenarios" / "yaw_1hz.yaml")
-    b = load_body_scenario(CONFIG_DIR / "scenarios" / "yaw_1hz_kinematic.yaml")
+    a = load_scenario(CONFIG_DIR / "scenarios" / "yaw_1hz.yaml")
+    b = load_scenario(CONFIG_DIR / "scenarios" / "yaw_1hz_kinematic.yaml")
     assert a.pc.motions == b.pc.motions
     assert (a.pc.estimator_in_loop, b.pc.estimator_in_loop) == ("staged", "kinematic")
 
@@ -66,7 +66,7 @@ def test_a_bad_field_names_file_and_field(tmp_path: Path) -> None:
         "max_foot_slip_m: 0.01}\n",
     )
     with pytest.raises(ConfigError) as e:
-        load_body_scenario(p)
+        load_scenario(p)
     assert "bad.yaml" in str(e.value) and "bounds.com_rms_error_m" in str(e.value)
 
 
@@ -77,14 +77,14 @@ def test_unknown_joint_and_unknown_task_are_rejected(tmp_path: Path) -> None:
         tmp_path, "j.yaml", "extends: defaults.yaml\npc: {position_joints: [Tail]}\n" + bounds
     )
     with pytest.raises(ConfigError, match="Tail"):
-        load_body_scenario(p)
+        load_scenario(p)
     p = _write(
         tmp_path,
         "t.yaml",
         "extends: defaults.yaml\npc: {motions: [{task: nose, trajectories: []}]}\n" + bounds,
     )
     with pytest.raises(ConfigError, match="nose"):
-        load_body_scenario(p)
+        load_scenario(p)
 
 
 def test_extends_loop_is_reported(tmp_path: Path) -> None:
@@ -103,7 +103,7 @@ def test_classic_can_is_rejected_for_the_legs(tmp_path: Path) -> None:
         "torso_rms_error_rad: 0.1, max_foot_slip_m: 0.01}\n",
     )
     with pytest.raises(ConfigError, match="leg"):
-        load_body_scenario(p)
+        load_scenario(p)
 
 
 def test_robot_files_are_relative_to_the_file_that_names_them(tmp_path: Path) -> None:
@@ -114,5 +114,5 @@ def test_robot_files_are_relative_to_the_file_that_names_them(tmp_path: Path) ->
         f"extends: {defaults}\nname: mine\nbounds: {{com_rms_error_m: 0.01, "
         "torso_rms_error_rad: 0.1, max_foot_slip_m: 0.01}\n",
     )
-    s = load_body_scenario(p)
+    s = load_scenario(p)
     assert Path(s.files.mjcf).is_file() and Path(s.files.mjcf).name == "coman.xml"

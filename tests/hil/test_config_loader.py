@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import shutil
 from pathlib import Path
 
 import pytest
@@ -15,44 +16,71 @@ SCENARIOS = sorted(p for p in CONFIG_DIR.glob("single_joint*.yaml"))
 @pytest.mark.parametrize("path", SCENARIOS, ids=lambda p: p.name)
 def test_shipped_scenarios_validate(path: Path) -> None:
     s = load_scenario(path)
+    assert s.pc.controller == "joint" and s.joint_order == ("joint",)
     # the board's model defaults to the actuator's data-sheet values
-    assert s.board.torque_law.model.resistance_ohm == s.actuators.actuator.resistance_ohm
+    (host,) = s.board_host_configs()
+    (board,) = host.boards
+    assert board.torque_law.model.resistance_ohm == s.actuator("joint").resistance_ohm
+
+
+def _rig_copy(tmp_path: Path, text: str) -> Path:
+    """``text`` as a scenario in ``tmp_path``, beside copies of the rig's robot files."""
+    robots = tmp_path / "robots"
+    robots.mkdir(exist_ok=True)
+    for f in ("rig_buses.yaml", "rig_actuators.yaml"):
+        shutil.copy(CONFIG_DIR / "robots" / f, robots / f)
+    p = tmp_path / "bad.yaml"
+    p.write_text(text)
+    return p
 
 
 def test_bad_field_names_file_field_and_expectation(tmp_path: Path) -> None:
-    bad = tmp_path / "bad.yaml"
-    bad.write_text(
-        (CONFIG_DIR / "single_joint.yaml")
-        .read_text()
-        .replace("kp_v_per_nm: 4.0", "kp_v_per_nm: -1")
-    )
-    (tmp_path / "actuators.yaml").write_text((CONFIG_DIR / "actuators.yaml").read_text())
+    text = (CONFIG_DIR / "single_joint.yaml").read_text()
+    bad = _rig_copy(tmp_path, text.replace("kp_v_per_nm: 4.0", "kp_v_per_nm: -1"))
     with pytest.raises(ConfigError) as e:
         load_scenario(bad)
     msg = str(e.value)
     assert (
         str(bad) in msg
-        and "board.torque_law.kp_v_per_nm" in msg
+        and "boards.torque_law.kp_v_per_nm" in msg
         and "greater than or equal to 0" in msg
     )
 
 
+def test_the_boards_model_is_given_in_one_place(tmp_path: Path) -> None:
+    text = (CONFIG_DIR / "single_joint.yaml").read_text()
+    bad = _rig_copy(tmp_path, text.replace("law: ffp", "law: ffp\n    model: {gear_ratio: 50}"))
+    with pytest.raises(ConfigError, match=r"boards\.torque_law\.model: give .* boards\.model"):
+        load_scenario(bad)
+    ok = _rig_copy(tmp_path, text.replace("boards:\n", "boards:\n  model: {gear_ratio: 50.0}\n"))
+    (host,) = load_scenario(ok).board_host_configs()
+    assert host.boards[0].torque_law.model.gear_ratio == 50.0
+
+
 def test_unknown_key_and_bad_include(tmp_path: Path) -> None:
-    f = tmp_path / "s.yaml"
-    f.write_text("kind: single_joint\nactuators: missing.yaml\n")
-    with pytest.raises(ConfigError, match=r"missing\.yaml: cannot read"):
+    text = (CONFIG_DIR / "single_joint.yaml").read_text()
+    f = _rig_copy(tmp_path, text.replace("robots/rig_actuators.yaml", "robots/missing.yaml"))
+    with pytest.raises(ConfigError, match=r"files\.actuators: .*missing\.yaml does not exist"):
         load_scenario(f)
-    (tmp_path / "a.yaml").write_text("actuator: {resistance_ohm: zero}\n")
-    f.write_text("kind: single_joint\nactuators: a.yaml\nbogus: 1\n")
-    with pytest.raises(ConfigError, match=r"(?s)a.yaml.*actuator.resistance_ohm"):
+    f = _rig_copy(tmp_path, text)
+    acts = tmp_path / "robots" / "rig_actuators.yaml"
+    acts.write_text("groups: {rig: {actuator: {resistance_ohm: zero}}}\njoints: {joint: rig}\n")
+    with pytest.raises(ConfigError, match=r"(?s)rig_actuators.yaml.*actuator.resistance_ohm"):
         load_scenario(f)
-    (tmp_path / "a.yaml").write_text("actuator: {}\n")
+    acts.write_text("groups: {rig: {}}\njoints: {joint: rig}\n")
+    f.write_text(text + "bogus: 1\n")
     with pytest.raises(ConfigError, match=r"bogus: Extra inputs are not permitted"):
+        load_scenario(f)
+    f.write_text(text.replace("controller: joint", "controller: walking"))
+    with pytest.raises(ConfigError, match=r"pc: Input tag 'walking'"):
+        load_scenario(f)
+    f.write_text(text.replace("  rig:\n    link_mass_kg", "  other:\n    link_mass_kg"))
+    with pytest.raises(ConfigError, match=r"plant.other: Extra inputs"):
         load_scenario(f)
 
 
 def test_yaml_syntax_error(tmp_path: Path) -> None:
     f = tmp_path / "s.yaml"
-    f.write_text("kind: [unclosed\n")
+    f.write_text("robot: [unclosed\n")
     with pytest.raises(ConfigError, match="not valid YAML"):
         load_scenario(f)

@@ -15,7 +15,7 @@ from bus.errors import ConfigError
 from hil.cli import app
 from hil.config import CONFIG_DIR
 from hil.experiments.push import DIRECTIONS, run_push
-from hil.runtime import load_any_scenario
+from hil.runtime import load_scenario
 
 SCENARIOS = CONFIG_DIR / "scenarios"
 runner = CliRunner()
@@ -46,7 +46,7 @@ def test_run_whole_body_writes_metrics(tmp_path: Path) -> None:
 
 def _copy(tmp_path: Path, replace: tuple[str, str] = ("", ""), name: str = "bad_stance") -> Path:
     """stance.yaml in tmp_path, extending the shipped defaults with absolute robot files."""
-    defaults = load_any_scenario(SCENARIOS / "stance.yaml").files  # type: ignore[union-attr]
+    defaults = load_scenario(SCENARIOS / "stance.yaml").files
     text = (SCENARIOS / "stance.yaml").read_text().replace(*replace)
     text = text.replace("extends: defaults.yaml", f"extends: {SCENARIOS / 'defaults.yaml'}")
     text += f"files: {json.dumps(defaults.model_dump())}\n"
@@ -58,16 +58,19 @@ def _copy(tmp_path: Path, replace: tuple[str, str] = ("", ""), name: str = "bad_
 def test_bad_whole_body_file_names_file_and_field(tmp_path: Path) -> None:
     f = _copy(tmp_path, ("com_rms_error_m: 0.01", "com_rms_error_m: -0.01"))
     with pytest.raises(ConfigError) as e:
-        load_any_scenario(f)
+        load_scenario(f)
     assert str(f) in str(e.value) and "bounds.com_rms_error_m" in str(e.value)
     r = runner.invoke(app, ["run", str(f), "--duration", "0.1", "--out", str(tmp_path / "o")])
     assert r.exit_code == 2
     flat = _flat(r.output)
     assert _flat(str(f)) in flat and "bounds.com_rms_error_m" in flat
     assert not (tmp_path / "o" / "metrics.json").exists()
-    g = _copy(tmp_path, ("name: stance", "kind: walking\nname: stance"))
-    with pytest.raises(ConfigError, match=r"bad_stance\.yaml: kind: expected"):
-        load_any_scenario(g)
+    g = _copy(tmp_path, ("name: stance", "pc: {controller: walking}\nname: stance"))
+    with pytest.raises(ConfigError, match=r"(?s)bad_stance\.yaml: .*pc: Input tag 'walking'"):
+        load_scenario(g)
+    h = _copy(tmp_path, ("bounds: {", "other: {"))
+    with pytest.raises(ConfigError, match=r"(?s)bad_stance\.yaml: .*other: Extra inputs"):
+        load_scenario(h)
 
 
 def test_scenarios_sweep_in_parallel(tmp_path: Path) -> None:

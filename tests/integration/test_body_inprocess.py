@@ -9,8 +9,7 @@ import numpy as np
 import pytest
 
 from bus.messages import BoardState, Mode
-from hil.body_scenario import load_body_scenario
-from hil.config import CONFIG_DIR
+from hil.config import CONFIG_DIR, load_scenario
 from hil.runtime.inprocess import run_inprocess
 from hil.runtime.topology import topology
 from hil.telemetry import read_scalar_series
@@ -21,7 +20,7 @@ STANCE = CONFIG_DIR / "scenarios" / "stance.yaml"
 
 @pytest.fixture(scope="module")
 def runs():
-    s = load_body_scenario(STANCE).model_copy(update={"duration_s": 0.4})
+    s = load_scenario(STANCE).model_copy(update={"duration_s": 0.4})
     return s, run_inprocess(s), run_inprocess(s)
 
 
@@ -69,7 +68,7 @@ def test_trace_has_every_node_in_order(runs) -> None:
 
 
 def test_rerun_recording_holds_the_whole_body_selection(tmp_path) -> None:  # type: ignore[no-untyped-def]
-    s = load_body_scenario(STANCE).model_copy(update={"duration_s": 0.15})
+    s = load_scenario(STANCE).model_copy(update={"duration_s": 0.15})
     r = run_inprocess(s, out_dir=tmp_path, rerun="save")
     series = read_scalar_series(tmp_path / "recording.rrd")
     for signal in (

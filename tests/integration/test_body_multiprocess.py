@@ -11,8 +11,7 @@ from pathlib import Path
 import pytest
 
 from bus.errors import TransportError
-from hil.body_scenario import BodyScenario, load_body_scenario
-from hil.config import CONFIG_DIR
+from hil.config import CONFIG_DIR, Scenario, load_scenario
 from hil.runtime import multiprocess
 from hil.runtime.inprocess import run_inprocess
 from hil.runtime.multiprocess import process_roles, run_multiprocess
@@ -25,25 +24,25 @@ STANCE = CONFIG_DIR / "scenarios" / "stance.yaml"
 
 
 @pytest.fixture(scope="module")
-def short() -> BodyScenario:
-    return load_body_scenario(STANCE).model_copy(update={"duration_s": 0.25})
+def short() -> Scenario:
+    return load_scenario(STANCE).model_copy(update={"duration_s": 0.25})
 
 
 @pytest.fixture(scope="module")
-def inprocess(short: BodyScenario) -> RunResult:
+def inprocess(short: Scenario) -> RunResult:
     return run_inprocess(short)
 
 
-def test_scenario_survives_the_json_the_nodes_read(short: BodyScenario) -> None:
+def test_scenario_survives_the_json_the_nodes_read(short: Scenario) -> None:
     again = load_scenario_json(short.model_dump_json())
-    assert isinstance(again, BodyScenario) and again == short
+    assert isinstance(again, Scenario) and again == short
     names = topology(short).node_names
     assert multiprocess.node_names(short) == names
     assert process_roles(short) == ["plant", "boards", "pc"]
     topology(short).check_roles(names)  # one process per node hosts each node once
 
 
-def test_multiprocess_matches_inprocess(short: BodyScenario, inprocess: RunResult) -> None:
+def test_multiprocess_matches_inprocess(short: Scenario, inprocess: RunResult) -> None:
     m = run_multiprocess(short)
     assert m.runtime == "multiprocess"
     assert len(m.trace.ticks) == len(inprocess.trace.ticks) == 250
@@ -70,7 +69,7 @@ def _children(role: str) -> list[int]:
 
 @pytest.mark.parametrize("victim", ["pc"])
 def test_a_node_that_dies_mid_run_fails_the_run_naming_it(
-    short: BodyScenario, monkeypatch: pytest.MonkeyPatch, victim: str
+    short: Scenario, monkeypatch: pytest.MonkeyPatch, victim: str
 ) -> None:
     killed = threading.Event()
 

@@ -14,7 +14,7 @@ import yaml
 
 from bus.zenoh_session import free_tcp_port
 from hil.config import CONFIG_DIR
-from hil.runtime import load_any_scenario, run_scenario
+from hil.runtime import load_scenario, run_scenario
 from hil.runtime.multiprocess import process_roles
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -36,7 +36,7 @@ def test_compose_file_has_one_service_per_node_and_no_scouting(which: str) -> No
     services = spec["services"]
     assert "--no-multicast-scouting" in services["zenohd"]["command"]
     roles = {s["command"][1] for s in services.values() if s.get("command", [None])[0] == "node"}
-    scenario = load_any_scenario(config)
+    scenario = load_scenario(config)
     assert roles == set(process_roles(scenario))
     for s in services.values():
         cmd = s.get("command", [])
@@ -87,6 +87,6 @@ def test_compose_commands_run_the_lockstep_bit_identically(which: str, tmp_path:
             if p.poll() is None:
                 p.kill()
     metrics = json.loads((tmp_path / "metrics.json").read_text())
-    ref = run_scenario(load_any_scenario(config, duration_s=duration))
+    ref = run_scenario(load_scenario(config, duration_s=duration))
     assert metrics["runtime"] == "multiprocess"
     assert metrics["trace_sha256"] == ref.trace.sha256

@@ -1,4 +1,4 @@
-"""configs/actuators.yaml validates, documents every value and matches the code's defaults."""
+"""The rig's actuator file validates, documents every value and matches the code's defaults."""
 
 from __future__ import annotations
 
@@ -8,11 +8,11 @@ import yaml
 
 from plant import ActuatorParams, SensorParams
 
-YAML = Path(__file__).resolve().parents[2] / "configs" / "actuators.yaml"
+YAML = Path(__file__).resolve().parents[2] / "configs" / "robots" / "rig_actuators.yaml"
 
 
 def test_actuators_yaml_validates_and_equals_the_defaults() -> None:
-    data = yaml.safe_load(YAML.read_text())
+    data = yaml.safe_load(YAML.read_text())["groups"]["rig"]
     assert set(data) == {"actuator", "sensors"}
     assert ActuatorParams.model_validate(data["actuator"]) == ActuatorParams()
     assert SensorParams.model_validate(data["sensors"]) == SensorParams()
