@@ -1,4 +1,9 @@
-"""The firmware of one motor board (ARCHITECTURE.md §7).
+"""The firmware of one motor board (ARCHITECTURE.md §7): the **reference implementation**.
+
+This Python :class:`Board` is the test oracle of the native firmware (``native/src/
+firmware.rs``, run by :class:`boards.host.BoardHost` through ``hw_native.BoardHostCore``):
+the property tests run both side by side and require bit-identical voltages, STATUS bytes
+and trace signals. The reference host :class:`boards.reference.ReferenceBoardHost` drives it.
 
 State machine::
 
@@ -347,6 +352,26 @@ class Board:
         return 0.0
 
     # ------------------------------------------------------------------ reporting
+
+    @property
+    def velocity_rad_s(self) -> float:
+        """θ̇ of the joint filter (rad/s)."""
+        return self.filter.velocity_rad_s
+
+    @property
+    def accel_rad_s2(self) -> float:
+        """θ̈ of the joint filter (rad/s²)."""
+        return self.filter.accel_rad_s2
+
+    @property
+    def law_name(self) -> str:
+        """The torque law running (``pi``, ``ff``, ``ffp``, ``le_tien``)."""
+        return self.law.name
+
+    @property
+    def law_kp(self) -> float:
+        """The law's proportional gain in force (V/N·m; 0 for ``ff``)."""
+        return self.law.kp
 
     @property
     def tau_ref_nm(self) -> float:

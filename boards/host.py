@@ -1,88 +1,119 @@
-"""The board host: every motor board of one CAN bus, as one component.
+"""The board host: every motor board of one CAN bus, as one component, running natively.
 
-Per tick: decode every input frame (``bus.codec.decode_frame``), dispatch it by node id,
-step each board on its joint's sensor sample, and return the voltages and one STATUS per
-board (node-id order). Nothing raises out of :meth:`BoardHost.step` for a bad frame:
+The firmware of all the host's boards, the dispatch of a tick's frames and the STATUS
+encoding run in one native object, ``hw_native.BoardHostCore`` (``native/src/``): two calls
+per tick. The semantics are exactly those of the Python oracle,
+:class:`boards.reference.ReferenceBoardHost` with :class:`boards.firmware.Board` (see there
+for the dispatch rules and the firmware's state machine); property tests assert the two
+bit-identical (voltages, STATUS bytes, trace signals) on random frames and samples.
 
-* wrong length (``FrameLengthError``) → CMD_LENGTH on the addressed board (every board
-  for the broadcast ESTOP/SYNC ids);
-* an id outside the protocol, or a board frame for a node id that is neither on this host
-  nor listed in ``foreign_node_ids`` → UNKNOWN_ID flagged and counted on **every** board of
-  the host (no board owns such a frame; each board's CAN controller saw it), plus the
-  host counter ``unknown_frames``;
-* STATUS frames (other boards' traffic) and frames for ``foreign_node_ids`` → ignored,
-  counted in ``foreign_frames``;
-* an ESTOP with the wrong magic → CMD_RANGE on every board.
+CONFIG frames are validated here, in Python (the pydantic configuration model,
+:func:`boards.params.apply_param`): the native dispatch stops at one, this host applies or
+rejects it and resumes, so frame order is preserved exactly.
 
-STATUS.voltage_v is the voltage that produced the STATUS' sensor sample (see
-:mod:`boards.firmware`); the signal ``board/<joint>/voltage_v`` and ``MotorVoltages`` carry
-the present output. ``tau_ref_nm`` is NaN unless the board is ENABLED in TORQUE mode.
+STATUS.voltage_v is the voltage that produced the STATUS' sensor sample; the signal
+``board/<joint>/voltage_v`` and ``MotorVoltages`` carry the present output. ``tau_ref_nm``
+is NaN unless the board is ENABLED in TORQUE mode. Nothing raises out of
+:meth:`BoardHost.step` for a bad frame or a bad sensor value.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from typing import Final
 
-import msgspec
-
-from boards.config import BoardHostConfig
-from boards.firmware import COUNTER_NAMES, Board
-from bus.codec import (
-    ESTOP_MAGIC,
-    FC_STATUS,
-    FC_STATUS_A,
-    FC_STATUS_B,
-    decode_frame,
-    encode_status,
-    split_id,
-)
+from boards.config import BoardConfig, BoardHostConfig
+from boards.firmware import BoardCounters
+from boards.native import hw_native
+from boards.params import LAW_CODES, apply_param
+from boards.signals import HostCounters, host_signal_names
+from bus.clock import TickClock
 from bus.component import Component
-from bus.errors import FrameLengthError, ProtocolError
+from bus.errors import ConfigError
 from bus.messages import (
     BoardHostInputs,
     BoardHostOutputs,
+    BoardState,
     CanFrame,
-    Command,
-    ConfigParam,
-    Enable,
-    Estop,
+    Fault,
+    Mode,
     MotorVoltages,
-    Sync,
 )
 
 # Final: compiled, a Final module name is a C static; any other global is a dict lookup per use
 _MotorVoltages: Final = MotorVoltages
 _BoardHostOutputs: Final = BoardHostOutputs
-_encode_status: Final = encode_status
-_astuple: Final = msgspec.structs.astuple
-_BOARD_TO_PC: Final = frozenset((FC_STATUS, FC_STATUS_A, FC_STATUS_B))
-_BOARD_SIGNALS = (
-    "voltage_v",
-    "tau_ref_nm",
-    "torque_nm",
-    "motor_position_rad",
-    "motor_velocity_rad_s",
-    "current_a",
-    "friction_estimate_nm",
-    "state",
-    "mode",
-    "faults",
-    *COUNTER_NAMES,
-)
+_WATCHDOG_MAX_NS: Final = 1 << 62  # a longer timeout never trips within an int64 clock
 
 
-@dataclass(slots=True)
-class HostCounters:
-    frames_in: int = 0
-    unknown_frames: int = 0
-    foreign_frames: int = 0
+def board_params(c: BoardConfig) -> hw_native.BoardParams:
+    """``c`` as the plain numbers of ``hw_native.BoardParams`` (the law as its code in
+    :data:`boards.params.LAW_CODES`, the watchdog rounded to nanoseconds as the oracle does)."""
+    law, m = c.torque_law, c.torque_law.model
+    return hw_native.BoardParams(
+        node_id=c.node_id,
+        joint_index=c.joint_index,
+        law=LAW_CODES.index(law.law),
+        kp_v_per_nm=law.kp_v_per_nm,
+        ki_v_per_nm_s=law.ki_v_per_nm_s,
+        coulomb_factor=law.coulomb_factor,
+        observer_gain_rad_s=law.observer_gain_rad_s,
+        velocity_filter_hz=law.velocity_filter_hz,
+        friction_estimate_limit_nm=law.friction_estimate_limit_nm,
+        gear_ratio=m.gear_ratio,
+        torque_constant_nm_a=m.torque_constant_nm_a,
+        back_emf_v_s_rad=m.back_emf_v_s_rad,
+        resistance_ohm=m.resistance_ohm,
+        rotor_inertia_kg_m2=m.rotor_inertia_kg_m2,
+        coulomb_friction_nm=m.coulomb_friction_nm,
+        viscous_friction_nm_s_rad=m.viscous_friction_nm_s_rad,
+        watchdog_ns=min(round(c.watchdog_timeout_ms * 1e6), _WATCHDOG_MAX_NS),
+        torque_limit_nm=c.torque_limit_nm,
+        voltage_limit_v=c.voltage_limit_v,
+        accel_limit_rad_s2=c.accel_limit_rad_s2,
+        position_min_rad=c.position_min_rad,
+        position_max_rad=c.position_max_rad,
+        current_limit_a=c.current_limit_a,
+        position_kp_v_per_rad=c.position_kp_v_per_rad,
+        position_kd_v_s_per_rad=c.position_kd_v_s_per_rad,
+        damping_v_s_per_rad=c.damping_v_s_per_rad,
+    )
+
+
+@dataclass(frozen=True, slots=True)
+class BoardView:
+    """A snapshot of one native board, taken by :meth:`BoardHost.board` (tests, debugging).
+
+    The same names as the oracle's :class:`boards.firmware.Board` attributes: positions in
+    rad, velocity rad/s, acceleration rad/s², torques N·m, current A, voltages V.
+    ``voltage_v`` is the present output, ``sample_voltage_v`` the one that produced the
+    present sample; ``tau_ref_nm`` is NaN unless ENABLED in TORQUE mode.
+    """
+
+    config: BoardConfig
+    state: BoardState
+    mode: Mode
+    faults: Fault
+    counters: BoardCounters
+    voltage_v: float
+    tau_ref_nm: float
+    motor_position_rad: float
+    link_position_rad: float
+    torque_nm: float
+    current_a: float
+    sample_voltage_v: float
+    sample_cmd_seq: int
+    velocity_rad_s: float
+    accel_rad_s2: float
+    friction_estimate_nm: float
+    law_name: str
+    law_kp: float
 
 
 class BoardHost(Component[BoardHostConfig, BoardHostInputs, BoardHostOutputs]):
-    """Runs the boards of one bus. ``joint_indices`` are the plant joints this host drives;
-    its ``MotorVoltages`` hold 0.0 for every other joint."""
+    """Runs the boards of one bus (natively). ``joint_indices`` are the plant joints this
+    host drives, in node-id order; its ``MotorVoltages`` hold 0.0 for every other joint."""
 
     name = "boards"
 
@@ -94,103 +125,47 @@ class BoardHost(Component[BoardHostConfig, BoardHostInputs, BoardHostOutputs]):
         self.config = config
         self.name = f"boards/{config.bus}"
         ordered = sorted(config.boards, key=lambda b: b.node_id)
-        self.boards: tuple[Board, ...] = tuple(Board(b, config.tick_hz) for b in ordered)
-        self._by_node = {b.config.node_id: b for b in self.boards}
-        self._foreign = frozenset(config.foreign_node_ids)
-        self.joint_indices: tuple[int, ...] = tuple(b.config.joint_index for b in self.boards)
-        self.counters = HostCounters()
+        self._configs: list[BoardConfig] = list(ordered)  # in force, CONFIG frames included
+        self._index = {b.node_id: i for i, b in enumerate(ordered)}
+        self.joint_indices: tuple[int, ...] = tuple(b.joint_index for b in ordered)
+        self._core = hw_native.BoardHostCore(
+            [board_params(b) for b in ordered],
+            TickClock(config.tick_hz).period_ns,
+            config.fd,
+            config.n_joints,
+            list(config.foreign_node_ids),
+            CanFrame,
+        )
         self._seq = 0
-        self._fd = config.fd
-        self._n_joints = config.n_joints  # config numbers read once (pydantic reads are slow)
-        self._joint_of = tuple((b, b.config.joint_index) for b in self.boards)
-        keys: list[str] = []
-        for b in self.boards:
-            keys += [f"board/{b.config.joint_name}/{s}" for s in _BOARD_SIGNALS]
-        keys += [f"boardhost/{config.bus}/{f.name}" for f in fields(HostCounters)]
-        self._keys = tuple(keys)
-
-    def board(self, node_id: int) -> Board:
-        return self._by_node[node_id]
-
-    # ------------------------------------------------------------------ frames
-
-    def _unknown(self) -> None:
-        self.counters.unknown_frames += 1
-        for b in self.boards:
-            b.reject_unknown()
-
-    def _dispatch(self, t_ns: int, frame: CanFrame) -> None:
-        aid = frame.arbitration_id
-        self.counters.frames_in += 1
-        if not 0 <= aid <= 0x7FF:
-            self._unknown()
-            return
-        fc, node = split_id(aid)
-        if fc in _BOARD_TO_PC:
-            self.counters.foreign_frames += 1
-            return
-        board = self._by_node.get(node)
-        try:
-            msg = decode_frame(aid, frame.data)
-        except FrameLengthError:
-            if node == 0:
-                for b in self.boards:
-                    b.reject_length()
-            elif board is not None:
-                board.reject_length()
-            elif node in self._foreign:
-                self.counters.foreign_frames += 1
-            else:
-                self._unknown()
-            return
-        except (ProtocolError, ValueError):
-            self._unknown()
-            return
-        # decode_frame returns exactly these types: compare types, not isinstance (a failed
-        # isinstance on a msgspec Struct class costs ~0.2 µs, twice per command frame)
-        if type(msg) is Command:
-            if board is not None:
-                board.on_command(t_ns, msg)
-                return
-        elif type(msg) is Estop:
-            for b in self.boards:
-                if msg.magic == ESTOP_MAGIC:
-                    b.on_estop()
-                else:
-                    b.reject_range()
-            return
-        elif type(msg) is Sync:
-            for b in self.boards:
-                b.on_sync()
-            return
-        if board is None:
-            if node in self._foreign:
-                self.counters.foreign_frames += 1
-            else:
-                self._unknown()
-            return
-        if type(msg) is Enable:
-            board.on_enable(t_ns, msg)
-        elif type(msg) is ConfigParam:
-            board.on_config(msg)
-        else:  # pragma: no cover - every board-bound frame type is handled above
-            self._unknown()
+        self._keys = host_signal_names(config)
 
     # ------------------------------------------------------------------ the tick
 
     def step(self, t_ns: int, inputs: BoardHostInputs) -> BoardHostOutputs:
-        for frame in inputs.frames:
-            self._dispatch(t_ns, frame)
-        volts = [0.0] * self._n_joints
-        out: list[CanFrame] = []
-        fd = self._fd
-        sensors = inputs.sensors
-        for b, j in self._joint_of:
-            volts[j] = b.step(t_ns, sensors)
-            out.extend(_encode_status(b.status(), fd, t_ns))
-        voltages = _MotorVoltages(t_ns, self._seq, tuple(volts))
+        core = self._core
+        frames = inputs.frames
+        if frames:
+            request = core.dispatch(t_ns, frames)
+            while request is not None:  # a CONFIG frame: validated here, then resume
+                self._config_frame(request[1], request[2], request[3])
+                request = core.dispatch(t_ns, frames, request[0] + 1)
+        volts, status = core.step(t_ns, inputs.sensors)
+        voltages = _MotorVoltages(t_ns, self._seq, volts)
         self._seq += 1
-        return _BoardHostOutputs(voltages, tuple(out))
+        return _BoardHostOutputs(voltages, status)
+
+    def _config_frame(self, i: int, param_id: int, value: float) -> None:
+        """Board ``i``'s CONFIG frame: apply it, or reject it (BAD_CONFIG), as the oracle's
+        ``Board.on_config``."""
+        try:
+            new = apply_param(self._configs[i], param_id, value)
+        except ConfigError:
+            self._core.reject_config(i)
+            return
+        self._configs[i] = new
+        self._core.apply_config(i, board_params(new))
+
+    # ------------------------------------------------------------------ reporting
 
     def signals(self) -> Mapping[str, float]:
         return dict(zip(self._keys, self.signal_values(), strict=True))
@@ -200,24 +175,41 @@ class BoardHost(Component[BoardHostConfig, BoardHostInputs, BoardHostOutputs]):
         return self._keys
 
     def signal_values(self) -> tuple[float, ...]:
-        values: list[float] = []
-        for b in self.boards:
-            # state, mode and faults as reported in this tick's STATUS (one C call for the
-            # fields: a Struct attribute read is a generic lookup when compiled)
-            f = _astuple(b.status())  # Status fields: node, seq, state, mode, faults, ...
-            values += (
-                b.voltage_v,
-                b.tau_ref_nm,
-                b.torque_nm,
-                b.motor_position_rad,
-                b.filter.velocity_rad_s,
-                b.current_a,
-                b.law.friction_estimate_nm,
-                float(f[2]),
-                float(f[3]),
-                float(f[4]),
-            )
-            values += b.counters.as_floats()
-        h = self.counters
-        values += (float(h.frames_in), float(h.unknown_frames), float(h.foreign_frames))
-        return tuple(values)
+        values: tuple[float, ...] = self._core.signal_values()
+        return values
+
+    @property
+    def counters(self) -> HostCounters:
+        """The host counters (a copy)."""
+        return HostCounters(*self._core.counters)
+
+    def board(self, node_id: int) -> BoardView:
+        """A snapshot of the board with ``node_id`` (KeyError if it is not on this host)."""
+        i = self._index[node_id]
+        s = self._core.board_snapshot(i)
+        c = s["counters"]
+        return BoardView(
+            config=self._configs[i],
+            state=BoardState(s["state"]),
+            mode=Mode(s["mode"]),
+            faults=Fault(s["faults"]),
+            counters=BoardCounters(**c),
+            voltage_v=s["voltage_v"],
+            tau_ref_nm=s["tau_ref_nm"],
+            motor_position_rad=s["motor_position_rad"],
+            link_position_rad=s["link_position_rad"],
+            torque_nm=s["torque_nm"],
+            current_a=s["current_a"],
+            sample_voltage_v=s["sample_voltage_v"],
+            sample_cmd_seq=s["sample_cmd_seq"],
+            velocity_rad_s=s["velocity_rad_s"],
+            accel_rad_s2=s["accel_rad_s2"],
+            friction_estimate_nm=s["friction_estimate_nm"],
+            law_name=LAW_CODES[s["law"]],
+            law_kp=s["law_kp"],
+        )
+
+    @property
+    def boards(self) -> tuple[BoardView, ...]:
+        """Snapshots of every board, in node-id order."""
+        return tuple(self.board(c.node_id) for c in self._configs)

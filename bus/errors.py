@@ -47,3 +47,10 @@ class PeerTimeoutError(TransportError):
 
 class SolverError(HilError):
     """A numerical solver failed; callers in a control loop must catch this and degrade safely."""
+
+
+class NativeModuleError(HilError):
+    """The native hardware module ``hw_native`` (``native/``, Rust) is missing or stale.
+
+    Build and install it with ``make setup`` (or ``.venv/bin/pip install ./native``).
+    """

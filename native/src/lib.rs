@@ -4,6 +4,12 @@
 //! its own Rust file and registers its classes and functions here.
 use pyo3::prelude::*;
 
+mod board_host;
+mod codec;
+mod firmware;
+mod joint_filter;
+mod torque_laws;
+
 /// The version of the native module (the Python side refuses a stale build).
 #[pyfunction]
 fn version() -> &'static str {
@@ -13,5 +19,12 @@ fn version() -> &'static str {
 #[pymodule]
 fn hw_native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(version, m)?)?;
+    m.add_function(wrap_pyfunction!(codec::codec_messages, m)?)?;
+    m.add_function(wrap_pyfunction!(codec::pack_values, m)?)?;
+    m.add_function(wrap_pyfunction!(codec::unpack_values, m)?)?;
+    m.add_function(wrap_pyfunction!(codec::pack_batch, m)?)?;
+    m.add_function(wrap_pyfunction!(codec::unpack_batch, m)?)?;
+    m.add_class::<board_host::PyBoardParams>()?;
+    m.add_class::<board_host::BoardHostCore>()?;
     Ok(())
 }

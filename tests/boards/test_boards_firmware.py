@@ -1,4 +1,6 @@
-"""Board firmware through the host and real CAN frames: states, modes, validation, faults."""
+"""Board firmware through the host and real CAN frames: states, modes, validation, faults.
+
+Every test runs on the production (native) host and on the Python oracle."""
 
 from __future__ import annotations
 
@@ -9,7 +11,8 @@ import pytest
 from boards.config import BoardConfig, BoardHostConfig, TorqueLawConfig
 from boards.host import BoardHost
 from boards.params import PARAM_IDS
-from boards.torque_laws import LeTienLaw, TorqueMeasurement, make_torque_law
+from boards.reference import ReferenceBoardHost
+from boards.torque_laws import TorqueMeasurement, make_torque_law
 from bus.codec import (
     CODECS,
     decode_frame,
@@ -34,13 +37,31 @@ from bus.messages import (
 )
 
 MS = 1_000_000
+HOSTS: dict[str, type[BoardHost] | type[ReferenceBoardHost]] = {
+    "native": BoardHost,
+    "reference": ReferenceBoardHost,
+}
+_host_cls: type[BoardHost] | type[ReferenceBoardHost] = BoardHost
+
+
+@pytest.fixture(autouse=True, params=sorted(HOSTS))
+def _host_kind(request: pytest.FixtureRequest) -> object:
+    """Run each test on both hosts (``make_host`` builds the one of this run)."""
+    global _host_cls
+    _host_cls = HOSTS[request.param]
+    yield
+    _host_cls = BoardHost
+
+
+def make_host(config: BoardHostConfig) -> BoardHost | ReferenceBoardHost:
+    return _host_cls(config)
 
 
 class Bench:
     """One board host on one joint, driven tick by tick; STATUS decoded with bus.codec."""
 
     def __init__(self, **board: object) -> None:
-        self.host = BoardHost(BoardHostConfig(boards=(BoardConfig(node_id=1, **board),)))  # type: ignore[arg-type]
+        self.host = make_host(BoardHostConfig(boards=(BoardConfig(node_id=1, **board),)))  # type: ignore[arg-type]
         self.k = 0
         self.pos = 0.0
         self.tau = 0.0
@@ -88,7 +109,7 @@ def test_boot_lasts_one_tick_then_idle_and_enable_enters_mode_none() -> None:
 
 
 def test_enable_during_boot_is_ignored() -> None:
-    host = BoardHost(BoardHostConfig(boards=(BoardConfig(node_id=1),)))
+    host = make_host(BoardHostConfig(boards=(BoardConfig(node_id=1),)))
     out = host.step(0, BoardHostInputs(None, (encode_enable(Enable(1, True)),)))
     st = decode_frame(out.frames[0].arbitration_id, out.frames[0].data)
     assert isinstance(st, Status) and st.state == BoardState.BOOT
@@ -126,7 +147,7 @@ def test_voltage_mode_applies_the_commanded_voltage() -> None:
 
 
 def test_each_sample_is_paired_with_the_voltage_that_produced_it() -> None:
-    host = BoardHost(BoardHostConfig(boards=(BoardConfig(node_id=1),)))
+    host = make_host(BoardHostConfig(boards=(BoardConfig(node_id=1),)))
     z = (0.0,)
     host.step(0, BoardHostInputs(None, (encode_enable(Enable(1, True)),)))
     host.step(MS, BoardHostInputs(None, (encode_enable(Enable(1, True)),)))
@@ -149,8 +170,8 @@ def test_position_mode_is_a_pd_on_the_motor_position() -> None:
     for _ in range(50):
         b.tick(b.cmd(Mode.POSITION, 0.05))
     board = b.board
-    expect = 400.0 * (0.05 - board.motor_position_rad) - 4.0 * board.filter.velocity_rad_s
-    assert board.filter.velocity_rad_s == pytest.approx(0.5, rel=1e-3)
+    expect = 400.0 * (0.05 - board.motor_position_rad) - 4.0 * board.velocity_rad_s
+    assert board.velocity_rad_s == pytest.approx(0.5, rel=1e-3)
     assert b.voltage == pytest.approx(expect, abs=1e-9)
 
 
@@ -173,9 +194,9 @@ def test_torque_mode_runs_the_same_law_as_a_standalone_object() -> None:
     for _ in range(30):
         st = b.tick(b.cmd(Mode.TORQUE, 1.2, 2.0))
         assert st.voltage_v == pytest.approx(outputs[-2], abs=1e-3)  # v⁻: 2 ticks back
-        f = b.board.filter
+        brd = b.board
         meas = TorqueMeasurement(
-            f.velocity_rad_s, f.accel_rad_s2, 0.4, b.board.sample_voltage_v, voltage_age_steps=2
+            brd.velocity_rad_s, brd.accel_rad_s2, 0.4, brd.sample_voltage_v, voltage_age_steps=2
         )
         assert b.voltage == pytest.approx(twin.update(1.2, 2.0, meas), abs=1e-12)
         outputs.append(b.voltage)
@@ -247,9 +268,9 @@ def test_unknown_ids_are_counted_and_flagged_on_every_board() -> None:
 
 
 def test_foreign_traffic_is_ignored() -> None:
-    host = BoardHost(BoardHostConfig(boards=(BoardConfig(node_id=1),), foreign_node_ids=(2,)))
+    host = make_host(BoardHostConfig(boards=(BoardConfig(node_id=1),), foreign_node_ids=(2,)))
     host.step(0, BoardHostInputs(None))
-    other = BoardHost(BoardHostConfig(boards=(BoardConfig(node_id=3),)))
+    other = make_host(BoardHostConfig(boards=(BoardConfig(node_id=3),)))
     status3 = other.step(0, BoardHostInputs(None)).frames
     frames = (*status3, encode_command(Command(2, Mode.TORQUE, 0, 1.0)))
     host.step(MS, BoardHostInputs(None, frames))
@@ -319,7 +340,7 @@ def test_non_finite_sensor_latches_sensor_fault_with_zero_volts() -> None:
 
 def test_estop_stops_every_board_until_cleared() -> None:
     cfgs = (BoardConfig(node_id=2, joint_index=1), BoardConfig(node_id=1, joint_index=0))
-    host = BoardHost(BoardHostConfig(n_joints=2, boards=cfgs))
+    host = make_host(BoardHostConfig(n_joints=2, boards=cfgs))
     host.step(0, BoardHostInputs(None))
     en = tuple(encode_enable(Enable(n, True)) for n in (1, 2))
     volts = tuple(encode_command(Command(n, Mode.VOLTAGE, 0, 3.0)) for n in (1, 2))
@@ -350,9 +371,9 @@ def test_estop_with_the_wrong_magic_is_rejected() -> None:
 def test_config_sets_parameters_by_id() -> None:
     b = Bench(torque_law=TorqueLawConfig(law="ffp", kp_v_per_nm=0.5))
     b.tick(encode_config(ConfigParam(1, PARAM_IDS["kp"], 1.25)))
-    assert b.board.law.kp == pytest.approx(1.25) and b.board.counters.config_ok == 1
+    assert b.board.law_kp == pytest.approx(1.25) and b.board.counters.config_ok == 1
     b.tick(encode_config(ConfigParam(1, PARAM_IDS["torque_law"], 3.0)))
-    assert isinstance(b.board.law, LeTienLaw) and b.board.law.kp == pytest.approx(1.25)
+    assert b.board.law_name == "le_tien" and b.board.law_kp == pytest.approx(1.25)
     b.tick(encode_config(ConfigParam(1, PARAM_IDS["watchdog_timeout_ms"], 7.0)))
     assert b.board.config.watchdog_timeout_ms == pytest.approx(7.0)
     assert b.tick().faults == Fault.NONE

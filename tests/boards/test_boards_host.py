@@ -1,4 +1,6 @@
-"""BoardHost as a component: joints it owns, STATUS frames, start-up, signals, config checks."""
+"""BoardHost as a component: joints it owns, STATUS frames, start-up, signals, config checks.
+
+Each test runs on the production (native) host and on the Python oracle."""
 
 from __future__ import annotations
 
@@ -7,7 +9,7 @@ import math
 import pytest
 from pydantic import ValidationError
 
-from boards import COUNTER_NAMES, BoardConfig, BoardHost, BoardHostConfig
+from boards import COUNTER_NAMES, BoardConfig, BoardHost, BoardHostConfig, ReferenceBoardHost
 from bus.codec import (
     FC_STATUS_A,
     decode_frame,
@@ -29,6 +31,13 @@ from bus.messages import (
 )
 
 MS = 1_000_000
+AnyHost = BoardHost | ReferenceBoardHost
+HostType = type[BoardHost] | type[ReferenceBoardHost]
+
+
+@pytest.fixture(params=["native", "reference"])
+def host_cls(request: pytest.FixtureRequest) -> HostType:
+    return BoardHost if request.param == "native" else ReferenceBoardHost
 
 
 def _sensors(t_ns: int, n: int, current: float = 0.25) -> PlantSensors:
@@ -36,16 +45,16 @@ def _sensors(t_ns: int, n: int, current: float = 0.25) -> PlantSensors:
     return PlantSensors(t_ns, t_ns // MS, tuple(0.1 * i for i in range(n)), z, z, (current,) * n)
 
 
-def _two_of_three() -> BoardHost:
+def _two_of_three(host_cls: HostType) -> AnyHost:
     boards = (
         BoardConfig(node_id=4, joint_index=2, joint_name="knee"),
         BoardConfig(node_id=2, joint_index=0, joint_name="hip"),
     )
-    return BoardHost(BoardHostConfig(bus="leg", n_joints=3, boards=boards))
+    return host_cls(BoardHostConfig(bus="leg", n_joints=3, boards=boards))
 
 
-def test_host_drives_only_its_joints_and_reports_them() -> None:
-    host = _two_of_three()
+def test_host_drives_only_its_joints_and_reports_them(host_cls: HostType) -> None:
+    host = _two_of_three(host_cls)
     assert host.joint_indices == (0, 2)  # node-id order: node 2 (joint 0), node 4 (joint 2)
     host.step(0, BoardHostInputs(None))
     frames = [encode_enable(Enable(n, True)) for n in (2, 4)]
@@ -69,8 +78,10 @@ def test_host_drives_only_its_joints_and_reports_them() -> None:
     assert isinstance(knee, Status) and knee.voltage_v == pytest.approx(-2.5)
 
 
-def test_start_up_without_sensors_gives_zero_volts_and_still_sends_status() -> None:
-    host = _two_of_three()
+def test_start_up_without_sensors_gives_zero_volts_and_still_sends_status(
+    host_cls: HostType,
+) -> None:
+    host = _two_of_three(host_cls)
     host.step(0, BoardHostInputs(None))
     host.step(MS, BoardHostInputs(None, (encode_enable(Enable(2, True)),)))
     out = host.step(
@@ -82,9 +93,9 @@ def test_start_up_without_sensors_gives_zero_volts_and_still_sends_status() -> N
     assert math.isnan(st.motor_position_rad) and math.isnan(st.current_a)
 
 
-def test_classic_can_sends_status_a_and_b() -> None:
+def test_classic_can_sends_status_a_and_b(host_cls: HostType) -> None:
     cfg = BoardHostConfig(fd=False, boards=(BoardConfig(node_id=3),))
-    host = BoardHost(cfg)
+    host = host_cls(cfg)
     host.step(0, BoardHostInputs(None))
     out = host.step(MS, BoardHostInputs(_sensors(0, 1, current=1.5)))
     assert len(out.frames) == 2 and all(len(f.data) == 8 and not f.is_fd for f in out.frames)
@@ -95,8 +106,8 @@ def test_classic_can_sends_status_a_and_b() -> None:
     assert split_id(out.frames[0].arbitration_id) == (FC_STATUS_A, 3)
 
 
-def test_status_sequence_wraps_at_8_bits() -> None:
-    host = BoardHost(BoardHostConfig(boards=(BoardConfig(node_id=1),)))
+def test_status_sequence_wraps_at_8_bits(host_cls: HostType) -> None:
+    host = host_cls(BoardHostConfig(boards=(BoardConfig(node_id=1),)))
     seqs = []
     for k in range(300):
         f = host.step(k * MS, BoardHostInputs(None)).frames[0]
@@ -106,8 +117,8 @@ def test_status_sequence_wraps_at_8_bits() -> None:
     assert seqs[255] == 255 and seqs[256] == 0 and seqs[299] == 43
 
 
-def test_signals_are_named_per_joint_in_a_fixed_order() -> None:
-    host = _two_of_three()
+def test_signals_are_named_per_joint_in_a_fixed_order(host_cls: HostType) -> None:
+    host = _two_of_three(host_cls)
     out = host.step(0, BoardHostInputs(None, (CanFrame(0x7FF, b""),)))
     sig = host.signals()
     names = list(sig)
