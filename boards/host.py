@@ -25,7 +25,6 @@ from typing import Final
 
 from boards.config import BoardConfig, BoardHostConfig
 from boards.firmware import BoardCounters
-from boards.native import hw_native
 from boards.params import LAW_CODES, apply_param
 from boards.signals import HostCounters, host_signal_names
 from bus.clock import TickClock
@@ -40,6 +39,7 @@ from bus.messages import (
     Mode,
     MotorVoltages,
 )
+from bus.native import hw_native
 
 # Final: compiled, a Final module name is a C static; any other global is a dict lookup per use
 _MotorVoltages: Final = MotorVoltages

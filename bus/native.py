@@ -1,6 +1,6 @@
 """The native hardware module ``hw_native`` (``native/``: Rust + PyO3, built by maturin).
 
-Import it from here (``from boards.native import hw_native``): a missing or stale build
+Import it from here (``from bus.native import hw_native``): a missing or stale build
 raises :class:`bus.errors.NativeModuleError` saying how to build it, instead of an
 ImportError or AttributeError deep in a run. Its types: ``native/hw_native.pyi``.
 """
