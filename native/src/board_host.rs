@@ -21,7 +21,7 @@
 use pyo3::exceptions::{PyIndexError, PyValueError};
 use pyo3::intern;
 use pyo3::prelude::*;
-use pyo3::types::{PyBytes, PyDict, PyTuple};
+use pyo3::types::{PyBytes, PyDict, PyFloat, PyTuple};
 
 use crate::codec::{self, Layout};
 use crate::firmware::{Board, BoardParams, Command, Counters, Sample, Status};
@@ -163,18 +163,18 @@ fn finite_or_max(v: f64) -> f64 {
     }
 }
 
-fn pack_fixed(layout: &Layout, values: &[f64], buf: &mut Vec<u8>, data: &mut [u8; 20]) -> usize {
-    // every value here is finite or NaN and every integer field in range: packing cannot fail
-    if codec::pack_into(layout, values, buf).is_err() {
-        buf.clear();
-        buf.resize(layout.length(), 0);
-    }
-    data[..buf.len()].copy_from_slice(buf);
-    buf.len()
+#[inline(always)] // each call site has a constant layout: the signal loop folds
+fn pack_fixed(layout: &Layout, values: &[f64], data: &mut [u8; 20]) -> usize {
+    // every value here is finite or NaN and every integer field in range: packing cannot
+    // fail; were it to, the frame goes out as zeros rather than stopping the board
+    codec::pack_slice(layout, values, data).unwrap_or_else(|_| {
+        data.fill(0);
+        layout.length()
+    })
 }
 
 /// The STATUS of `st` as `bus.codec.encode_status` encodes it.
-fn encode_status(st: &Status, fd: bool, buf: &mut Vec<u8>) -> StatusFrames {
+fn encode_status(st: &Status, fd: bool) -> StatusFrames {
     let (pos, link, vel) = (
         finite_or_max(st.motor_position_rad),
         finite_or_max(st.link_position_rad),
@@ -210,7 +210,7 @@ fn encode_status(st: &Status, fd: bool, buf: &mut Vec<u8>) -> StatusFrames {
         ];
         out.ids[0] = codec::frame_id(codec::FC_STATUS, st.node_id);
         out.fd[0] = true;
-        out.len[0] = pack_fixed(&codec::STATUS, &values, buf, &mut out.data[0]);
+        out.len[0] = pack_fixed(&codec::STATUS, &values, &mut out.data[0]);
         out.n = 1;
     } else {
         let a = [pos, tau, state_mode, seq];
@@ -219,8 +219,8 @@ fn encode_status(st: &Status, fd: bool, buf: &mut Vec<u8>) -> StatusFrames {
             codec::frame_id(codec::FC_STATUS_A, st.node_id),
             codec::frame_id(codec::FC_STATUS_B, st.node_id),
         ];
-        out.len[0] = pack_fixed(&codec::STATUS_A, &a, buf, &mut out.data[0]);
-        out.len[1] = pack_fixed(&codec::STATUS_B, &b, buf, &mut out.data[1]);
+        out.len[0] = pack_fixed(&codec::STATUS_A, &a, &mut out.data[0]);
+        out.len[1] = pack_fixed(&codec::STATUS_B, &b, &mut out.data[1]);
         out.n = 2;
     }
     out
@@ -243,7 +243,11 @@ pub struct BoardHostCore {
     foreign_frames: u64,
     /// `bus.messages.CanFrame` (called once per STATUS frame).
     frame_type: Py<PyAny>,
-    buf: Vec<u8>,
+    /// The trace values of the last `signal_values` call, with their Python floats: a value
+    /// whose bits did not change reuses its float object (most counters and states change
+    /// rarely, and a float allocation is most of the cost of the tuple).
+    signal_cache: Vec<(u64, Py<PyAny>)>,
+    signal_buf: Vec<f64>,
 }
 
 impl BoardHostCore {
@@ -483,7 +487,8 @@ impl BoardHostCore {
             unknown_frames: 0,
             foreign_frames: 0,
             frame_type,
-            buf: Vec::with_capacity(20),
+            signal_cache: Vec::new(),
+            signal_buf: Vec::new(),
         })
     }
 
@@ -587,7 +592,7 @@ impl BoardHostCore {
                 },
             });
             volts[j] = b.step(t_ns, sample.as_ref());
-            let st = encode_status(&b.status, self.fd, &mut self.buf);
+            let st = encode_status(&b.status, self.fd);
             for k in 0..st.n {
                 let data = PyBytes::new(py, &st.data[k][..st.len[k]]);
                 frames.push(frame_type.call1((st.ids[k], data, t_ns, st.fd[k]))?);
@@ -600,8 +605,9 @@ impl BoardHostCore {
     /// voltage_v, tau_ref_nm, torque_nm, motor_position_rad, motor_velocity_rad_s, current_a,
     /// friction_estimate_nm, state, mode, faults (as in this tick's STATUS), the 13 counters),
     /// then the host counters frames_in, unknown_frames, foreign_frames.
-    fn signal_values<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
-        let mut v: Vec<f64> = Vec::with_capacity(self.boards.len() * 23 + 3);
+    fn signal_values<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
+        let v = &mut self.signal_buf;
+        v.clear();
         for b in &self.boards {
             v.extend_from_slice(&[
                 b.voltage_v,
@@ -622,7 +628,21 @@ impl BoardHostCore {
             self.unknown_frames as f64,
             self.foreign_frames as f64,
         ]);
-        PyTuple::new(py, v)
+        let cache = &mut self.signal_cache;
+        if cache.len() != v.len() {
+            cache.clear();
+            cache.extend(
+                v.iter()
+                    .map(|&x| (x.to_bits(), PyFloat::new(py, x).into_any().unbind())),
+            );
+        } else {
+            for (slot, &x) in cache.iter_mut().zip(v.iter()) {
+                if slot.0 != x.to_bits() {
+                    *slot = (x.to_bits(), PyFloat::new(py, x).into_any().unbind());
+                }
+            }
+        }
+        PyTuple::new(py, cache.iter().map(|(_, f)| f.bind(py)))
     }
 
     /// The host counters `(frames_in, unknown_frames, foreign_frames)`.

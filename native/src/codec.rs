@@ -341,12 +341,40 @@ impl From<PackError> for PyErr {
     }
 }
 
+/// `x.floor()` for a finite `x`, exact, without a libm call: below 2^52 in magnitude through
+/// the truncating integer conversion (one instruction), above it every float is an integer.
+#[inline]
+fn floor_finite(x: f64) -> f64 {
+    if x.abs() < 4_503_599_627_370_496.0 {
+        let t = (x as i64) as f64; // truncation toward zero, exact here
+        if t > x {
+            t - 1.0
+        } else {
+            t
+        }
+    } else {
+        x
+    }
+}
+
+/// `x.trunc()` for a finite `x`, exact (see [`floor_finite`]).
+#[inline]
+fn trunc_finite(x: f64) -> f64 {
+    if x.abs() < 4_503_599_627_370_496.0 {
+        (x as i64) as f64
+    } else {
+        x
+    }
+}
+
 /// Python's `round(x)` for a finite float: half to even (the generated `_rne`), as a float
 /// holding an integer. `floor`, the difference and the parity test are exact.
+#[inline]
 pub fn round_half_even(x: f64) -> f64 {
-    let f = x.floor();
+    let f = floor_finite(x);
     let d = x - f;
-    if d > 0.5 || (d == 0.5 && f % 2.0 != 0.0) {
+    // f is an integer: it is odd iff f/2 (exact) has a fraction
+    if d > 0.5 || (d == 0.5 && floor_finite(f * 0.5) != f * 0.5) {
         f + 1.0
     } else {
         f
@@ -355,6 +383,7 @@ pub fn round_half_even(x: f64) -> f64 {
 
 /// The raw value of one signal for the physical value `v` (see the module docstring).
 /// Float signals return their `f32` bits.
+#[inline(always)]
 pub fn to_raw(s: &Signal, v: f64) -> Result<i64, PackError> {
     if s.is_float {
         let y = v as f32; // round to nearest, as C's (float) cast in struct.pack('f')
@@ -371,7 +400,7 @@ pub fn to_raw(s: &Signal, v: f64) -> Result<i64, PackError> {
         if v.is_infinite() {
             return Err(PackError::Overflow(s.name));
         }
-        let r = v.trunc();
+        let r = trunc_finite(v);
         if r < lo as f64 || r > hi as f64 {
             return Err(PackError::OutOfRange(s.name));
         }
@@ -407,18 +436,36 @@ pub fn to_phys(s: &Signal, raw: i64) -> f64 {
 /// Pack the physical values of every signal of `layout`, in byte order, into `out`
 /// (cleared first).
 pub fn pack_into(layout: &Layout, values: &[f64], out: &mut Vec<u8>) -> Result<(), PackError> {
+    let mut frame = [0u8; 64];
+    let n = pack_slice(layout, values, &mut frame)?;
+    out.clear();
+    out.extend_from_slice(&frame[..n]);
+    Ok(())
+}
+
+/// Pack like [`pack_into`] into the start of `out` (at least the layout's length, 64 bytes
+/// at most); returns the frame's length.
+#[inline(always)] // with a constant layout the signal loop unrolls and folds
+pub fn pack_slice(layout: &Layout, values: &[f64], out: &mut [u8]) -> Result<usize, PackError> {
     if values.len() != layout.signals.len() {
         return Err(PackError::Count {
             expected: layout.signals.len(),
             got: values.len(),
         });
     }
-    out.clear();
+    let mut at = 0;
     for (s, &v) in layout.signals.iter().zip(values) {
         let raw = to_raw(s, v)?;
-        out.extend_from_slice(&raw.to_le_bytes()[..s.bytes()]);
+        // little-endian, two's complement, truncated to the field (the protocol's fields
+        // are 8, 16 or 32 bits wide: `codec_messages` is tested against the DBC)
+        match s.bits {
+            8 => out[at] = raw as u8,
+            16 => out[at..at + 2].copy_from_slice(&(raw as u16).to_le_bytes()),
+            _ => out[at..at + 4].copy_from_slice(&(raw as u32).to_le_bytes()),
+        }
+        at += s.bytes();
     }
-    Ok(())
+    Ok(at)
 }
 
 /// Unpack `data` (exactly the layout's length, checked by the caller) into the physical
