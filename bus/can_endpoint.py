@@ -16,20 +16,28 @@ or later that have already arrived are kept for later, so a fast peer changes no
 ``receive(t)``:
 
 1. drains the bus (``recv(timeout=0)`` until empty, or in one call where the bus has
-   ``drain_received()``: ``memory``, ``hil_zenoh``); a message that is not a valid 11-bit
-   data frame (extended id, remote or error frame, too long) is dropped and counted as
+   ``drain_received()``: ``memory``, ``hil_zenoh``; the memory bus's raw records through
+   ``drain_frames()``); a message that is not a valid 11-bit data frame (extended id,
+   remote or error frame, too long, a timestamp beyond ±2⁶² ns) is dropped and counted as
    ``malformed``;
-2. queues every frame — own and received — with send time ``< t`` into the bus model in
+2. queues every frame — own and received — with send time ``< t`` into the wire model in
    the canonical order ``(t_ns, id, k, data, role)`` (``k``: the frame's rank among the
    same sender's frames with that time and id, which keeps a sender's FIFO order), so both
    ends of the bus model the same wire: same arbitration, load, late frames (the order only
    matters where two frames share a send time and an id, so the sort is skipped otherwise);
-3. advances the :class:`~bus.can_bus_model.CanBusModel` to ``t``; each frame of the other
-   role, in wire order, then passes the PC link (``cfg.pc_link``, seeded by run seed and
-   direction; a loss is counted) and becomes usable at the first receiver tick
-   ``≥ max(send + receiver period, wire delivery + link delay)``;
+3. advances the wire model (:class:`~bus.can_bus_model.CanBusModel`'s semantics) to ``t``;
+   each frame of the other role, in wire order, then passes the PC link (``cfg.pc_link``,
+   seeded by run seed and direction; a loss is counted) and becomes usable at the first
+   receiver tick ``≥ max(send + receiver period, wire delivery + link delay)``;
 4. returns the frames usable at ``t`` in canonical order, as ``CanFrame`` with ``t_ns``
    the sender's simulated send time.
+
+Steps 1's checks to 4 run natively, in one call of ``hw_native.EndpointCore`` per
+``receive`` and one per ``send`` (``native/src/endpoint.rs``); draining the bus stays here,
+on python-can's API. :class:`bus.can_endpoint_reference.ReferenceCanEndpoint` is the same
+endpoint in Python, the test oracle. The link's random numbers are numpy's, drawn in blocks
+by :meth:`bus.link.LinkModel.draw_block` and handed to the core, so both draw the same
+stream.
 
 Assumes one endpoint per role on a bus (one PC, one board host): every frame that is not
 this endpoint's own is treated as the other role's.
@@ -37,80 +45,50 @@ this endpoint's own is treated as the other role's.
 
 from __future__ import annotations
 
-import heapq
-import math
 from collections.abc import Sequence
-from typing import ClassVar, Final, Literal
+from typing import Any, ClassVar, Final, Literal
 
 import can
 
-from bus.can_bus_model import CanBusModel
 from bus.can_message import RawFrame, data_message
 from bus.can_timing import CLASSIC_MAX, FD_MAX
 from bus.config import CanBusConfig
-from bus.errors import ConfigError, FrameLengthError
+from bus.errors import ConfigError
 from bus.link import LinkModel
 from bus.messages import CanFrame
+from bus.native import missing_native
+
+try:
+    from hw_native import EndpointCore
+except ImportError as e:  # not built, or built from older sources
+    raise missing_native("EndpointCore", e) from e
 
 Role = Literal["pc", "boards"]
 ROLES: tuple[Role, ...] = ("boards", "pc")  # index = rank in the canonical order
-
-_Key = tuple[int, int, int, bytes, int]  # (t_ns, id, k, data, role rank): unique per frame
-_Pending = tuple[int, int, bytes, bool]  # (t_ns, id, data, fd) of a frame not yet queued
-_Tagged = tuple[_Key, "tuple[_Key, bool] | None"]  # (key, tag in the bus model)
-# Final: compiled, a Final module name is a C static; any other global is a dict lookup per use
-_heappush: Final = heapq.heappush
-_heappop: Final = heapq.heappop
-_CanFrame: Final = CanFrame
+_list: Final = list
 
 
-def _take_due(
-    frames: list[_Pending], t_ns: int, rank: int, theirs: bool, keyed: list[_Tagged]
-) -> int:
-    """Move the frames sent before ``t_ns`` from ``frames`` to ``keyed`` as ``(key, tag)``;
-    the tag is ``(key, fd)`` for the other role's frames (delivered later), None for this
-    endpoint's own. ``k`` in the key counts a sender's frames of the same time and id (its
-    FIFO order). Returns how many were moved."""
-    if len(frames) == 1:  # the common case: one frame per tick (k = 0)
-        t, aid, data, fd = frames[0]
-        if t >= t_ns:
-            return 0
-        frames.clear()
-        key = (t, aid, 0, data, rank)
-        keyed.append((key, (key, fd) if theirs else None))
-        return 1
-    t0 = frames[0][0]
-    if t0 < t_ns:  # the common case: one tick's frames, all due, one per id (k = 0)
-        ids: set[int] = set()
-        for f in frames:
-            if f[0] != t0 or f[1] in ids:
-                break
-            ids.add(f[1])
-        else:
-            for t, aid, data, fd in frames:
-                key = (t, aid, 0, data, rank)
-                keyed.append((key, (key, fd) if theirs else None))
-            n = len(frames)
-            frames.clear()
-            return n
-    seen: dict[tuple[int, int], int] = {}
-    keep: list[_Pending] = []
-    for f in frames:
-        t, aid, data, fd = f
-        if t >= t_ns:
-            keep.append(f)
-            continue
-        k = seen.get((t, aid), 0)
-        seen[(t, aid)] = k + 1
-        key = (t, aid, k, data, rank)
-        keyed.append((key, (key, fd) if theirs else None))
-    n = len(frames) - len(keep)
-    frames[:] = keep
-    return n
+class _MessageSink:
+    """``sink(id, data, fd, timestamp_s)`` → ``bus.send(data_message(...))``: the native
+    core's per-frame sink on a bus without a raw path."""
+
+    __slots__ = ("send",)
+
+    def __init__(self, send: Any) -> None:
+        self.send = send
+
+    def __call__(self, arbitration_id: int, data: bytes, fd: bool, timestamp: float) -> None:
+        self.send(data_message(arbitration_id, data, fd, timestamp))
 
 
 class CanEndpoint:
-    """One component's view of one CAN bus, in simulated time (see the module doc)."""
+    """One component's view of one CAN bus, in simulated time (see the module doc).
+
+    ``model`` is the wire model's read-only view (``late_frames``, ``deadline_misses``,
+    ``bus_load``, ``bus_load_max``, ``late_arrivals``, ``backlog``, ``reports`` with
+    ``keep_reports``, ``last_report``, ``counters``); ``link`` is the PC link's draw source
+    (its own ``lost``/``delivered`` stay 0: the endpoint counts ``frames_lost``).
+    """
 
     def __init__(
         self,
@@ -141,51 +119,54 @@ class CanEndpoint:
         if sim_timestamps is None:  # SocketCAN stamps frames with the kernel's receive time
             sim_timestamps = type(bus).__name__ != "SocketcanBus"
         self.sim_timestamps = sim_timestamps
-        self.model = CanBusModel.from_config(cfg, keep_reports=keep_reports)
         self.link = LinkModel.for_link(
             cfg.pc_link, run_seed, f"can/{cfg.name}/{self.other}->{role}"
         )
         self._flush = getattr(bus, "flush_batch", None)
         self._drain_all = getattr(bus, "drain_received", None)  # all pending at once
         # the raw path of the memory bus: frames as plain records, no can.Message built
-        self._send_frame = getattr(bus, "send_frame", None)
         self._drain_frames = getattr(bus, "drain_frames", None)
-        self._own: list[_Pending] = []  # sent, not yet in the bus model
-        self._rx: list[_Pending] = []  # received, not yet in the bus model
-        self._bad: list[int] = []  # send times of malformed messages, counted once due
-        # frames delivered and not yet usable: (key, fd) by the tick they become usable at,
-        # and those ticks as a heap (ints: cheap to order; the keys are sorted once, on use)
-        self._usable: dict[int, list[tuple[_Key, bool]]] = {}
-        self._usable_at: list[int] = []
-        self._own_rank = ROLES.index(self.role)  # rank in the canonical order
-        self._rx_rank = ROLES.index(self.other)
-        self.frames_sent = 0
-        self.frames_received = 0
-        self.frames_delivered = 0
-        self.frames_lost = 0
-        self.malformed = 0
+        send_frames = getattr(bus, "send_frames", None)  # one call per tick
+        send_frame = getattr(bus, "send_frame", None)
+        sink: Any
+        if send_frames is not None:
+            sink, batch = send_frames, True
+        elif send_frame is not None:
+            sink, batch = send_frame, False
+        else:
+            sink, batch = _MessageSink(bus.send), False
+        link = cfg.pc_link
+        self._core = EndpointCore(
+            bus_name=cfg.name,
+            fd=cfg.fd,
+            nominal_bps=cfg.arbitration_bitrate,
+            data_bps=cfg.data_bitrate,
+            cycle_hz=cfg.cycle_hz,
+            role_rank=ROLES.index(role),
+            rx_period_ns=self.rx_period_ns,
+            sim_timestamps=bool(sim_timestamps),
+            latency_ns=link.latency_ns,
+            loss_probability=link.loss_probability,
+            draw_block=self.link.draw_block,
+            frame_cls=CanFrame,
+            sink=sink,
+            sink_batch=batch,
+            keep_reports=keep_reports,
+        )
+
+    @property
+    def model(self) -> EndpointCore:
+        """The wire model's counters and reports (read-only: the endpoint feeds it)."""
+        return self._core
 
     # ------------------------------------------------------------------ send
 
     def send(self, frames: Sequence[CanFrame], t_ns: int, flush: bool = True) -> None:
-        """Put ``frames`` on the bus at simulated time ``t_ns`` (then flush the batch)."""
-        fd, send, own, max_len = self.cfg.fd, self.bus.send, self._own, self._max_len
-        send_frame = self._send_frame
-        ts = t_ns / 1e9
-        for f in frames:
-            data = bytes(f.data)
-            if len(data) > max_len:
-                raise FrameLengthError(
-                    f"bus {self.cfg.name}: {len(data)}-byte frame 0x{f.arbitration_id:03X} "
-                    f"exceeds the {max_len} bytes of {'CAN FD' if fd else 'classic CAN'}"
-                )
-            aid = f.arbitration_id
-            if send_frame is not None:
-                send_frame(aid, data, fd, ts)
-            else:
-                send(data_message(aid, data, fd, ts))
-            own.append((t_ns, aid, data, fd))
-            self.frames_sent += 1
+        """Put ``frames`` on the bus at simulated time ``t_ns`` (then flush the batch).
+
+        Raises FrameLengthError for a frame longer than the bus carries (the frames before
+        it are sent)."""
+        self._core.send(frames, t_ns)
         if flush and self._flush is not None:
             self._flush()
 
@@ -200,127 +181,56 @@ class CanEndpoint:
 
     def receive(self, t_ns: int) -> tuple[CanFrame, ...]:
         """The frames of the other role usable at tick ``t_ns`` (see the module doc)."""
-        self._drain(t_ns)
-        if self._own or self._rx or self._bad:
-            self._queue_due(t_ns)
-        usable = self._usable
-        usable_at = self._usable_at
-        deliveries = self.model.advance(t_ns)
-        if deliveries:
-            P = self.rx_period_ns
-            link = self.link  # a direct call: a bound method in a local is slow when compiled
-            for d in deliveries:
-                tag = d.tag  # None for this endpoint's own frames, else (key, fd)
-                if tag is None:
-                    continue
-                delay = link.next_delay_ns()
-                if delay is None:
-                    self.frames_lost += 1
-                    continue
-                key = tag[0]
-                sent: int = key[0]  # typed: native integer arithmetic when compiled
-                end: int = d.end_ns
-                ready = sent + P  # max(send + receiver period, delivery + delay)
-                if end + delay > ready:
-                    ready = end + delay
-                at = -(-ready // P) * P
-                bucket = usable.get(at)
-                if bucket is None:
-                    usable[at] = [(key, tag[1])]
-                    _heappush(usable_at, at)
-                else:
-                    bucket.append((key, tag[1]))
-        if not usable_at or usable_at[0] > t_ns:
-            return ()
-        out = usable.pop(_heappop(usable_at))
-        while usable_at and usable_at[0] <= t_ns:
-            out += usable.pop(_heappop(usable_at))
-        if len(out) == 1:  # the common case on the PC side of a one-board bus
-            key, fd = out[0]
-            self.frames_delivered += 1
-            return (_CanFrame(key[1], key[3], key[0], fd),)
-        out.sort()  # keys are unique (see _queue_due): fd is never compared
-        self.frames_delivered += len(out)
-        return tuple([_CanFrame(k[1], k[3], k[0], fd) for k, fd in out])
-
-    def _messages(self) -> list[can.Message]:
-        """Every message pending on the bus, one ``recv`` at a time."""
-        recv, out = self.bus.recv, []
-        while (msg := recv(timeout=0)) is not None:
-            out.append(msg)
-        return out
-
-    def _drain(self, t_ns: int) -> None:
-        drain_frames, drain_all = self._drain_frames, self._drain_all
+        drain_frames = self._drain_frames
         msgs: list[can.Message | RawFrame]
         if drain_frames is not None:
             msgs = drain_frames()
+        elif self._drain_all is not None:
+            msgs = self._drain_all()
+            if type(msgs) is not list:
+                msgs = _list(msgs)
         else:
-            msgs = list(drain_all() if drain_all is not None else self._messages())
-        if not msgs:
-            return
-        sim, max_len, rx = self.sim_timestamps, self._max_len, self._rx
-        isfinite = math.isfinite
-        for msg in msgs:
-            if isinstance(msg, tuple):  # a data frame of the raw path
-                ts, aid, data, fd = msg
-                t = round(ts * 1e9) if sim and isfinite(ts) else t_ns - self.rx_period_ns
-                if len(data) > max_len or not 0 <= aid <= 0x7FF:
-                    self._bad.append(t)
-                else:
-                    rx.append((t, aid, data, fd))
-                continue
-            ts = msg.timestamp
-            t = round(ts * 1e9) if sim and isfinite(ts) else t_ns - self.rx_period_ns
-            data = bytes(msg.data)
-            aid = msg.arbitration_id
-            if (
-                msg.is_extended_id
-                or msg.is_error_frame
-                or msg.is_remote_frame
-                or len(data) > max_len
-                or not 0 <= aid <= 0x7FF
-            ):
-                self._bad.append(t)
-                continue
-            rx.append((t, aid, data, bool(msg.is_fd)))
+            msgs = self._messages()
+        return self._core.receive(t_ns, msgs)
 
-    def _queue_due(self, t_ns: int) -> None:
-        """Move the frames sent before ``t_ns`` into the bus model, in canonical order.
-
-        The canonical key ``(t_ns, id, k, data, role rank)`` is unique: ``k`` counts a
-        sender's frames of the same time and id, and the rank tells the two senders apart.
-        """
-        keyed: list[_Tagged] = []
-        if self._own:
-            _take_due(self._own, t_ns, self._own_rank, False, keyed)
-        if self._rx:
-            self.frames_received += _take_due(self._rx, t_ns, self._rx_rank, True, keyed)
-        if self._bad:
-            due = [t for t in self._bad if t < t_ns]
-            self.malformed += len(due)
-            self._bad = [t for t in self._bad if t >= t_ns]
-        # The model's schedule depends on the insertion order only where two frames share an
-        # id and a send time (its tie-break); without such a pair any order gives the same
-        # schedule, so only then sort into the canonical order.
-        if len(keyed) > 1:
-            pairs: set[int] = set()
-            for key, _ in keyed:
-                pair = (key[0] << 11) | key[1]  # (t, id): ids are 11-bit
-                if pair in pairs:
-                    keyed.sort()  # unique keys: tags are never compared
-                    break
-                pairs.add(pair)
-        model = self.model
-        for key, tag in keyed:
-            model.queue(key[0], key[1], len(key[3]), tag)
+    def _messages(self) -> list[can.Message | RawFrame]:
+        """Every message pending on the bus, one ``recv`` at a time."""
+        recv = self.bus.recv
+        out: list[can.Message | RawFrame] = []
+        while (msg := recv(timeout=0)) is not None:
+            out.append(msg)
+        return out
 
     # ------------------------------------------------------------------ metrics
 
     @property
     def pending(self) -> int:
         """Frames of the other role received or on the wire and not yet usable."""
-        return len(self._rx) + sum(len(b) for b in self._usable.values())
+        return self._core.pending
+
+    @property
+    def frames_sent(self) -> int:
+        return self._core.frames_sent
+
+    @property
+    def frames_received(self) -> int:
+        """Frames of the other role moved into the wire model (due and well-formed)."""
+        return self._core.frames_received
+
+    @property
+    def frames_delivered(self) -> int:
+        """Frames returned by :meth:`receive`."""
+        return self._core.frames_delivered
+
+    @property
+    def frames_lost(self) -> int:
+        """Frames the PC link lost."""
+        return self._core.frames_lost
+
+    @property
+    def malformed(self) -> int:
+        """Messages that were not valid data frames of this bus, counted once due."""
+        return self._core.malformed
 
     COUNTERS: ClassVar[tuple[str, ...]] = (
         "frames_sent",
@@ -339,20 +249,7 @@ class CanEndpoint:
 
     def counter_values(self) -> tuple[float, ...]:
         """The counters of :attr:`COUNTERS` (cheap: for a per-tick trace)."""
-        m = self.model
-        return (
-            self.frames_sent,
-            self.frames_received,
-            self.frames_delivered,
-            self.frames_lost,
-            m.late_frames,
-            m.deadline_misses,
-            m.bus_load,
-            m.bus_load_max,
-            self.malformed,
-            m.late_arrivals,
-            m.backlog,
-        )
+        return self._core.counter_values()
 
     @property
     def counters(self) -> dict[str, float]:

@@ -14,8 +14,9 @@ python-can's ``virtual`` bus. :meth:`drain_received` returns every pending frame
 
 Besides python-can's API, a raw path for :class:`bus.can_endpoint.CanEndpoint`, which
 sends and reads nothing but 11-bit data frames: :meth:`send_frame` queues a frame as a plain
-``(timestamp, id, data, fd)`` record and :meth:`drain_frames` returns such records, so
-in-process lockstep builds no :class:`can.Message` at all. The two paths mix freely: a
+``(timestamp, id, data, fd)`` record (:meth:`send_frames` a list of them) and
+:meth:`drain_frames` returns such records, so in-process lockstep builds no
+:class:`can.Message` at all. The two paths mix freely: a
 record is turned into a message (:func:`bus.can_message.data_message`) for ``recv`` and
 :meth:`drain_received`, a message into a record for :meth:`drain_frames`.
 """
@@ -80,6 +81,17 @@ class MemoryCanBus(can.BusABC):
         """``send(data_message(arbitration_id, data, fd, timestamp))`` without building the
         message (see the module doc); ``data`` must be ``bytes``."""
         self._put((timestamp, arbitration_id, data, fd))
+
+    def send_frames(self, frames: list[RawFrame]) -> None:
+        """:meth:`send_frame` for each ``(timestamp, id, data, fd)`` record of ``frames``, in
+        order, in one call (one tick's frames of a :class:`~bus.can_endpoint.CanEndpoint`)."""
+        self._check_open()
+        for bus in self._wire.buses:
+            if bus is not self or self.receive_own_messages:
+                bus._rx.extend(frames)
+                if bus._waiting:
+                    with bus._cond:
+                        bus._cond.notify_all()
 
     def _put(self, frame: can.Message | RawFrame) -> None:
         """Hand ``frame`` to every receiver on the channel (and to this bus on request)."""

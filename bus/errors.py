@@ -45,5 +45,10 @@ class PeerTimeoutError(TransportError):
     """
 
 
+class NativeModuleError(HilError):
+    """The native extension ``hw_native`` (``native/``, Rust + PyO3) is missing or older than
+    the Python code that uses it: run ``make setup`` (it rebuilds it when a source changed)."""
+
+
 class SolverError(HilError):
     """A numerical solver failed; callers in a control loop must catch this and degrade safely."""

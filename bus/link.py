@@ -34,9 +34,19 @@ class LinkModel:
         """The link named ``link_name`` of a run seeded ``run_seed`` (hashlib-derived seed)."""
         return cls(config, rng_for(run_seed, f"link/{link_name}"))
 
+    def draw_block(self) -> tuple[np.ndarray, np.ndarray]:
+        """The next block of the stream: ``_BLOCK`` uniforms in [0, 1) (float64, the loss
+        draws) and ``_BLOCK`` jitters in ``0..jitter_ns`` ns (int64), in this order from the
+        generator. :meth:`next_delay_ns` consumes blocks through here, and so does the CAN
+        endpoint's native core (``hw_native.EndpointCore``): one stream, however consumed."""
+        u = self._rng.random(_BLOCK)
+        j = self._rng.integers(0, self.config.jitter_ns, _BLOCK, endpoint=True, dtype=np.int64)
+        return u, j
+
     def _refill(self) -> None:
-        self._u = self._rng.random(_BLOCK).tolist()
-        self._j = self._rng.integers(0, self.config.jitter_ns, _BLOCK, endpoint=True).tolist()
+        u, j = self.draw_block()
+        self._u = u.tolist()
+        self._j = j.tolist()
         self._i = 0
 
     def next_delay_ns(self) -> int | None:

@@ -4,6 +4,13 @@
 //! its own Rust file and registers its classes and functions here.
 use pyo3::prelude::*;
 
+// ---- CAN wire model and endpoint core (branch wire)
+mod can_timing;
+mod endpoint;
+mod errors;
+mod link;
+mod wire;
+
 /// The version of the native module (the Python side refuses a stale build).
 #[pyfunction]
 fn version() -> &'static str {
@@ -13,5 +20,10 @@ fn version() -> &'static str {
 #[pymodule]
 fn hw_native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(version, m)?)?;
+    // ---- CAN wire model and endpoint core
+    m.add_function(wrap_pyfunction!(can_timing::py_frame_time_ns, m)?)?;
+    m.add_class::<wire::WireModel>()?;
+    m.add_class::<link::LinkDraws>()?;
+    m.add_class::<endpoint::EndpointCore>()?;
     Ok(())
 }
