@@ -6,6 +6,8 @@
   and back, over ``hil_zenoh``, each way one Zenoh sample (what one lockstep tick costs).
 * :func:`bare_zenoh_round_trip` — the same ping-pong with bare ``put``/subscriber, for
   comparison.
+* :func:`endpoint_tick` — one :class:`~bus.can_endpoint.CanEndpoint`'s ``receive`` +
+  ``send`` per tick on a 6-board bus (memory transport), native or the Python reference.
 
 Both round trips receive with a callback (Zenoh's callback thread) or, ``polled=True``, in
 the measuring thread itself (:mod:`bus.zenoh_poll`; what the multi-process runtime does).
@@ -86,6 +88,55 @@ def through_rate(
             raise PeerTimeoutError(f"through_rate: {got} of {n_frames} frames arrived")
         got += 1 + take()
     return n_frames / (time.perf_counter() - t0)
+
+
+def endpoint_tick(
+    n_ticks: int = 5000, boards: int = 6, fd: bool = True, reference: bool = False
+) -> dict[str, dict[str, float]]:
+    """Wall time per tick of ``receive(t)`` + ``send(frames, t)`` of each endpoint of one
+    bus with ``boards`` boards (the PC sends one COMMAND per board, each board its STATUS
+    frames), lockstep over the ``memory`` transport: ``{"pc": stats, "boards": stats}``,
+    µs. ``reference``: the Python endpoint (:mod:`bus.can_endpoint_reference`) instead."""
+    from bus import codec
+    from bus.can_endpoint import CanEndpoint
+    from bus.can_endpoint_reference import ReferenceCanEndpoint
+    from bus.can_memory import MemoryCanBus
+    from bus.config import CanBusConfig
+    from bus.messages import BoardState, Command, Fault, Mode, Status
+
+    cls: Any = ReferenceCanEndpoint if reference else CanEndpoint
+    cfg = CanBusConfig(name="bench", fd=fd)
+    channel = f"bench-{uuid.uuid4().hex}"
+    pc_bus, boards_bus = MemoryCanBus(channel, fd=fd), MemoryCanBus(channel, fd=fd)
+    period = 1_000_000
+    eps = {
+        "pc": cls(pc_bus, cfg, "pc", 1, period),
+        "boards": cls(boards_bus, cfg, "boards", 1, period),
+    }
+    nodes = range(1, boards + 1)
+    status = [
+        Status(n, 0, BoardState.ENABLED, Mode.TORQUE, Fault.NONE, 0.1, 0.1, 0.0, 1.0, 0.5, 2.0)
+        for n in nodes
+    ]
+    out = {
+        "pc": [codec.encode_command(Command(n, Mode.TORQUE, 0, 0.5, 0.1)) for n in nodes],
+        "boards": [f for st in status for f in codec.encode_status(st, fd=fd)],
+    }
+    samples: dict[str, list[float]] = {"pc": [], "boards": []}
+    clock = time.perf_counter
+    try:
+        for k in range(n_ticks):
+            t = k * period
+            for role, ep in eps.items():
+                t0 = clock()
+                ep.receive(t)
+                ep.send(out[role], t)
+                samples[role].append(clock() - t0)
+    finally:
+        pc_bus.shutdown()
+        boards_bus.shutdown()
+    warm = n_ticks // 10
+    return {role: _stats(s[warm:]) for role, s in samples.items()}
 
 
 def _stats(samples_s: list[float]) -> dict[str, float]:
