@@ -1,5 +1,11 @@
 """One CAN bus as a single server with arbitration by identifier, in simulated time.
 
+This Python model is the *reference implementation* and the test oracle of the native wire
+model (``hw_native.WireModel``, ``native/src/wire.rs``), which the runtimes use inside
+:class:`bus.can_endpoint.CanEndpoint`: ``tests/bus/test_native_wire.py`` drives both with
+random traffic and asserts the same deliveries, reports and counters. A change of semantics
+here is a change there too.
+
 Frames are queued at their send time (integer ns). Whenever the bus is free, the pending
 frame with the lowest arbitration id wins (CAN's bitwise arbitration: a dominant 0 beats a
 recessive 1, so the lowest id has the highest priority); ties — which a correct system never
@@ -86,7 +92,8 @@ def _one_instant(batch: list[_Pending]) -> bool:
 
 
 class CanBusModel:
-    """Arbitration, wire time, bus load and lateness of one bus."""
+    """Arbitration, wire time, bus load and lateness of one bus (the reference
+    implementation; see the module doc)."""
 
     def __init__(
         self,

@@ -1,0 +1,177 @@
+"""Type stubs of ``hw_native``, humanoid-hil's native hardware side (``native/src``).
+
+maturin installs this file with the module, so ``make typecheck`` checks the callers.
+Each concept has its own section; keep a section's edits inside its markers.
+"""
+
+from collections.abc import Callable, Iterable, Sequence
+from typing import Any, final
+
+import numpy as np
+import numpy.typing as npt
+
+def version() -> str:
+    """The crate's version."""
+
+# ==== CAN wire model and endpoint core (native/src/{can_timing,wire,link,endpoint}.rs) ====
+
+#: A delivery: ``(tag, arbitration_id, n_bytes, queued_ns, start_ns, end_ns, late)``, the
+#: field order of ``bus.can_bus_model.Delivery``.
+_Delivery = tuple[Any, int, int, int, int, int, bool]
+#: A finished cycle: ``(cycle, start_ns, busy_ns, load, frames, late_frames)``, the field
+#: order of ``bus.can_bus_model.CycleReport``.
+_CycleReport = tuple[int, int, int, float, int, int]
+
+def can_frame_time_ns(
+    dlc_bytes: int,
+    fd: bool,
+    brs: bool = True,
+    nominal_bps: int = 1_000_000,
+    data_bps: int = 5_000_000,
+    stuffing: bool = True,
+) -> int:
+    """``bus.can_timing.frame_time_ns``: worst-case wire time incl. intermission, ns.
+    Raises ``bus.errors.FrameLengthError`` (too long) or ValueError (bit rate ≤ 0)."""
+
+@final
+class WireModel:
+    """``bus.can_bus_model.CanBusModel`` natively (the same semantics; tags are any object).
+    Times are integer ns; deliveries and reports are plain tuples."""
+
+    name: str
+    cycle_hz: float
+    def __init__(
+        self,
+        name: str,
+        fd: bool = True,
+        nominal_bps: int = 1_000_000,
+        data_bps: int = 5_000_000,
+        cycle_hz: float = 1000.0,
+        keep_reports: bool = False,
+    ) -> None: ...
+    @classmethod
+    def from_config(cls, cfg: Any, keep_reports: bool = False) -> WireModel:
+        """The model of a ``bus.config.CanBusConfig``."""
+    @property
+    def fd(self) -> bool: ...
+    @property
+    def nominal_bps(self) -> int: ...
+    @property
+    def data_bps(self) -> int: ...
+    @property
+    def period_ns(self) -> int: ...
+    @property
+    def keep_reports(self) -> bool: ...
+    @property
+    def frames(self) -> int: ...
+    @property
+    def late_frames(self) -> int: ...
+    @property
+    def deadline_misses(self) -> int: ...
+    @property
+    def late_arrivals(self) -> int: ...
+    @property
+    def bus_load(self) -> float: ...
+    @property
+    def bus_load_max(self) -> float: ...
+    @property
+    def busy_ns_total(self) -> int: ...
+    @property
+    def backlog(self) -> int: ...
+    @property
+    def reports(self) -> list[_CycleReport]: ...
+    @property
+    def last_report(self) -> _CycleReport | None: ...
+    @property
+    def counters(self) -> dict[str, float]: ...
+    def frame_time_ns(self, n_bytes: int) -> int: ...
+    def queue(self, t_ns: int, arbitration_id: int, n_bytes: int, tag: Any = None) -> None: ...
+    def advance(self, horizon_ns: int) -> list[_Delivery]: ...
+    def drain(self) -> list[_Delivery]: ...
+    def schedule(self, frames: Iterable[Any]) -> list[int]: ...
+
+@final
+class LinkDraws:
+    """``bus.link.LinkModel.next_delay_ns`` over a block source (``LinkModel.draw_block``)."""
+
+    def __init__(
+        self,
+        latency_ns: int,
+        loss_probability: float,
+        draw_block: Callable[[], tuple[npt.NDArray[np.float64], npt.NDArray[np.int64]]],
+    ) -> None: ...
+    def next_delay_ns(self) -> int | None: ...
+    def delays_ns(self, n: int) -> list[int | None]: ...
+    @property
+    def lost(self) -> int: ...
+    @property
+    def delivered(self) -> int: ...
+
+@final
+class EndpointCore:
+    """The per-frame core of ``bus.can_endpoint.CanEndpoint`` (see native/src/endpoint.rs)."""
+
+    def __init__(
+        self,
+        *,
+        bus_name: str,
+        fd: bool,
+        nominal_bps: int,
+        data_bps: int,
+        cycle_hz: float,
+        role_rank: int,
+        rx_period_ns: int,
+        sim_timestamps: bool,
+        latency_ns: int,
+        loss_probability: float,
+        draw_block: Callable[[], tuple[npt.NDArray[np.float64], npt.NDArray[np.int64]]],
+        frame_cls: Callable[[int, bytes, int, bool], Any],
+        sink: Callable[..., Any],
+        sink_batch: bool,
+        keep_reports: bool = False,
+    ) -> None: ...
+    def send(self, frames: Sequence[Any], t_ns: int) -> None:
+        """Put ``frames`` on the bus at ``t_ns`` through the sink; keep them as own frames."""
+    def receive(self, t_ns: int, msgs: list[Any]) -> tuple[Any, ...]:
+        """The frames usable at ``t_ns``, given the messages drained since the last call."""
+    @property
+    def pending(self) -> int: ...
+    def counter_values(self) -> tuple[float, ...]: ...
+    @property
+    def frames_sent(self) -> int: ...
+    @property
+    def frames_received(self) -> int: ...
+    @property
+    def frames_delivered(self) -> int: ...
+    @property
+    def frames_lost(self) -> int: ...
+    @property
+    def malformed(self) -> int: ...
+    # the wire model's view
+    @property
+    def frames(self) -> int: ...
+    @property
+    def late_frames(self) -> int: ...
+    @property
+    def deadline_misses(self) -> int: ...
+    @property
+    def late_arrivals(self) -> int: ...
+    @property
+    def bus_load(self) -> float: ...
+    @property
+    def bus_load_max(self) -> float: ...
+    @property
+    def busy_ns_total(self) -> int: ...
+    @property
+    def backlog(self) -> int: ...
+    @property
+    def period_ns(self) -> int: ...
+    @property
+    def reports(self) -> list[_CycleReport]: ...
+    @property
+    def last_report(self) -> _CycleReport | None: ...
+    @property
+    def counters(self) -> dict[str, float]: ...
+    def frame_time_ns(self, n_bytes: int) -> int: ...
+
+# ==== end of CAN wire model and endpoint core ====
