@@ -23,11 +23,10 @@
 //! `bus/can_endpoint.py`'s reference path (`CanEndpoint(..., native=False)`) is the oracle:
 //! `tests/bus/test_native_wire.py` runs both on random traffic, tick by tick.
 use std::cmp::Ordering;
-use std::collections::BTreeMap;
 
 use pyo3::intern;
 use pyo3::prelude::*;
-use pyo3::types::{PyByteArray, PyBytes, PyDict, PyList, PyTuple};
+use pyo3::types::{PyByteArray, PyBytes, PyDict, PyFloat, PyList, PyTuple};
 
 use crate::errors;
 use crate::link::Draws;
@@ -74,48 +73,36 @@ fn take_due(
     keyed: &mut Vec<(Entry, bool)>,
     order: &mut Vec<(i64, i64, usize)>,
 ) -> usize {
-    order.clear();
-    for (i, f) in frames.iter().enumerate() {
-        if f.t < t_ns {
-            order.push((f.t, f.aid, i));
-        }
-    }
-    let n = order.len();
-    if n == 0 {
-        return 0;
-    }
-    // k > 0 only where a (t, id) repeats: find the runs (indices ascend within a run)
-    order.sort_unstable();
-    let mut ks: Vec<u32> = Vec::new();
-    if order
-        .windows(2)
-        .any(|w| (w[0].0, w[0].1) == (w[1].0, w[1].1))
-    {
-        ks = vec![0; frames.len()];
+    let start = keyed.len();
+    keyed.extend(frames.extract_if(.., |f| f.t < t_ns).map(|f| {
+        let e = Entry {
+            t: f.t,
+            aid: f.aid,
+            k: 0,
+            rank,
+            fd: f.fd,
+            data: f.data,
+        };
+        (e, theirs)
+    }));
+    let n = keyed.len() - start;
+    if n > 1 {
+        // k > 0 only where a (t, id) repeats: sort (t, id, due index), number each run
+        order.clear();
+        order.extend(
+            keyed[start..]
+                .iter()
+                .enumerate()
+                .map(|(j, (e, _))| (e.t, e.aid, j)),
+        );
+        order.sort_unstable();
         let mut run = 0u32;
         for w in 1..order.len() {
             let same = (order[w - 1].0, order[w - 1].1) == (order[w].0, order[w].1);
             run = if same { run + 1 } else { 0 };
-            ks[order[w].2] = run;
-        }
-    }
-    let old = std::mem::take(frames);
-    for (i, f) in old.into_iter().enumerate() {
-        if f.t < t_ns {
-            let k = if ks.is_empty() { 0 } else { ks[i] };
-            keyed.push((
-                Entry {
-                    t: f.t,
-                    aid: f.aid,
-                    k,
-                    rank,
-                    fd: f.fd,
-                    data: f.data,
-                },
-                theirs,
-            ));
-        } else {
-            frames.push(f);
+            if run > 0 {
+                keyed[start + order[w].2].0.k = run;
+            }
         }
     }
     n
@@ -147,7 +134,8 @@ fn hex03(aid: i64) -> String {
 /// The native core of one `CanEndpoint` (see the module doc). Times are integer ns.
 ///
 /// Invariants: `own`/`rx` hold only frames not yet in the wire model; `usable` holds the
-/// delivered frames by the tick they become usable at (a multiple of the receiver period);
+/// delivered frames with the tick they become usable at (a multiple of the receiver
+/// period), in no particular order (the output is sorted by canonical key);
 /// every received message ends up delivered, lost, malformed or pending (`pending`).
 #[pyclass(module = "hw_native", name = "EndpointCore")]
 pub struct EndpointCore {
@@ -156,7 +144,7 @@ pub struct EndpointCore {
     own: Vec<Pend>,
     rx: Vec<Pend>,
     bad: Vec<i64>, // send times of malformed messages, counted once due
-    usable: BTreeMap<i64, Vec<Entry>>,
+    usable: Vec<(i64, Entry)>,
     own_rank: u8,
     rx_rank: u8,
     period: i64,
@@ -174,6 +162,7 @@ pub struct EndpointCore {
     malformed: i64,
     // scratch, kept to avoid allocations per tick
     keyed: Vec<(Entry, bool)>,
+    out: Vec<Entry>,
     deliveries: Vec<Delivery<Option<Entry>>>,
     order: Vec<(i64, i64, usize)>,
     pairs: Vec<i128>,
@@ -345,7 +334,7 @@ impl EndpointCore {
                         ready = d.end_ns + delay;
                     }
                     let at = -(-ready).div_euclid(p) * p; // the first receiver tick ≥ ready
-                    self.usable.entry(at).or_default().push(e);
+                    self.usable.push((at, e));
                 }
             }
         }
@@ -403,7 +392,7 @@ impl EndpointCore {
             own: Vec::new(),
             rx: Vec::new(),
             bad: Vec::new(),
-            usable: BTreeMap::new(),
+            usable: Vec::new(),
             own_rank: role_rank,
             rx_rank: 1 - role_rank,
             period: rx_period_ns,
@@ -420,6 +409,7 @@ impl EndpointCore {
             frames_lost: 0,
             malformed: 0,
             keyed: Vec::new(),
+            out: Vec::new(),
             deliveries: Vec::new(),
             order: Vec::new(),
             pairs: Vec::new(),
@@ -430,7 +420,7 @@ impl EndpointCore {
     /// keep them as own frames. A frame longer than the bus allows raises
     /// `FrameLengthError` after the frames before it were sent.
     fn send(&mut self, py: Python<'_>, frames: &Bound<'_, PyAny>, t_ns: i64) -> PyResult<()> {
-        let ts = t_ns as f64 / 1e9;
+        let ts = PyFloat::new(py, t_ns as f64 / 1e9); // one object for every record
         let fd = self.fd;
         let sink = self.sink.bind(py).clone();
         let mut records: Vec<Bound<'_, PyTuple>> = Vec::new();
@@ -457,7 +447,7 @@ impl EndpointCore {
             }
             let aid: i64 = aid_obj.extract()?;
             if self.sink_batch {
-                records.push((ts, aid, &data, fd).into_pyobject(py)?);
+                records.push((&ts, aid, &data, fd).into_pyobject(py)?);
                 staged.push(Pend {
                     t: t_ns,
                     aid,
@@ -465,7 +455,7 @@ impl EndpointCore {
                     fd,
                 });
             } else {
-                sink.call1((aid, &data, fd, ts))?;
+                sink.call1((aid, &data, fd, &ts))?;
                 self.own.push(Pend {
                     t: t_ns,
                     aid,
@@ -504,33 +494,33 @@ impl EndpointCore {
             self.queue_due(py, t_ns)?;
         }
         self.deliver(py, t_ns)?;
-        match self.usable.first_key_value() {
-            Some((&at, _)) if at <= t_ns => {}
-            _ => return Ok(PyTuple::empty(py)),
+        if !self.usable.iter().any(|(at, _)| *at <= t_ns) {
+            return Ok(PyTuple::empty(py));
         }
-        let mut out: Vec<Entry> = Vec::new();
-        while let Some(bucket) = self.usable.first_entry() {
-            if *bucket.key() > t_ns {
-                break;
-            }
-            out.append(&mut bucket.remove());
-        }
+        let mut out = std::mem::take(&mut self.out);
+        out.clear();
+        out.extend(
+            self.usable
+                .extract_if(.., |(at, _)| *at <= t_ns)
+                .map(|(_, e)| e),
+        );
         if out.len() > 1 {
             out.sort_by(|a, b| cmp_entry(py, a, b)); // stable: equal keys are equal frames
         }
         self.frames_delivered += out.len() as i64;
         let cls = self.frame_cls.bind(py);
         let items = out
-            .into_iter()
+            .drain(..)
             .map(|e| cls.call1((e.aid, e.data, e.t, e.fd)))
-            .collect::<PyResult<Vec<_>>>()?;
-        PyTuple::new(py, items)
+            .collect::<PyResult<Vec<_>>>();
+        self.out = out;
+        PyTuple::new(py, items?)
     }
 
     /// Frames of the other role received or on the wire and not yet usable.
     #[getter]
     fn pending(&self) -> usize {
-        self.rx.len() + self.usable.values().map(Vec::len).sum::<usize>()
+        self.rx.len() + self.usable.len()
     }
 
     /// `(frames_sent, frames_received, frames_delivered, frames_lost, late_frames,

@@ -296,7 +296,7 @@ impl<T> Wire<T> {
             batch.sort_unstable_by_key(|p| (p.id, p.queued_ns, p.seq)); // unique keys
         }
         let mut free = batch[0].queued_ns;
-        let mut rest = batch.into_iter();
+        let mut rest = batch.drain(..);
         for p in rest.by_ref() {
             if free >= horizon_ns {
                 // this one and the rest start at the horizon or later: undecided
@@ -310,6 +310,7 @@ impl<T> Wire<T> {
         for p in rest {
             self.ready.push(ByPriority(p));
         }
+        self.batch = batch; // empty: its allocation is reused
         self.settle(horizon_ns, free);
     }
 
