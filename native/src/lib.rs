@@ -4,11 +4,18 @@
 //! its own Rust file and registers its classes and functions here.
 use pyo3::prelude::*;
 
+// ---- board firmware and codecs
 mod board_host;
 mod codec;
 mod firmware;
 mod joint_filter;
 mod torque_laws;
+// ---- CAN wire model and endpoint core
+mod can_timing;
+mod endpoint;
+mod errors;
+mod link;
+mod wire;
 
 /// The version of the native module (the Python side refuses a stale build).
 #[pyfunction]
@@ -19,6 +26,7 @@ fn version() -> &'static str {
 #[pymodule]
 fn hw_native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(version, m)?)?;
+    // ---- board firmware and codecs
     m.add_function(wrap_pyfunction!(codec::codec_messages, m)?)?;
     m.add_function(wrap_pyfunction!(codec::pack_values, m)?)?;
     m.add_function(wrap_pyfunction!(codec::unpack_values, m)?)?;
@@ -26,5 +34,10 @@ fn hw_native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(codec::unpack_batch, m)?)?;
     m.add_class::<board_host::PyBoardParams>()?;
     m.add_class::<board_host::BoardHostCore>()?;
+    // ---- CAN wire model and endpoint core
+    m.add_function(wrap_pyfunction!(can_timing::py_frame_time_ns, m)?)?;
+    m.add_class::<wire::WireModel>()?;
+    m.add_class::<link::LinkDraws>()?;
+    m.add_class::<endpoint::EndpointCore>()?;
     Ok(())
 }
