@@ -96,6 +96,7 @@ MODULES = (
     "plant.actuator_array",
     "plant.coman_plant",
     "plant.coman_sensors",
+    "plant.native",
     "plant.hand",
     "plant.imu",
     "plant.push",

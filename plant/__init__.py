@@ -15,7 +15,8 @@ from plant.body_config import (
     InitialState,
     PushConfig,
 )
-from plant.coman_plant import ComanPlant, JointSensorArray
+from plant.coman_plant import ComanPlant
+from plant.coman_sensors import JointSensorArray
 from plant.config import ActuatorParams, HandPhase, PlantConfig, RigConfig, SensorParams
 from plant.errors import PlantInputError
 from plant.hand import Hand

@@ -51,6 +51,11 @@ Stribeck term. Then ``θ ← θ + dt θ̇`` (semi-implicit Euler).
 
 Plain Python floats per joint (no numpy in the hot path): for a handful of joints a scalar loop
 is several times faster than numpy on tiny arrays.
+
+This scalar model is the reference implementation (test oracle) of the physics: the
+single-joint rig (:mod:`plant.single_joint`) runs it, :class:`plant.actuator_array.ActuatorArray`
+vectorises it (agreeing to ~1e-12) and :class:`plant.native.NativeActuatorArray`, which the
+whole-body plant runs, is bit-identical to the latter.
 """
 
 from __future__ import annotations

@@ -21,6 +21,11 @@ in θ, θ̇ and i; the friction torque ``τ_co tanh(θ̇/ε)``, whose slope is `
 ~1e-10 N·m (the solvers' tolerance on θ̇ times that slope). Voltages are held over a tick:
 :meth:`ActuatorArray.hold_voltages` once, then :meth:`ActuatorArray.substep_held` per substep
 (:meth:`ActuatorArray.substep` does both).
+
+This numpy class is the reference implementation (the test oracle) of the actuators the
+whole-body plant runs, :class:`plant.native.NativeActuatorArray` (``hw_native``, Rust), which
+must stay bit-identical to it (``tests/plant/test_native.py``): a change of the physics is
+made here first, then in ``native/src/actuator.rs``, operation for operation.
 """
 
 from __future__ import annotations

@@ -17,7 +17,9 @@ Per substep (``dt = 1/physics_hz``), in this order (as in ``single_joint.py``):
    substep of a tick is the one the previous tick's sample already made: the sensors read at
    ``t_ns`` are those of the state and forces at ``t_ns``, at no extra cost);
 3. the actuators advance (current exactly, rotor semi-implicitly) with the same ``τ_s``
-   (:class:`plant.actuator_array.ActuatorArray`).
+   (:class:`plant.native.NativeActuatorArray`: :class:`plant.actuator_array.ActuatorArray`'s
+   physics in the native module ``hw_native``, bit-identical; one native call per substep does
+   step 3 and the spring torque of the next substep's step 1).
 
 The only joint damping is the actuator's (spring damping, rotor friction, back-EMF): the MJCF's
 joints have none, and the plant adds none.
@@ -53,9 +55,7 @@ from bus.messages import (
     PlantSensors,
     Push,
 )
-from plant.actuator_array import ActuatorArray
 from plant.body_config import ComanPlantConfig
-from plant.coman_sensors import FtSensors, JointSensorArray
 from plant.coman_setup import (
     actuated_joints,
     check_friction_time_constants,
@@ -71,6 +71,7 @@ from plant.coman_setup import (
 )
 from plant.errors import PlantInputError
 from plant.imu import ImuModel
+from plant.native import NativeActuatorArray, NativeFtSensors, NativeJointSensorArray
 from plant.push import PushApplier
 from plant.ticked import TickedPlant
 
@@ -180,13 +181,13 @@ class ComanPlant(TickedPlant, Component[ComanPlantConfig, PlantInputs, PlantOutp
         self._q = data.qpos[q_lo:q_hi]  # views into MjData (contiguous: checked)
         self._qd = data.qvel[d_lo:d_hi]
         self._qfrc = data.qfrc_applied[d_lo:d_hi]
-        self.actuator = ActuatorArray(params, dt)
+        self.actuator = NativeActuatorArray(params, dt)
         self.actuator.reset(q0 + tau_g / self.actuator.k_s)
         self.gravity_torque_nm = tau_g
-        self.sensors = JointSensorArray(
+        self.sensors = NativeJointSensorArray(
             [acts.sensors(j) for j in names], [p.gear_ratio for p in params], config.seed, names
         )
-        self.ft = FtSensors(model, config.ft, config.seed)
+        self.ft = NativeFtSensors(model, config.ft, config.seed)
         self.imu = ImuModel(config.imu, config.seed)
         self._imu_period_ns = imu_period_ns
         self.pushes = PushApplier(model, [p.message() for p in config.pushes])
@@ -287,6 +288,10 @@ class ComanPlant(TickedPlant, Component[ComanPlantConfig, PlantInputs, PlantOutp
         pass (accelerations, contacts, sensors at ``t_ns``)."""
         self.actuator.spring_torque(self._q, self._qd, out=self._tau)
         self._qfrc[:] = self._tau
+        self._forward(t_ns)
+
+    def _forward(self, t_ns: int) -> None:
+        """:meth:`_prepare` after the spring torques: pushes at ``t_ns``, forward pass."""
         if self.pushes.pushes:
             self._push_active = self.pushes.apply(t_ns * 1e-9, self._data)
         mujoco.mj_forward(self._model, self._data)
@@ -295,15 +300,16 @@ class ComanPlant(TickedPlant, Component[ComanPlantConfig, PlantInputs, PlantOutp
         model, data = self._model, self._data
         act = self.actuator
         act.hold_voltages(self._v_cmd)
-        tau = self._tau
+        substep_spring = act.core.substep_spring
+        tau, q, qd, qfrc = self._tau, self._q, self._qd, self._qfrc
         euler = mujoco.mj_Euler
         dt_ns = self._dt_ns
-        for k in range(self._n_sub):
-            if k:
-                self._prepare(t0_ns + k * dt_ns)
+        for k in range(1, self._n_sub + 1):
             euler(model, data)
-            act.substep_held(tau)
-        self._prepare(t0_ns + self._n_sub * dt_ns)
+            # the actuators' substep under τ_s, then τ_s of the new state into MuJoCo (the
+            # first half of _prepare for the next substep or the sample at t_ns)
+            substep_spring(tau, q, qd, qfrc)
+            self._forward(t0_ns + k * dt_ns)
 
     def _sample(self, t_ns: int) -> PlantOutputs:
         act = self.actuator

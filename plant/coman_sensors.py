@@ -4,6 +4,10 @@
 :class:`plant.sensors.JointSensors` (the same noise stream per ``(seed, joint)``), drawn in
 blocks of ``_BLOCK`` ticks; :class:`FtSensors` reads the 6-axis F/T sites (ankles, wrists) in
 their own frames.
+
+Both are the reference implementation (the test oracle) of the native sensors the plant runs,
+:class:`plant.native.NativeJointSensorArray` and :class:`plant.native.NativeFtSensors`, which
+inherit the noise draws from here and must read bit-identically (``tests/plant/test_native.py``).
 """
 
 from __future__ import annotations
@@ -114,6 +118,11 @@ class FtSensors:
         self._noise = np.empty((0, len(self.names), 6))
         self._k = 0
 
+    def _refill(self) -> None:
+        block = np.stack([r.standard_normal((_BLOCK, 6)) for r in self._rngs])  # (n, B, 6)
+        self._noise = np.ascontiguousarray(block.transpose(1, 0, 2))
+        self._k = 0
+
     def true_wrenches(self, data: mujoco.MjData) -> Array:
         """(n_sensors, 6): force N, torque N·m in each site frame, noise-free."""
         return data.sensordata[self._idx]
@@ -121,9 +130,7 @@ class FtSensors:
     def read(self, t_ns: int, sensordata: Array) -> tuple[FtReading, ...]:
         """One noisy sample of every sensor (``sensordata``: the model's ``data.sensordata``)."""
         if self._k >= len(self._noise):
-            block = np.stack([r.standard_normal((_BLOCK, 6)) for r in self._rngs])  # (n, B, 6)
-            self._noise = np.ascontiguousarray(block.transpose(1, 0, 2))
-            self._k = 0
+            self._refill()
         w = (sensordata[self._idx] + self._std * self._noise[self._k]).tolist()
         self._k += 1
         return tuple(

@@ -4,6 +4,9 @@
 //! its own Rust file and registers its classes and functions here.
 use pyo3::prelude::*;
 
+mod actuator;
+mod sensors;
+
 /// The version of the native module (the Python side refuses a stale build).
 #[pyfunction]
 fn version() -> &'static str {
@@ -13,5 +16,8 @@ fn version() -> &'static str {
 #[pymodule]
 fn hw_native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(version, m)?)?;
+    m.add_class::<actuator::ActuatorArrayCore>()?;
+    m.add_class::<sensors::JointSensorCore>()?;
+    m.add_class::<sensors::FtSensorCore>()?;
     Ok(())
 }

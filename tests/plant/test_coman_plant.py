@@ -16,7 +16,8 @@ from bus.errors import ConfigError
 from bus.messages import MotorVoltages, PlantInputs, PlantOutputs, Push
 from plant.body_config import ComanPlantConfig
 from plant.coman_model import MODEL
-from plant.coman_plant import JOINT_SIGNALS, ComanPlant, JointSensorArray
+from plant.coman_plant import JOINT_SIGNALS, ComanPlant
+from plant.coman_sensors import JointSensorArray
 from plant.config import SensorParams
 from plant.errors import PlantInputError
 from plant.sensors import JointSensors
