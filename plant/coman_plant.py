@@ -222,7 +222,7 @@ class ComanPlant(TickedPlant, Component[ComanPlantConfig, PlantInputs, PlantOutp
         self.nan_voltage_counts = np.zeros(n)
         # views into MjData read every tick (no per-tick attribute lookups)
         self._sensordata = data.sensordata
-        self._base_xmat = data.xmat[ids.base]
+        self._R_base = data.xmat[ids.base].reshape(3, 3)  # a view (no reshape per tick)
         self._qpos7 = data.qpos[0:7]
         self._qvel6 = data.qvel[0:6]
         self._com = data.subtree_com[ids.base]
@@ -243,6 +243,7 @@ class ComanPlant(TickedPlant, Component[ComanPlantConfig, PlantInputs, PlantOutp
             *cop_keys,
         )
         self._per_joint = np.zeros((len(JOINT_SIGNALS), n))
+        self._per_joint_rows = tuple(self._per_joint)  # its row views, made once
         self._body_values: list[float] = [0.0] * (len(self._keys) - self._per_joint.size)
 
     @property
@@ -315,7 +316,7 @@ class ComanPlant(TickedPlant, Component[ComanPlantConfig, PlantInputs, PlantOutp
         act = self.actuator
         # per-joint state at t_ns, one row per JOINT_SIGNALS entry (also the trace's values)
         pj = self._per_joint
-        theta, w, q, qd, tau, cur, volt, vcmd, nans, m_tau = pj
+        theta, w, q, qd, tau, cur, volt, vcmd, nans, m_tau = self._per_joint_rows
         theta[:] = act.theta
         w[:] = act.theta_dot
         q[:] = self._q
@@ -334,7 +335,7 @@ class ComanPlant(TickedPlant, Component[ComanPlantConfig, PlantInputs, PlantOutp
             tuple(m_cur.tolist()),
         )  # fmt: skip
 
-        R_base = self._base_xmat.reshape(3, 3)
+        R_base = self._R_base
         imu = None
         if t_ns % self._imu_period_ns == 0:
             g, a = self._imu_adr
