@@ -49,8 +49,7 @@ class SolverError(HilError):
     """A numerical solver failed; callers in a control loop must catch this and degrade safely."""
 
 
-class NativeModuleError(HilError):
-    """The native hardware module ``hw_native`` (``native/``, Rust) is missing or stale.
-
-    Build and install it with ``make setup`` (or ``.venv/bin/pip install ./native``).
-    """
+class NativeModuleError(HilError, ImportError):
+    """The native hardware module ``hw_native`` (``native/``, Rust) is missing or was built
+    from other sources than this tree's (:mod:`bus.native`): the message says to run
+    ``make setup``."""

@@ -16,6 +16,9 @@ mod endpoint;
 mod errors;
 mod link;
 mod wire;
+// ---- actuators and joint/F/T sensors
+mod actuator;
+mod sensors;
 
 /// The version of the native module (the Python side refuses a stale build).
 #[pyfunction]
@@ -39,5 +42,9 @@ fn hw_native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<wire::WireModel>()?;
     m.add_class::<link::LinkDraws>()?;
     m.add_class::<endpoint::EndpointCore>()?;
+    // ---- actuators and joint/F/T sensors
+    m.add_class::<actuator::ActuatorArrayCore>()?;
+    m.add_class::<sensors::JointSensorCore>()?;
+    m.add_class::<sensors::FtSensorCore>()?;
     Ok(())
 }
