@@ -20,7 +20,7 @@ export OPENBLAS_NUM_THREADS := 1
 export MKL_NUM_THREADS := 1
 
 .DEFAULT_GOAL := help
-.PHONY: help setup codecs fast demo test check lint format typecheck contracts unit bench experiments clean
+.PHONY: help setup codecs fast demo test check lint format typecheck contracts unit bench profile experiments clean
 
 help: ## List the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk 'BEGIN{FS=":.*## "}{printf "  %-12s %s\n", $$1, $$2}'
@@ -72,6 +72,9 @@ test: check unit ## Set up, run static checks and the whole test suite
 bench: $(STAMP) $(NATIVE_STAMP) ## Benchmarks, pure and compiled builds side by side: prints and writes out/bench/bench.json
 	-@$(MAKE) --no-print-directory fast || echo "bench: no compiled tree (see above); measuring the pure build only"
 	$(HIL) bench --out out/bench
+
+profile: $(STAMP) $(NATIVE_STAMP) $(FAST_DEP) ## Callgrind instructions per tick per node, single joint and whole body (FAST=1: compiled build): writes out/profile/profile.json
+	$(RUN) $(HIL) profile --out out/profile
 
 experiments: $(STAMP) $(NATIVE_STAMP) ## The paper's single-joint experiments (bode, holding, identification)
 	$(HIL) experiment bode --out out/bode

@@ -444,6 +444,26 @@ def bench(
     console.print(f"bench: wrote {out / 'bench.json'}")
 
 
+@app.command()
+def profile(
+    out: Path = typer.Option(Path("out/profile"), help="output folder"),
+    single_joint_ticks: int = typer.Option(2000, min=1, help="measured single-joint ticks"),
+    whole_body_ticks: int = typer.Option(200, min=1, help="measured whole-body ticks"),
+) -> None:
+    """Callgrind instructions per tick, in total and per node, of the single joint and the
+    whole body in the in-process runtime; writes OUT/profile.json (see hil/profile.py)."""
+    from hil.profile import CASES, ProfileError, profile_table, run_profile
+
+    ticks = {"single_joint": single_joint_ticks, "whole_body": whole_body_ticks}
+    cases = {name: (cfg, warmup, ticks[name]) for name, (cfg, warmup, _) in CASES.items()}
+    try:
+        summary = run_profile(out, cases)
+    except ProfileError as e:
+        _fail(e)
+    console.print(profile_table(summary))
+    console.print(f"profile: wrote {out / 'profile.json'}")
+
+
 def _print_summary(summary: dict[str, Any], name: str, out: Path) -> None:
     console.print_json(json.dumps(summary, default=float))
     console.print(f"{name}: wrote {out}")

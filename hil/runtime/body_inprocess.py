@@ -17,7 +17,7 @@ from bus.errors import ConfigError
 from bus.messages import ImuFtSample, MotorVoltages, PlantSensors
 from hil.body_scenario import BodyScenario
 from hil.runtime.body_nodes import BodyBoardsNode, BodyPcNode, BodyPlantNode
-from hil.runtime.inprocess import InProcessCan, _loop
+from hil.runtime.inprocess import InProcessCan, TickHook, _loop
 from hil.runtime.ports import MemoryPort
 from hil.runtime.result import RunResult
 from hil.telemetry import RerunMode
@@ -34,7 +34,10 @@ def run_body_inprocess(
     rerun: RerunMode = "none",
     can_interface: InProcessCan = "memory",
     timings: dict[str, list[float]] | None = None,
+    tick_hook: TickHook | None = None,
 ) -> RunResult:
+    """Run the whole-body ``scenario`` in lockstep; ``timings`` and ``tick_hook`` as in
+    :func:`hil.runtime.inprocess.run_inprocess`."""
     if can_interface not in ("memory", "virtual"):
         raise ConfigError(f"in-process CAN must be 'memory' or 'virtual', got {can_interface!r}")
     clock = TickClock(scenario.rates.control_hz)
@@ -60,7 +63,7 @@ def run_body_inprocess(
         plant = BodyPlantNode(scenario, sensors, imu_ft, volts, indices)
         pc = BodyPcNode(scenario, imu_ft, pc_eps)
         nodes = [plant, *board_nodes, pc]
-        result = _loop(scenario, clock, nodes, out_dir, rerun, timings)
+        result = _loop(scenario, clock, nodes, out_dir, rerun, timings, tick_hook)
         result.extra["pc_timings_ms"] = pc.pc.timings
         return result
     finally:

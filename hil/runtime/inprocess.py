@@ -26,6 +26,9 @@ from hil.trace import TraceRecorder
 CHUNK_TICKS = 500
 InProcessCan = Literal["memory", "virtual"]
 R = TypeVar("R")
+#: Wraps a node's ``tick`` (or the trace's ``add_rows``, name ``"trace"``): called once per
+#: callable before the loop with ``(name, fn)``, returns what the loop calls instead.
+TickHook = Callable[[str, Callable[..., Any]], Callable[..., Any]]
 
 
 def run_inprocess(
@@ -35,10 +38,13 @@ def run_inprocess(
     rerun: RerunMode = "none",
     can_interface: InProcessCan = "memory",
     timings: dict[str, list[float]] | None = None,
+    tick_hook: TickHook | None = None,
 ) -> RunResult:
     """Run ``scenario`` for ``scenario.duration_s`` in lockstep; returns the trace and timing.
 
     ``timings``: if given, filled with each node's (and the trace's) wall time per tick, s.
+    ``tick_hook``: if given, wraps each node's tick and the trace's ``add_rows`` (see
+    :data:`TickHook`; e.g. :mod:`hil.profile`'s per-node instruction counts).
     """
     if can_interface not in ("memory", "virtual"):
         raise ConfigError(f"in-process CAN must be 'memory' or 'virtual', got {can_interface!r}")
@@ -57,7 +63,7 @@ def run_inprocess(
             BoardsNode(scenario, sensors, voltages, ep_boards),
             PcNode(scenario, ep_pc),
         ]
-        return _loop(scenario, clock, nodes, out_dir, rerun, timings)
+        return _loop(scenario, clock, nodes, out_dir, rerun, timings, tick_hook)
     finally:
         for b in (bus_boards, bus_pc):
             b.shutdown()
@@ -76,12 +82,15 @@ def _timed(fn: Callable[..., R], into: list[float]) -> Callable[..., R]:
     return timed
 
 
-def _loop(scenario, clock, nodes, out_dir, rerun, timings) -> RunResult:  # type: ignore[no-untyped-def]
+def _loop(scenario, clock, nodes, out_dir, rerun, timings, tick_hook=None) -> RunResult:  # type: ignore[no-untyped-def]
     trace = TraceRecorder([n.name for n in nodes], clock.period_ns)
     sink = RerunSink(rerun, out_dir or Path("."), select=telemetry_selection(scenario))
     n_ticks = clock.ticks_for(scenario.duration_s)
     ticks = [n.tick for n in nodes]
     add = trace.add_rows
+    if tick_hook is not None:
+        ticks = [tick_hook(n.name, t) for t, n in zip(ticks, nodes, strict=True)]
+        add = tick_hook("trace", add)
     if timings is not None:
         ticks = [
             _timed(t, timings.setdefault(n.name, [])) for t, n in zip(ticks, nodes, strict=True)
@@ -99,4 +108,4 @@ def _loop(scenario, clock, nodes, out_dir, rerun, timings) -> RunResult:  # type
     return RunResult("inprocess", scenario.seed, trace, n_ticks * clock.period_s, wall)
 
 
-__all__ = ["run_inprocess"]
+__all__ = ["TickHook", "run_inprocess"]
