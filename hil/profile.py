@@ -26,7 +26,19 @@ How instructions are attributed to nodes, in one callgrind run per case:
   the same process on a no-op callable (``Client Request: calibration``) and subtracted from
   the total, so ``total`` is the loop as it runs unprofiled and ``loop_overhead = total -
   sum(nodes)`` is what the loop does between node calls (the list of rows, the telemetry
-  sink's flush every 500 ticks).
+  sink's flush every 500 ticks). The calibration calls its wrapper from interpreted code, so
+  ``total`` and ``loop_overhead`` are good to a few hundred instructions per tick (in the
+  compiled build, whose loop calls the wrappers more cheaply, ``loop_overhead`` can come out
+  slightly negative); the node figures are exact.
+
+Counts repeat from run to run: the profiled child runs with ``PYTHONHASHSEED=0``, and the
+heap is collected and frozen (:func:`gc.freeze`) just before counting starts, so that the
+collections inside the window depend on the ticks alone, not on what start-up left (a full
+collection of start-up's heap, which an unprofiled run does now and then, is left out: it
+cost the whole-body PC ~3 % of its instructions). Two runs of one tree give the same counts
+to the instruction; a change elsewhere in the process (another module's size) still moves
+them by up to ~0.2 % (heap layout). They also depend on which ticks are measured (the
+controllers' operating point): compare runs of the same length.
 
 ``OUT/profile.json``::
 
@@ -52,6 +64,7 @@ the measured counts the figures come from (instructions, and instructions per ca
 from __future__ import annotations
 
 import ctypes
+import gc
 import json
 import os
 import re
@@ -295,6 +308,15 @@ class _Noop:
         return None
 
 
+def _settle_heap() -> None:
+    """Collect, then freeze every object alive (:func:`gc.freeze`): the collections inside
+    the counted ticks then scan only what the ticks allocated, not start-up's heap (whose
+    size, and so when a full collection falls and into which node, depends on everything
+    imported)."""
+    gc.collect()
+    gc.freeze()
+
+
 class NodeAttribution:
     """The lockstep loop's ``tick_hook``: each wrapped callable gets its own trampoline.
 
@@ -320,6 +342,7 @@ class NodeAttribution:
         return self.slots[name]
 
     def _on(self) -> None:
+        _settle_heap()
         self.shim.start()
         self.started = True
 
@@ -370,6 +393,7 @@ class NodeAttribution:
         w = self.wrap(self._slot(CALIBRATION_DUMP), _Noop().tick)
         for k in range(n_calls):
             w(k)
+        _settle_heap()
         self.shim.start()
         for k in range(n_calls):
             w(k)
