@@ -9,7 +9,7 @@ either way.
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any, Literal, TypeVar
 
@@ -31,6 +31,9 @@ from hil.trace import TraceRecorder
 
 InProcessCan = Literal["memory", "virtual"]
 R = TypeVar("R")
+TickHook = Callable[[str, Callable[..., Any]], Callable[..., Any]]
+"""Wraps a node's ``tick`` (or the trace's ``add_rows``, name ``"trace"``): called once per
+callable before the loop with ``(name, fn)``, returns what the loop calls instead."""
 
 
 def run_inprocess(
@@ -40,11 +43,14 @@ def run_inprocess(
     rerun: RerunMode = "none",
     can_interface: InProcessCan = "memory",
     timings: dict[str, list[float]] | None = None,
+    tick_hook: TickHook | None = None,
 ) -> RunResult:
     """Run ``scenario`` (any robot) for ``scenario.duration_s`` in lockstep; returns the trace
     and timing. Node order of the trace: ``plant``, ``boards/<bus>`` (sorted), ``pc``.
 
     ``timings``: if given, filled with each node's (and the trace's) wall time per tick, s.
+    ``tick_hook``: if given, wraps each node's tick and the trace's ``add_rows`` (see
+    :data:`TickHook`; e.g. :mod:`hil.profile`'s per-node instruction counts).
     """
     if can_interface not in ("memory", "virtual"):
         raise ConfigError(f"in-process CAN must be 'memory' or 'virtual', got {can_interface!r}")
@@ -72,7 +78,8 @@ def run_inprocess(
         pc = PcNode(make_controller(scenario), period, pc_eps, imu_ft)
         nodes: list[PlantNode | BoardsNode | PcNode] = [plant, *board_nodes, pc]
         assert [n.name for n in nodes] == graph.node_names
-        result = _loop(scenario, clock, nodes, out_dir, rerun, timings)
+        hooks = [h for h in (tick_hook, timing_hook(timings) if timings is not None else None) if h]
+        result = _loop(scenario, clock, nodes, out_dir, rerun, hooks)
         pc_timings = getattr(pc.pc, "timings", None)
         if pc_timings is not None:
             result.extra["pc_timings_ms"] = pc_timings
@@ -82,30 +89,40 @@ def run_inprocess(
             bus.shutdown()
 
 
-def _timed(fn: Callable[..., R], into: list[float]) -> Callable[..., R]:
-    """``fn``, appending the wall time of each call to ``into`` (s)."""
+def timing_hook(timings: dict[str, list[float]]) -> TickHook:
+    """A :data:`TickHook` appending the wall time of each call to ``timings[name]`` (s)."""
     clock = time.perf_counter
 
-    def timed(*args: Any) -> R:
-        t0 = clock()
-        out = fn(*args)
-        into.append(clock() - t0)
-        return out
+    def hook(name: str, fn: Callable[..., R]) -> Callable[..., R]:
+        into = timings.setdefault(name, [])
 
-    return timed
+        def timed(*args: Any) -> R:
+            t0 = clock()
+            out = fn(*args)
+            into.append(clock() - t0)
+            return out
+
+        return timed
+
+    return hook
 
 
-def _loop(scenario, clock, nodes, out_dir, rerun, timings) -> RunResult:  # type: ignore[no-untyped-def]
+def _loop(
+    scenario: Any,
+    clock: TickClock,
+    nodes: Sequence[Any],
+    out_dir: Path | None,
+    rerun: RerunMode,
+    hooks: Sequence[TickHook] = (),
+) -> RunResult:
     trace = TraceRecorder([n.name for n in nodes], clock.period_ns)
     sink = RerunSink(rerun, out_dir or Path("."), select=telemetry_selection(scenario))
     n_ticks = clock.ticks_for(scenario.duration_s)
     ticks = [n.tick for n in nodes]
     add = trace.add_rows
-    if timings is not None:
-        ticks = [
-            _timed(t, timings.setdefault(n.name, [])) for t, n in zip(ticks, nodes, strict=True)
-        ]
-        add = _timed(add, timings.setdefault("trace", []))
+    for hook in hooks:  # the first hook wraps innermost
+        ticks = [hook(n.name, t) for t, n in zip(ticks, nodes, strict=True)]
+        add = hook("trace", add)
     t0 = time.perf_counter()
     for k in range(n_ticks):
         add(k, [tick(k) for tick in ticks])
@@ -118,4 +135,4 @@ def _loop(scenario, clock, nodes, out_dir, rerun, timings) -> RunResult:  # type
     return RunResult("inprocess", scenario.seed, trace, n_ticks * clock.period_s, wall)
 
 
-__all__ = ["run_inprocess"]
+__all__ = ["TickHook", "run_inprocess", "timing_hook"]
