@@ -3,32 +3,44 @@
 As on COMAN: joint POSITIONS for the kinematics come from the post-spring (link) encoders,
 joint VELOCITIES from the high-resolution pre-spring (motor) encoders, differentiated on the
 board (STATUS.motor_velocity, "assuming stiff springs"); the measured joint torque comes from
-the torque sensor. Node ids are per bus, so each bus has its own assembler.
+the torque sensor. Node ids are per bus.
+
+Per tick the FD STATUS frames of all buses are decoded in one batch
+(:class:`pc_controller.can_batch.StatusDecoder`) and applied to per-joint arrays; classic CAN
+STATUS_A/B halves and anything unusual go frame by frame through :func:`bus.codec.decode_frame`
+with the same rules as :class:`pc_controller.joint_state.JointStateAssembler` (sequence gaps,
+velocity by differencing when STATUS carries none, staleness, bad frames counted).
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from typing import Final
 
-import msgspec
 import numpy as np
 
-from bus.messages import BoardState, CanFrame, Fault
+from bus.codec import (
+    FC_STATUS,
+    FC_STATUS_A,
+    FC_STATUS_B,
+    decode_frame,
+    frame_id,
+    merge_classic_status,
+)
+from bus.errors import ProtocolError
+from bus.messages import BoardState, CanFrame, Fault, Status
 from pc_controller.body_config import BodyJointConfig
-from pc_controller.joint_state import JointState, JointStateAssembler
-
-_FAULTS: Final[dict[int, Fault]] = {0: Fault.NONE}  # Fault(raw), memoised
-_ENABLED: Final = int(BoardState.ENABLED)
-_astuple: Final = msgspec.structs.astuple
+from pc_controller.can_batch import StatusDecoder
 
 
 class BodyJointState:
     """Arrays in model joint order, refreshed by :meth:`update` each PC tick.
 
-    ``position_rad`` (link encoder), ``velocity_rad_s`` (motor side), ``torque_nm``,
-    ``motor_position_rad``; ``enabled``/``valid`` flags per joint; ``faults`` is the OR of
-    every board's fault bits. A joint without any STATUS yet keeps its initial position.
+    ``position_rad`` (link encoder), ``velocity_rad_s`` (motor side, low-passed),
+    ``torque_nm``, ``motor_position_rad``; ``valid`` (a STATUS was received), ``enabled``
+    (its board is ENABLED), ``state`` (``int(BoardState)``, -1 before any STATUS) per joint;
+    ``faults`` is the OR of every board's fault bits. A joint without any STATUS yet keeps
+    its initial position. A NaN field (a board still booting has no sample) keeps the
+    previous value.
     """
 
     def __init__(
@@ -40,103 +52,172 @@ class BodyJointState:
         dt_s: float = 1e-3,
     ) -> None:
         self.joints = tuple(joints)
+        n = len(self.joints)
+        self.stale_after_ns = int(stale_after_ns)
         # first-order low-pass on the velocities (0: off): alpha = dt / (dt + 1/(2π f))
         self._alpha = (
             dt_s / (dt_s + 1.0 / (2.0 * np.pi * velocity_filter_hz)) if velocity_filter_hz else 1.0
         )
-        buses = sorted({j.bus for j in joints})
-        self.assemblers = {
-            b: JointStateAssembler([j.node_id for j in joints if j.bus == b], stale_after_ns)
-            for b in buses
-        }
-        self._slots: list[JointState] = [self.assemblers[j.bus].joints[j.node_id] for j in joints]
-        n = len(joints)
-        self.position_rad = np.array(initial_positions_rad, dtype=float)
-        self.motor_position_rad = self.position_rad.copy()
+        self.buses = tuple(sorted({j.bus for j in self.joints}))
+        self._decoder = dec = StatusDecoder()
+        # per bus: joint index by the arbitration id of its board's FD STATUS
+        self._joint_of_status_id: dict[str, dict[int, int]] = {b: {} for b in self.buses}
+        self._joint_of_node: dict[str, dict[int, int]] = {b: {} for b in self.buses}
+        for i, j in enumerate(self.joints):
+            self._joint_of_status_id[j.bus][frame_id(FC_STATUS, j.node_id)] = i
+            self._joint_of_node[j.bus][j.node_id] = i
+        self._bus_of_joint = np.array([self.buses.index(j.bus) for j in self.joints])
+        # the last STATUS of each joint as decoded (rows: joints, columns: the decoder's);
+        # NaN before the first one, except a state of -1 and no faults
+        c = dec.column
+        self._col_state, self._col_faults, self._col_seq = c["StateMode"], c["Faults"], c["Seq"]
+        self._col_motor, self._col_velocity = c["MotorPosition"], c["MotorVelocity"]
+        self._col_measured = [c["LinkPosition"], c["MotorPosition"], c["Torque"]]
+        self._status = np.full((n, len(c)), np.nan)
+        self._status[:, self._col_state] = -16.0  # state -1 in the high nibble
+        self._status[:, self._col_faults] = 0.0
+        self.status_t_ns = np.full(n, -1, dtype=np.int64)  # the board's send time
+        self.received_t_ns = np.full(n, -1, dtype=np.int64)  # the PC tick that took it
+        self.updates = np.zeros(n, dtype=np.int64)
+        self.seq_gaps = np.zeros(n, dtype=np.int64)
+        self._raw_velocity = np.zeros(n)  # STATUS velocity, or differenced (classic CAN)
+        # what the PC uses: rows of one array (position, motor position, torque)
+        self._measured = np.empty((3, n))
+        self._measured[0] = self._measured[1] = initial_positions_rad
+        self._measured[2] = 0.0
+        self.position_rad, self.motor_position_rad, self.torque_nm = self._measured
         self.velocity_rad_s = np.zeros(n)
-        self.torque_nm = np.zeros(n)
         self.valid = np.zeros(n, dtype=bool)
         self.enabled = np.zeros(n, dtype=bool)
-        self.state = np.full(n, -1, dtype=int)
+        self.state = np.full(n, -1, dtype=np.int64)
         self.faults = Fault.NONE
-        # the same per joint as Python lists (the loop in update works on these)
-        self._pos: list[float] = self.position_rad.tolist()
-        self._mpos: list[float] = self.motor_position_rad.tolist()
-        self._vel: list[float] = self.velocity_rad_s.tolist()
-        self._tau: list[float] = self.torque_nm.tolist()
-        self._valid: list[bool] = [False] * n
-        self._enabled: list[bool] = [False] * n
-        self._state: list[int] = [-1] * n
+        self._counts = {"malformed_frames": 0, "stale_ticks": 0, "unknown_nodes": 0}
+        self.foreign_frames = 0
+        self._pending_classic: dict[tuple[str, int], dict[int, dict[str, float]]] = {}
+        self._fault_memo: dict[int, Fault] = {0: Fault.NONE}
+
+    # ------------------------------------------------------------------ per tick
 
     def update(self, t_ns: int, frames_by_bus: Mapping[str, Sequence[CanFrame]]) -> None:
+        """Take this tick's frames (per bus) and refresh every array."""
+        joints: list[int] = []
+        payloads: list[bytes] = []
+        sent: list[int] = []
+        others: list[tuple[str, CanFrame]] = []
+        length = self._decoder.length
+        polled = 0
         for bus, frames in frames_by_bus.items():
-            asm = self.assemblers.get(bus)
-            if asm is not None:
-                asm.update(t_ns, frames)
-        # per joint in Python floats (one numpy write per array below, not ~7 per joint:
-        # each numpy scalar read or write costs ~0.1 µs); the same IEEE arithmetic
-        pos, mpos, vel, tau = self._pos, self._mpos, self._vel, self._tau
-        state, enabled, valid = self._state, self._enabled, self._valid
-        alpha = self._alpha
-        enabled_state = _ENABLED
-        faults = 0  # an int: Fault's own | builds an enum member per call (µs each)
-        for i, js in enumerate(self._slots):
-            st = js.status
-            if st is None:
+            by_id = self._joint_of_status_id.get(bus)
+            if by_id is None:
                 continue
-            valid[i] = True
-            # Status fields (one C call: a Struct attribute read is a generic lookup compiled):
-            # node, seq, state, mode, faults, motor pos, link pos, motor vel, torque, ...
-            fs = _astuple(st)
-            # a NaN field (a board still booting reports no sample) keeps the previous value
-            x = fs[6]
-            if x == x:
-                pos[i] = x
-            x = fs[5]
-            if x == x:
-                mpos[i] = x
-            w = js.velocity_rad_s
-            if w == w:
-                v = vel[i]
-                vel[i] = v + alpha * (w - v)
-            x = fs[8]
-            if x == x:
-                tau[i] = x
-            s = int(fs[2])
-            state[i] = s
-            enabled[i] = s == enabled_state
-            faults |= int(fs[4])
-        self.position_rad[:] = pos
-        self.motor_position_rad[:] = mpos
-        self.velocity_rad_s[:] = vel
-        self.torque_nm[:] = tau
-        self.valid[:] = valid
-        self.enabled[:] = enabled
-        self.state[:] = state
-        f = _FAULTS.get(faults)
+            polled += 1
+            for f in frames:
+                j = by_id.get(f.arbitration_id)
+                if j is not None and len(f.data) == length:
+                    joints.append(j)
+                    payloads.append(f.data)
+                    sent.append(f.t_ns)
+                else:
+                    others.append((bus, f))
+        if joints:
+            if len(set(joints)) == len(joints):
+                self._accept(t_ns, joints, sent, self._decoder.decode(payloads))
+            else:  # a board sent twice in one tick: in order, one at a time
+                for j, s, p in zip(joints, sent, payloads, strict=True):
+                    self._accept(t_ns, [j], [s], self._decoder.decode([p]))
+        for bus, f in others:
+            self._other_frame(t_ns, bus, f)
+        self._count_stale(t_ns, frames_by_bus, polled)
+        self._refresh()
+
+    def _accept(self, t_ns: int, joints: list[int], sent_ns: list[int], rows: np.ndarray) -> None:
+        """Take decoded STATUS rows for ``joints`` (distinct)."""
+        j = np.array(joints)
+        sent = np.array(sent_ns, dtype=np.int64)
+        had = self.updates[j] > 0
+        seq_step = rows[:, self._col_seq] - self._status[j, self._col_seq]
+        self.seq_gaps[j] += had & (np.mod(seq_step, 256.0) != 1.0)
+        velocity = rows[:, self._col_velocity]
+        no_velocity = np.isnan(velocity)
+        if no_velocity.any():
+            # classic CAN has no velocity: difference the motor position over the send times
+            prev_sent = self.status_t_ns[j]
+            differenced = had & no_velocity & (sent > prev_sent)
+            dt = np.where(differenced, (sent - prev_sent) * 1e-9, 1.0)
+            step = rows[:, self._col_motor] - self._status[j, self._col_motor]
+            held = np.where(differenced, step / dt, self._raw_velocity[j])
+            velocity = np.where(no_velocity, held, velocity)
+        self._raw_velocity[j] = velocity
+        self._status[j] = rows
+        self.status_t_ns[j] = sent
+        self.received_t_ns[j] = t_ns
+        self.updates[j] += 1
+
+    def _other_frame(self, t_ns: int, bus: str, f: CanFrame) -> None:
+        """One frame that is not a known board's FD STATUS: classic halves, foreign,
+        unknown or malformed."""
+        try:
+            d = decode_frame(f.arbitration_id, f.data)
+        except ProtocolError:
+            self._counts["malformed_frames"] += 1
+            return
+        if isinstance(d, dict):  # classic STATUS_A / STATUS_B halves
+            node = f.arbitration_id & 0x7F
+            halves = self._pending_classic.setdefault((bus, node), {})
+            halves[int(d["_fc"])] = d
+            if FC_STATUS_A in halves and FC_STATUS_B in halves:
+                st = merge_classic_status(node, halves[FC_STATUS_A], halves[FC_STATUS_B])
+                halves.clear()
+                self._accept_status(t_ns, bus, f.t_ns, st)
+        elif isinstance(d, Status):
+            self._accept_status(t_ns, bus, f.t_ns, d)
+        else:
+            self.foreign_frames += 1
+
+    def _accept_status(self, t_ns: int, bus: str, sent_ns: int, st: Status) -> None:
+        j = self._joint_of_node[bus].get(st.node_id)
+        if j is None:
+            self._counts["unknown_nodes"] += 1
+            return
+        c = self._decoder.column
+        row = np.zeros((1, len(c)))
+        row[0, c["Seq"]] = st.seq
+        row[0, c["MotorPosition"]] = st.motor_position_rad
+        row[0, c["MotorVelocity"]] = st.motor_velocity_rad_s
+        row[0, c["LinkPosition"]] = st.link_position_rad
+        row[0, c["Torque"]] = st.torque_nm
+        row[0, c["StateMode"]] = (int(st.state) << 4) | int(st.mode)
+        row[0, c["Faults"]] = int(st.faults)
+        self._accept(t_ns, [j], [sent_ns], row)
+
+    def _count_stale(
+        self, t_ns: int, frames_by_bus: Mapping[str, Sequence[CanFrame]], polled: int
+    ) -> None:
+        """Every joint of a bus polled this tick whose last STATUS is older than the limit
+        (or that has none) counts one stale tick."""
+        sent = self.status_t_ns
+        stale = (sent < 0) | (t_ns - sent > self.stale_after_ns)
+        if polled != len(self.buses):
+            buses = [self.buses.index(b) for b in frames_by_bus if b in self._joint_of_node]
+            stale &= np.isin(self._bus_of_joint, buses)
+        self._counts["stale_ticks"] += int(np.count_nonzero(stale))
+
+    def _refresh(self) -> None:
+        """The arrays the PC uses, from each joint's last STATUS (every tick: the velocity
+        low-pass runs on the last raw velocity also when no new STATUS came)."""
+        np.greater(self.updates, 0, out=self.valid)
+        latest = self._status[:, self._col_measured].T
+        np.copyto(self._measured, latest, where=~np.isnan(latest))
+        w, v = self._raw_velocity, self.velocity_rad_s
+        np.copyto(v, v + self._alpha * (w - v), where=~np.isnan(w))
+        np.floor_divide(self._status[:, self._col_state], 16.0, out=self.state, casting="unsafe")
+        np.equal(self.state, int(BoardState.ENABLED), out=self.enabled)
+        raw = int(np.bitwise_or.reduce(self._status[:, self._col_faults].astype(np.int64)))
+        f = self._fault_memo.get(raw)
         if f is None:
-            f = _FAULTS[faults] = Fault(faults)
+            f = self._fault_memo[raw] = Fault(raw)
         self.faults = f
-
-    def state_list(self) -> list[int]:
-        """Each joint's last board state (``int(BoardState)``, -1 before any STATUS): the
-        same as :attr:`state`, as a list the caller must not modify."""
-        return self._state
-
-    def enabled_list(self) -> list[bool]:
-        """:attr:`enabled` as a list the caller must not modify."""
-        return self._enabled
-
-    def status_of(self, index: int) -> JointState:
-        return self._slots[index]
 
     def counters(self) -> dict[str, int]:
         """Totals over the buses: malformed frames, stale ticks, unknown nodes, seq gaps."""
-        out = {"malformed_frames": 0, "stale_ticks": 0, "unknown_nodes": 0, "seq_gaps": 0}
-        for asm in self.assemblers.values():
-            c = asm.counters
-            out["malformed_frames"] += c.malformed_frames
-            out["stale_ticks"] += c.stale_ticks
-            out["unknown_nodes"] += c.unknown_nodes
-        out["seq_gaps"] = sum(js.seq_gaps for js in self._slots)
-        return out
+        return {**self._counts, "seq_gaps": int(self.seq_gaps.sum())}

@@ -23,22 +23,21 @@ import numpy as np
 import pinocchio as pin
 
 from bus.clock import TickClock
-from bus.codec import encode_command, encode_enable
+from bus.codec import encode_enable
 from bus.component import Component
 from bus.messages import (
     BoardState,
     BodyPcInputs,
     BodyPcOutputs,
     CanFrame,
-    Command,
     Enable,
     FtReading,
     ImuReading,
-    Mode,
 )
 from pc_controller.body_config import BodyControllerConfig
 from pc_controller.body_references import ReferenceSet
 from pc_controller.body_state import BodyJointState
+from pc_controller.can_batch import CommandEncoder
 from pc_controller.estimation import (
     BaseEstimate,
     EstimatorInputs,
@@ -52,15 +51,6 @@ from pc_controller.wbc import WholeBodyId
 
 ENABLE_RETRY_NS: Final = 100_000_000
 TIMING_WINDOW_TICKS: Final = 600_000  # 10 min at 1 kHz: 4.8 MB per series of wall times
-# Final: compiled, a Final module name is a C static; any other global is a dict lookup per use
-_BOOT: Final = int(BoardState.BOOT)
-_IDLE: Final = int(BoardState.IDLE)
-_POSITION: Final = Mode.POSITION
-_TORQUE: Final = Mode.TORQUE
-_Command: Final = Command
-_Enable: Final = Enable
-_encode_command: Final = encode_command
-_encode_enable: Final = encode_enable
 ESTIMATORS = ("staged", "kinematic")
 _EST_SIGNALS = (
     "base_x_m", "base_y_m", "base_z_m", "base_vx_m_s", "base_vy_m_s", "base_vz_m_s",
@@ -117,13 +107,13 @@ class WholeBodyController(Component[BodyControllerConfig, BodyPcInputs, BodyPcOu
         # per joint, read once here (a pydantic attribute read per joint and tick is slow):
         # (index of its bus in self._buses, node id, stiff position control?, hold angle)
         self._buses = tuple(sorted({j.bus for j in config.joints}))
-        self._joint_plan = tuple(
-            (self._buses.index(j.bus), j.node_id, j.position_joint, q)
-            for j, q in zip(config.joints, q0_j.tolist(), strict=True)
+        self._joint_plan = tuple((self._buses.index(j.bus), j.node_id) for j in config.joints)
+        self._encoder = CommandEncoder(
+            [j.node_id for j in config.joints], [j.position_joint for j in config.joints]
         )
         self._start_ns = round(config.start_s * 1e9)
-        self._seq = [0] * self.n  # the next command seq of each board
-        self._last_enable = [-(1 << 62)] * self.n
+        self._seq = np.zeros(self.n, dtype=np.int64)  # the next command seq of each board
+        self._last_enable = np.full(self.n, -(1 << 62), dtype=np.int64)
         self.tau_ref = np.zeros(self.n)
         self.qdd_ref = np.zeros(self.n)
         self.accel_clips = 0
@@ -239,28 +229,30 @@ class WholeBodyController(Component[BodyControllerConfig, BodyPcInputs, BodyPcOu
         )
 
     def _frames(self, t_ns: int) -> tuple[tuple[str, tuple[CanFrame, ...]], ...]:
+        """This tick's frames per bus, in joint order: ENABLE (retried every
+        ``ENABLE_RETRY_NS``) to a board in BOOT or IDLE (or not heard from yet); once
+        ``start_s`` is reached, to every ENABLED board a POSITION command (hold the initial
+        angle) or a TORQUE command (τ_ref, θ̈_ref)."""
         st = self.state
+        booting = (st.state == -1) | (st.state == int(BoardState.BOOT))
+        booting |= st.state == int(BoardState.IDLE)
+        enable = booting & (t_ns - self._last_enable >= ENABLE_RETRY_NS)
+        command = ~booting & st.enabled & (t_ns >= self._start_ns)
+        self._last_enable[enable] = t_ns
+        payload = self._encoder.encode(
+            self._seq, np.where(self.position_joint, self.q0_j, self.tau_ref), self.qdd_ref
+        )
+        self._seq[command] = (self._seq[command] + 1) & 0xFF
         outs: list[list[CanFrame]] = [[] for _ in self._buses]
-        started = t_ns >= self._start_ns
-        states, enabled = st.state_list(), st.enabled_list()
-        seqs, last_enable = self._seq, self._last_enable
-        tau, qdd = self.tau_ref.tolist(), self.qdd_ref.tolist()
-        for i, (b, node, position_joint, q0) in enumerate(self._joint_plan):
-            state = states[i]
-            if state in (-1, _BOOT, _IDLE):
-                if t_ns - last_enable[i] >= ENABLE_RETRY_NS:
-                    outs[b].append(_encode_enable(_Enable(node, True), t_ns))
-                    last_enable[i] = t_ns
-                continue
-            if not enabled[i] or not started:
-                continue
-            seq = seqs[i]
-            if position_joint:
-                cmd = _Command(node, _POSITION, seq, q0)
+        enc = self._encoder
+        width = enc.length
+        for i in np.flatnonzero(enable | command).tolist():
+            b, node = self._joint_plan[i]
+            if enable[i]:
+                outs[b].append(encode_enable(Enable(node, True), t_ns))
             else:
-                cmd = _Command(node, _TORQUE, seq, tau[i], qdd[i])
-            seqs[i] = (seq + 1) & 0xFF
-            outs[b].append(_encode_command(cmd, t_ns))
+                data = payload[i * width : (i + 1) * width]
+                outs[b].append(CanFrame(enc.ids[i], data, t_ns, enc.is_fd))
         return tuple((b, tuple(f)) for b, f in zip(self._buses, outs, strict=True))
 
     # ------------------------------------------------------------------ signals
