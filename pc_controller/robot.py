@@ -43,6 +43,7 @@ class RobotModel:
         self.q = pin.neutral(self.model)
         self.v = np.zeros(self.nv)
         self._lower = np.tril_indices(self.nv, -1)
+        self._zero_v = np.zeros(self.nv)
 
     # ------------------------------------------------------------------ lookups
 
@@ -75,19 +76,23 @@ class RobotModel:
 
     def update(self, q: np.ndarray, v: np.ndarray, *, dynamics: bool = True) -> None:
         """Kinematics, Jacobians, CoM (and with ``dynamics`` the mass matrix ``M`` and
-        ``h = C v + g``) at ``(q, v)``."""
+        ``h = C v + g``) at ``(q, v)``.
+
+        One forward pass over the tree (placements, velocities, the accelerations at v̇ = 0
+        that give the drift terms J̇v), then the algorithms that reuse it: joint Jacobians,
+        frame placements, CoM position/velocity/drift and its Jacobian. CRBA and RNEA are
+        their own passes."""
         m, d = self.model, self.data
         self.q, self.v = np.asarray(q, dtype=float), np.asarray(v, dtype=float)
-        zero = np.zeros(self.nv)
-        pin.forwardKinematics(m, d, self.q, self.v, zero)
-        pin.computeJointJacobians(m, d, self.q)
+        pin.forwardKinematics(m, d, self.q, self.v, self._zero_v)
+        pin.computeJointJacobians(m, d)  # from the placements of the pass above
         pin.updateFramePlacements(m, d)
-        pin.centerOfMass(m, d, self.q, self.v, zero, False)
-        pin.jacobianCenterOfMass(m, d, self.q, False)
+        pin.centerOfMass(m, d, pin.KinematicLevel.ACCELERATION, False)
+        pin.jacobianCenterOfMass(m, d, False)
         if dynamics:
             pin.crba(m, d, self.q)
             M = d.M  # a view of data.M: crba fills its upper triangle only
-            M[self._lower] = M.T[self._lower]  # (np.triu + np.triu.T: 4x slower)
+            M[self._lower] = M.T[self._lower]
             pin.nonLinearEffects(m, d, self.q, self.v)
 
     @property

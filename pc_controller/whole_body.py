@@ -20,7 +20,6 @@ from collections.abc import Mapping
 from typing import Final
 
 import numpy as np
-import pinocchio as pin
 
 from bus.clock import TickClock
 from bus.codec import encode_enable
@@ -46,6 +45,7 @@ from pc_controller.estimation import (
     SensorWrench,
     StagedEstimator,
 )
+from pc_controller.estimation.chains import BaseFrameKinematics
 from pc_controller.robot import RobotModel
 from pc_controller.wbc import WholeBodyId
 
@@ -81,13 +81,15 @@ class WholeBodyController(Component[BodyControllerConfig, BodyPcInputs, BodyPcOu
             self.dt_s,
         )
         q0 = self._standing_q(q0_j)
+        # both estimators see the same joint state: one pass of the leg chains serves both
+        est_cfg = config.estimators
+        self.leg_kinematics = BaseFrameKinematics(self.robot, est_cfg.contacts, est_cfg.imu_frame)
         self.estimators: dict[str, StagedEstimator | KinematicEstimator] = {
-            "staged": StagedEstimator(RobotModel(config.robot_mjcf)),
-            "kinematic": KinematicEstimator(RobotModel(config.robot_mjcf)),
+            "staged": StagedEstimator(self.robot, self.leg_kinematics),
+            "kinematic": KinematicEstimator(self.robot, self.leg_kinematics),
         }
         for est in self.estimators.values():
-            est.reset(config.estimators, q0)
-        self._com_model = RobotModel(config.robot_mjcf)
+            est.reset(est_cfg, q0)
         self.wbc = WholeBodyId(self.robot, config.wbc)
         stiff = tuple(i for i, j in enumerate(config.joints) if j.position_joint)
         self.wbc.set_stiff_joints(stiff)
@@ -259,7 +261,7 @@ class WholeBodyController(Component[BodyControllerConfig, BodyPcInputs, BodyPcOu
 
     def _record(self, t_s: float) -> None:
         s = self._signals
-        m = self._com_model
+        com_in_base = self.leg_kinematics.com_in_base_m  # this tick's joints
         for name in ESTIMATORS:
             e = self.estimates[name]
             q = e.q
@@ -268,7 +270,7 @@ class WholeBodyController(Component[BodyControllerConfig, BodyPcInputs, BodyPcOu
                 if name == "kinematic"
                 else e.linear_velocity_base_in_world_m_s
             )
-            com_z = float(_com(m, q)[2])
+            com_z = float(q[2] + e.rotation_base_to_world[2] @ com_in_base)
             vals = (*q[:3].tolist(), *vw.tolist(), float(e.yaw_rad), com_z)
             for k, x in zip(self._est_keys[name], vals, strict=True):
                 s[k] = x
@@ -295,7 +297,3 @@ class WholeBodyController(Component[BodyControllerConfig, BodyPcInputs, BodyPcOu
 
     def signals(self) -> Mapping[str, float]:
         return self._signals
-
-
-def _com(model: RobotModel, q: np.ndarray) -> np.ndarray:
-    return np.asarray(pin.centerOfMass(model.model, model.data, q, False))

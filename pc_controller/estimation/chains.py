@@ -14,7 +14,7 @@ import numpy as np
 import pinocchio as pin
 
 from bus.errors import ConfigError
-from pc_controller.estimation.config import ContactConfig
+from pc_controller.estimation.config import ContactConfig, EstimatorConfig
 from pc_controller.estimation.vec import IDENTITY, M3, V3
 from pc_controller.robot import RobotModel
 
@@ -91,7 +91,12 @@ class BaseFrameKinematics:
     * ``rotation_contact_to_base[k]``: R_c^b;
     * ``centre_velocity_in_base_m_s[k]``: ẋ_c^b, the centre's velocity due to the joints (m/s);
     * ``contact_angular_velocity_in_base_rad_s[k]``: the foot's angular velocity relative to
-      the base, base axes (rad/s) — R_c^b ω^c of eq. 6.
+      the base, base axes (rad/s) — R_c^b ω^c of eq. 6;
+    * ``com_in_base_m``: the whole robot's CoM in the base frame (m; in world it is
+      x_b + R_b com_in_base_m at any base pose).
+
+    One object can serve several estimators at the same joint state (the PC's kinematic and
+    staged ones): :meth:`update` with the same joint arrays as the last call does nothing.
     """
 
     def __init__(
@@ -121,13 +126,25 @@ class BaseFrameKinematics:
         self.rotation_contact_to_base: list[M3] = [IDENTITY] * k
         self.centre_velocity_in_base_m_s: list[V3] = [zero] * k
         self.contact_angular_velocity_in_base_rad_s: list[V3] = [zero] * k
+        self.com_in_base_m = np.zeros(3)
+        self.contacts = contacts
+        self.imu_frame = imu_frame
+        self._fresh = False
 
     def update(self, joint_positions_rad: np.ndarray, joint_velocities_rad_s: np.ndarray) -> None:
         """Forward kinematics (and joint-induced velocities) with the base at the origin."""
+        if (
+            self._fresh
+            and np.array_equal(self._q[7:], joint_positions_rad)
+            and np.array_equal(self._v[6:], joint_velocities_rad_s)
+        ):
+            return  # already at this joint state
         m, d = self.model, self.data
         self._q[7:] = joint_positions_rad
         self._v[6:] = joint_velocities_rad_s
+        self._fresh = True
         pin.forwardKinematics(m, d, self._q, self._v)
+        self.com_in_base_m = pin.centerOfMass(m, d, pin.KinematicLevel.POSITION, False).copy()
         for k, fid in enumerate(self._ids):
             r0, r1, r2, _ = pin.updateFramePlacement(m, d, fid).homogeneous.tolist()
             self.centre_in_base_m[k] = (r0[3], r1[3], r2[3])
@@ -139,3 +156,14 @@ class BaseFrameKinematics:
             t0, t1, t2, t3, t4, t5 = pin.getFrameVelocity(m, d, fid, LWA).vector.tolist()
             self.centre_velocity_in_base_m_s[k] = (t0, t1, t2)
             self.contact_angular_velocity_in_base_rad_s[k] = (t3, t4, t5)
+
+
+def shared_or_new_kinematics(
+    shared: BaseFrameKinematics | None, robot: RobotModel, config: EstimatorConfig
+) -> BaseFrameKinematics:
+    """``shared`` if it serves ``config``'s contacts and IMU frame, else a new one."""
+    if shared is None:
+        return BaseFrameKinematics(robot, config.contacts, config.imu_frame)
+    if shared.contacts != config.contacts or shared.imu_frame != config.imu_frame:
+        raise ConfigError("estimator: the shared leg kinematics has other contacts or IMU frame")
+    return shared

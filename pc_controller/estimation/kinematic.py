@@ -19,7 +19,7 @@ import math
 
 import numpy as np
 
-from pc_controller.estimation.chains import BaseFrameKinematics
+from pc_controller.estimation.chains import BaseFrameKinematics, shared_or_new_kinematics
 from pc_controller.estimation.common import Anchors, check_inputs, initial_pose, make_estimate
 from pc_controller.estimation.config import EstimatorConfig
 from pc_controller.estimation.cop import contact_weight, cop_moment_terms
@@ -32,8 +32,11 @@ from pc_controller.robot import RobotModel
 class KinematicEstimator:
     """``reset(config, q_initial)`` then ``step(inputs)`` every tick."""
 
-    def __init__(self, robot: RobotModel) -> None:
+    def __init__(self, robot: RobotModel, kinematics: BaseFrameKinematics | None = None) -> None:
+        """``kinematics``: leg chains shared with another estimator at the same joint state
+        (its contacts and IMU frame must be the configuration's); None: its own."""
         self.robot = robot
+        self._shared_kin = kinematics
         self.counters = EstimatorCounters()
         self._ready = False
 
@@ -41,7 +44,7 @@ class KinematicEstimator:
         """Start from the known standing configuration ``q_initial`` (Pinocchio q): the foot
         centre frames are fixed where it puts them."""
         self.config = config
-        self.kin = BaseFrameKinematics(self.robot, config.contacts, config.imu_frame)
+        self.kin = shared_or_new_kinematics(self._shared_kin, self.robot, config)
         self.n_contacts = len(config.contacts)
         x_b, R_b = initial_pose(q_initial, self.robot.nq)
         self.kin.update(np.asarray(q_initial)[7:], np.zeros(self.kin.n_joints))

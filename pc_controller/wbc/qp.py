@@ -266,7 +266,19 @@ class QpLayout:
             else (t, robot.frame_id(t.frame or ""), _TASK_SLICE[t.kind])
             for t in self.tasks
         )
-        n, nq = self.n, self.n_qdd
+        n, nq, nv = self.n, self.n_qdd, robot.nv
+        n_all = robot.n_joints
+        # Every array build_qp writes, allocated once for this layout; per tick only the
+        # blocks that change are written, in place. A QpProblem holds these buffers: the
+        # next build_qp of the same layout overwrites it.
+        self.J_task = np.zeros((self.n_sigma, nv))  # task rows, contacts first
+        self.target = np.zeros(self.n_sigma)  # ẍ − J̇v of each task row
+        self.J_contact = np.zeros((self.n_lam, nv))  # λ_k's Jacobian, contact axes
+        self.base_rhs = np.zeros((6, n + 1), order="F")  # [−M_bj | J_c,bᵀ | −h_b]
+        self.T = np.zeros((n_all, n))  # τ = T x + t
+        self.t = np.zeros(n_all)
+        self.JE = np.zeros((self.n_sigma, n))  # σ = JE x + r
+        self.r = np.zeros(self.n_sigma)
         rows_e, rows_t = slice(0, 6), slice(6 + nq, 6 + 2 * nq)
         rows_s = slice(6 + 2 * nq, 6 + 2 * nq + self.n_sigma)
         self.K_rows = (rows_e, rows_t, rows_s)
@@ -276,13 +288,18 @@ class QpLayout:
         self.sqrt_task_weight_col = self.sqrt_task_weight[:, None]
         self.lambda_cost = np.zeros((n, n))
         self.lambda_cost[self.index.force, self.index.force] = np.eye(self.n_lam) * self.q_lambda
+        self.P = np.zeros((n, n), order="F")
+        self.c = np.zeros(n)
         m_c = self.contact_rows.shape[0]
         limit = self.free_torque_limit_nm
+        self.G = np.zeros((self.m, n), order="F")
+        self.G[nq:] = self.contact_rows  # constant: friction, CoP, yaw rows
         self.h_l_template = np.concatenate([-limit, np.full(m_c, -np.inf)])
         self.h_u_template = np.concatenate([limit, self.contact_rows_upper])
-        self.base_rhs = np.zeros((6, n + 1), order="F")  # right-hand sides of the base rows
-        self.E_template = np.zeros((6 + nq, n))
-        self.E_template[6:, :nq] = np.eye(nq)
+        self.h_l, self.h_u = self.h_l_template.copy(), self.h_u_template.copy()
+        self.E = np.zeros((6 + nq, n))  # q̈_f = E x + e: the joint rows are the identity
+        self.E[6:, :nq] = np.eye(nq)
+        self.e = np.zeros(6 + nq)
 
     def _constant_constraints(self, robot: RobotModel) -> None:
         cfg = self.config
@@ -382,7 +399,10 @@ def build_qp(
     of a contact (default 0: the contact holds); ``posture_acceleration``: q̈_j,des of every
     joint (rad/s²), turning the Q_q term into ``Q_q‖q̈_j − q̈_j,des‖²`` (a joint-space posture
     task in the null space of the weighted tasks; default 0, the paper's ``Q_q‖q̈‖²``). A
-    missing floating task raises ConfigError."""
+    missing floating task raises ConfigError.
+
+    The problem's arrays are the layout's preallocated buffers (see :class:`QpLayout`),
+    overwritten by the next call with the same layout: copy what must outlive it."""
     robot = layout.robot
     model, data = robot.model, robot.data
     M, h = robot.mass_matrix, robot.nonlinear_effects
@@ -390,9 +410,7 @@ def build_qp(
     stiff = layout.has_stiff
 
     # Task rows (σ = J q̈ + J̇v − ẍ) and contact Jacobians in each contact's frame.
-    J_task = np.empty((layout.n_sigma, robot.nv))
-    target = np.empty(layout.n_sigma)  # ẍ − J̇v
-    J_contact = np.empty((layout.n_lam, robot.nv))
+    J_task, target, J_contact = layout.J_task, layout.target, layout.J_contact
     row = 0
     for c, fid, rows, R_t in layout.contact_plan:
         J = pin.getFrameJacobian(model, data, fid, _LWA)
@@ -435,17 +453,19 @@ def build_qp(
 
     # τ (all joints) = T x + t (step 3).
     M_jb = M[6:, :6]
-    T = M_jb @ E_b
+    T, t_vec = layout.T, layout.t
+    np.matmul(M_jb, E_b, out=T)
     T[:, :n_qdd] += M[6:, jd] if stiff else M[6:, 6:]
     T[:, n_qdd:] -= J_contact[:, 6:].T
-    t_vec = M_jb @ e_b
+    np.matmul(M_jb, e_b, out=t_vec)
     t_vec += h[6:]
 
     # σ = JE x + r (step 4).
     J_b = J_task[:, :6]
-    JE = J_b @ E_b
+    JE, r_vec = layout.JE, layout.r
+    np.matmul(J_b, E_b, out=JE)
     JE[:, :n_qdd] += J_task[:, jd] if stiff else J_task[:, 6:]
-    r_vec = J_b @ e_b
+    np.matmul(J_b, e_b, out=r_vec)
     r_vec -= target
 
     T_free = T[layout.free_joints] if stiff else T
@@ -464,28 +484,27 @@ def build_qp(
         ref = posture_acceleration[layout.free_joints] if stiff else posture_acceleration
         np.multiply(ref, -layout.sqrt_qq, out=k[rows_j])
     np.multiply(r_vec, layout.sqrt_task_weight, out=k[s_s])
-    P = K.T @ K  # syrk: exactly symmetric
+    # P = 2 (KᵀK + Q_λ), c = 2 Kᵀk, in the layout's Fortran-ordered buffers
+    P, c_vec = layout.P, layout.c
+    np.matmul(K.T, K, out=P)
     P += layout.lambda_cost
     P *= 2.0
-    c_vec = K.T @ k
+    np.matmul(K.T, k, out=c_vec)
     c_vec *= 2.0
 
-    G = np.empty((layout.m, n), order="F")
+    # torque limits as rows of G: −τ_max − t ≤ T x ≤ τ_max − t (the contact rows are constant)
+    G, h_l, h_u = layout.G, layout.h_l, layout.h_u
     G[:n_qdd] = T_free
-    G[n_qdd:] = layout.contact_rows
-    h_l = layout.h_l_template.copy()
-    h_u = layout.h_u_template.copy()
-    h_l[:n_qdd] -= t_free
-    h_u[:n_qdd] -= t_free
+    np.subtract(layout.h_l_template[:n_qdd], t_free, out=h_l[:n_qdd])
+    np.subtract(layout.h_u_template[:n_qdd], t_free, out=h_u[:n_qdd])
 
     x_l, x_u = joint_limit_bounds(layout, robot.q, robot.v)
 
-    E = layout.E_template.copy()
+    E, e = layout.E, layout.e
     E[:6] = E_b
-    e = np.zeros(6 + n_qdd)
     e[:6] = e_b
     return QpProblem(
-        P=P.T,  # symmetric: the transpose is the same matrix, Fortran-ordered
+        P=P,
         c=c_vec,
         A=layout.A,
         b=layout.b,

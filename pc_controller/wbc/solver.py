@@ -92,7 +92,6 @@ class QpSolver:
         self.config = config or QpSolverConfig()
         self._solver: piqp.DenseSolver | None = None
         self._shape: tuple[int, int, int] | None = None
-        self._constraints: tuple[np.ndarray, ...] | None = None
         self.setups = 0
 
     def _new_solver(self) -> piqp.DenseSolver:
@@ -129,18 +128,12 @@ class QpSolver:
         G = p.G if shape[2] else None
         h_l = p.h_l if shape[2] else None
         h_u = p.h_u if shape[2] else None
-        constraints = (p.A, p.b, p.G, p.h_l, p.h_u, p.x_l, p.x_u)
         if self._solver is None or shape != self._shape:
             self._solver = self._new_solver()
             self._solver.setup(P=p.P, c=p.c, A=A, b=b, G=G, h_l=h_l, h_u=h_u, x_l=p.x_l, x_u=p.x_u)
             self._shape, self.setups = shape, self.setups + 1
-        elif self._constraints is not None and all(
-            a is b_ for a, b_ in zip(constraints, self._constraints, strict=True)
-        ):
-            self._solver.update(P=p.P, c=p.c)  # constant rows and bounds: values unchanged
-        else:
+        else:  # same dimensions: piqp copies the new values into its own storage
             self._solver.update(P=p.P, c=p.c, A=A, b=b, G=G, h_l=h_l, h_u=h_u, x_l=p.x_l, x_u=p.x_u)
-        self._constraints = constraints
         status = self._solver.solve()
         result = self._solver.result
         x = np.array(result.x, dtype=float)
