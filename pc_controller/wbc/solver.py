@@ -73,6 +73,27 @@ def check_problem(p: QpProblem) -> None:
         raise SolverError("QP: x_l ≤ x_u violated or NaN in x_l/x_u")
 
 
+def _shortcut_applies(p: QpProblem) -> bool:
+    """No equality rows, and the shapes and dtypes that make ``−P⁻¹c`` and the feasibility
+    test of :meth:`QpSolver.solve` mean what they say (a C-ordered P would be read as Pᵀ,
+    a wrong-sized bound would broadcast)."""
+    P, c, G = p.P, p.c, p.G
+    if p.A.shape[0] != 0 or c.ndim != 1 or G.ndim != 2:
+        return False
+    n, m = c.shape[0], G.shape[0]
+    return (
+        P.dtype == _F64
+        and c.dtype == _F64
+        and P.shape == (n, n)
+        and P.flags.f_contiguous
+        and p.x_l.shape == (n,)
+        and p.x_u.shape == (n,)
+        and G.shape[1] == n
+        and p.h_l.shape == (m,)
+        and p.h_u.shape == (m,)
+    )
+
+
 def is_feasible(p: QpProblem, x: np.ndarray, tol: float = _FEASIBILITY_TOL) -> bool:
     """x satisfies every bound, row and equality of ``p`` to ``tol`` (relative to |x|)."""
     t = tol * (1.0 + float(_max(np.abs(x), initial=0.0)))
@@ -105,14 +126,19 @@ class QpSolver:
         return s
 
     def solve(self, p: QpProblem) -> QpResult:
-        """Solve ``p``; shape errors raise SolverError, solver failures return ``ok=False``."""
-        check_problem(p)
+        """Solve ``p``; shape errors raise SolverError, solver failures return ``ok=False``.
+
+        :func:`check_problem` guards the piqp call only. The shortcut needs less: a float64
+        Fortran-ordered P and consistent shapes (:func:`_shortcut_applies`); non-finite data
+        then make the Cholesky solve fail or x infeasible (NaN compares False), and the
+        problem goes on to the checks before piqp."""
         t0 = time.perf_counter()
-        if self.config.unconstrained_shortcut and p.A.shape[0] == 0:
+        if self.config.unconstrained_shortcut and _shortcut_applies(p):
             x = self._unconstrained(p)
             if x is not None and is_feasible(p, x):
                 ms = (time.perf_counter() - t0) * 1e3
                 return QpResult(True, "solved (no inequality active)", x, 0, ms, False)
+        check_problem(p)
         return self._solve_piqp(p, t0)
 
     @staticmethod
