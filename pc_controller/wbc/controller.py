@@ -19,6 +19,7 @@ from collections.abc import Iterable, Mapping
 from typing import Final
 
 import numpy as np
+import pinocchio as pin
 
 from bus.errors import ConfigError, HilError
 from pc_controller.robot import RobotModel
@@ -38,6 +39,7 @@ from pc_controller.wbc.tasks import cartesian_pd, orientation_pd
 # ufunc reductions called directly: ndarray.all/.any add a Python-level wrapper (~1 µs)
 _all: Final = np.logical_and.reduce
 _any: Final = np.logical_or.reduce
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
 
 def _parts(ref: TaskReference) -> tuple[TaskReference, TaskReference]:
@@ -106,12 +108,11 @@ class WholeBodyId:
             active_tasks=self._tasks,
         )
         # per floating task, what task_accelerations reads every tick (config read once):
-        # (name, kind, frame, kp, kd, has position, has orientation)
+        # (name, frame id (-1: the CoM), kp, kd, has position, has orientation)
         self._task_plan = tuple(
             (
                 t.name,
-                t.kind,
-                t.frame,
+                -1 if t.kind == "com" else self.robot.frame_id(t.frame or ""),
                 t.kp_per_s2,
                 t.kd_per_s,
                 t.kind in ("com", "position", "pose"),
@@ -144,20 +145,20 @@ class WholeBodyId:
     def task_accelerations(self, references: Mapping[str, TaskReference]) -> dict[str, np.ndarray]:
         """ẍ_e of every floating task at the model's current state: eq. 14 (CoM, positions),
         eq. 15–16 (orientations); world axes."""
-        r = self.robot
+        model, data = self.robot.model, self.robot.data
         out: dict[str, np.ndarray] = {}
-        for name, kind, frame, kp, kd, has_position, has_orientation in self._task_plan:
+        for name, fid, kp, kd, has_position, has_orientation in self._task_plan:
             ref = references.get(name)
             if ref is None:
                 raise ConfigError(f"wbc: no reference for task {name!r}")
-            if kind == "com":
-                p, v = r.com, r.com_velocity
-            elif frame is not None:
-                vel = r.velocity(frame)
-                if has_position:
-                    p, v = r.position(frame), vel[:3]
-                if has_orientation:
-                    R, w = r.rotation(frame), vel[3:]
+            # the model's own arrays (read here, not kept): world placement and velocity
+            if fid < 0:
+                p, v = data.com[0], data.vcom[0]
+            else:
+                placement = data.oMf[fid]
+                vel = pin.getFrameVelocity(model, data, fid, _LWA).vector
+                p, v = placement.translation, vel[:3]
+                R, w = placement.rotation, vel[3:]
             pos_ref, ori_ref = _parts(ref)
             acc = []
             if has_position:
