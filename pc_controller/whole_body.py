@@ -141,9 +141,13 @@ class WholeBodyController(Component[BodyControllerConfig, BodyPcInputs, BodyPcOu
         self.estimates: dict[str, BaseEstimate] = {}
         self._signals: dict[str, float] = {}
         self._est_keys = {n: tuple(f"pc/est/{n}/{k}" for k in _EST_SIGNALS) for n in ESTIMATORS}
+        # per joint (τ_ref, q̈_ref): the names once, the values through one (n, 2) buffer
         self._joint_keys = tuple(
-            (f"pc/{j.name}/tau_ref_nm", f"pc/{j.name}/qdd_ref_rad_s2") for j in config.joints
+            k
+            for j in config.joints
+            for k in (f"pc/{j.name}/tau_ref_nm", f"pc/{j.name}/qdd_ref_rad_s2")
         )
+        self._joint_values = np.zeros((self.n, 2))
         self._keys_ready = False
         self._normal_keys = tuple(f"pc/wbc/{n}/normal_force_n" for n in self.contact_normal_n)
         self._counter_keys = tuple(f"pc/{k}" for k in self.state.counters())
@@ -279,13 +283,12 @@ class WholeBodyController(Component[BodyControllerConfig, BodyPcInputs, BodyPcOu
         s["pc/wbc/accel_ref_clips"] = float(self.accel_clips)
         for k, fn in zip(self._normal_keys, self.contact_normal_n.values(), strict=True):
             s[k] = fn
-        for (k_tau, k_qdd), tau, qdd in zip(
-            self._joint_keys, self.tau_ref.tolist(), self.qdd_ref.tolist(), strict=True
-        ):
-            s[k_tau] = tau
-            s[k_qdd] = qdd
-        for k, x in zip(self._counter_keys, self.state.counters().values(), strict=True):
-            s[k] = float(x)
+        jv = self._joint_values
+        jv[:, 0] = self.tau_ref
+        jv[:, 1] = self.qdd_ref
+        s.update(zip(self._joint_keys, jv.ravel().tolist(), strict=True))
+        counts = self.state.counters().values()
+        s.update(zip(self._counter_keys, map(float, counts), strict=True))
         s["pc/faults"] = float(int(self.state.faults))
         for (k_fail, k_imu), estimator in zip(
             self._est_counter_keys, self.estimators.values(), strict=True
