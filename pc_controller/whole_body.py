@@ -20,25 +20,23 @@ from collections.abc import Mapping
 from typing import Final
 
 import numpy as np
-import pinocchio as pin
 
 from bus.clock import TickClock
-from bus.codec import encode_command, encode_enable
+from bus.codec import encode_enable
 from bus.component import Component
 from bus.messages import (
     BoardState,
     CanFrame,
-    Command,
     Enable,
     FtReading,
     ImuReading,
-    Mode,
     PcInputs,
     PcOutputs,
 )
 from pc_controller.body_config import BodyControllerConfig
 from pc_controller.body_references import ReferenceSet
 from pc_controller.body_state import BodyJointState
+from pc_controller.can_batch import CommandEncoder
 from pc_controller.estimation import (
     BaseEstimate,
     EstimatorInputs,
@@ -47,20 +45,12 @@ from pc_controller.estimation import (
     SensorWrench,
     StagedEstimator,
 )
+from pc_controller.estimation.chains import BaseFrameKinematics
 from pc_controller.robot import RobotModel
 from pc_controller.wbc import WholeBodyId
 
 ENABLE_RETRY_NS: Final = 100_000_000
 TIMING_WINDOW_TICKS: Final = 600_000  # 10 min at 1 kHz: 4.8 MB per series of wall times
-# Final: compiled, a Final module name is a C static; any other global is a dict lookup per use
-_BOOT: Final = int(BoardState.BOOT)
-_IDLE: Final = int(BoardState.IDLE)
-_POSITION: Final = Mode.POSITION
-_TORQUE: Final = Mode.TORQUE
-_Command: Final = Command
-_Enable: Final = Enable
-_encode_command: Final = encode_command
-_encode_enable: Final = encode_enable
 ESTIMATORS = ("staged", "kinematic")
 _EST_SIGNALS = (
     "base_x_m", "base_y_m", "base_z_m", "base_vx_m_s", "base_vy_m_s", "base_vz_m_s",
@@ -91,13 +81,15 @@ class WholeBodyController(Component[BodyControllerConfig, PcInputs, PcOutputs]):
             self.dt_s,
         )
         q0 = self._standing_q(q0_j)
+        # both estimators see the same joint state: one pass of the leg chains serves both
+        est_cfg = config.estimators
+        self.leg_kinematics = BaseFrameKinematics(self.robot, est_cfg.contacts, est_cfg.imu_frame)
         self.estimators: dict[str, StagedEstimator | KinematicEstimator] = {
-            "staged": StagedEstimator(RobotModel(config.robot_mjcf)),
-            "kinematic": KinematicEstimator(RobotModel(config.robot_mjcf)),
+            "staged": StagedEstimator(self.robot, self.leg_kinematics),
+            "kinematic": KinematicEstimator(self.robot, self.leg_kinematics),
         }
         for est in self.estimators.values():
-            est.reset(config.estimators, q0)
-        self._com_model = RobotModel(config.robot_mjcf)
+            est.reset(est_cfg, q0)
         self.wbc = WholeBodyId(self.robot, config.wbc)
         stiff = tuple(i for i, j in enumerate(config.joints) if j.position_joint)
         self.wbc.set_stiff_joints(stiff)
@@ -117,13 +109,13 @@ class WholeBodyController(Component[BodyControllerConfig, PcInputs, PcOutputs]):
         # per joint, read once here (a pydantic attribute read per joint and tick is slow):
         # (index of its bus in self._buses, node id, stiff position control?, hold angle)
         self._buses = tuple(sorted({j.bus for j in config.joints}))
-        self._joint_plan = tuple(
-            (self._buses.index(j.bus), j.node_id, j.position_joint, q)
-            for j, q in zip(config.joints, q0_j.tolist(), strict=True)
+        self._joint_plan = tuple((self._buses.index(j.bus), j.node_id) for j in config.joints)
+        self._encoder = CommandEncoder(
+            [j.node_id for j in config.joints], [j.position_joint for j in config.joints]
         )
         self._start_ns = round(config.start_s * 1e9)
-        self._seq = [0] * self.n  # the next command seq of each board
-        self._last_enable = [-(1 << 62)] * self.n
+        self._seq = np.zeros(self.n, dtype=np.int64)  # the next command seq of each board
+        self._last_enable = np.full(self.n, -(1 << 62), dtype=np.int64)
         self.tau_ref = np.zeros(self.n)
         self.qdd_ref = np.zeros(self.n)
         self.accel_clips = 0
@@ -149,9 +141,13 @@ class WholeBodyController(Component[BodyControllerConfig, PcInputs, PcOutputs]):
         self.estimates: dict[str, BaseEstimate] = {}
         self._signals: dict[str, float] = {}
         self._est_keys = {n: tuple(f"pc/est/{n}/{k}" for k in _EST_SIGNALS) for n in ESTIMATORS}
+        # per joint (τ_ref, q̈_ref): the names once, the values through one (n, 2) buffer
         self._joint_keys = tuple(
-            (f"pc/{j.name}/tau_ref_nm", f"pc/{j.name}/qdd_ref_rad_s2") for j in config.joints
+            k
+            for j in config.joints
+            for k in (f"pc/{j.name}/tau_ref_nm", f"pc/{j.name}/qdd_ref_rad_s2")
         )
+        self._joint_values = np.zeros((self.n, 2))
         self._keys_ready = False
         self._normal_keys = tuple(f"pc/wbc/{n}/normal_force_n" for n in self.contact_normal_n)
         self._counter_keys = tuple(f"pc/{k}" for k in self.state.counters())
@@ -195,14 +191,13 @@ class WholeBodyController(Component[BodyControllerConfig, PcInputs, PcOutputs]):
         for name in self.contact_normal_n:
             w = out.contact_wrench.get(name)
             self.contact_normal_n[name] = float(w[2]) if out.ok and w is not None else 0.0
-        # np.minimum(np.maximum()) is np.clip without its Python-level wrapper (same values)
         tau = np.where(out.torque_commanded, out.torque_joint_nm, 0.0)
-        self.tau_ref = np.minimum(np.maximum(tau, self._neg_torque_limit), self._torque_limit)
+        self.tau_ref = np.clip(tau, self._neg_torque_limit, self._torque_limit)
         if out.ok and out.joint_acceleration is not None:
             qdd = np.where(out.torque_commanded, out.joint_acceleration[6:], 0.0)
             a = self._accel_limit
             self.accel_clips += int(np.count_nonzero(np.abs(qdd) > a))
-            self.qdd_ref = np.minimum(np.maximum(qdd, -a), a)
+            self.qdd_ref = np.clip(qdd, -a, a)
         frames = self._frames(t_ns)
         self._record(t_s)
         return PcOutputs(frames)
@@ -239,35 +234,37 @@ class WholeBodyController(Component[BodyControllerConfig, PcInputs, PcOutputs]):
         )
 
     def _frames(self, t_ns: int) -> tuple[tuple[str, tuple[CanFrame, ...]], ...]:
+        """This tick's frames per bus, in joint order: ENABLE (retried every
+        ``ENABLE_RETRY_NS``) to a board in BOOT or IDLE (or not heard from yet); once
+        ``start_s`` is reached, to every ENABLED board a POSITION command (hold the initial
+        angle) or a TORQUE command (τ_ref, θ̈_ref)."""
         st = self.state
+        booting = (st.state == -1) | (st.state == int(BoardState.BOOT))
+        booting |= st.state == int(BoardState.IDLE)
+        enable = booting & (t_ns - self._last_enable >= ENABLE_RETRY_NS)
+        command = ~booting & st.enabled & (t_ns >= self._start_ns)
+        self._last_enable[enable] = t_ns
+        payload = self._encoder.encode(
+            self._seq, np.where(self.position_joint, self.q0_j, self.tau_ref), self.qdd_ref
+        )
+        self._seq[command] = (self._seq[command] + 1) & 0xFF
         outs: list[list[CanFrame]] = [[] for _ in self._buses]
-        started = t_ns >= self._start_ns
-        states, enabled = st.state_list(), st.enabled_list()
-        seqs, last_enable = self._seq, self._last_enable
-        tau, qdd = self.tau_ref.tolist(), self.qdd_ref.tolist()
-        for i, (b, node, position_joint, q0) in enumerate(self._joint_plan):
-            state = states[i]
-            if state in (-1, _BOOT, _IDLE):
-                if t_ns - last_enable[i] >= ENABLE_RETRY_NS:
-                    outs[b].append(_encode_enable(_Enable(node, True), t_ns))
-                    last_enable[i] = t_ns
-                continue
-            if not enabled[i] or not started:
-                continue
-            seq = seqs[i]
-            if position_joint:
-                cmd = _Command(node, _POSITION, seq, q0)
+        enc = self._encoder
+        width = enc.length
+        for i in np.flatnonzero(enable | command).tolist():
+            b, node = self._joint_plan[i]
+            if enable[i]:
+                outs[b].append(encode_enable(Enable(node, True), t_ns))
             else:
-                cmd = _Command(node, _TORQUE, seq, tau[i], qdd[i])
-            seqs[i] = (seq + 1) & 0xFF
-            outs[b].append(_encode_command(cmd, t_ns))
+                data = payload[i * width : (i + 1) * width]
+                outs[b].append(CanFrame(enc.ids[i], data, t_ns, enc.is_fd))
         return tuple((b, tuple(f)) for b, f in zip(self._buses, outs, strict=True))
 
     # ------------------------------------------------------------------ signals
 
     def _record(self, t_s: float) -> None:
         s = self._signals
-        m = self._com_model
+        com_in_base = self.leg_kinematics.com_in_base_m  # this tick's joints
         for name in ESTIMATORS:
             e = self.estimates[name]
             q = e.q
@@ -276,7 +273,7 @@ class WholeBodyController(Component[BodyControllerConfig, PcInputs, PcOutputs]):
                 if name == "kinematic"
                 else e.linear_velocity_base_in_world_m_s
             )
-            com_z = float(_com(m, q)[2])
+            com_z = float(q[2] + e.rotation_base_to_world[2] @ com_in_base)
             vals = (*q[:3].tolist(), *vw.tolist(), float(e.yaw_rad), com_z)
             for k, x in zip(self._est_keys[name], vals, strict=True):
                 s[k] = x
@@ -286,13 +283,12 @@ class WholeBodyController(Component[BodyControllerConfig, PcInputs, PcOutputs]):
         s["pc/wbc/accel_ref_clips"] = float(self.accel_clips)
         for k, fn in zip(self._normal_keys, self.contact_normal_n.values(), strict=True):
             s[k] = fn
-        for (k_tau, k_qdd), tau, qdd in zip(
-            self._joint_keys, self.tau_ref.tolist(), self.qdd_ref.tolist(), strict=True
-        ):
-            s[k_tau] = tau
-            s[k_qdd] = qdd
-        for k, x in zip(self._counter_keys, self.state.counters().values(), strict=True):
-            s[k] = float(x)
+        jv = self._joint_values
+        jv[:, 0] = self.tau_ref
+        jv[:, 1] = self.qdd_ref
+        s.update(zip(self._joint_keys, jv.ravel().tolist(), strict=True))
+        counts = self.state.counters().values()
+        s.update(zip(self._counter_keys, map(float, counts), strict=True))
         s["pc/faults"] = float(int(self.state.faults))
         for (k_fail, k_imu), estimator in zip(
             self._est_counter_keys, self.estimators.values(), strict=True
@@ -311,7 +307,3 @@ class WholeBodyController(Component[BodyControllerConfig, PcInputs, PcOutputs]):
 
     def signal_values(self) -> tuple[float, ...]:
         return tuple(self._signals.values())
-
-
-def _com(model: RobotModel, q: np.ndarray) -> np.ndarray:
-    return np.asarray(pin.centerOfMass(model.model, model.data, q, False))
