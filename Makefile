@@ -6,7 +6,7 @@ HIL    := $(VENV)/bin/hil
 STAMP  := $(VENV)/.installed
 # the native hardware side (native/, Rust + PyO3 built by maturin): rebuilt when a source changes
 NATIVE_STAMP := $(VENV)/.native-installed
-NATIVE_SOURCES := native/Cargo.toml native/pyproject.toml $(wildcard native/src/*.rs)
+NATIVE_SOURCES := native/Cargo.toml native/pyproject.toml native/hw_native.pyi $(wildcard native/src/*.rs)
 # The compiled tree (hil/compiled.py): `make fast` builds it; FAST=1 runs demo/unit/bench on it.
 COMPILED := build/compiled
 COMPILED_STAMP := $(COMPILED)/hil-compiled-manifest.json
