@@ -13,7 +13,10 @@
   the reason);
 * round trip across OS processes of the project's transport (a ``hil_zenoh`` batch to an
   echo process and back, callback and polled receiving) beside a bare Zenoh put/subscriber
-  ping-pong (same two ways) measured in the same run: median and p99.
+  ping-pong (same two ways) measured in the same run: median and p99;
+* one CAN endpoint's ``receive`` + ``send`` per tick on a 6-board CAN FD bus
+  (:func:`bus.can_bench.endpoint_tick`), the native core beside the Python reference:
+  median and p99 µs per endpoint role.
 
 * the whole-body controller's step costs, side by side in the same run: the WBC's eq. 13
   build + solve (:func:`pc_controller.wbc.bench.time_wbc`, ``build_solve``; its ``update``
@@ -53,7 +56,7 @@ from typing import Any
 import numpy as np
 from rich.table import Table
 
-from bus.can_bench import bare_zenoh_round_trip, through_rate, zenoh_can_round_trip
+from bus.can_bench import bare_zenoh_round_trip, endpoint_tick, through_rate, zenoh_can_round_trip
 from bus.can_transports import open_can_bus, socketcan_status
 from bus.config import CanBusConfig, ZenohConfig
 from bus.zenoh_session import loopback_endpoint
@@ -246,6 +249,7 @@ def run_bench(
     body_sim_s: float | None = None,
     body_timing_n: int = 2000,
     builds_sim_s: float = 10.0,
+    endpoint_ticks: int = 5000,
 ) -> dict[str, Any]:
     """Measure everything of the module doc; write ``out/bench.json``; return the summary.
     ``body_sim_s``: whole-body stance run length (None: 1 s, or ``sim_s`` if shorter).
@@ -270,6 +274,10 @@ def run_bench(
     summary.update(runtimes(scenario, repeats))
     summary["can_frames_per_s"] = transports(n_frames, frames_per_batch)
     summary["round_trip_us"] = round_trips(round_trip_n, frames_per_batch)
+    summary["can_endpoint_us"] = {
+        impl: endpoint_tick(endpoint_ticks, reference=impl == "reference")
+        for impl in ("native", "reference")
+    }
     body_s = min(1.0, sim_s) if body_sim_s is None else body_sim_s
     builds = compare_builds(
         {"single_joint": (config, builds_sim_s), "whole_body": (BODY_CONFIG, body_s)}, repeats
@@ -340,7 +348,13 @@ def tables(summary: dict[str, Any]) -> list[Table]:
         rt.add_column(col, justify="right" if col != "path" else "left")
     for name, r in summary["round_trip_us"].items():
         rt.add_row(name, f"{r['median_us']:.0f}", f"{r['p99_us']:.0f}", str(r["n"]))
-    return [rtf, nodes, can_t, rt]
+    ep = Table(title="CAN endpoint receive + send per tick, 6-board CAN FD bus (µs)")
+    for col in ("endpoint", "role", "median", "p99"):
+        ep.add_column(col, justify="left" if col in ("endpoint", "role") else "right")
+    for impl, roles in summary["can_endpoint_us"].items():
+        for role, r in roles.items():
+            ep.add_row(impl, role, f"{r['median_us']:.1f}", f"{r['p99_us']:.1f}")
+    return [rtf, nodes, can_t, rt, ep]
 
 
 def body_tables(summary: dict[str, Any]) -> list[Table]:

@@ -25,11 +25,13 @@ def test_bench_writes_a_complete_summary(tmp_path: Path) -> None:
         round_trip_n=20,
         builds_sim_s=0.3,
         body_timing_n=30,
+        endpoint_ticks=50,
     )
     on_disk = json.loads((tmp_path / "bench.json").read_text())
     assert on_disk.keys() == summary.keys()
     for key in ("rtf", "inprocess_us_per_tick", "multiprocess_us_per_tick",
-                "can_frames_per_s", "round_trip_us", "targets", "machine"):  # fmt: skip
+                "can_frames_per_s", "round_trip_us", "can_endpoint_us", "targets",
+                "machine"):  # fmt: skip
         assert key in on_disk, key
 
     for name in ("inprocess", "inprocess_virtual_can", "multiprocess"):
@@ -71,7 +73,14 @@ def test_bench_writes_a_complete_summary(tmp_path: Path) -> None:
         assert r["n"] == 20 and _positive(r["median_us"]) and r["median_us"] <= r["p99_us"]
 
     assert isinstance(on_disk["targets"]["inprocess_met"], bool)
-    assert len(tables(summary)) == 4
+    ep = on_disk["can_endpoint_us"]
+    assert set(ep) == {"native", "reference"}
+    for roles in ep.values():
+        assert set(roles) == {"pc", "boards"}
+        assert all(
+            _positive(r["median_us"]) and r["median_us"] <= r["p99_us"] for r in roles.values()
+        )
+    assert len(tables(summary)) == 5
 
     builds = on_disk["builds"]  # pure beside compiled (when a fresh tree is built)
     assert on_disk["build"]["build"] in ("pure", "compiled") and builds["compiled_status"]
