@@ -7,20 +7,12 @@ STAMP  := $(VENV)/.installed
 # the native hardware side (native/, Rust + PyO3 built by maturin): rebuilt when a source changes
 NATIVE_STAMP := $(VENV)/.native-installed
 NATIVE_SOURCES := native/Cargo.toml native/pyproject.toml native/hw_native.pyi $(wildcard native/src/*.rs)
-# The compiled tree (hil/compiled.py): `make fast` builds it; FAST=1 runs demo/unit/bench on it.
-COMPILED := build/compiled
-COMPILED_STAMP := $(COMPILED)/hil-compiled-manifest.json
-SOURCES := $(shell find bus plant boards pc_controller hil -type f ! -name '*.pyc' 2>/dev/null)
-ifeq ($(FAST),1)
-RUN := PYTHONSAFEPATH=1 PYTHONPATH=$(abspath $(COMPILED))
-FAST_DEP := $(COMPILED_STAMP)
-endif
 export OMP_NUM_THREADS := 1
 export OPENBLAS_NUM_THREADS := 1
 export MKL_NUM_THREADS := 1
 
 .DEFAULT_GOAL := help
-.PHONY: help setup codecs fast demo test check lint format typecheck contracts unit bench profile experiments clean
+.PHONY: help setup codecs demo test check lint format typecheck contracts unit bench profile experiments clean
 
 help: ## List the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk 'BEGIN{FS=":.*## "}{printf "  %-12s %s\n", $$1, $$2}'
@@ -40,13 +32,8 @@ setup: $(STAMP) $(NATIVE_STAMP) ## Create .venv and install the project, its nat
 codecs: $(STAMP) ## Regenerate bus/codec_generated.py from the DBC (after editing bus/protocol/*.dbc)
 	$(PY) -m bus.codec_compile
 
-$(COMPILED_STAMP): $(STAMP) $(NATIVE_STAMP) $(SOURCES)
-	$(HIL) compile --out $(COMPILED)
-
-fast: $(COMPILED_STAMP) ## Build the compiled tree (mypyc, needs a C compiler); FAST=1 runs demo/unit on it
-
-demo: $(STAMP) $(NATIVE_STAMP) $(FAST_DEP) ## Run the default single-joint scenario (in-process, embedded defaults) and print a summary
-	$(RUN) $(HIL) run configs/single_joint.yaml --runtime inprocess --duration 5 --seed 1 --out out/demo --rerun save
+demo: $(STAMP) $(NATIVE_STAMP) ## Run the default single-joint scenario (in-process, embedded defaults) and print a summary
+	$(HIL) run configs/single_joint.yaml --runtime inprocess --duration 5 --seed 1 --out out/demo --rerun save
 
 lint: $(STAMP) ## ruff lint and format check
 	$(VENV)/bin/ruff check .
@@ -64,17 +51,16 @@ contracts: $(STAMP) ## import-linter: the layering contract of ARCHITECTURE.md Â
 
 check: lint typecheck contracts ## All static checks
 
-unit: $(STAMP) $(NATIVE_STAMP) $(FAST_DEP) ## The test suite only
-	$(RUN) $(PY) -m pytest -q
+unit: $(STAMP) $(NATIVE_STAMP) ## The test suite only
+	$(PY) -m pytest -q
 
 test: check unit ## Set up, run static checks and the whole test suite
 
-bench: $(STAMP) $(NATIVE_STAMP) ## Benchmarks, pure and compiled builds side by side: prints and writes out/bench/bench.json
-	-@$(MAKE) --no-print-directory fast || echo "bench: no compiled tree (see above); measuring the pure build only"
+bench: $(STAMP) $(NATIVE_STAMP) ## Benchmarks (RTF, per-node cost, CAN, controller step) against the targets: prints and writes out/bench/bench.json
 	$(HIL) bench --out out/bench
 
-profile: $(STAMP) $(NATIVE_STAMP) $(FAST_DEP) ## Callgrind instructions per tick per node, single joint and whole body (FAST=1: compiled build): writes out/profile/profile.json
-	$(RUN) $(HIL) profile --out out/profile
+profile: $(STAMP) $(NATIVE_STAMP) ## Callgrind instructions per tick per node, single joint and whole body: writes out/profile/profile.json
+	$(HIL) profile --out out/profile
 
 experiments: $(STAMP) $(NATIVE_STAMP) ## The paper's single-joint experiments (bode, holding, identification)
 	$(HIL) experiment bode --out out/bode
@@ -82,4 +68,4 @@ experiments: $(STAMP) $(NATIVE_STAMP) ## The paper's single-joint experiments (b
 	$(HIL) identify --out out/identify
 
 clean: ## Remove the venv and outputs
-	rm -rf $(VENV) out build .mypy_cache .pytest_cache .ruff_cache
+	rm -rf $(VENV) out build native/target .mypy_cache .pytest_cache .ruff_cache

@@ -38,17 +38,6 @@ class Rerun(str, Enum):
     serve = "serve"
 
 
-@app.callback()
-def _startup() -> None:
-    """Refuse to run a compiled tree built from older sources (see :mod:`hil.compiled`)."""
-    from hil.compiled import check_fresh
-
-    try:
-        check_fresh()
-    except HilError as e:
-        _fail(e)
-
-
 def _fail(e: HilError) -> None:
     console.print(f"[bold red]error:[/] {e}")
     raise typer.Exit(2)
@@ -389,55 +378,30 @@ def identify(out: Path = typer.Option(Path("out/identify"))) -> None:
     _print_summary(run_identify(out), "identification", out)
 
 
-@app.command("compile")
-def compile_cmd(
-    out: Path | None = typer.Option(None, help="the tree to build (default: build/compiled)"),
-) -> None:
-    """Build the compiled tree: the loop's hot modules compiled by mypyc (needs a C compiler).
-    Run it with PYTHONPATH=OUT (or `make ... FAST=1`); `hil bench` measures both builds."""
-    from hil.compiled import DEFAULT_OUT, MODULES, build
-
-    try:
-        tree = build(out or DEFAULT_OUT)
-    except HilError as e:
-        _fail(e)
-    console.print(f"compile: {len(MODULES)} modules compiled into {tree}")
-    console.print(f"run it with PYTHONPATH={tree}")
-
-
 @app.command()
 def bench(
     out: Path = typer.Option(Path("out/bench")),
     repeats: int = typer.Option(5, min=1, help="repeated runs per figure (medians)"),
 ) -> None:
-    """Real-time factors, per-node costs, CAN frames/s, Zenoh round trips, whole-body
-    controller step costs and RTF against their targets; writes OUT/bench.json."""
-    from hil.bench import BODY_TARGETS, TARGETS, body_tables, run_bench, tables
-    from hil.bench_builds import builds_table
+    """Real-time factors and per-node costs (single joint, whole body), CAN frames/s, Zenoh
+    round trips, the whole-body controller step, against their targets; writes
+    OUT/bench.json."""
+    from hil.bench import body_tables, run_bench, tables
 
     summary = run_bench(out, repeats=repeats)
     for t in [*tables(summary), *body_tables(summary)]:
         console.print(t)
-    rtf_min = {
-        "single_joint": TARGETS["inprocess_rtf"],
-        "whole_body": BODY_TARGETS["body_inprocess_rtf"],
-    }
-    console.print(builds_table(summary["builds"], rtf_min))
-    tg = summary["targets"]
-    console.print(
-        f"single-joint in-process RTF {tg['inprocess_rtf']:.2f} ({tg['inprocess_build']} build): "
-        f"target ≥ {tg['inprocess_rtf_min']:g} {'met' if tg['inprocess_met'] else 'NOT met'}"
-    )
     m = summary["machine"]
     console.print(
-        f"traces identical across runs and runtimes: {summary['traces_identical']}; "
-        f"load average {m['load_avg_1min_before']:.2f} → {m['load_avg_1min_after']:.2f} "
-        f"on {m['cpus']} CPUs"
+        f"traces identical across runs and runtimes: {summary['traces_identical']} "
+        f"(whole body: {summary['whole_body']['traces_identical']}); load average "
+        f"{m['load_avg_1min_before']:.2f} → {m['load_avg_1min_after']:.2f} on {m['cpus']} "
+        f"CPUs ({m['cpu']})"
     )
-    wb = summary["whole_body_targets"]
-    missed = [k for k, x in wb.items() if not x["met"]]
+    tg = summary["targets"]
+    missed = [k for k, x in tg.items() if not x["met"]]
     console.print(
-        f"whole-body targets met: {len(wb) - len(missed)}/{len(wb)}"
+        f"targets met: {len(tg) - len(missed)}/{len(tg)}"
         + (f" (not met: {', '.join(missed)})" if missed else "")
     )
     console.print(f"bench: wrote {out / 'bench.json'}")

@@ -27,9 +27,8 @@ How instructions are attributed to nodes, in one callgrind run per case:
   the total, so ``total`` is the loop as it runs unprofiled and ``loop_overhead = total -
   sum(nodes)`` is what the loop does between node calls (the list of rows, the telemetry
   sink's flush every 500 ticks). The calibration calls its wrapper from interpreted code, so
-  ``total`` and ``loop_overhead`` are good to a few hundred instructions per tick (in the
-  compiled build, whose loop calls the wrappers more cheaply, ``loop_overhead`` can come out
-  slightly negative); the node figures are exact.
+  ``total`` and ``loop_overhead`` are good to a few hundred instructions per tick (it can
+  come out slightly negative); the node figures are exact.
 
 Counts repeat from run to run: the profiled child runs with ``PYTHONHASHSEED=0``, and the
 heap is collected and frozen (:func:`gc.freeze`) just before counting starts, so that the
@@ -81,6 +80,7 @@ from typing import Any
 from rich.table import Table
 
 from bus.errors import HilError
+from hil.machine import cpu_model
 
 REPO = Path(__file__).resolve().parent.parent
 #: The cases ``hil profile`` measures: scenario file, warm-up ticks, measured ticks.
@@ -550,7 +550,6 @@ def run_profile(
     """Profile ``cases`` (default :data:`CASES`: name → scenario file, warm-up ticks,
     measured ticks), each in its own child process under callgrind, as many at once as
     there are CPUs; writes and returns ``out/profile.json`` (see the module docstring)."""
-    from hil.compiled import status
 
     version = valgrind_version()
     if version is None:
@@ -561,7 +560,7 @@ def run_profile(
         "tool": "callgrind",
         "valgrind": version,
         "event": "Ir",
-        "build": status().as_dict()["build"],
+        "cpu": cpu_model(),
         "unit": "instructions per control tick (mean over the measured ticks)",
         "cases": {},
     }
@@ -581,7 +580,7 @@ def run_profile(
 def profile_table(summary: dict[str, Any]) -> Table:
     """Instructions per tick, per node and case (thousands), for the terminal."""
     cases = summary["cases"]
-    t = Table(title=f"callgrind instructions per tick ({summary['build']} build), thousands")
+    t = Table(title="callgrind instructions per tick, thousands")
     t.add_column("node")
     for name, c in cases.items():
         t.add_column(f"{name} ({c['ticks']} ticks)", justify="right")

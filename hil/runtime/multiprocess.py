@@ -73,8 +73,8 @@ def process_roles(scenario: Scenario) -> list[str]:
 
 def node_env() -> dict[str, str]:
     """A node's environment: one BLAS thread; and the supervisor's import path without the
-    working directory (``PYTHONSAFEPATH``), so a node runs the same build (pure or the
-    compiled tree of :mod:`hil.compiled`) as the process that started it."""
+    working directory (``PYTHONSAFEPATH``), so a node imports the same packages as the
+    process that started it, wherever it was started from."""
     env = dict(os.environ)
     env.update(OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1", MKL_NUM_THREADS="1")
     env["PYTHONSAFEPATH"] = "1"

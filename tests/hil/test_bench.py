@@ -9,7 +9,9 @@ import math
 from pathlib import Path
 from typing import Any
 
-from hil.bench import TRANSPORTS, run_bench, tables
+import pytest
+
+from hil.bench import TARGETS, TRANSPORTS, body_tables, run_bench, tables
 
 
 def _positive(x: Any) -> bool:
@@ -23,16 +25,17 @@ def test_bench_writes_a_complete_summary(tmp_path: Path) -> None:
         sim_s=0.2,
         n_frames=300,
         round_trip_n=20,
-        builds_sim_s=0.3,
+        body_sim_s=0.1,
         body_timing_n=30,
         endpoint_ticks=50,
     )
     on_disk = json.loads((tmp_path / "bench.json").read_text())
     assert on_disk.keys() == summary.keys()
-    for key in ("rtf", "inprocess_us_per_tick", "multiprocess_us_per_tick",
-                "can_frames_per_s", "round_trip_us", "can_endpoint_us", "targets",
-                "machine"):  # fmt: skip
+    keys = ("rtf", "inprocess_us_per_tick", "multiprocess_us_per_tick", "can_frames_per_s",
+            "round_trip_us", "can_endpoint_us", "whole_body", "targets", "machine")  # fmt: skip
+    for key in keys:
         assert key in on_disk, key
+    assert isinstance(on_disk["machine"]["cpu"], str) and on_disk["machine"]["cpu"]
 
     for name in ("inprocess", "inprocess_virtual_can", "multiprocess"):
         r = on_disk["rtf"][name]
@@ -44,15 +47,16 @@ def test_bench_writes_a_complete_summary(tmp_path: Path) -> None:
     assert set(per_tick) == {"plant", "boards/rig", "pc", "trace", "total"}
     assert all(_positive(v) for v in per_tick.values())
     assert per_tick["total"] >= max(v for k, v in per_tick.items() if k != "total")
-    mp = on_disk["multiprocess_us_per_tick"]
-    assert set(mp) == {"plant", "boards", "pc"}  # the default processes
-    for figures in mp.values():
-        assert figures.keys() == {
-            "wall_us_per_tick",
-            "cpu_us_per_tick",
-            "main_thread_cpu_us_per_tick",
-        }
-        assert all(_positive(v) for v in figures.values())
+    body = on_disk["whole_body"]
+    for mp in (on_disk["multiprocess_us_per_tick"], body["multiprocess_us_per_tick"]):
+        assert set(mp) == {"plant", "boards", "pc"}  # the default processes
+        for figures in mp.values():
+            assert figures.keys() == {
+                "wall_us_per_tick",
+                "cpu_us_per_tick",
+                "main_thread_cpu_us_per_tick",
+            }
+            assert all(_positive(v) for v in figures.values())
 
     can = on_disk["can_frames_per_s"]
     assert set(can) == set(TRANSPORTS)
@@ -71,40 +75,36 @@ def test_bench_writes_a_complete_summary(tmp_path: Path) -> None:
     }
     for r in rt.values():
         assert r["n"] == 20 and _positive(r["median_us"]) and r["median_us"] <= r["p99_us"]
+    for roles in on_disk["can_endpoint_us"].values():
+        for r in roles.values():
+            assert _positive(r["median_us"]) and r["median_us"] <= r["p99_us"]
 
-    assert isinstance(on_disk["targets"]["inprocess_met"], bool)
-    ep = on_disk["can_endpoint_us"]
-    assert set(ep) == {"native", "reference"}
-    for roles in ep.values():
-        assert set(roles) == {"pc", "boards"}
-        assert all(
-            _positive(r["median_us"]) and r["median_us"] <= r["p99_us"] for r in roles.values()
+    assert body["traces_identical"] is True and set(body["rtf"]) == {"inprocess", "multiprocess"}
+    nodes = body["inprocess_us_per_tick"]
+    assert {"plant", "pc", "trace", "total"} <= set(nodes)
+    assert sum(k.startswith("boards/") for k in nodes) == 5  # one board host per bus
+    bd = body["breakdown_us_per_tick"]
+    assert bd["plant"] == nodes["plant"] and bd["pc"] == nodes["pc"]
+    assert bd["boards (all hosts, with their CAN)"] == pytest.approx(
+        sum(v for k, v in nodes.items() if k.startswith("boards/"))
+    )
+    loop = body["pc_in_loop_ms"]
+    assert bd["  pc: both estimators"] == pytest.approx(loop["estimators_ms"]["median_ms"] * 1e3)
+    iso = body["isolated_ms"]
+    for key in ("estimator_staged", "estimator_kinematic", "wbc_update", "wbc_build_solve"):
+        assert _positive(iso[key]["median_ms"]) and iso[key]["median_ms"] <= iso[key]["p99_ms"]
+    assert body["pc_step_ms"] == pytest.approx(
+        sum(
+            iso[k]["median_ms"]
+            for k in ("estimator_staged", "estimator_kinematic", "wbc_update", "wbc_build_solve")
         )
-    assert len(tables(summary)) == 5
+    )
 
-    builds = on_disk["builds"]  # pure beside compiled (when a fresh tree is built)
-    assert on_disk["build"]["build"] in ("pure", "compiled") and builds["compiled_status"]
-    for kind in ("single_joint", "whole_body"):
-        fig = builds[kind]
-        assert fig["traces_identical"] is True
-        for b in ("pure", "compiled") if builds["compiled_tree"] else ("pure",):
-            assert len(fig[b]["runs"]) == 1 and _positive(fig[b]["median"])
     tg = on_disk["targets"]
-    assert tg["inprocess_build"] in builds["single_joint"]
-    assert tg["inprocess_rtf"] == builds["single_joint"][tg["inprocess_build"]]["median"]
-    ctl = builds["controller"]  # the isolated controller step, in each build too
-    names = ("pure", "compiled") if builds["compiled_tree"] else ("pure",)
-    for b in names:
-        for key in ("estimator_staged", "estimator_kinematic", "wbc_build_solve"):
-            x = ctl[b][key]
-            assert _positive(x["median_ms"]) and x["median_ms"] <= x["p99_ms"]
-        assert ctl[b]["repeats"] == 1 and ctl[b]["n"] == 30
-    wt = on_disk["whole_body_targets"]  # each judged on the faster build for it
-    for fig, (part, stat) in {
-        "estimator_staged_median_ms": ("estimator_staged", "median_ms"),
-        "wbc_build_solve_p99_ms": ("wbc_build_solve", "p99_ms"),
-    }.items():
-        assert wt[fig]["build"] in names
-        assert wt[fig]["value"] == min(ctl[b][part][stat] for b in names)
-        assert wt[fig]["value"] == ctl[wt[fig]["build"]][part][stat]
-    assert wt["body_inprocess_rtf"]["build"] in names
+    assert set(tg) == set(TARGETS)
+    assert tg["body_inprocess_rtf"]["value"] == body["rtf"]["inprocess"]["median"]
+    assert tg["single_joint_multiprocess_rtf"]["value"] == on_disk["rtf"]["multiprocess"]["median"]
+    for x in tg.values():
+        assert x["met"] == (x["value"] >= x["target"] if x["kind"] == "min" else
+                            x["value"] <= x["target"])  # fmt: skip
+    assert len(tables(summary)) == 5 and len(body_tables(summary)) == 4

@@ -8,13 +8,11 @@ from __future__ import annotations
 
 import json
 import math
-from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 import pytest
 
-from hil.bench import body_targets, whole_body
 from hil.body_metrics import body_metrics, foot_slip, rms, wrap_angle
 from hil.config import CONFIG_DIR, Scenario, load_scenario
 from hil.runtime.inprocess import run_inprocess
@@ -203,24 +201,3 @@ def test_real_stance_run(stance_run: tuple[RunResult, Scenario]) -> None:
         assert m["estimators"][name]["yaw_rms_rad"] < 0.05
     for k in ("wbc_solve_ms", "estimator_ms"):
         assert 0 < m[k]["median"] <= m[k]["p99"] and m[k]["n"] == 300
-
-
-def test_bench_whole_body_part(tmp_path: Path) -> None:
-    body = whole_body(repeats=1, sim_s=0.1, n=100)
-    iso = body["isolated_ms"]
-    for k in ("wbc_build_solve", "wbc_update", "estimator_staged", "estimator_kinematic"):
-        assert 0 < iso[k]["median_ms"] <= iso[k]["p99_ms"], k
-    for k in ("wbc_ms", "estimators_ms"):
-        assert 0 < body["in_loop_ms"][k]["median_ms"] <= body["in_loop_ms"][k]["p99_ms"]
-    assert body["inprocess_rtf"]["median"] > 0 and body["traces_identical"]
-    targets = body_targets(body)
-    assert set(targets) == {
-        "wbc_build_solve_median_ms",
-        "wbc_build_solve_p99_ms",
-        "body_inprocess_rtf",
-        "estimator_staged_median_ms",
-        "estimator_kinematic_median_ms",
-    }
-    for x in targets.values():  # met is the honest comparison, whatever it says
-        assert x["met"] == (x["value"] >= x["target"] if x["kind"] == "min" else
-                            x["value"] <= x["target"])  # fmt: skip

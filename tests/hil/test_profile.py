@@ -32,7 +32,7 @@ def test_single_joint_profile_under_callgrind(tmp_path: Path) -> None:
     assert json.loads((tmp_path / "profile.json").read_text()) == summary
     assert summary["tool"] == "callgrind" and summary["event"] == "Ir"
     assert summary["valgrind"].startswith("valgrind-")
-    assert summary["build"] in ("pure", "compiled")
+    assert isinstance(summary["cpu"], str) and summary["cpu"]
     assert set(summary["cases"]) == {"single_joint"}
 
     case = summary["cases"]["single_joint"]
@@ -40,7 +40,8 @@ def test_single_joint_profile_under_callgrind(tmp_path: Path) -> None:
     assert (case["warmup_ticks"], case["ticks"], case["control_hz"]) == (warmup, ticks, 1000.0)
     scenario = load_scenario(REPO / SINGLE_JOINT)
     ipt = case["instructions_per_tick"]
-    assert list(ipt["nodes"]) == ["plant", f"boards/{scenario.bus.name}", "pc", "trace"]
+    (bus,) = scenario.bus_configs()
+    assert list(ipt["nodes"]) == ["plant", f"boards/{bus}", "pc", "trace"]
     assert all(v > 0 for v in ipt["nodes"].values()), ipt
     # the nodes account for the tick: what is left is the loop's own bookkeeping
     total, nodes = ipt["total"], sum(ipt["nodes"].values())
