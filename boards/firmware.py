@@ -50,8 +50,7 @@ from bus.messages import BoardState, Command, ConfigParam, Enable, Fault, Mode, 
 _NAN: Final = math.nan
 _HISTORY: Final = 16  # ticks of output voltages kept to pair each sensor sample with its voltage
 # the enum members and classes the tick uses, bound once (an Enum class attribute lookup is
-# slow). Final: compiled, a Final module name is a C static; any other global is a dict
-# lookup per use
+# slow)
 _BOOT: Final = BoardState.BOOT
 _IDLE: Final = BoardState.IDLE
 _ENABLED: Final = BoardState.ENABLED

@@ -41,7 +41,6 @@ from bus.messages import (
 )
 from bus.native import hw_native
 
-# Final: compiled, a Final module name is a C static; any other global is a dict lookup per use
 _MotorVoltages: Final = MotorVoltages
 _BoardHostOutputs: Final = BoardHostOutputs
 _WATCHDOG_MAX_NS: Final = 1 << 62  # a longer timeout never trips within an int64 clock

@@ -59,7 +59,6 @@ from bus.messages import (
     Sync,
 )
 
-# Final: compiled, a Final module name is a C static; any other global is a dict lookup per use
 _MotorVoltages: Final = MotorVoltages
 _BoardHostOutputs: Final = BoardHostOutputs
 _encode_status: Final = encode_status
@@ -185,8 +184,7 @@ class ReferenceBoardHost(Component[BoardHostConfig, BoardHostInputs, BoardHostOu
     def signal_values(self) -> tuple[float, ...]:
         values: list[float] = []
         for b in self.boards:
-            # state, mode and faults as reported in this tick's STATUS (one C call for the
-            # fields: a Struct attribute read is a generic lookup when compiled)
+            # state, mode and faults as reported in this tick's STATUS
             f = _astuple(b.status())  # Status fields: node, seq, state, mode, faults, ...
             values += (
                 b.voltage_v,

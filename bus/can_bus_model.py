@@ -63,7 +63,7 @@ class CycleReport(NamedTuple):
 
 
 class _Acc:
-    """One cycle's accumulators (a plain class: the compiled build makes it a native one)."""
+    """One cycle's accumulators ."""
 
     __slots__ = ("busy", "frames", "late", "uncommitted")
 
@@ -74,7 +74,6 @@ class _Acc:
         self.uncommitted = 0  # of those, not yet on the wire
 
 
-# Final: compiled, a Final module name is a C static; any other global is a dict lookup per use
 _heappush: Final = heapq.heappush
 _heappop: Final = heapq.heappop
 _new_tuple: Final = tuple.__new__

@@ -49,7 +49,6 @@ ROLES: tuple[Role, ...] = ("boards", "pc")  # index = rank in the canonical orde
 _Key = tuple[int, int, int, bytes, int]  # (t_ns, id, k, data, role rank): unique per frame
 _Pending = tuple[int, int, bytes, bool]  # (t_ns, id, data, fd) of a frame not yet queued
 _Tagged = tuple[_Key, "tuple[_Key, bool] | None"]  # (key, tag in the bus model)
-# Final: compiled, a Final module name is a C static; any other global is a dict lookup per use
 _heappush: Final = heapq.heappush
 _heappop: Final = heapq.heappop
 _CanFrame: Final = CanFrame
@@ -200,7 +199,7 @@ class ReferenceCanEndpoint:
         deliveries = self.model.advance(t_ns)
         if deliveries:
             P = self.rx_period_ns
-            link = self.link  # a direct call: a bound method in a local is slow when compiled
+            link = self.link
             for d in deliveries:
                 tag = d.tag  # None for this endpoint's own frames, else (key, fd)
                 if tag is None:
@@ -210,7 +209,7 @@ class ReferenceCanEndpoint:
                     self.frames_lost += 1
                     continue
                 key = tag[0]
-                sent: int = key[0]  # typed: native integer arithmetic when compiled
+                sent: int = key[0]
                 end: int = d.end_ns
                 ready = sent + P  # max(send + receiver period, delivery + delay)
                 if end + delay > ready:

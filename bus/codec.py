@@ -2,9 +2,9 @@
 
 The DBC is the single definition: every message is a precompiled :class:`struct.Struct` with
 pack/unpack functions generated from the DBC by :mod:`bus.codec_compile` into
-:mod:`bus.codec_generated` (checked in, so the compiled build compiles them too; the import
-refuses a generated module whose DBC hash differs from the DBC's). Tests prove encode/decode
-byte-identical to cantools and the generated module up to date.
+:mod:`bus.codec_generated` (checked in; the import refuses a generated module whose DBC hash
+differs from the DBC's). Tests prove encode/decode byte-identical to cantools and the
+generated module up to date.
 Fixed-point conventions (see the DBC comment):
 
 * a signed signal's most negative raw value is ``INVALID``: NaN encodes to it, and it decodes
@@ -58,7 +58,6 @@ FC_STATUS_B: Final = 0x9
 FC_ENABLE: Final = 0xA
 FC_CONFIG: Final = 0xC
 ESTOP_MAGIC: Final = 0xE5
-# Final: compiled, a Final module name is a C static; any other global is a dict lookup per use
 _CanFrame: Final = CanFrame
 _Command: Final = Command
 _Status: Final = Status

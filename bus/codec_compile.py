@@ -205,7 +205,7 @@ def generate_module(db: cantools.database.Database, dbc_sha256: str, dbc_name: s
         "from typing import Final",
         "",
         f"DBC_SHA256 = {dbc_sha256!r}",
-        "_nan: Final = math.nan  # Final: a C static when compiled, not a dict lookup per use",
+        "_nan: Final = math.nan",
         "",
         "",
         "def _rne(x: float) -> int:",

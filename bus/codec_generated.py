@@ -8,7 +8,7 @@ import struct
 from typing import Final
 
 DBC_SHA256 = 'c16a8b54c700ec26d2ea0a94207f6e52b893d2104183276b5e8327ceb50f8698'
-_nan: Final = math.nan  # Final: a C static when compiled, not a dict lookup per use
+_nan: Final = math.nan
 
 
 def _rne(x: float) -> int:

@@ -49,8 +49,6 @@ class Fault(IntFlag):
 
 
 # ----------------------------------------------------------------- inside a board or the PC loop
-# (here, with every msgspec struct: the compiled build never compiles a module that defines one,
-# since mypyc drops the class keywords such as frozen=True and tag=True)
 
 
 class TorqueMeasurement(msgspec.Struct, frozen=True):

@@ -11,7 +11,7 @@ from bus.codec import FC_STATUS_A, FC_STATUS_B, decode_frame, merge_classic_stat
 from bus.errors import ProtocolError
 from bus.messages import CanFrame, Fault, Status
 
-_Status: Final = Status  # compiled: a C static, not a dict lookup per use
+_Status: Final = Status
 
 
 @dataclass

@@ -8,7 +8,7 @@ from typing import Final
 from pc_controller.config import OuterPidConfig
 from pc_controller.trajectory import Reference
 
-_isfinite: Final = math.isfinite  # compiled: a C static, not a module attribute lookup
+_isfinite: Final = math.isfinite
 
 
 class PositionPid:

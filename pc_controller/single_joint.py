@@ -18,8 +18,7 @@ from pc_controller.outer_pid import PositionPid
 from pc_controller.trajectory import Reference, Trajectory
 
 ENABLE_RETRY_NS: Final = 100_000_000
-# enum members and classes bound once (an Enum class attribute lookup is slow). Final:
-# compiled, a Final module name is a C static; any other global is a dict lookup per use
+# enum members and classes bound once (an Enum class attribute lookup is slow)
 _ENABLED: Final = BoardState.ENABLED
 _TORQUE: Final = Mode.TORQUE
 _VOLTAGE: Final = Mode.VOLTAGE

@@ -8,7 +8,7 @@ from typing import Final
 from bus.messages import JointReference as Reference
 from pc_controller.config import TrajectoryConfig
 
-_Reference: Final = Reference  # compiled: a C static, not a dict lookup per use
+_Reference: Final = Reference
 
 __all__ = ["Reference", "Trajectory", "reference"]
 

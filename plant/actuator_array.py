@@ -44,7 +44,7 @@ _R_MAX = 1.0 - 2.0**-53  # largest |b|/c below 1: atanh stays finite (ε·18.7)
 Array = npt.NDArray[np.float64]
 # ufunc reductions called directly: ndarray.all/.any add a Python-level wrapper (~1 µs)
 _all: Final = np.logical_and.reduce
-# the hot path's ufuncs as C statics when compiled (np.<name> is a module lookup per call)
+# the hot path's ufuncs, bound once (np.<name> is a module lookup per call)
 _multiply: Final = np.multiply
 _subtract: Final = np.subtract
 _maximum: Final = np.maximum

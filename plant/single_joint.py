@@ -65,7 +65,6 @@ SIGNALS = (
 )
 """Per-joint trace signals, keyed ``plant/<joint>/<signal>`` in this order."""
 
-# Final: compiled, a Final module name is a C static; any other global is a dict lookup per use
 _mj_step: Final = mujoco.mj_step
 _PlantSensors: Final = PlantSensors
 _JointTruth: Final = JointTruth
@@ -174,7 +173,7 @@ class SingleJointPlant(TickedPlant, Component[PlantConfig, PlantInputs, PlantOut
         v = self._v_cmd
         dt_ns = self._dt_ns
         step = _mj_step
-        for k in range(self._n_sub):  # act.* called directly: fast when compiled
+        for k in range(self._n_sub):
             q: float = qpos[0]
             qd: float = 0.0 if clamped else qvel[0]
             tau_s = act.spring_torque(0, q, qd)

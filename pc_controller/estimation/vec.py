@@ -2,11 +2,8 @@
 
 The estimators run every tick on 3-vectors; on this machine one numpy call on a 3-vector
 costs 0.7–2 µs (``np.cross`` ~20 µs) against ~0.05 µs per float operation, so the hot path is
-written with floats. ``Vec`` is a 3-tuple of floats, ``Mat`` a 3-tuple of such rows: compiled
-(mypyc), a fixed-size tuple is passed between functions unboxed, as three C doubles, and
-``mv`` costs ~70 ns against ~640 ns on lists and ~1.5 µs on tuples typed as ``Sequence``
-(measured here). Build them with :func:`as_v3` from arrays; a list where a ``Vec`` is
-expected is a ``TypeError`` in the compiled build.
+written with floats. ``Vec`` is a 3-tuple of floats, ``Mat`` a 3-tuple of such rows; build
+them with :func:`as_v3` from arrays.
 """
 
 from __future__ import annotations

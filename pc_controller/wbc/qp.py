@@ -98,25 +98,20 @@ def contact_inequalities(contact: ContactConfig) -> tuple[np.ndarray, np.ndarray
     return np.array(rows, dtype=float), np.zeros(10)
 
 
-#: ``slice`` by another name: a dataclass field annotated with the builtin ``slice`` fails to
-#: import when compiled by mypyc (``KeyError: 'slice'``); an alias resolves.
-Slice = slice
-
-
 @dataclass(frozen=True)
 class QpIndex:
     """Where each quantity of eq. 13 lives. ``x = [q̈_j (non-stiff joints); λ]``; the base
     acceleration, τ and σ are eliminated (recovered by :meth:`QpProblem.recover`)."""
 
     n_variables: int
-    joint_acceleration: Slice  # into x: q̈ of the non-stiff joints
-    force: Slice  # into x: λ
+    joint_acceleration: slice  # into x: q̈ of the non-stiff joints
+    force: slice  # into x: λ
     free_dofs: np.ndarray  # indices into v (base 0..5, then the non-stiff joints)
     free_joints: np.ndarray  # indices into the joints (v[6:])
     stiff_joints: np.ndarray
-    contact_force: Mapping[str, Slice]  # into λ
-    task_slack: Mapping[str, Slice]  # into σ (contacts first, then floating tasks)
-    torque_rows: Slice  # rows of G holding the torque limits (one per non-stiff joint)
+    contact_force: Mapping[str, slice]  # into λ
+    task_slack: Mapping[str, slice]  # into σ (contacts first, then floating tasks)
+    torque_rows: slice  # rows of G holding the torque limits (one per non-stiff joint)
     eliminated: tuple[str, ...] = ("base_acceleration", "torque", "task_slack")
 
 

@@ -1,8 +1,7 @@
 """The WBC's per-tick records as frozen msgspec Structs: task references, the solver's result
 and the controller's output (eq. 13–16; units in each docstring).
 
-Kept out of the compiled modules on purpose: mypyc drops class keywords (``frozen=True``),
-and a Struct's ``__init__`` runs in C, where a frozen dataclass's generated ``__init__`` is
+A Struct's ``__init__`` runs in C, where a frozen dataclass's generated ``__init__`` is
 interpreted Python (~1 µs per object, several per tick).
 """
 

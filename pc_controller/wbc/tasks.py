@@ -62,7 +62,6 @@ def cartesian_pd(
     same order as numpy's (the same bits), at a fifth of the cost."""
     args = (acceleration_ref_m_s2, position_ref_m, position_m, velocity_ref_m_s, velocity_m_s)
     if all(type(x) is _ndarray and x.dtype is _F64 and x.shape == _SHAPE3 for x in args):
-        # typed: .tolist() is Any, and arithmetic on Any is generic when compiled
         a: list[float] = acceleration_ref_m_s2.tolist()
         r: list[float] = position_ref_m.tolist()
         p: list[float] = position_m.tolist()
