@@ -16,7 +16,7 @@ or later that have already arrived are kept for later, so a fast peer changes no
 ``receive(t)``:
 
 1. drains the bus (``recv(timeout=0)`` until empty, or in one call where the bus has
-   ``drain_received()``: ``memory``, ``hil_zenoh``; the memory bus's raw records through
+   ``drain_received()``; ``memory`` and ``hil_zenoh`` hand raw records through
    ``drain_frames()``); a message that is not a valid 11-bit data frame (extended id,
    remote or error frame, too long, a timestamp beyond ±2⁶² ns) is dropped and counted as
    ``malformed``;
@@ -124,7 +124,7 @@ class CanEndpoint:
         )
         self._flush = getattr(bus, "flush_batch", None)
         self._drain_all = getattr(bus, "drain_received", None)  # all pending at once
-        # the raw path of the memory bus: frames as plain records, no can.Message built
+        # the raw path of memory and hil_zenoh: frames as plain records, no can.Message built
         self._drain_frames = getattr(bus, "drain_frames", None)
         send_frames = getattr(bus, "send_frames", None)  # one call per tick
         send_frame = getattr(bus, "send_frame", None)

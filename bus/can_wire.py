@@ -7,6 +7,12 @@ Little endian, never pickle::
     flags   1 FD, 2 BRS, 4 extended id, 8 remote, 16 error frame, 32 ESI
 
 A remote frame carries its DLC in the length byte and no data.
+
+Two codecs of the same format: :class:`can.Message` (:func:`encode_frame`,
+:func:`decode_batch`) and the raw records of :class:`bus.can_endpoint.CanEndpoint`
+(:func:`encode_records`, :func:`decode_batch_raw`), which build no message: a
+``(timestamp s, id, data, fd)`` record is an 11-bit data frame with BRS = FD and no ESI, as
+:func:`bus.can_message.data_message` builds it, so either codec's bytes decode with either.
 """
 
 from __future__ import annotations
@@ -17,6 +23,7 @@ from typing import Any
 
 import can
 
+from bus.can_message import RawFrame, data_message
 from bus.errors import ProtocolError
 
 _HEADER = struct.Struct("<2sBBQI")
@@ -46,6 +53,27 @@ def encode_frame(msg: can.Message, timestamp_ns: int) -> bytes:
     data = bytes(msg.data)
     length = msg.dlc if msg.is_remote_frame else len(data)
     return _FRAME.pack(msg.arbitration_id, flags, length, timestamp_ns) + data
+
+
+_RAW_FLAGS = (0, F_FD | F_BRS)  # the flags of a record's frame, by fd
+_pack_frame = _FRAME.pack
+_unpack_frame = _FRAME.unpack_from
+_FRAME_SIZE = _FRAME.size
+
+
+def encode_records(records: Sequence[RawFrame], timestamp_ns: int | None = None) -> list[bytes]:
+    """The frames of ``(timestamp s, id, data, fd)`` records (:data:`RawFrame`), encoded as
+    :func:`encode_frame` encodes ``data_message(id, data, fd, timestamp)`` with
+    ``round(timestamp * 1e9)`` (or with ``timestamp_ns`` for every frame); ``data`` must be
+    bytes."""
+    out = []
+    last_ts: Any = None
+    ts_ns = 0 if timestamp_ns is None else timestamp_ns
+    for ts, aid, data, fd in records:
+        if timestamp_ns is None and ts is not last_ts:  # a tick's records share one object
+            ts_ns, last_ts = round(ts * 1e9), ts
+        out.append(_pack_frame(aid, 3 if fd else 0, len(data), ts_ns) + data)
+    return out
 
 
 def batch_sender(payload: bytes) -> str:
@@ -96,3 +124,66 @@ def decode_batch(payload: bytes, channel: Any = None) -> tuple[str, int, list[ca
     except (struct.error, UnicodeDecodeError) as e:
         raise ProtocolError(f"malformed hil_zenoh batch: {e}") from e
     return sender, seq, msgs
+
+
+def decode_batch_raw(
+    payload: bytes, channel: Any = None
+) -> tuple[str, int, list[can.Message | RawFrame]]:
+    """(sender, batch seq, frames) of one payload, as :func:`decode_batch`, but each frame a
+    record ``(ns / 1e9, id, data, fd)`` where it is a standard data frame with BRS = FD and
+    no ESI (what :func:`encode_records` and ``data_message`` give), else a
+    :class:`can.Message` as :func:`decode_batch` builds it; raises ProtocolError if
+    malformed."""
+    try:
+        magic, version, n_name, seq, count = _HEADER.unpack_from(payload, 0)
+        if magic != _MAGIC or version != _VERSION:
+            raise ProtocolError(f"not a hil_zenoh batch (magic {magic!r}, version {version})")
+        pos = _HEADER.size + n_name
+        sender = payload[_HEADER.size : pos].decode()
+        out: list[can.Message | RawFrame] = []
+        append = out.append
+        unpack, size = _unpack_frame, _FRAME_SIZE
+        end = len(payload)
+        for _ in range(count):
+            fid, flags, length, ts = unpack(payload, pos)
+            pos += size
+            if flags == 3 or flags == 0:
+                stop = pos + length
+                if stop > end:
+                    raise ProtocolError("hil_zenoh batch truncated")
+                append((ts / 1e9, fid, payload[pos:stop], flags == 3))
+                pos = stop
+                continue
+            n_data = 0 if flags & F_RTR else length
+            data = payload[pos : pos + n_data]
+            if len(data) != n_data:
+                raise ProtocolError("hil_zenoh batch truncated")
+            pos += n_data
+            ext, rtr, err, fd, brs, esi = _FLAGS[flags & 63]
+            append(
+                can.Message(
+                    timestamp=ts / 1e9,
+                    arbitration_id=fid,
+                    is_extended_id=ext,
+                    is_remote_frame=rtr,
+                    is_error_frame=err,
+                    channel=channel,
+                    dlc=length,
+                    data=data,
+                    is_fd=fd,
+                    is_rx=True,
+                    bitrate_switch=brs,
+                    error_state_indicator=esi,
+                )
+            )
+    except (struct.error, UnicodeDecodeError) as e:
+        raise ProtocolError(f"malformed hil_zenoh batch: {e}") from e
+    return sender, seq, out
+
+
+def record_message(rec: RawFrame, channel: Any = None) -> can.Message:
+    """The :class:`can.Message` :func:`decode_batch` gives for a record's frame."""
+    ts, aid, data, fd = rec
+    m = data_message(aid, data, fd, ts)
+    m.channel = channel
+    return m

@@ -15,6 +15,12 @@ Start-up: a batch published before a peer's subscription has reached this sessio
 so call :meth:`ZenohCanBus.wait_for_nodes` (liveliness tokens, one per node and bus) with
 the peers' node names before the first flush.
 
+Besides python-can's API, the raw path of :class:`bus.can_endpoint.CanEndpoint` (as on the
+``memory`` bus): :meth:`ZenohCanBus.send_frames` adds ``(timestamp s, id, data, fd)``
+records to the batch and :meth:`ZenohCanBus.drain_frames` returns received plain data
+frames as such records, so the endpoint builds no :class:`can.Message` per frame. The paths
+mix freely, on the same wire format.
+
 Payloads use the compact binary format of :mod:`bus.can_wire` (never pickle).
 
 Received messages carry the sender's timestamp (``msg.timestamp = ns / 1e9``; the sender
@@ -41,7 +47,8 @@ import can
 import zenoh
 
 from bus import keys
-from bus.can_wire import encode_batch, encode_frame
+from bus.can_message import RawFrame
+from bus.can_wire import encode_batch, encode_frame, encode_records, record_message
 from bus.config import ZenohConfig
 from bus.errors import PeerTimeoutError
 from bus.zenoh_can_rx import BatchReceiver
@@ -130,7 +137,7 @@ class ZenohCanBus(can.BusABC):
         self.session = session
         self._cond = threading.Condition()  # guards peers
         self._tx: list[bytes] = []
-        self._own: list[can.Message] = []
+        self._own: list[can.Message | RawFrame] = []
         self.peers: set[str] = set()  # other nodes on this bus, from liveliness tokens
         self.batch_seq = 0  # number of flushes so far = seq of the next batch
         self.frames_sent = 0
@@ -168,6 +175,36 @@ class ZenohCanBus(can.BusABC):
         if not self._batch:
             self.flush_batch()
 
+    def send_frames(self, frames: list[RawFrame]) -> None:
+        """Add ``(timestamp s, id, data, fd)`` records (:data:`~bus.can_message.RawFrame`:
+        11-bit data frames, BRS = FD; ``data`` bytes) to the batch, in order: the frames
+        ``send(data_message(id, data, fd, timestamp))`` would add, without the messages."""
+        if self._is_shutdown:
+            raise can.CanOperationError(f"{self.channel_info}: bus is shut down")
+        if not self._fd and any(f[3] for f in frames):
+            raise can.CanOperationError(f"{self.channel_info}: FD frame on a classic CAN bus")
+        now_ns = None if self.preserve_timestamps else time.time_ns()
+        encoded = encode_records(frames, now_ns)
+        own = (
+            [
+                (_ns_s(ts) if now_ns is None else now_ns / 1e9, aid, d, fd)
+                for ts, aid, d, fd in frames
+            ]
+            if self.receive_own_messages
+            else []
+        )
+        if self._batch:
+            self._tx.extend(encoded)
+            self._own.extend(own)
+            self.frames_sent += len(encoded)
+            return
+        for i, frame in enumerate(encoded):  # every frame on its own
+            self._tx.append(frame)
+            if own:
+                self._own.append(own[i])
+            self.frames_sent += 1
+            self.flush_batch()
+
     def flush_batch(self) -> int:
         """Publish the buffered frames as one sample (also when empty); returns its seq."""
         seq = self.batch_seq
@@ -175,7 +212,7 @@ class ZenohCanBus(can.BusABC):
         self._tx = []
         self.batch_seq = seq + 1
         if self._own:
-            with self._in.cond:
+            with self._in.cond:  # own records become messages only when read as messages
                 self._in.push(self._own)
                 self._in.cond.notify_all()
             self._own = []
@@ -199,6 +236,20 @@ class ZenohCanBus(can.BusABC):
         out = self._in.drain()
         if self._filters is not None:
             out = [m for m in out if self._matches_filters(m)]
+        return out
+
+    def drain_frames(self) -> list[can.Message | RawFrame]:
+        """Every frame received and not yet read, in order (filters applied): a
+        ``(timestamp s, id, data, fd)`` record for each plain 11-bit data frame with BRS = FD
+        and no ESI, a :class:`can.Message` for the rest (the raw path, see the module doc)."""
+        out = self._in.drain_raw()
+        if self._filters is not None:
+            ch = self.channel
+            out = [
+                f
+                for f in out
+                if self._matches_filters(record_message(f, ch) if isinstance(f, tuple) else f)
+            ]
         return out
 
     @property
@@ -275,6 +326,11 @@ class ZenohCanBus(can.BusABC):
                 entity.undeclare()
         if self._owns_session:
             close_session(self.session)
+
+
+def _ns_s(ts: float) -> float:
+    """A timestamp as it comes back from the wire (whole ns)."""
+    return round(ts * 1e9) / 1e9
 
 
 def _copy(msg: can.Message, ts_ns: int, channel: Any) -> can.Message:

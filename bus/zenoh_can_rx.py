@@ -7,6 +7,11 @@ Two ways to be fed, same results:
   reads the bus — ``recv``, ``drain``, ``wait_until`` — decodes them in its own thread: no
   receive thread, no GIL hand-over per sample (the multi-process runtime's choice).
 
+Frames are decoded as raw records ``(timestamp s, id, data, fd)`` where they are plain
+11-bit data frames (:func:`bus.can_wire.decode_batch_raw`), else as :class:`can.Message`;
+:meth:`BatchReceiver.drain_raw` hands them on as they are (the raw path of
+:class:`bus.can_endpoint.CanEndpoint`), ``pop`` and ``drain`` turn records into messages.
+
 A node's own batches come back through the session and are skipped on their header alone.
 Queue bound: with ``max_queue`` the oldest frames are dropped and counted in
 ``rx_overflow`` — nothing is dropped silently.
@@ -23,7 +28,8 @@ from typing import Any
 
 import can
 
-from bus.can_wire import batch_sender, decode_batch
+from bus.can_message import RawFrame
+from bus.can_wire import batch_sender, decode_batch_raw, record_message
 from bus.errors import ProtocolError
 from bus.zenoh_poll import PolledSubscriber
 
@@ -43,7 +49,7 @@ class BatchReceiver:
     ) -> None:
         self.node, self.channel, self.max_queue = node, channel, max_queue
         self.cond = threading.Condition()
-        self.rx: deque[can.Message] = deque()
+        self.rx: deque[can.Message | RawFrame] = deque()
         self.last_batch_seq: dict[str, int] = {}
         self.frames_received = 0
         self.batches_received = 0
@@ -64,7 +70,7 @@ class BatchReceiver:
         try:
             if batch_sender(payload) == self.node:
                 return
-            sender, seq, msgs = decode_batch(payload, self.channel)
+            sender, seq, msgs = decode_batch_raw(payload, self.channel)
         except ProtocolError:
             with self.cond:
                 self.malformed_batches += 1
@@ -78,7 +84,7 @@ class BatchReceiver:
             self.push(msgs)
             self.cond.notify_all()
 
-    def push(self, msgs: list[can.Message]) -> None:
+    def push(self, msgs: list[can.Message | RawFrame]) -> None:
         """Queue ``msgs`` (call with ``cond`` held)."""
         self.rx.extend(msgs)
         self.frames_received += len(msgs)
@@ -121,16 +127,24 @@ class BatchReceiver:
     def pop(self, timeout_s: float | None, shut: Callable[[], bool]) -> can.Message | None:
         """The next frame; None after ``timeout_s`` or when ``shut()``."""
         try:
-            return self.rx.popleft()
+            return self._message(self.rx.popleft())
         except IndexError:
             if timeout_s is not None and timeout_s <= 0:
                 self.pump(0.0)
-                return self.rx.popleft() if self.rx else None
+                return self._message(self.rx.popleft()) if self.rx else None
         self.wait_until(lambda: bool(self.rx) or shut(), timeout_s)
-        return self.rx.popleft() if self.rx else None
+        return self._message(self.rx.popleft()) if self.rx else None
+
+    def _message(self, frame: can.Message | RawFrame) -> can.Message:
+        return record_message(frame, self.channel) if isinstance(frame, tuple) else frame
 
     def drain(self) -> list[can.Message]:
         """Every frame received and not yet read, in order."""
+        return [self._message(f) for f in self.drain_raw()]
+
+    def drain_raw(self) -> list[can.Message | RawFrame]:
+        """Every frame received and not yet read, in order, as decoded: a record for a plain
+        data frame, a :class:`can.Message` for the rest."""
         self.pump(0.0)
         with self.cond:
             out = list(self.rx)
