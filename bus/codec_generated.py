@@ -12,8 +12,7 @@ _nan: Final = math.nan
 
 
 def _rne(x: float) -> int:
-    """``round(x)``: half to even, OverflowError for ±inf (math.floor raises it); a
-    plain function, so compiled it runs natively instead of dispatching to __round__."""
+    """``round(x)``: half to even, OverflowError for ±inf (math.floor raises it)."""
     f = math.floor(x)
     d = x - f
     if d > 0.5 or (d == 0.5 and f & 1):

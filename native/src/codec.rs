@@ -409,10 +409,12 @@ pub fn to_raw(s: &Signal, v: f64) -> Result<i64, PackError> {
     if v.is_nan() {
         return Ok(s.invalid());
     }
-    if v.is_infinite() {
+    let x = v / s.scale;
+    if x.is_infinite() {
+        // ±inf, or a finite value whose quotient overflows (Python: round(inf) raises)
         return Err(PackError::Overflow(s.name));
     }
-    let r = round_half_even(v / s.scale);
+    let r = round_half_even(x);
     Ok(if r < lo as f64 {
         lo
     } else if r > hi as f64 {

@@ -148,3 +148,11 @@ def test_a_missing_native_module_says_to_run_make_setup() -> None:
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.startswith("OK") and "make setup" in out.stdout
+
+
+def test_a_scaled_value_whose_quotient_overflows_raises_as_in_python() -> None:
+    """3.6e305 N·m / 0.002 overflows to inf: Python's round(inf) raises, so must native."""
+    values = [math.nan, 3.595386269724632e305, 0.0, 0.0]  # STATUS_A_1: position, torque, ...
+    assert _python_pack(0x401, values) is None
+    with pytest.raises(OverflowError, match="Torque"):
+        hw_native.pack_values(0x401, values)
