@@ -21,6 +21,7 @@ from bus.clock import TickClock
 from bus.errors import ConfigError
 from bus.messages import ImuFtSample, MotorVoltages, PlantSensors
 from hil.runtime.components import make_controller, make_plant
+from hil.runtime.heap import frozen_heap
 from hil.runtime.nodes import BoardsNode, PcNode, PlantNode
 from hil.runtime.ports import MemoryPort
 from hil.runtime.result import RunResult
@@ -123,14 +124,15 @@ def _loop(
     for hook in hooks:  # the first hook wraps innermost
         ticks = [hook(n.name, t) for t, n in zip(ticks, nodes, strict=True)]
         add = hook("trace", add)
-    t0 = time.perf_counter()
-    for k in range(n_ticks):
-        add(k, [tick(k) for tick in ticks])
-        if (k + 1) % SINK_FLUSH_TICKS == 0:
-            sink.flush(trace)
-    sink.flush(trace)
-    trace.sha256  # noqa: B018 - the last chunk is hashed inside the timed run
-    wall = time.perf_counter() - t0
+    with frozen_heap():
+        t0 = time.perf_counter()
+        for k in range(n_ticks):
+            add(k, [tick(k) for tick in ticks])
+            if (k + 1) % SINK_FLUSH_TICKS == 0:
+                sink.flush(trace)
+        sink.flush(trace)
+        trace.sha256  # noqa: B018 - the last chunk is hashed inside the timed run
+        wall = time.perf_counter() - t0
     sink.close()
     return RunResult("inprocess", scenario.seed, trace, n_ticks * clock.period_s, wall)
 

@@ -45,6 +45,7 @@ from bus.zenoh_can import ZenohCanBus, shutdown_open_buses
 from bus.zenoh_session import open_session, wait_until_matched
 from hil.config import Scenario
 from hil.runtime.components import make_controller, make_plant
+from hil.runtime.heap import frozen_heap
 from hil.runtime.multiprocess import SUPERVISOR
 from hil.runtime.nodes import BoardsNode, PcNode, PlantNode, Signals
 from hil.runtime.ports import Port, SharedPort, ZenohPort
@@ -218,14 +219,15 @@ def run_node(
             ack.put(encode(Ack(p.name, -1)))
     writers = [ChunkWriter(ack.put, p.name) for p in parts]
     steps = [(p.wait, p.tick, w.add) for p, w in zip(parts, writers, strict=True)]
-    t0, cpu0, main0 = time.perf_counter(), time.process_time(), time.thread_time()
-    for k in range(ticks):
-        for wait, tick, add in steps:
-            wait(k)
-            names, values = tick(k)
-            add(k, names, values)
-    for w in writers:
-        w.flush()
+    with frozen_heap():
+        t0, cpu0, main0 = time.perf_counter(), time.process_time(), time.thread_time()
+        for k in range(ticks):
+            for wait, tick, add in steps:
+                wait(k)
+                names, values = tick(k)
+                add(k, names, values)
+        for w in writers:
+            w.flush()
     if stats_path:
         stats = NodeStats(
             role,
