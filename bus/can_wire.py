@@ -88,42 +88,10 @@ def batch_sender(payload: bytes) -> str:
 
 
 def decode_batch(payload: bytes, channel: Any = None) -> tuple[str, int, list[can.Message]]:
-    """(sender, batch seq, messages) of one payload; raises ProtocolError if malformed."""
-    try:
-        magic, version, n_name, seq, count = _HEADER.unpack_from(payload, 0)
-        if magic != _MAGIC or version != _VERSION:
-            raise ProtocolError(f"not a hil_zenoh batch (magic {magic!r}, version {version})")
-        pos = _HEADER.size + n_name
-        sender = payload[_HEADER.size : pos].decode()
-        msgs = []
-        for _ in range(count):
-            fid, flags, length, ts = _FRAME.unpack_from(payload, pos)
-            pos += _FRAME.size
-            n_data = 0 if flags & F_RTR else length
-            data = payload[pos : pos + n_data]
-            if len(data) != n_data:
-                raise ProtocolError("hil_zenoh batch truncated")
-            pos += n_data
-            ext, rtr, err, fd, brs, esi = _FLAGS[flags & 63]
-            msgs.append(
-                can.Message(
-                    timestamp=ts / 1e9,
-                    arbitration_id=fid,
-                    is_extended_id=ext,
-                    is_remote_frame=rtr,
-                    is_error_frame=err,
-                    channel=channel,
-                    dlc=length,
-                    data=data,
-                    is_fd=fd,
-                    is_rx=True,
-                    bitrate_switch=brs,
-                    error_state_indicator=esi,
-                )
-            )
-    except (struct.error, UnicodeDecodeError) as e:
-        raise ProtocolError(f"malformed hil_zenoh batch: {e}") from e
-    return sender, seq, msgs
+    """(sender, batch seq, messages) of one payload; raises ProtocolError if malformed: the
+    frames of :func:`decode_batch_raw`, every record as its message (:func:`record_message`)."""
+    sender, seq, frames = decode_batch_raw(payload, channel)
+    return sender, seq, [record_message(f, channel) if isinstance(f, tuple) else f for f in frames]
 
 
 def decode_batch_raw(
