@@ -69,15 +69,20 @@ class JointSensorArray:
         )
         self._k = 0
 
+    def _next_noise(self) -> Array:
+        """This tick's standard normal draws, ``(2, n)``: torque row, current row."""
+        if self._k >= len(self._noise):
+            self._refill()
+        noise = self._noise[self._k]
+        self._k += 1
+        return noise
+
     def read(
         self, theta_rad: Array, q_rad: Array, spring_torque_nm: Array, current_a: Array
     ) -> tuple[Array, Array, Array, Array]:
         """One sample of every joint: (motor position rad, link position rad, torque N·m,
         current A), as new arrays."""
-        if self._k >= len(self._noise):
-            self._refill()
-        noise = self._noise[self._k]
-        self._k += 1
+        noise = self._next_noise()
         torque = spring_torque_nm + self.torque_std * noise[0]
         current = current_a + self.current_std * noise[1]
         ms, ls, ts, cs = (

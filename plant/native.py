@@ -143,11 +143,7 @@ class NativeJointSensorArray(JointSensorArray):
     ) -> tuple[Array, Array, Array, Array]:
         """One sample of every joint: (motor position rad, link position rad, torque N·m,
         current A), as new arrays."""
-        if self._k >= len(self._noise):
-            self._refill()
-        noise = self._noise[self._k]
-        self._k += 1
-        return self.core.read(theta_rad, q_rad, spring_torque_nm, current_a, noise)
+        return self.core.read(theta_rad, q_rad, spring_torque_nm, current_a, self._next_noise())
 
 
 class NativeFtSensors(FtSensors):
