@@ -29,8 +29,8 @@ $(NATIVE_STAMP): $(STAMP) $(NATIVE_SOURCES)
 
 setup: $(STAMP) $(NATIVE_STAMP) ## Create .venv and install the project, its native module and dev tools
 
-codecs: $(STAMP) ## Regenerate bus/codec_generated.py from the DBC (after editing bus/protocol/*.dbc)
-	$(PY) -m bus.codec_compile
+codecs: $(STAMP) ## Regenerate bus/can/codec_generated.py from the DBC (after editing bus/can/protocol/*.dbc)
+	$(PY) -m bus.can.codec_compile
 
 demo: $(STAMP) $(NATIVE_STAMP) ## Run the default single-joint scenario (in-process, embedded defaults) and print a summary
 	$(HIL) run configs/single_joint.yaml --runtime inprocess --duration 5 --seed 1 --out out/demo --rerun save

@@ -25,6 +25,12 @@ class MotorModel(Frozen):
     viscous_friction_nm_s_rad: float = Field(0.5, ge=0)
 
 
+TorqueLawName = Literal["pi", "ff", "ffp", "le_tien"]
+"""The torque laws, declared once: a law's code on the wire (CONFIG ``torque_law``, the native
+firmware's ``law``) is its index here (:data:`boards.params.LAW_CODES`); the Python
+implementations register under these names (:data:`boards.torque_laws.LAWS` checks it)."""
+
+
 class TorqueLawConfig(Frozen):
     """One of the four torque laws of ARCHITECTURE.md §7.
 
@@ -36,7 +42,7 @@ class TorqueLawConfig(Frozen):
       (gain ``observer_gain_rad_s`` = L, the observer's bandwidth in rad/s), plus kp e.
     """
 
-    law: Literal["pi", "ff", "ffp", "le_tien"] = "ffp"
+    law: TorqueLawName = "ffp"
     kp_v_per_nm: float = Field(0.0, ge=0)
     ki_v_per_nm_s: float = Field(0.0, ge=0)
     coulomb_factor: float = Field(0.95, ge=0, le=1.5)

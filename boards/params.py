@@ -9,14 +9,15 @@ BAD_CONFIG and counts it). ``torque_law`` takes a code from :data:`LAW_CODES`.
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, get_args
 
 from pydantic import ValidationError
 
-from boards.config import BoardConfig
+from boards.config import BoardConfig, TorqueLawName
 from bus.errors import ConfigError
 
-LAW_CODES: tuple[str, ...] = ("pi", "ff", "ffp", "le_tien")  # torque_law values 0, 1, 2, 3
+LAW_CODES: tuple[str, ...] = get_args(TorqueLawName)
+"""Torque law names by code (CONFIG ``torque_law`` value 0, 1, 2, …)."""
 
 # id: (name, path into BoardConfig)
 _TABLE: dict[int, tuple[str, tuple[str, ...]]] = {

@@ -1,8 +1,8 @@
 """The reference board host: the **test oracle** of the native host (:mod:`boards.host`).
 
 Plain Python, one :class:`boards.firmware.Board` object per joint, each frame decoded with
-``bus.codec.decode_frame`` and each STATUS encoded with ``bus.codec.encode_status``. It is the
-executable specification of the firmware and its dispatch; the production
+``bus.can.codec.decode_frame`` and each STATUS encoded with ``bus.can.codec.encode_status``.
+It is the executable specification of the firmware and its dispatch; the production
 :class:`boards.host.BoardHost` runs the same semantics natively (``hw_native.BoardHostCore``)
 and the property tests of ``tests/boards`` assert both bit-identical, tick by tick. Nothing
 in the runtimes uses this class; change the semantics here first, then in ``native/``.
@@ -36,7 +36,7 @@ import msgspec
 from boards.config import BoardHostConfig
 from boards.firmware import Board
 from boards.signals import HostCounters, host_signal_names
-from bus.codec import (
+from bus.can.codec import (
     ESTOP_MAGIC,
     FC_STATUS,
     FC_STATUS_A,

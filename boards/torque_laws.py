@@ -274,6 +274,8 @@ class LeTienLaw(TorqueLaw):
 LAWS: dict[str, type[TorqueLaw]] = {
     cls.name: cls for cls in (PiLaw, FeedForwardLaw, FeedForwardPLaw, LeTienLaw)
 }
+"""The Python implementation of every law of :data:`boards.config.TorqueLawName`, by name
+(``tests/boards/test_boards_torque_laws.py`` checks that every declared law is here)."""
 
 
 def make_torque_law(

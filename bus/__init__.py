@@ -12,8 +12,8 @@ import importlib
 from typing import TYPE_CHECKING, Any
 
 from bus import keys
-from bus.can_bus_model import CanBusModel, CycleReport, Delivery, cycle_capacity_check
-from bus.can_timing import fd_padded_length, frame_bits, frame_time_ns
+from bus.can.bus_model import CanBusModel, CycleReport, Delivery, cycle_capacity_check
+from bus.can.timing import fd_padded_length, frame_bits, frame_time_ns
 from bus.clock import NS_PER_S, TickClock, substeps
 from bus.config import CanBusConfig, LinkConfig, ZenohConfig
 from bus.errors import (
@@ -31,19 +31,19 @@ from bus.messages import CanFrame
 from bus.seeds import derive_seed, rng_for
 
 if TYPE_CHECKING:
-    from bus.can_endpoint import CanEndpoint
-    from bus.can_transports import open_can_bus, socketcan_available
-    from bus.zenoh_can import ZenohCanBus
-    from bus.zenoh_session import free_tcp_port, loopback_endpoint, open_session
+    from bus.can.endpoint import CanEndpoint
+    from bus.can.transports import open_can_bus, socketcan_available
+    from bus.zenoh.can_bus import ZenohCanBus
+    from bus.zenoh.session import free_tcp_port, loopback_endpoint, open_session
 
 _LAZY = {
-    "CanEndpoint": "bus.can_endpoint",
-    "open_can_bus": "bus.can_transports",
-    "socketcan_available": "bus.can_transports",
-    "ZenohCanBus": "bus.zenoh_can",
-    "open_session": "bus.zenoh_session",
-    "free_tcp_port": "bus.zenoh_session",
-    "loopback_endpoint": "bus.zenoh_session",
+    "CanEndpoint": "bus.can.endpoint",
+    "open_can_bus": "bus.can.transports",
+    "socketcan_available": "bus.can.transports",
+    "ZenohCanBus": "bus.zenoh.can_bus",
+    "open_session": "bus.zenoh.session",
+    "free_tcp_port": "bus.zenoh.session",
+    "loopback_endpoint": "bus.zenoh.session",
 }
 
 __all__ = [

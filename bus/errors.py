@@ -15,7 +15,7 @@ class ConfigError(HilError):
 
 
 class ProtocolError(HilError):
-    """A CAN frame does not follow the protocol of ``bus/protocol/humanoid_hil.dbc``."""
+    """A CAN frame does not follow the protocol of ``bus/can/protocol/humanoid_hil.dbc``."""
 
 
 class UnknownIdError(ProtocolError):
@@ -27,7 +27,7 @@ class FrameLengthError(ProtocolError):
 
 
 class CodecOutOfDateError(ProtocolError):
-    """The generated codecs (bus/codec_generated.py) were made from another DBC."""
+    """The generated codecs (bus/can/codec_generated.py) were made from another DBC."""
 
 
 class BusCapacityError(ConfigError):

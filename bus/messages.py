@@ -78,7 +78,7 @@ class TorqueMeasurement(msgspec.Struct, frozen=True):
 class JointReference(msgspec.Struct, frozen=True):
     """Reference at one instant: position (rad), velocity (rad/s), acceleration (rad/s²).
     For ``torque_sine`` only ``torque_nm`` is meaningful. (A msgspec struct: one is built
-    per tick, ~10× faster than a frozen dataclass.)"""
+    per tick; docs/design-notes.md.)"""
 
     position_rad: float = 0.0
     velocity_rad_s: float = 0.0

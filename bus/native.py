@@ -27,7 +27,7 @@ REQUIRED = (
     "pack_values",
     "unpack_values",
     "codec_messages",
-    # CAN wire model and endpoint core (bus.can_endpoint)
+    # CAN wire model and endpoint core (bus.can.endpoint)
     "WireModel",
     "LinkDraws",
     "EndpointCore",

@@ -20,7 +20,7 @@
   has it, else skipped with the reason); round trips across OS processes (a ``hil_zenoh``
   batch to an echo process and back, beside a bare Zenoh ping-pong, callback and polled);
   one CAN endpoint's ``receive`` + ``send`` per tick on a 6-board CAN FD bus, the native
-  core beside the Python reference (:func:`bus.can_bench.endpoint_tick`).
+  core beside the Python reference (:func:`bus.can.bench.endpoint_tick`).
 
 ``targets`` (issue #16's): single joint in-process RTF ≥ 30 and multi-process ≥ 1; whole body
 in-process RTF ≥ 1.5 and multi-process ≥ 1.2; PC controller step ≤ 0.45 ms; WBC build +
@@ -46,10 +46,10 @@ from typing import Any
 import numpy as np
 from rich.table import Table
 
-from bus.can_bench import bare_zenoh_round_trip, endpoint_tick, through_rate, zenoh_can_round_trip
-from bus.can_transports import open_can_bus, socketcan_status
+from bus.can.bench import bare_zenoh_round_trip, endpoint_tick, through_rate, zenoh_can_round_trip
+from bus.can.transports import open_can_bus, socketcan_status
 from bus.config import CanBusConfig, ZenohConfig
-from bus.zenoh_session import loopback_endpoint
+from bus.zenoh.session import loopback_endpoint
 from hil.bench_controller import controller_timings
 from hil.config import CONFIG_DIR, Scenario, load_scenario
 from hil.machine import cpu_model

@@ -11,7 +11,7 @@ from typing import Any
 import yaml
 from pydantic import Field, ValidationError
 
-from bus.can_timing import cycle_capacity_check
+from bus.can.timing import cycle_capacity_check
 from bus.config import CanBusConfig, Frozen
 from bus.errors import BusCapacityError, ConfigError
 from hil.config_io import format_validation_error, read_yaml

@@ -24,7 +24,7 @@ def codec_messages() -> list[tuple[str, int, int, bool, list[tuple[str, float, i
 
 def pack_values(frame_id: int, values: Sequence[float]) -> bytes:
     """One frame from its signals' physical values in byte order (``pack_values_<n>`` of
-    ``bus.codec_generated``); ValueError/OverflowError where the Python codec raises."""
+    ``bus.can.codec_generated``); ValueError/OverflowError where the Python codec raises."""
 
 def unpack_values(frame_id: int, data: bytes) -> tuple[float, ...]:
     """A frame's signals' physical values in byte order; ValueError for an id outside the
@@ -112,10 +112,10 @@ class BoardHostCore:
 # ==== CAN wire model and endpoint core (native/src/{can_timing,wire,link,endpoint}.rs) ====
 
 #: A delivery: ``(tag, arbitration_id, n_bytes, queued_ns, start_ns, end_ns, late)``, the
-#: field order of ``bus.can_bus_model.Delivery``.
+#: field order of ``bus.can.bus_model.Delivery``.
 _Delivery = tuple[Any, int, int, int, int, int, bool]
 #: A finished cycle: ``(cycle, start_ns, busy_ns, load, frames, late_frames)``, the field
-#: order of ``bus.can_bus_model.CycleReport``.
+#: order of ``bus.can.bus_model.CycleReport``.
 _CycleReport = tuple[int, int, int, float, int, int]
 
 def can_frame_time_ns(
@@ -126,12 +126,12 @@ def can_frame_time_ns(
     data_bps: int = 5_000_000,
     stuffing: bool = True,
 ) -> int:
-    """``bus.can_timing.frame_time_ns``: worst-case wire time incl. intermission, ns.
+    """``bus.can.timing.frame_time_ns``: worst-case wire time incl. intermission, ns.
     Raises ``bus.errors.FrameLengthError`` (too long) or ValueError (bit rate ≤ 0)."""
 
 @final
 class WireModel:
-    """``bus.can_bus_model.CanBusModel`` natively (the same semantics; tags are any object).
+    """``bus.can.bus_model.CanBusModel`` natively (the same semantics; tags are any object).
     Times are integer ns; deliveries and reports are plain tuples."""
 
     name: str
@@ -205,7 +205,7 @@ class LinkDraws:
 
 @final
 class EndpointCore:
-    """The per-frame core of ``bus.can_endpoint.CanEndpoint`` (see native/src/endpoint.rs)."""
+    """The per-frame core of ``bus.can.endpoint.CanEndpoint`` (see native/src/endpoint.rs)."""
 
     def __init__(
         self,

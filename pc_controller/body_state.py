@@ -7,7 +7,7 @@ the torque sensor. Node ids are per bus.
 
 Per tick the FD STATUS frames of all buses are decoded in one batch
 (:class:`pc_controller.can_batch.StatusDecoder`) and applied to per-joint arrays; classic CAN
-STATUS_A/B halves and anything unusual go frame by frame through :func:`bus.codec.decode_frame`
+STATUS_A/B halves and anything unusual go frame by frame through :func:`bus.can.codec.decode_frame`
 with the same rules as :class:`pc_controller.joint_state.JointStateAssembler` (sequence gaps,
 velocity by differencing when STATUS carries none, staleness, bad frames counted).
 """
@@ -18,7 +18,7 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-from bus.codec import (
+from bus.can.codec import (
     FC_STATUS,
     FC_STATUS_A,
     FC_STATUS_B,

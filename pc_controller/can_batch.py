@@ -2,12 +2,12 @@
 POSITION command encoded at once.
 
 The layouts are not written down here: each comes from the DBC's own message layout
-(:data:`bus.codec.CODECS`: the struct format and each signal's scale), so the DBC stays the
+(:data:`bus.can.codec.CODECS`: the struct format and each signal's scale), so the DBC stays the
 one definition of the protocol. The fixed-point rules are those of
-:meth:`bus.codec_compile.Sig.to_raw` / ``to_phys``: round half to even, saturate at the
+:meth:`bus.can.codec_compile.Sig.to_raw` / ``to_phys``: round half to even, saturate at the
 largest raw value, NaN to and from the most negative raw value of a signed scaled signal.
 ``tests/pc_controller/test_can_batch.py`` proves bytes and values identical to
-:func:`bus.codec.encode_command` and :func:`bus.codec.decode_frame`.
+:func:`bus.can.codec.encode_command` and :func:`bus.can.codec.decode_frame`.
 
 Per tick the frames are laid end to end: one numpy record view decodes them, one
 :mod:`struct` call packs them; the scaling is numpy on a (frames × signals) matrix.
@@ -20,8 +20,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from bus.codec import CODECS, FC_CMD_POSITION, FC_CMD_TORQUE, FC_STATUS, frame_id, split_id
-from bus.codec_compile import Sig
+from bus.can.codec import CODECS, FC_CMD_POSITION, FC_CMD_TORQUE, FC_STATUS, frame_id, split_id
+from bus.can.codec_compile import Sig
 
 # struct format character -> numpy scalar type
 _NUMPY_TYPE = {"b": "i1", "B": "u1", "h": "i2", "H": "u2", "i": "i4", "I": "u4", "f": "f4"}

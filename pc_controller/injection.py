@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-from bus.codec import FC_CMD_TORQUE, encode_command, frame_id
+from bus.can.codec import FC_CMD_TORQUE, encode_command, frame_id
 from bus.messages import CanFrame, Command, Mode
 from pc_controller.config import InjectionConfig
 

@@ -7,7 +7,7 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import Final
 
-from bus.codec import FC_STATUS_A, FC_STATUS_B, decode_frame, merge_classic_status
+from bus.can.codec import FC_STATUS_A, FC_STATUS_B, decode_frame, merge_classic_status
 from bus.errors import ProtocolError
 from bus.messages import CanFrame, Fault, Status
 

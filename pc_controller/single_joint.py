@@ -7,8 +7,8 @@ from collections.abc import Mapping
 from typing import Final
 
 from boards.torque_laws import JointFilter, TorqueMeasurement, make_torque_law
+from bus.can.codec import encode_command, encode_enable
 from bus.clock import TickClock
-from bus.codec import encode_command, encode_enable
 from bus.component import Component
 from bus.messages import BoardState, CanFrame, Command, Enable, Mode, PcInputs, PcOutputs
 from pc_controller.config import PcControllerConfig

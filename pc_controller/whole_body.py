@@ -21,8 +21,8 @@ from typing import Final
 
 import numpy as np
 
+from bus.can.codec import encode_enable
 from bus.clock import TickClock
-from bus.codec import encode_enable
 from bus.component import Component
 from bus.messages import (
     BoardState,

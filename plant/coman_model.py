@@ -30,15 +30,13 @@ MODEL = Path(__file__).resolve().parent / "models" / "coman.xml"
 SOLE_HALF_THICKNESS_M = 0.0025
 SOLE_SOLREF = (0.03, 1.0)
 SOLE_SOLIMP = (0.9, 0.95, 0.001)
-# ... but its friction is not soft: MuJoCo's friction rows only damp the sliding velocity,
-# with the contact's time constant, so with the soft sole's 30 ms a foot under the
-# oscillating loads of a 1 Hz yaw crept 1.5 cm in 5 s at a friction use of 0.2 (measured;
-# noslip, impratio and a harder solimp did not change it). The sole-floor contact is
-# therefore an explicit pair with an elliptic cone and its own friction time constant
-# (solreffriction, elliptic cones only): 2 ms = 4 physics steps at 2 kHz (MuJoCo asks for
-# >= 2 steps; the plant checks it against its physics rate). Measured on yaw_1hz, 5 s: foot
-# creep 0.7 mm instead of 15 mm. The feet's other contacts (with supports, with the link
-# capsules) stay MuJoCo's default ones.
+# ... but its friction is not soft: MuJoCo's friction rows only damp the sliding velocity
+# with the contact's time constant, and with the sole's 30 ms a foot creeps under a 1 Hz yaw
+# (docs/design-notes.md). The sole-floor contact is therefore an explicit pair with an
+# elliptic cone and its own friction time constant (solreffriction, elliptic cones only):
+# 2 ms = 4 physics steps at 2 kHz (MuJoCo asks for >= 2 steps; the plant checks it against
+# its physics rate). The feet's other contacts (with supports, with the link capsules) stay
+# MuJoCo's default ones.
 SOLE_SOLREF_FRICTION = (0.002, 1.0)
 SOLE_FRICTION = (1.0, 1.0, 0.005, 0.0001, 0.0001)  # pair: slide, slide, spin, roll, roll
 FT_SITES = ("l_ankle", "r_ankle", "l_wrist", "r_wrist")

@@ -38,10 +38,7 @@ pc:
       - {name: r_hand_swing, kind: position, frame: r_wrist, kp_per_s2: 100.0, kd_per_s: 20.0}
       - {name: l_foot_swing, kind: pose, frame: l_sole, kp_per_s2: 100.0, kd_per_s: 20.0}
       - {name: r_foot_swing, kind: pose, frame: r_sole, kp_per_s2: 100.0, kd_per_s: 20.0}
-# The hand leans at least 10 N on the table (measured over 10 s: plant/contact/
-# support_normal_force_n 10.0 +- 0.3 N once settled, the QP's pc/wbc/r_hand/normal_force_n
-# 10.0). With the PC's joint velocities filtered at 30 Hz, 5 or 10 N fell after ~9 s (the
-# elbow extended, the torso pitched forward); at 15 Hz (defaults.yaml) both stand.
+# The hand leans at least 10 N on the table (docs/design-notes.md has what was measured).
 # Bounds: the hand takes a few N once in contact and shifts the load between the feet; we
 # allow 1 cm RMS CoM, 0.05 rad RMS torso, 1 cm slip.
 bounds: {com_rms_error_m: 0.01, torso_rms_error_rad: 0.05, max_foot_slip_m: 0.01}

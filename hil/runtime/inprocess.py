@@ -15,8 +15,8 @@ from typing import Any, Literal, TypeVar
 
 import can
 
-from bus.can_endpoint import CanEndpoint
-from bus.can_transports import open_can_bus
+from bus.can.endpoint import CanEndpoint
+from bus.can.transports import open_can_bus
 from bus.clock import TickClock
 from bus.errors import ConfigError
 from bus.messages import ImuFtSample, MotorVoltages, PlantSensors

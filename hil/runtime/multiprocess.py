@@ -18,9 +18,8 @@ Nodes are started with ``subprocess`` (never ``fork`` after opening Zenoh).
 The node graph is :func:`hil.runtime.topology.topology`'s, the same for every robot: trace
 nodes ``plant``, ``boards/<bus>``…, ``pc``; one OS process may host several trace nodes (the
 board hosts share one "boards" process by default), each still with its own CAN endpoint
-and its own trace stream. On the 2-core machine this was built on, five board processes
-instead of one each paid their own Zenoh overhead and added wake-ups to every tick (measured
-18 ms/tick against 6 ms/tick grouped, 0.2 s of whole-body stance, same trace_sha256).
+and its own trace stream. Five board processes instead of one would each pay their own
+Zenoh overhead and add wake-ups to every tick (docs/design-notes.md).
 """
 
 from __future__ import annotations
@@ -42,7 +41,7 @@ from bus import keys
 from bus.clock import TickClock
 from bus.errors import PeerTimeoutError, TransportError
 from bus.messages import Ack, encode
-from bus.zenoh_session import free_tcp_port, open_session
+from bus.zenoh.session import free_tcp_port, open_session
 from hil.config import Scenario
 from hil.runtime.result import RunResult
 from hil.runtime.timing import (

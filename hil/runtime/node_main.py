@@ -35,14 +35,14 @@ import msgspec
 import zenoh
 
 from bus import keys
-from bus.can_endpoint import CanEndpoint, Role
-from bus.can_transports import open_can_bus
+from bus.can.endpoint import CanEndpoint, Role
+from bus.can.transports import open_can_bus
 from bus.clock import TickClock
 from bus.config import ZenohConfig
 from bus.errors import PeerTimeoutError
 from bus.messages import Ack, MotorVoltages, PlantSensors, decode, encode
-from bus.zenoh_can import ZenohCanBus, shutdown_open_buses
-from bus.zenoh_session import open_session, wait_until_matched
+from bus.zenoh.can_bus import ZenohCanBus, shutdown_open_buses
+from bus.zenoh.session import open_session, wait_until_matched
 from hil.config import Scenario
 from hil.runtime.components import make_controller, make_plant
 from hil.runtime.heap import frozen_heap

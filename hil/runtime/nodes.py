@@ -16,7 +16,7 @@ from typing import Any
 
 from boards import BoardHost
 from boards.config import BoardHostConfig
-from bus.can_endpoint import CanEndpoint
+from bus.can.endpoint import CanEndpoint
 from bus.clock import TickClock
 from bus.messages import (
     BoardHostInputs,

@@ -15,7 +15,7 @@ import zenoh
 
 from bus.errors import PeerTimeoutError
 from bus.messages import decode, encode
-from bus.zenoh_poll import PolledSubscriber
+from bus.zenoh.poll import PolledSubscriber
 
 M = TypeVar("M")
 
@@ -70,7 +70,7 @@ class SharedPort(Port[M]):
 class ZenohPort(Port[M]):
     """One Zenoh key. The publishing side calls ``put``; the subscribing side ``get``.
 
-    The subscriber is read by the caller of ``get`` (:class:`bus.zenoh_poll.PolledSubscriber`:
+    The subscriber is read by the caller of ``get`` (:class:`bus.zenoh.poll.PolledSubscriber`:
     no callback thread): samples are decoded and kept by tick until asked for; one whose
     tick was already consumed is counted in ``late``, never dropped silently.
     """

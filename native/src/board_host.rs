@@ -173,7 +173,7 @@ fn pack_fixed(layout: &Layout, values: &[f64], data: &mut [u8; 20]) -> usize {
     })
 }
 
-/// The STATUS of `st` as `bus.codec.encode_status` encodes it.
+/// The STATUS of `st` as `bus.can.codec.encode_status` encodes it.
 fn encode_status(st: &Status, fd: bool) -> StatusFrames {
     let (pos, link, vel) = (
         finite_or_max(st.motor_position_rad),

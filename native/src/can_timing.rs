@@ -1,5 +1,5 @@
 //! Time on the wire of one CAN frame with worst-case bit stuffing — the native twin of
-//! `bus/can_timing.py` (ISO 11898-1:2015 base frame formats; the Python module documents
+//! `bus/can/timing.py` (ISO 11898-1:2015 base frame formats; the Python module documents
 //! the bit counts and is the reference: `tests/bus/test_native_wire.py` compares the two
 //! for every length, kind and a range of bit rates).
 //!
@@ -150,7 +150,7 @@ pub fn frame_time_table(
         .collect()
 }
 
-/// `bus.can_timing.frame_time_ns` natively (the same arguments and errors).
+/// `bus.can.timing.frame_time_ns` natively (the same arguments and errors).
 #[pyfunction]
 #[pyo3(name = "can_frame_time_ns", signature = (dlc_bytes, fd, brs=true, nominal_bps=1_000_000, data_bps=5_000_000, stuffing=true))]
 pub fn py_frame_time_ns(

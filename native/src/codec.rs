@@ -1,11 +1,11 @@
-//! The CAN codecs of `bus/protocol/humanoid_hil.dbc`, natively.
+//! The CAN codecs of `bus/can/protocol/humanoid_hil.dbc`, natively.
 //!
-//! Byte-identical to the generated Python codecs (`bus/codec_generated.py`, themselves tested
+//! Byte-identical to the generated Python codecs (`bus/can/codec_generated.py`, themselves tested
 //! identical to cantools on the DBC); a Python test checks this table against the DBC signal
 //! by signal, and hypothesis tests compare packing and unpacking on random values.
 //!
 //! Every signal is byte-aligned little-endian (the DBC is written that way on purpose).
-//! Conventions, exactly those of `bus.codec_compile`:
+//! Conventions, exactly those of `bus.can.codec_compile`:
 //!
 //! * float signals (`Value` of CONFIG): IEEE single precision, rounded to nearest; a finite
 //!   value too large for an `f32` is an overflow error (Python's `struct.pack('f')` raises);
@@ -94,7 +94,7 @@ pub static ESTOP: Layout = Layout {
 pub static SYNC: Layout = Layout {
     signals: &[int("Counter", 8)],
 };
-/// CAN-FD STATUS (20 bytes); its signal order is `bus.codec.STATUS_SIGNALS`.
+/// CAN-FD STATUS (20 bytes); its signal order is `bus.can.codec.STATUS_SIGNALS`.
 pub static STATUS: Layout = Layout {
     signals: &[
         scaled("MotorPosition", 1e-06, 32),
@@ -175,7 +175,7 @@ pub static CONFIG: Layout = Layout {
     ],
 };
 
-// function codes (bits 10..7 of the 11-bit id), as in bus.codec
+// function codes (bits 10..7 of the 11-bit id), as in bus.can.codec
 pub const FC_ESTOP: u32 = 0x0;
 pub const FC_SYNC: u32 = 0x1;
 pub const FC_STATUS: u32 = 0x3;

@@ -1,4 +1,4 @@
-//! The per-frame core of `bus.can_endpoint.CanEndpoint` natively: everything after a bus
+//! The per-frame core of `bus.can.endpoint.CanEndpoint` natively: everything after a bus
 //! is drained (which stays in Python, on python-can's API or the memory bus's raw path).
 //!
 //! One `receive` call per tick:
@@ -20,7 +20,7 @@
 //! construction — one call with a list of raw records (`MemoryCanBus.send_frames`), or one
 //! call per frame `(id, data, fd, timestamp_s)` — and keeps them as this endpoint's own.
 //!
-//! `bus/can_endpoint.py`'s reference path (`CanEndpoint(..., native=False)`) is the oracle:
+//! `bus/can/endpoint.py`'s reference path (`CanEndpoint(..., native=False)`) is the oracle:
 //! `tests/bus/test_native_wire.py` runs both on random traffic, tick by tick.
 use std::cmp::Ordering;
 

@@ -1,5 +1,5 @@
 //! One CAN bus as a single server with arbitration by identifier, in simulated time — the
-//! native twin of `bus/can_bus_model.py` (`CanBusModel`, the reference implementation and
+//! native twin of `bus/can/bus_model.py` (`CanBusModel`, the reference implementation and
 //! the test oracle: `tests/bus/test_native_wire.py` drives both with random traffic and
 //! compares every delivery, report and counter).
 //!
@@ -434,7 +434,7 @@ pub fn period_ns(py: Python<'_>, cycle_hz: f64) -> PyResult<i64> {
 }
 
 /// A `CycleReport` as the tuple `(cycle, start_ns, busy_ns, load, frames, late_frames)`
-/// (equal to `bus.can_bus_model.CycleReport` with the same fields).
+/// (equal to `bus.can.bus_model.CycleReport` with the same fields).
 pub fn report_tuple<'py>(py: Python<'py>, r: &CycleReport) -> PyResult<Bound<'py, PyTuple>> {
     (
         r.cycle,
@@ -460,9 +460,9 @@ pub fn counters_dict<'py, T>(py: Python<'py>, w: &Wire<T>) -> PyResult<Bound<'py
     Ok(d)
 }
 
-/// `bus.can_bus_model.CanBusModel` natively: arbitration, wire time, bus load and lateness
+/// `bus.can.bus_model.CanBusModel` natively: arbitration, wire time, bus load and lateness
 /// of one bus, with any Python object as a frame's tag. Deliveries are tuples in the field
-/// order of `bus.can_bus_model.Delivery` — `(tag, arbitration_id, n_bytes, queued_ns,
+/// order of `bus.can.bus_model.Delivery` — `(tag, arbitration_id, n_bytes, queued_ns,
 /// start_ns, end_ns, late)` — and cycle reports tuples in that of `CycleReport`.
 #[pyclass(module = "hw_native", name = "WireModel")]
 pub struct WireModel {

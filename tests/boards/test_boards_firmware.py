@@ -13,7 +13,7 @@ from boards.host import BoardHost
 from boards.params import PARAM_IDS
 from boards.reference import ReferenceBoardHost
 from boards.torque_laws import TorqueMeasurement, make_torque_law
-from bus.codec import (
+from bus.can.codec import (
     CODECS,
     decode_frame,
     encode_command,
@@ -58,7 +58,7 @@ def make_host(config: BoardHostConfig) -> BoardHost | ReferenceBoardHost:
 
 
 class Bench:
-    """One board host on one joint, driven tick by tick; STATUS decoded with bus.codec."""
+    """One board host on one joint, driven tick by tick; STATUS decoded with bus.can.codec."""
 
     def __init__(self, **board: object) -> None:
         self.host = make_host(BoardHostConfig(boards=(BoardConfig(node_id=1, **board),)))  # type: ignore[arg-type]

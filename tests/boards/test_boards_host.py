@@ -10,7 +10,7 @@ import pytest
 from pydantic import ValidationError
 
 from boards import COUNTER_NAMES, BoardConfig, BoardHost, BoardHostConfig, ReferenceBoardHost
-from bus.codec import (
+from bus.can.codec import (
     FC_STATUS_A,
     decode_frame,
     encode_command,

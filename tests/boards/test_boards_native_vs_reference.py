@@ -25,8 +25,7 @@ from boards.config import BoardConfig, BoardHostConfig, MotorModel, TorqueLawCon
 from boards.host import BoardHost
 from boards.params import PARAM_IDS
 from boards.reference import ReferenceBoardHost
-from bus.clock import TickClock
-from bus.codec import (
+from bus.can.codec import (
     FC_CONFIG,
     FC_STATUS,
     FC_STATUS_A,
@@ -37,6 +36,7 @@ from bus.codec import (
     encode_sync,
     frame_id,
 )
+from bus.clock import TickClock
 from bus.messages import (
     BoardHostInputs,
     BoardHostOutputs,

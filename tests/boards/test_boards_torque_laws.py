@@ -215,3 +215,16 @@ def test_ffp_friction_estimate_limit_clamps_eq3() -> None:
     m_neg = TorqueMeasurement(-0.5, 0.0, 2.0, -24.0)
     lim.update(2.0, 0.0, m_neg)
     assert lim.coulomb_estimate_nm == -3.0
+
+
+def test_every_declared_law_has_an_implementation_and_a_code() -> None:
+    from typing import get_args
+
+    from boards.config import TorqueLawName
+    from boards.params import LAW_CODES
+    from boards.torque_laws import LAWS
+
+    assert LAW_CODES == get_args(TorqueLawName)
+    assert sorted(LAWS) == sorted(LAW_CODES)
+    for name, cls in LAWS.items():
+        assert cls.name == name

@@ -7,7 +7,7 @@ from collections.abc import Iterator
 
 import pytest
 
-from bus.can_memory import MemoryCanBus
+from bus.can.memory import MemoryCanBus
 
 
 @pytest.fixture

@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from bus.zenoh_session import free_tcp_port
+from bus.zenoh.session import free_tcp_port
 from hil.config import CONFIG_DIR
 from hil.runtime import load_scenario, run_scenario
 from hil.runtime.multiprocess import process_roles

@@ -1,4 +1,4 @@
-"""The batch codecs of the PC (pc_controller.can_batch) against the frame-by-frame bus.codec,
+"""The batch codecs of the PC (pc_controller.can_batch) against the frame-by-frame bus.can.codec,
 and the whole-body joint state built on them against the JointStateAssembler's rules."""
 
 from __future__ import annotations
@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from bus.codec import decode_frame, encode_command, encode_status
+from bus.can.codec import decode_frame, encode_command, encode_status
 from bus.messages import BoardState, Command, Fault, Mode, Status
 from pc_controller.body_config import BodyJointConfig
 from pc_controller.body_state import BodyJointState

@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from bus.codec import encode_command, encode_status
+from bus.can.codec import encode_command, encode_status
 from bus.messages import BoardState, CanFrame, Command, Fault, Mode, Status
 from pc_controller.joint_state import JointStateAssembler
 

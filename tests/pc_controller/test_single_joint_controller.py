@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import math
 
-from bus.codec import (
+from bus.can.codec import (
     FC_CMD_TORQUE,
     FC_CMD_VOLTAGE,
     FC_ENABLE,

@@ -4,7 +4,7 @@ Like python-can's ``virtual`` bus — every bus object opened on the same ``chan
 process sees the frames the others send, in order, reliably — but without copying: ``send``
 hands the very :class:`can.Message` to every receiver's queue. Frames are immutable by
 convention here: never change a message after sending it (python-can's ``virtual`` bus
-deep-copies each message per receiver, ≈20 µs a frame). Because nothing is copied, a
+deep-copies each message per receiver: docs/design-notes.md). Because nothing is copied, a
 received message keeps the sender's ``channel`` and ``is_rx`` attributes.
 
 The simulated send time travels in ``msg.timestamp`` (``preserve_timestamps`` is always on).
@@ -12,12 +12,12 @@ Thread-safe: a ``recv`` with a timeout blocks until a frame arrives; after ``shu
 (which wakes blocked readers) ``send`` and ``recv`` raise ``CanOperationError``, as on
 python-can's ``virtual`` bus. :meth:`drain_received` returns every pending frame at once.
 
-Besides python-can's API, a raw path for :class:`bus.can_endpoint.CanEndpoint`, which
+Besides python-can's API, a raw path for :class:`bus.can.endpoint.CanEndpoint`, which
 sends and reads nothing but 11-bit data frames: :meth:`send_frame` queues a frame as a plain
 ``(timestamp, id, data, fd)`` record (:meth:`send_frames` a list of them) and
 :meth:`drain_frames` returns such records, so in-process lockstep builds no
 :class:`can.Message` at all. The two paths mix freely: a
-record is turned into a message (:func:`bus.can_message.data_message`) for ``recv`` and
+record is turned into a message (:func:`bus.can.message.data_message`) for ``recv`` and
 :meth:`drain_received`, a message into a record for :meth:`drain_frames`.
 """
 
@@ -29,7 +29,7 @@ from typing import Any
 
 import can
 
-from bus.can_message import RawFrame, data_message
+from bus.can.message import RawFrame, data_message
 
 
 class _Channel:
@@ -84,7 +84,7 @@ class MemoryCanBus(can.BusABC):
 
     def send_frames(self, frames: list[RawFrame]) -> None:
         """:meth:`send_frame` for each ``(timestamp, id, data, fd)`` record of ``frames``, in
-        order, in one call (one tick's frames of a :class:`~bus.can_endpoint.CanEndpoint`)."""
+        order, in one call (one tick's frames of a :class:`~bus.can.endpoint.CanEndpoint`)."""
         self._check_open()
         for bus in self._wire.buses:
             if bus is not self or self.receive_own_messages:

@@ -3,14 +3,14 @@
 Two ways to be fed, same results:
 
 * callback (default): a Zenoh callback thread decodes each sample as it arrives;
-* polled: samples wait in a FIFO (:class:`bus.zenoh_poll.PolledSubscriber`) and whoever
+* polled: samples wait in a FIFO (:class:`bus.zenoh.poll.PolledSubscriber`) and whoever
   reads the bus — ``recv``, ``drain``, ``wait_until`` — decodes them in its own thread: no
   receive thread, no GIL hand-over per sample (the multi-process runtime's choice).
 
 Frames are decoded as raw records ``(timestamp s, id, data, fd)`` where they are plain
-11-bit data frames (:func:`bus.can_wire.decode_batch_raw`), else as :class:`can.Message`;
+11-bit data frames (:func:`bus.can.wire.decode_batch_raw`), else as :class:`can.Message`;
 :meth:`BatchReceiver.drain_raw` hands them on as they are (the raw path of
-:class:`bus.can_endpoint.CanEndpoint`), ``pop`` and ``drain`` turn records into messages.
+:class:`bus.can.endpoint.CanEndpoint`), ``pop`` and ``drain`` turn records into messages.
 
 A node's own batches come back through the session and are skipped on their header alone.
 Queue bound: with ``max_queue`` the oldest frames are dropped and counted in
@@ -28,10 +28,10 @@ from typing import Any
 
 import can
 
-from bus.can_message import RawFrame
-from bus.can_wire import batch_sender, decode_batch_raw, record_message
+from bus.can.message import RawFrame
+from bus.can.wire import batch_sender, decode_batch_raw, record_message
 from bus.errors import ProtocolError
-from bus.zenoh_poll import PolledSubscriber
+from bus.zenoh.poll import PolledSubscriber
 
 
 class BatchReceiver:
@@ -65,7 +65,7 @@ class BatchReceiver:
         self.on_payload(sample.payload.to_bytes())
 
     def on_payload(self, payload: bytes) -> None:
-        if not payload:  # a reader's wake-up (bus.zenoh_poll), not a batch
+        if not payload:  # a reader's wake-up (bus.zenoh.poll), not a batch
             return
         try:
             if batch_sender(payload) == self.node:

@@ -9,10 +9,10 @@ Little endian, never pickle::
 A remote frame carries its DLC in the length byte and no data.
 
 Two codecs of the same format: :class:`can.Message` (:func:`encode_frame`,
-:func:`decode_batch`) and the raw records of :class:`bus.can_endpoint.CanEndpoint`
+:func:`decode_batch`) and the raw records of :class:`bus.can.endpoint.CanEndpoint`
 (:func:`encode_records`, :func:`decode_batch_raw`), which build no message: a
 ``(timestamp s, id, data, fd)`` record is an 11-bit data frame with BRS = FD and no ESI, as
-:func:`bus.can_message.data_message` builds it, so either codec's bytes decode with either.
+:func:`bus.can.message.data_message` builds it, so either codec's bytes decode with either.
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ from typing import Any
 
 import can
 
-from bus.can_message import RawFrame, data_message
+from bus.can.message import RawFrame, data_message
 from bus.errors import ProtocolError
 
 _HEADER = struct.Struct("<2sBBQI")

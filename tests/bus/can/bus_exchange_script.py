@@ -16,8 +16,8 @@ from typing import Any
 
 import can
 
-from bus import codec
-from bus.can_endpoint import CanEndpoint
+from bus.can import codec
+from bus.can.endpoint import CanEndpoint
 from bus.config import CanBusConfig, LinkConfig, ZenohConfig
 from bus.messages import BoardState, CanFrame, Command, Fault, Mode, Status
 
@@ -136,7 +136,7 @@ def reference(cfg_name: str) -> dict[str, dict[str, Any]]:
 
 
 def main(argv: list[str] | None = None, out: Callable[[str], Any] = print) -> int:
-    from bus.can_transports import open_can_bus
+    from bus.can.transports import open_can_bus
 
     p = argparse.ArgumentParser()
     p.add_argument("--role", choices=["pc", "boards"], required=True)

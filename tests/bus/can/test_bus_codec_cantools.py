@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from bus import codec
+from bus.can import codec
 from bus.errors import FrameLengthError, UnknownIdError
 from bus.messages import BoardState, Command, Fault, Mode, Status
 

@@ -1,7 +1,7 @@
-"""The reference implementation of :class:`bus.can_endpoint.CanEndpoint`, in Python: the test
+"""The reference implementation of :class:`bus.can.endpoint.CanEndpoint`, in Python: the test
 oracle of its native core (``hw_native.EndpointCore``; ``tests/bus/test_native_wire.py``
 drives both with random traffic and compares every returned frame and counter, tick by
-tick). Not used by the runtimes. Its semantics are :mod:`bus.can_endpoint`'s, written out
+tick). Not used by the runtimes. Its semantics are :mod:`bus.can.endpoint`'s, written out
 step by step:
 
 ``receive(t)``:
@@ -15,7 +15,7 @@ step by step:
    same sender's frames with that time and id, which keeps a sender's FIFO order), so both
    ends of the bus model the same wire: same arbitration, load, late frames (the order only
    matters where two frames share a send time and an id, so the sort is skipped otherwise);
-3. advances the :class:`~bus.can_bus_model.CanBusModel` to ``t``; each frame of the other
+3. advances the :class:`~bus.can.bus_model.CanBusModel` to ``t``; each frame of the other
    role, in wire order, then passes the PC link (``cfg.pc_link``, seeded by run seed and
    direction; a loss is counted) and becomes usable at the first receiver tick
    ``≥ max(send + receiver period, wire delivery + link delay)``;
@@ -35,9 +35,9 @@ from typing import ClassVar, Final, Literal
 
 import can
 
-from bus.can_bus_model import CanBusModel
-from bus.can_message import RawFrame, data_message
-from bus.can_timing import CLASSIC_MAX, FD_MAX
+from bus.can.bus_model import CanBusModel
+from bus.can.message import RawFrame, data_message
+from bus.can.timing import CLASSIC_MAX, FD_MAX
 from bus.config import CanBusConfig
 from bus.errors import ConfigError, FrameLengthError
 from bus.link import LinkModel

@@ -1,5 +1,5 @@
 """The native codecs (``hw_native``, ``native/src/codec.rs``) are byte-identical to the Python
-codecs of ``bus.codec`` (themselves identical to cantools on the DBC), both ways, including
+codecs of ``bus.can.codec`` (themselves identical to cantools on the DBC), both ways, including
 NaN, ±inf, out-of-range and rounding-boundary values; where Python raises, native raises."""
 
 from __future__ import annotations
@@ -13,8 +13,8 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from bus import codec
-from bus.codec_compile import Sig
+from bus.can import codec
+from bus.can.codec_compile import Sig
 from bus.native import hw_native
 
 FRAME_IDS = sorted(codec.CODECS)

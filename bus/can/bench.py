@@ -6,12 +6,12 @@
   and back, over ``hil_zenoh``, each way one Zenoh sample (what one lockstep tick costs).
 * :func:`bare_zenoh_round_trip` — the same ping-pong with bare ``put``/subscriber, for
   comparison.
-* :func:`endpoint_tick` — one :class:`~bus.can_endpoint.CanEndpoint`'s ``receive`` +
+* :func:`endpoint_tick` — one :class:`~bus.can.endpoint.CanEndpoint`'s ``receive`` +
   ``send`` per tick on a 6-board bus (memory transport), native or the Python reference.
 
 Both round trips receive with a callback (Zenoh's callback thread) or, ``polled=True``, in
-the measuring thread itself (:mod:`bus.zenoh_poll`; what the multi-process runtime does).
-The echo nodes run as ``python -m bus.can_bench {can-echo,zenoh-echo} --connect EP``
+the measuring thread itself (:mod:`bus.zenoh.poll`; what the multi-process runtime does).
+The echo nodes run as ``python -m bus.can.bench {can-echo,zenoh-echo} --connect EP``
 (started with ``subprocess``: never fork a process that has opened Zenoh).
 """
 
@@ -30,9 +30,9 @@ import can
 
 from bus.config import ZenohConfig
 from bus.errors import PeerTimeoutError
-from bus.zenoh_can import ZenohCanBus
-from bus.zenoh_poll import PolledSubscriber
-from bus.zenoh_session import close_session, loopback_endpoint, open_session
+from bus.zenoh.can_bus import ZenohCanBus
+from bus.zenoh.poll import PolledSubscriber
+from bus.zenoh.session import close_session, loopback_endpoint, open_session
 
 _STOP = b"stop"
 
@@ -96,11 +96,11 @@ def endpoint_tick(
     """Wall time per tick of ``receive(t)`` + ``send(frames, t)`` of each endpoint of one
     bus with ``boards`` boards (the PC sends one COMMAND per board, each board its STATUS
     frames), lockstep over the ``memory`` transport: ``{"pc": stats, "boards": stats}``,
-    µs. ``reference``: the Python endpoint (:mod:`bus.can_endpoint_reference`) instead."""
-    from bus import codec
-    from bus.can_endpoint import CanEndpoint
-    from bus.can_endpoint_reference import ReferenceCanEndpoint
-    from bus.can_memory import MemoryCanBus
+    µs. ``reference``: the Python endpoint (:mod:`bus.can.endpoint_reference`) instead."""
+    from bus.can import codec
+    from bus.can.endpoint import CanEndpoint
+    from bus.can.endpoint_reference import ReferenceCanEndpoint
+    from bus.can.memory import MemoryCanBus
     from bus.config import CanBusConfig
     from bus.messages import BoardState, Command, Fault, Mode, Status
 
@@ -149,7 +149,7 @@ def _stats(samples_s: list[float]) -> dict[str, float]:
 
 
 def _spawn(kind: str, ep: str, channel: str, polled: bool) -> subprocess.Popen[str]:
-    cmd = [sys.executable, "-m", "bus.can_bench", kind, "--connect", ep, "--channel", channel]
+    cmd = [sys.executable, "-m", "bus.can.bench", kind, "--connect", ep, "--channel", channel]
     cmd += ["--polled"] if polled else []
     return subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from bus.can_timing import (
+from bus.can.timing import (
     FD_SIZES,
     classic_bits,
     fd_bits,

@@ -7,8 +7,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from bus.can_bus_model import CanBusModel, cycle_capacity_check
-from bus.can_timing import frame_time_ns
+from bus.can.bus_model import CanBusModel, cycle_capacity_check
+from bus.can.timing import frame_time_ns
 from bus.config import CanBusConfig
 from bus.errors import BusCapacityError
 from bus.messages import CanFrame

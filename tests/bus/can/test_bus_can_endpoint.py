@@ -9,10 +9,10 @@ import bus_exchange_script as script
 import can
 import pytest
 
-from bus.can_endpoint import CanEndpoint
-from bus.can_memory import MemoryCanBus
-from bus.can_message import _FAST_MESSAGE, data_message
-from bus.can_transports import open_can_bus
+from bus.can.endpoint import CanEndpoint
+from bus.can.memory import MemoryCanBus
+from bus.can.message import _FAST_MESSAGE, data_message
+from bus.can.transports import open_can_bus
 from bus.config import CanBusConfig, LinkConfig
 from bus.errors import ConfigError, FrameLengthError
 from bus.messages import CanFrame

@@ -8,10 +8,10 @@ import can
 import pytest
 
 from bus import keys
-from bus.can_wire import decode_batch, encode_batch, encode_frame
+from bus.can.wire import decode_batch, encode_batch, encode_frame
 from bus.config import ZenohConfig
 from bus.errors import ConfigError, ProtocolError, TransportError
-from bus.zenoh_session import (
+from bus.zenoh.session import (
     build_config,
     close_session,
     free_tcp_port,
@@ -107,10 +107,10 @@ def test_batch_format_round_trip_and_malformed() -> None:
 
 
 def test_a_node_shuts_down_every_open_zenoh_can_bus_before_its_session() -> None:
-    from bus.can_transports import open_can_bus
+    from bus.can.transports import open_can_bus
     from bus.config import CanBusConfig
-    from bus.zenoh_can import shutdown_open_buses
-    from bus.zenoh_session import loopback_endpoint
+    from bus.zenoh.can_bus import shutdown_open_buses
+    from bus.zenoh.session import loopback_endpoint
 
     cfg = CanBusConfig(name="shut", interface="hil_zenoh", channel="shut")
     ep = loopback_endpoint()

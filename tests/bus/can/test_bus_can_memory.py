@@ -9,8 +9,8 @@ import uuid
 import can
 import pytest
 
-from bus.can_memory import MemoryCanBus
-from bus.can_message import data_message
+from bus.can.memory import MemoryCanBus
+from bus.can.message import data_message
 
 
 @pytest.fixture
@@ -83,7 +83,7 @@ def test_own_frames_only_on_request() -> None:
 
 
 def test_channels_are_separate_and_freed() -> None:
-    from bus import can_memory
+    from bus.can import memory as can_memory
 
     x, y = MemoryCanBus("cx-" + uuid.uuid4().hex), MemoryCanBus("cy-" + uuid.uuid4().hex)
     x.send(_msg(1))

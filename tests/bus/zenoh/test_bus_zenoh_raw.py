@@ -8,9 +8,9 @@ from collections.abc import Iterator
 import can
 import pytest
 
-from bus.can_endpoint import CanEndpoint
-from bus.can_message import data_message
-from bus.can_wire import (
+from bus.can.endpoint import CanEndpoint
+from bus.can.message import data_message
+from bus.can.wire import (
     decode_batch,
     decode_batch_raw,
     encode_batch,
@@ -19,8 +19,8 @@ from bus.can_wire import (
 )
 from bus.config import CanBusConfig, LinkConfig, ZenohConfig
 from bus.messages import CanFrame
-from bus.zenoh_can import ZenohCanBus
-from bus.zenoh_session import close_session, loopback_endpoint, open_session
+from bus.zenoh.can_bus import ZenohCanBus
+from bus.zenoh.session import close_session, loopback_endpoint, open_session
 
 MS = 1_000_000
 

@@ -6,18 +6,18 @@
     bus down before a second run in the same process opens the same channel, or give each
     run its own ``namespace``.
 ``memory``
-    :class:`bus.can_memory.MemoryCanBus`, registered with python-can as the interface
+    :class:`bus.can.memory.MemoryCanBus`, registered with python-can as the interface
     ``hil_memory`` (``can.Bus(interface="hil_memory", channel=...)``): like ``virtual``
     (in-process, channels process-global, ``namespace`` applies) but without a deep copy per
     frame and receiver; the in-process runtime's default.
 ``hil_zenoh``
-    this project's Zenoh interface (:class:`bus.zenoh_can.ZenohCanBus`) through python-can's
+    this project's Zenoh interface (:class:`bus.zenoh.can_bus.ZenohCanBus`) through python-can's
     ``can.interface`` entry point. Pass an open Zenoh session to share it (one per process
     is plenty) or a ZenohConfig to give the bus a session of its own.
 ``socketcan``
     a kernel CAN interface (``vcan0`` or hardware). Raises TransportError where the kernel
     has no SocketCAN (no ``AF_CAN``, as on these machines). SocketCAN stamps received frames
-    with the receive time, so :class:`~bus.can_endpoint.CanEndpoint` assumes frames were sent
+    with the receive time, so :class:`~bus.can.endpoint.CanEndpoint` assumes frames were sent
     on the previous tick there.
 
 python-can's configuration files are ignored (``ignore_config=True``): the project's YAML is
@@ -85,7 +85,7 @@ def open_can_bus(
     the same session can meet). ``robot``: the key space; default ``zenoh.robot`` or "rig".
     ``namespace``: prefixes the channel of ``virtual`` and ``memory`` buses so that concurrent
     runs in one process do not share wires. ``polled`` (``hil_zenoh`` only): decode received batches
-    in the thread that reads the bus, with no receive thread (see :mod:`bus.zenoh_can_rx`).
+    in the thread that reads the bus, with no receive thread (see :mod:`bus.zenoh.can_rx`).
     """
     channel = cfg.channel or cfg.name
     if cfg.interface == "virtual":

@@ -2,7 +2,7 @@
 
 This Python model is the *reference implementation* and the test oracle of the native wire
 model (``hw_native.WireModel``, ``native/src/wire.rs``), which the runtimes use inside
-:class:`bus.can_endpoint.CanEndpoint`: ``tests/bus/test_native_wire.py`` drives both with
+:class:`bus.can.endpoint.CanEndpoint`: ``tests/bus/test_native_wire.py`` drives both with
 random traffic and asserts the same deliveries, reports and counters. A change of semantics
 here is a change there too.
 
@@ -11,13 +11,13 @@ frame with the lowest arbitration id wins (CAN's bitwise arbitration: a dominant
 recessive 1, so the lowest id has the highest priority); ties — which a correct system never
 has, since an id belongs to one sender — go to the earlier queue time, then insertion order.
 A frame on the wire is never preempted. Its time on the wire is
-:func:`bus.can_timing.frame_time_ns` with worst-case stuffing.
+:func:`bus.can.timing.frame_time_ns` with worst-case stuffing.
 
 The backlog carries over from cycle to cycle: an over-full cycle shows as frames completing
 after the end of the cycle they were sent in (*late*) and cycles with late frames (*deadline
 misses*), never as loss.
 
-Incremental use (what :class:`bus.can_endpoint.CanEndpoint` does): :meth:`queue` frames,
+Incremental use (what :class:`bus.can.endpoint.CanEndpoint` does): :meth:`queue` frames,
 then :meth:`advance` to a horizon ``h``. Only frames that *start* before ``h`` are decided,
 and such a decision depends on frames queued before ``h`` only — so the schedule does not
 depend on how the work was split into calls, as long as every frame queued before ``h`` was
@@ -32,7 +32,7 @@ import heapq
 from collections.abc import Sequence
 from typing import Any, Final, NamedTuple
 
-from bus.can_timing import cycle_capacity_check, cycle_time_ns, frame_time_ns
+from bus.can.timing import cycle_capacity_check, cycle_time_ns, frame_time_ns
 from bus.config import CanBusConfig
 from bus.messages import CanFrame
 

@@ -10,8 +10,8 @@ from collections.abc import Iterator
 import pytest
 
 from bus.config import ZenohConfig
-from bus.zenoh_poll import PolledSubscriber
-from bus.zenoh_session import close_session, loopback_endpoint, open_session
+from bus.zenoh.poll import PolledSubscriber
+from bus.zenoh.session import close_session, loopback_endpoint, open_session
 
 
 @pytest.fixture

@@ -25,7 +25,7 @@ or later that have already arrived are kept for later, so a fast peer changes no
    same sender's frames with that time and id, which keeps a sender's FIFO order), so both
    ends of the bus model the same wire: same arbitration, load, late frames (the order only
    matters where two frames share a send time and an id, so the sort is skipped otherwise);
-3. advances the wire model (:class:`~bus.can_bus_model.CanBusModel`'s semantics) to ``t``;
+3. advances the wire model (:class:`~bus.can.bus_model.CanBusModel`'s semantics) to ``t``;
    each frame of the other role, in wire order, then passes the PC link (``cfg.pc_link``,
    seeded by run seed and direction; a loss is counted) and becomes usable at the first
    receiver tick ``≥ max(send + receiver period, wire delivery + link delay)``;
@@ -34,7 +34,7 @@ or later that have already arrived are kept for later, so a fast peer changes no
 
 Steps 1's checks to 4 run natively, in one call of ``hw_native.EndpointCore`` per
 ``receive`` and one per ``send`` (``native/src/endpoint.rs``); draining the bus stays here,
-on python-can's API. :class:`bus.can_endpoint_reference.ReferenceCanEndpoint` is the same
+on python-can's API. :class:`bus.can.endpoint_reference.ReferenceCanEndpoint` is the same
 endpoint in Python, the test oracle. The link's random numbers are numpy's, drawn in blocks
 by :meth:`bus.link.LinkModel.draw_block` and handed to the core, so both draw the same
 stream.
@@ -50,8 +50,8 @@ from typing import Any, ClassVar, Final, Literal
 
 import can
 
-from bus.can_message import RawFrame, data_message
-from bus.can_timing import CLASSIC_MAX, FD_MAX
+from bus.can.message import RawFrame, data_message
+from bus.can.timing import CLASSIC_MAX, FD_MAX
 from bus.config import CanBusConfig
 from bus.errors import ConfigError
 from bus.link import LinkModel

@@ -19,11 +19,11 @@ import bus_exchange_script as script
 import can
 import pytest
 
-from bus.can_transports import open_can_bus, socketcan_status
+from bus.can.transports import open_can_bus, socketcan_status
 from bus.config import CanBusConfig, ZenohConfig
 from bus.errors import PeerTimeoutError
-from bus.zenoh_can import ZenohCanBus
-from bus.zenoh_session import loopback_endpoint
+from bus.zenoh.can_bus import ZenohCanBus
+from bus.zenoh.session import loopback_endpoint
 
 TRANSPORTS = ["virtual", "memory", "hil_zenoh", "hil_zenoh_polled", "socketcan"]
 OpenPair = Callable[[CanBusConfig], tuple[can.BusABC, can.BusABC]]

@@ -1,8 +1,8 @@
 """Hot-path codecs for the board protocol, compiled from ``protocol/humanoid_hil.dbc``.
 
 The DBC is the single definition: every message is a precompiled :class:`struct.Struct` with
-pack/unpack functions generated from the DBC by :mod:`bus.codec_compile` into
-:mod:`bus.codec_generated` (checked in; the import refuses a generated module whose DBC hash
+pack/unpack functions generated from the DBC by :mod:`bus.can.codec_compile` into
+:mod:`bus.can.codec_generated` (checked in; the import refuses a generated module whose DBC hash
 differs from the DBC's). Tests prove encode/decode byte-identical to cantools and the
 generated module up to date.
 Fixed-point conventions (see the DBC comment):
@@ -24,8 +24,8 @@ from typing import Any, Final, TypeVar, cast
 import cantools
 import msgspec
 
-from bus import codec_generated
-from bus.codec_compile import PROJECT_DBC, MessageCodec, compile_database, dbc_sha256
+from bus.can import codec_generated
+from bus.can.codec_compile import PROJECT_DBC, MessageCodec, compile_database, dbc_sha256
 from bus.errors import CodecOutOfDateError, FrameLengthError, UnknownIdError
 from bus.messages import (
     BoardState,
@@ -100,8 +100,8 @@ def check_generated(generated_sha256: str, dbc: str = DBC_PATH) -> None:
     """Raise :class:`CodecOutOfDateError` unless the generated codecs were made from ``dbc``."""
     if generated_sha256 != dbc_sha256(Path(dbc)):
         raise CodecOutOfDateError(
-            f"bus/codec_generated.py was generated from another version of {dbc}: "
-            "regenerate it with `python -m bus.codec_compile` (or `make codecs`)"
+            f"bus/can/codec_generated.py was generated from another version of {dbc}: "
+            "regenerate it with `python -m bus.can.codec_compile` (or `make codecs`)"
         )
 
 
@@ -393,4 +393,4 @@ def _status(
 
 for _fid, _c in CODECS.items():  # decode_frame reads FD STATUS by position
     if split_id(_fid)[0] == FC_STATUS and _c.names != STATUS_SIGNALS:
-        raise ValueError(f"{_c.name}: signals {_c.names}, bus.codec expects {STATUS_SIGNALS}")
+        raise ValueError(f"{_c.name}: signals {_c.names}, bus.can.codec expects {STATUS_SIGNALS}")

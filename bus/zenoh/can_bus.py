@@ -15,17 +15,17 @@ Start-up: a batch published before a peer's subscription has reached this sessio
 so call :meth:`ZenohCanBus.wait_for_nodes` (liveliness tokens, one per node and bus) with
 the peers' node names before the first flush.
 
-Besides python-can's API, the raw path of :class:`bus.can_endpoint.CanEndpoint` (as on the
+Besides python-can's API, the raw path of :class:`bus.can.endpoint.CanEndpoint` (as on the
 ``memory`` bus): :meth:`ZenohCanBus.send_frames` adds ``(timestamp s, id, data, fd)``
 records to the batch and :meth:`ZenohCanBus.drain_frames` returns received plain data
 frames as such records, so the endpoint builds no :class:`can.Message` per frame. The paths
 mix freely, on the same wire format.
 
-Payloads use the compact binary format of :mod:`bus.can_wire` (never pickle).
+Payloads use the compact binary format of :mod:`bus.can.wire` (never pickle).
 
 Received messages carry the sender's timestamp (``msg.timestamp = ns / 1e9``; the sender
 sends ``round(msg.timestamp * 1e9)``, so simulated times survive exactly). Receiving
-(:mod:`bus.zenoh_can_rx`) runs in a Zenoh callback, or with ``polled=True`` in the thread
+(:mod:`bus.zenoh.can_rx`) runs in a Zenoh callback, or with ``polled=True`` in the thread
 that reads the bus (no receive thread: faster; one reading thread at a time); frames go to
 an unbounded-by-default queue; with ``max_queue`` set, the oldest frames are dropped and
 counted in ``rx_overflow`` — nothing is dropped silently.
@@ -47,12 +47,12 @@ import can
 import zenoh
 
 from bus import keys
-from bus.can_message import RawFrame
-from bus.can_wire import encode_batch, encode_frame, encode_records, record_message
+from bus.can.message import RawFrame
+from bus.can.wire import encode_batch, encode_frame, encode_records, record_message
 from bus.config import ZenohConfig
 from bus.errors import PeerTimeoutError
-from bus.zenoh_can_rx import BatchReceiver
-from bus.zenoh_session import close_session, open_session
+from bus.zenoh.can_rx import BatchReceiver
+from bus.zenoh.session import close_session, open_session
 
 _counter = itertools.count()
 _OPEN: weakref.WeakSet[ZenohCanBus] = weakref.WeakSet()  # this process's buses not shut down
@@ -176,7 +176,7 @@ class ZenohCanBus(can.BusABC):
             self.flush_batch()
 
     def send_frames(self, frames: list[RawFrame]) -> None:
-        """Add ``(timestamp s, id, data, fd)`` records (:data:`~bus.can_message.RawFrame`:
+        """Add ``(timestamp s, id, data, fd)`` records (:data:`~bus.can.message.RawFrame`:
         11-bit data frames, BRS = FD; ``data`` bytes) to the batch, in order: the frames
         ``send(data_message(id, data, fd, timestamp))`` would add, without the messages."""
         if self._is_shutdown:

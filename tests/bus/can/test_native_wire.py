@@ -1,12 +1,12 @@
 """The native CAN side (``hw_native``: ``native/src/{can_timing,wire,link,endpoint}.rs``)
 against its Python references, side by side on random traffic.
 
-* ``can_frame_time_ns`` = :func:`bus.can_timing.frame_time_ns` for every length and kind;
-* ``WireModel`` = :class:`bus.can_bus_model.CanBusModel`: every delivery, report and
+* ``can_frame_time_ns`` = :func:`bus.can.timing.frame_time_ns` for every length and kind;
+* ``WireModel`` = :class:`bus.can.bus_model.CanBusModel`: every delivery, report and
   counter after every call, with late arrivals, ties of (time, id) and overloaded cycles;
 * ``LinkDraws`` = :class:`bus.link.LinkModel`: the same delays, however chunked;
-* :class:`bus.can_endpoint.CanEndpoint` (native core) =
-  :class:`bus.can_endpoint_reference.ReferenceCanEndpoint`: the same frames returned and
+* :class:`bus.can.endpoint.CanEndpoint` (native core) =
+  :class:`bus.can.endpoint_reference.ReferenceCanEndpoint`: the same frames returned and
   the same counters every tick, on the raw path of the memory bus and on python-can's
   ``can.Message`` path, with malformed messages mixed in.
 """
@@ -24,11 +24,11 @@ import pytest
 from hypothesis import event, given, settings
 from hypothesis import strategies as st
 
-from bus.can_bus_model import CanBusModel
-from bus.can_endpoint import CanEndpoint
-from bus.can_endpoint_reference import ReferenceCanEndpoint
-from bus.can_memory import MemoryCanBus
-from bus.can_timing import FD_MAX, frame_time_ns
+from bus.can.bus_model import CanBusModel
+from bus.can.endpoint import CanEndpoint
+from bus.can.endpoint_reference import ReferenceCanEndpoint
+from bus.can.memory import MemoryCanBus
+from bus.can.timing import FD_MAX, frame_time_ns
 from bus.config import CanBusConfig, LinkConfig
 from bus.errors import FrameLengthError, HilError, NativeModuleError
 from bus.link import LinkModel

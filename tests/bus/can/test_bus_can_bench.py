@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from bus.can_bench import bare_zenoh_round_trip, send_rate, zenoh_can_round_trip
-from bus.can_transports import open_can_bus
+from bus.can.bench import bare_zenoh_round_trip, send_rate, zenoh_can_round_trip
+from bus.can.transports import open_can_bus
 from bus.config import CanBusConfig
 
 

@@ -9,8 +9,8 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from bus import codec, codec_generated
-from bus.codec_compile import (
+from bus.can import codec, codec_generated
+from bus.can.codec_compile import (
     GENERATED,
     PROJECT_DBC,
     MessageCodec,
@@ -76,7 +76,7 @@ def test_generated_source_is_kept_for_inspection() -> None:
     status = codec.CODECS[0x181]
     assert "def pack_" in status.source and "def unpack_" in status.source
     assert "MotorPosition" in status.source
-    assert status.source in GENERATED.read_text()  # the functions bus.codec runs
+    assert status.source in GENERATED.read_text()  # the functions bus.can.codec runs
 
 
 def test_the_generated_module_is_up_to_date_with_the_dbc_and_the_generator() -> None:

@@ -4,8 +4,7 @@ A callback subscriber costs a hop per sample: Zenoh's network thread hands the s
 Python callback thread, which takes the GIL and wakes the reader through a condition
 variable. Here the sample waits in a bounded :class:`zenoh.handlers.FifoChannel` and the
 reader takes it with ``recv`` (which releases the GIL while it blocks): one hop, no GIL
-contention. Measured on this 2-core machine, a cross-process ping-pong: ~90 µs round trip
-polled against ~135 µs with callbacks.
+contention (docs/design-notes.md has the round trips measured).
 
 Zenoh's blocking ``recv`` has no timeout, so a watchdog thread wakes a reader that has
 waited past its deadline by publishing an empty sample on the same key, visible to this
