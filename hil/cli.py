@@ -225,7 +225,8 @@ def scenarios(
     folder: Path = typer.Option(SCENARIO_DIR, "--dir", help="scenario folder"),
 ) -> None:
     """Run every whole-body scenario of DIR (but defaults.yaml); OUT/<name>/metrics.json and
-    OUT/summary.json (fell, passed, errors against bounds, the estimators side by side)."""
+    OUT/summary.json (fell, passed, errors against bounds, the estimators side by side).
+    Exit status 1 when any scenario errored (it is still in the summary, with its error)."""
     from hil.experiments.common import parallel_map, write_json
     from hil.paper_claims import paper_claims
     from hil.runtime.result import json_safe
@@ -263,6 +264,12 @@ def scenarios(
                     f"{'' if f['feet_at_border'] else ' (never at the border)'}"
                 )
         console.print(f"wrote {out / 'paper_claims.json'}")
+    errored = {name: r["error"] for name, r in summary.items() if "error" in r}
+    for name, error in errored.items():
+        console.print(f"[red]error[/red] {name}: {error}")
+    if errored:  # a sweep with a scenario that did not run is not a result
+        console.print(f"{len(errored)}/{len(summary)} scenario(s) errored: exit 1")
+        raise typer.Exit(1)
 
 
 @app.command()

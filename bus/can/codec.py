@@ -26,7 +26,7 @@ import msgspec
 
 from bus.can import codec_generated
 from bus.can.codec_compile import PROJECT_DBC, MessageCodec, compile_database, dbc_sha256
-from bus.errors import CodecOutOfDateError, FrameLengthError, UnknownIdError
+from bus.errors import CodecOutOfDateError, FrameLengthError, ProtocolError, UnknownIdError
 from bus.messages import (
     BoardState,
     CanFrame,
@@ -331,10 +331,14 @@ _FAULTS: Final[dict[int, Fault]] = {}  # memo of Fault(raw): enum construction i
 
 
 def _enum_of(memo: dict[int, E], cls: type[E], raw: int) -> E:
-    """``cls(raw)`` (ValueError for an invalid value, as the enum raises), memoised."""
+    """``cls(raw)``, memoised; a :class:`ProtocolError` for a value the enum does not have
+    (a STATUS with an invalid state or mode nibble is a malformed frame, not a crash)."""
     m = memo.get(raw)
     if m is None:
-        m = memo[raw] = cls(raw)
+        try:
+            m = memo[raw] = cls(raw)
+        except ValueError:
+            raise ProtocolError(f"STATUS: {raw} is not a {cls.__name__}") from None
     return m
 
 

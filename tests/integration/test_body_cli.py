@@ -83,7 +83,8 @@ def test_scenarios_sweep_in_parallel(tmp_path: Path) -> None:
     out = tmp_path / "sweep"
     args = ["scenarios", "--dir", str(folder), "--duration", "0.15", "--jobs", "2"]
     r = runner.invoke(app, [*args, "--out", str(out)])
-    assert r.exit_code == 0, r.output
+    assert r.exit_code == 1, r.output  # one scenario errored: the sweep says so
+    assert "1/3 scenario(s) errored" in r.output and "broken" in r.output
     summary = json.loads((out / "summary.json").read_text())
     assert set(summary) == {"one", "two", "broken"}
     assert "bounds.com_rms_error_m" in summary["broken"]["error"]

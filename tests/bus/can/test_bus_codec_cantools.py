@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from bus.can import codec
-from bus.errors import FrameLengthError, UnknownIdError
+from bus.errors import FrameLengthError, ProtocolError, UnknownIdError
 from bus.messages import BoardState, Command, Fault, Mode, Status
 
 DB = codec.load_database()
@@ -157,3 +157,15 @@ def test_encode_status_equals_packing_the_signals_by_name(fd: bool) -> None:
                 int(v["Rejected"]),
                 int(v["CmdSeq"]),
             )
+
+
+@pytest.mark.parametrize("state_mode", [0x70, 0xF0, 0x0F, 0x2E])
+def test_status_with_an_invalid_state_or_mode_nibble_is_a_protocol_error(state_mode: int) -> None:
+    # a corrupted STATUS must be rejected like any malformed frame (counted), never a ValueError
+    st = Status(3, 7, 2, Mode.TORQUE, 0, 1.25, -0.5, 2.0, 3.5, -1.0, 12.0, 1)
+    (frame,) = codec.encode_status(st, fd=True)
+    msg = DB.get_message_by_frame_id(frame.arbitration_id)
+    values = {**DB.decode_message(frame.arbitration_id, frame.data), "StateMode": state_mode}
+    data = msg.encode(values, scaling=True, strict=False)
+    with pytest.raises(ProtocolError, match=r"STATUS: .* is not a (BoardState|Mode)"):
+        codec.decode_frame(frame.arbitration_id, data)
