@@ -2,17 +2,22 @@
 
 * :func:`send_rate` — frames/s through ``send`` (+ ``flush_batch`` every ``batch`` frames).
 * :func:`through_rate` — frames/s from one bus object to another, every frame received.
+* :func:`frame_round_trip` — one CAN frame to an echo program in another OS process and
+  back, both on ``hil_zenoh`` with its defaults, written as any python-can program is
+  (``send``, then ``recv`` in the main loop); with ``payload_bytes``, the size of that
+  frame's Zenoh sample, for :func:`bare_zenoh_round_trip` of the same payload.
 * :func:`zenoh_can_round_trip` — a batch of frames to an echo node in another OS process
-  and back, over ``hil_zenoh``, each way one Zenoh sample (what one lockstep tick costs).
-* :func:`bare_zenoh_round_trip` — the same ping-pong with bare ``put``/subscriber, for
-  comparison.
+  and back, over ``hil_zenoh`` as the emulator's nodes use it (batched, simulated time),
+  each way one Zenoh sample (what one lockstep tick costs).
+* :func:`bare_zenoh_round_trip` — the same ping-pong with bare ``put``/subscriber (the echo
+  answers from its callback), for comparison.
 * :func:`endpoint_tick` — one :class:`~bus.can.endpoint.CanEndpoint`'s ``receive`` +
   ``send`` per tick on a 6-board bus (memory transport), native or the Python reference.
 
-Both round trips receive with a callback (Zenoh's callback thread) or, ``polled=True``, in
+The round trips receive with a callback (Zenoh's callback thread) or, ``polled=True``, in
 the measuring thread itself (:mod:`bus.zenoh.poll`; what the multi-process runtime does).
-The echo nodes run as ``python -m bus.can.bench {can-echo,zenoh-echo} --connect EP``
-(started with ``subprocess``: never fork a process that has opened Zenoh).
+The echo nodes run as ``python -m bus.can.bench {frame-echo,can-echo,zenoh-echo} --connect
+EP`` (started with ``subprocess``: never fork a process that has opened Zenoh).
 """
 
 from __future__ import annotations
@@ -28,6 +33,7 @@ from typing import Any
 
 import can
 
+from bus.can.wire import encode_batch, encode_frame
 from bus.config import ZenohConfig
 from bus.errors import PeerTimeoutError
 from bus.zenoh.can_bus import ZenohCanBus
@@ -35,6 +41,8 @@ from bus.zenoh.poll import PolledSubscriber
 from bus.zenoh.session import close_session, loopback_endpoint, open_session
 
 _STOP = b"stop"
+_STOP_ID = 0x7FF  # the frame that ends a frame echo
+_SIM = {"batch": True, "preserve_timestamps": True}  # the emulator nodes' settings
 
 
 def send_rate(bus: can.BusABC, n_frames: int = 20_000, batch: int = 1, n_bytes: int = 8) -> float:
@@ -154,12 +162,61 @@ def _spawn(kind: str, ep: str, channel: str, polled: bool) -> subprocess.Popen[s
     return subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
 
 
+def _default_bus(endpoint: str, channel: str, polled: bool = False) -> can.BusABC:
+    """A ``hil_zenoh`` bus with the interface's defaults but the rendezvous endpoint (and
+    python-can's config files ignored, so that the figure is this machine's, not a user's)."""
+    extra = {"polled": True} if polled else {}
+    return can.Bus(interface="hil_zenoh", channel=channel, endpoint=endpoint,
+                   ignore_config=True, **extra)  # fmt: skip
+
+
+def frame_round_trip(
+    n: int = 1000, warmup: int = 50, n_bytes: int = 8, polled: bool = False
+) -> dict[str, float]:
+    """Median/p99 of one ``n_bytes`` frame to an echo process and back, both buses opened
+    with ``hil_zenoh``'s defaults (they meet on a rendezvous endpoint of their own: a free
+    loopback port); ``payload_bytes``: the size of one such frame's Zenoh sample."""
+    ep, channel = loopback_endpoint(), f"bench{uuid.uuid4().hex[:8]}"
+    bus = _default_bus(ep, channel)
+    child = _spawn("frame-echo", ep, channel, polled)
+    msg = can.Message(arbitration_id=0x201, data=bytes(n_bytes), is_extended_id=False,
+                      is_fd=n_bytes > 8, bitrate_switch=n_bytes > 8)  # fmt: skip
+    try:
+        deadline = time.monotonic() + 20.0
+        while True:  # until the echo answers
+            bus.send(msg)
+            if bus.recv(timeout=0.05) is not None:
+                break
+            if time.monotonic() > deadline or child.poll() is not None:
+                raise PeerTimeoutError("hil_zenoh echo process did not answer")
+        time.sleep(0.1)  # let the answers to extra probes arrive before measuring
+        while bus.recv(timeout=0) is not None:
+            pass
+        times = []
+        for i in range(warmup + n):
+            t0 = time.perf_counter()
+            bus.send(msg)
+            if bus.recv(timeout=5.0) is None:
+                raise PeerTimeoutError("hil_zenoh echo stopped answering")
+            if i >= warmup:
+                times.append(time.perf_counter() - t0)
+        bus.send(can.Message(arbitration_id=_STOP_ID, data=_STOP, is_extended_id=False))
+        out = _stats(times)
+        out["payload_bytes"] = len(encode_batch(bus.node, 0, [encode_frame(msg, 0)]))  # type: ignore[attr-defined]
+        return out
+    finally:
+        bus.shutdown()
+        _stop(child)
+
+
 def zenoh_can_round_trip(
     n: int = 1000, frames_per_batch: int = 6, warmup: int = 50, polled: bool = False
 ) -> dict[str, float]:
     """Median/p99 of one batched round trip to an echo process over ``hil_zenoh``."""
     ep, channel = loopback_endpoint(), f"bench{uuid.uuid4().hex[:8]}"
-    bus = ZenohCanBus(channel, node="ping", zenoh_config=ZenohConfig(listen=(ep,)), polled=polled)
+    bus = ZenohCanBus(
+        channel, node="ping", zenoh_config=ZenohConfig(listen=(ep,)), polled=polled, **_SIM
+    )
     child = _spawn("can-echo", ep, channel, polled)
     try:
         bus.wait_for_nodes(["echo"], 20.0)
@@ -262,7 +319,9 @@ def _stop(child: subprocess.Popen[str]) -> None:
 
 
 def _can_echo(ep: str, channel: str, polled: bool) -> None:
-    bus = ZenohCanBus(channel, node="echo", zenoh_config=ZenohConfig(connect=(ep,)), polled=polled)
+    bus = ZenohCanBus(
+        channel, node="echo", zenoh_config=ZenohConfig(connect=(ep,)), polled=polled, **_SIM
+    )
     try:
         bus.wait_for_nodes(["ping"], 20.0)
         seq = 0
@@ -277,6 +336,15 @@ def _can_echo(ep: str, channel: str, polled: bool) -> None:
                 bus.send(msg)
             bus.flush_batch()
             seq += 1
+    finally:
+        bus.shutdown()
+
+
+def _frame_echo(ep: str, channel: str, polled: bool) -> None:
+    bus = _default_bus(ep, channel, polled)
+    try:
+        while (msg := bus.recv(timeout=20.0)) is not None and msg.arbitration_id != _STOP_ID:
+            bus.send(msg)
     finally:
         bus.shutdown()
 
@@ -316,12 +384,13 @@ def _zenoh_echo(ep: str, channel: str, polled: bool) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__)
-    p.add_argument("kind", choices=["can-echo", "zenoh-echo"])
+    p.add_argument("kind", choices=["frame-echo", "can-echo", "zenoh-echo"])
     p.add_argument("--connect", required=True)
     p.add_argument("--channel", required=True)
     p.add_argument("--polled", action="store_true", help="receive in the main thread")
     a = p.parse_args(argv)
-    (_can_echo if a.kind == "can-echo" else _zenoh_echo)(a.connect, a.channel, a.polled)
+    echo = {"frame-echo": _frame_echo, "can-echo": _can_echo, "zenoh-echo": _zenoh_echo}
+    echo[a.kind](a.connect, a.channel, a.polled)
     return 0
 
 

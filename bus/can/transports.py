@@ -13,7 +13,10 @@
 ``hil_zenoh``
     this project's Zenoh interface (:class:`bus.zenoh.can_bus.ZenohCanBus`) through python-can's
     ``can.interface`` entry point. Pass an open Zenoh session to share it (one per process
-    is plenty) or a ZenohConfig to give the bus a session of its own.
+    is plenty) or a ZenohConfig to give the bus a session of its own. The emulator's buses
+    are batched (one Zenoh sample per tick: ``flush_batch``) and carry simulated time
+    (``preserve_timestamps``), both asked for explicitly here: the interface's defaults are
+    python-can's (every ``send`` delivers, frames stamped with their reception time).
 ``socketcan``
     a kernel CAN interface (``vcan0`` or hardware). Raises TransportError where the kernel
     has no SocketCAN (no ``AF_CAN``, as on these machines). SocketCAN stamps received frames
@@ -81,8 +84,8 @@ def open_can_bus(
     """A python-can bus for ``cfg`` as seen by ``node`` (its sender name on ``hil_zenoh``).
 
     ``zenoh``: an open ``zenoh.Session`` (shared, not closed with the bus), a ZenohConfig
-    (the bus opens and owns a session) or None (a loopback-private session: only buses of
-    the same session can meet). ``robot``: the key space; default ``zenoh.robot`` or "rig".
+    (the bus opens a session, shared with this process's other buses of that config) or
+    None (a loopback-private session: only buses of this process can meet). ``robot``: the key space; default ``zenoh.robot`` or "rig".
     ``namespace``: prefixes the channel of ``virtual`` and ``memory`` buses so that concurrent
     runs in one process do not share wires. ``polled`` (``hil_zenoh`` only): decode received batches
     in the thread that reads the bus, with no receive thread (see :mod:`bus.zenoh.can_rx`).
@@ -105,7 +108,13 @@ def open_can_bus(
             fd=cfg.fd,
         )
     if cfg.interface == "hil_zenoh":
-        kwargs: dict[str, Any] = {"node": node, "fd": cfg.fd, "polled": polled}
+        kwargs: dict[str, Any] = {
+            "node": node,
+            "fd": cfg.fd,
+            "polled": polled,
+            "batch": True,  # one sample per tick, flushed by the CanEndpoint
+            "preserve_timestamps": True,  # simulated time travels in msg.timestamp
+        }
         if isinstance(zenoh, ZenohConfig):
             kwargs["zenoh_config"] = zenoh
             kwargs["robot"] = robot or zenoh.robot
@@ -115,6 +124,7 @@ def open_can_bus(
             kwargs["session"] = zenoh
             kwargs["robot"] = robot or "rig"
         else:
+            kwargs["zenoh_config"] = ZenohConfig()
             kwargs["robot"] = robot or "rig"
         return _registered(cfg, "hil_zenoh", channel=channel, **kwargs)
     # socketcan

@@ -95,13 +95,13 @@ def decode_batch(payload: bytes, channel: Any = None) -> tuple[str, int, list[ca
 
 
 def decode_batch_raw(
-    payload: bytes, channel: Any = None
+    payload: bytes, channel: Any = None, rx_time: float | None = None
 ) -> tuple[str, int, list[can.Message | RawFrame]]:
     """(sender, batch seq, frames) of one payload, as :func:`decode_batch`, but each frame a
     record ``(ns / 1e9, id, data, fd)`` where it is a standard data frame with BRS = FD and
     no ESI (what :func:`encode_records` and ``data_message`` give), else a
     :class:`can.Message` as :func:`decode_batch` builds it; raises ProtocolError if
-    malformed."""
+    malformed. ``rx_time`` (s): every frame's timestamp instead of its sender's."""
     try:
         magic, version, n_name, seq, count = _HEADER.unpack_from(payload, 0)
         if magic != _MAGIC or version != _VERSION:
@@ -119,7 +119,7 @@ def decode_batch_raw(
                 stop = pos + length
                 if stop > end:
                     raise ProtocolError("hil_zenoh batch truncated")
-                append((ts / 1e9, fid, payload[pos:stop], flags == 3))
+                append((ts / 1e9 if rx_time is None else rx_time, fid, payload[pos:stop], flags == 3))
                 pos = stop
                 continue
             n_data = 0 if flags & F_RTR else length
@@ -130,7 +130,7 @@ def decode_batch_raw(
             ext, rtr, err, fd, brs, esi = _FLAGS[flags & 63]
             append(
                 can.Message(
-                    timestamp=ts / 1e9,
+                    timestamp=ts / 1e9 if rx_time is None else rx_time,
                     arbitration_id=fid,
                     is_extended_id=ext,
                     is_remote_frame=rtr,

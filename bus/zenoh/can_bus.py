@@ -1,34 +1,55 @@
 """``hil_zenoh``: a python-can interface carrying CAN frames over Zenoh.
 
-Registered through the ``can.interface`` entry point, so that
-``can.Bus(interface="hil_zenoh", channel="left_leg", robot="rig", node="pc", connect=...)``
-gives boards and PC in different processes, containers or hosts one shared bus where the
-kernel has no SocketCAN.
+Registered through the ``can.interface`` entry point. With its defaults it behaves like any
+python-can interface: ``can.Bus(interface="hil_zenoh", channel="left_leg")`` opened twice,
+in one program or in two programs on one machine, gives two buses that hear each other;
+``send`` delivers at once; received messages carry their reception time (``time.time()``).
 
-Frames are batched: :meth:`ZenohCanBus.send` buffers, :meth:`ZenohCanBus.flush_batch`
-publishes the buffer as ONE sample on ``hil/<robot>/can/<channel>`` (an empty batch too: it
-tells the peers the sender finished that tick). Batch ``k`` of a node (``k`` = number of
-flushes before it) is what :meth:`ZenohCanBus.wait_for_batches` waits for. Pass
-``batch=False`` to publish every frame on its own (plain python-can semantics).
+Settings (keyword arguments, or python-can's config file and ``CAN_CONFIG``; parsed and
+checked by :mod:`bus.zenoh.can_config`, which also says how environment variables apply):
 
-Start-up: a batch published before a peer's subscription has reached this session is lost,
-so call :meth:`ZenohCanBus.wait_for_nodes` (liveliness tokens, one per node and bus) with
-the peers' node names before the first flush.
+* ``channel``: the bus name; the Zenoh key is ``hil/<robot>/can/<channel>``;
+* ``endpoint`` (``HIL_ZENOH_ENDPOINT``, default ``tcp/127.0.0.1:7447``): where buses meet —
+  the first bus of the machine listens there, later ones connect (:mod:`bus.zenoh.rendezvous`).
+  Across hosts set it to ``tcp/<address of one host>:7447`` on every host; ``none``: a
+  session private to the process;
+* ``connect``, ``listen`` (``HIL_ZENOH_CONNECT``, ``HIL_ZENOH_LISTEN``; comma-separated
+  endpoints): explicit Zenoh endpoints instead of the rendezvous (e.g. the emulator's, or a
+  router's); ``mode`` (``HIL_ZENOH_MODE``): ``peer`` (default) or ``client``;
+* ``robot`` (default ``rig``), ``node`` (this bus's unique sender name; default
+  host-pid-counter), ``fd`` (CAN FD bus, default true: FD frames are refused on a classic
+  bus), ``receive_own_messages`` (default false), ``max_queue`` (receive queue bound: the
+  oldest frames are dropped and counted in ``rx_overflow``; default none: unbounded);
+* ``batch`` (default false): ``send`` only buffers and :meth:`ZenohCanBus.flush_batch`
+  publishes the buffer as ONE sample (an empty batch too: it tells the peers the sender
+  finished that tick); batch ``k`` of a node (``k`` = flushes before it) is what
+  :meth:`ZenohCanBus.wait_for_batches` waits for. Without batching every ``send`` is one
+  sample (batch seqs count them);
+* ``preserve_timestamps`` (default false): simulated time. Sent frames carry
+  ``msg.timestamp`` (exactly: ``round(msg.timestamp * 1e9)`` ns) and received frames keep
+  their sender's timestamp. By default a sender stamps its wall-clock send time and a
+  receiver its reception time (when the sample is decoded);
+* ``polled`` (default false): decode received batches in the thread that reads the bus (no
+  receive thread: faster; one reading thread at a time, and the bus must be read regularly:
+  a full queue of undecoded samples blocks the session); else in Zenoh's callback thread;
+  ``express`` (default true): send each sample at once instead of letting Zenoh batch;
+* Python only: ``session`` (an open ``zenoh.Session`` to use, not closed by
+  :meth:`~ZenohCanBus.shutdown`) or ``zenoh_config`` (a :class:`~bus.config.ZenohConfig`).
+
+A bus opens or shares (:func:`bus.zenoh.rendezvous.acquire`) one session per distinct
+setting in its process, and waits until it knows the buses already on its channel, so a
+frame sent at once reaches them. A frame sent before a later peer's subscription has
+arrived is lost for that peer, as on a real bus for a node not yet connected: the project's
+nodes call :meth:`ZenohCanBus.wait_for_nodes` (liveliness tokens, one per node and bus) with
+their peers' names before the first flush. The emulator's own nodes pass ``batch=True,
+preserve_timestamps=True`` (:func:`bus.can.transports.open_can_bus`).
 
 Besides python-can's API, the raw path of :class:`bus.can.endpoint.CanEndpoint` (as on the
 ``memory`` bus): :meth:`ZenohCanBus.send_frames` adds ``(timestamp s, id, data, fd)``
-records to the batch and :meth:`ZenohCanBus.drain_frames` returns received plain data
-frames as such records, so the endpoint builds no :class:`can.Message` per frame. The paths
-mix freely, on the same wire format.
-
-Payloads use the compact binary format of :mod:`bus.can.wire` (never pickle).
-
-Received messages carry the sender's timestamp (``msg.timestamp = ns / 1e9``; the sender
-sends ``round(msg.timestamp * 1e9)``, so simulated times survive exactly). Receiving
-(:mod:`bus.zenoh.can_rx`) runs in a Zenoh callback, or with ``polled=True`` in the thread
-that reads the bus (no receive thread: faster; one reading thread at a time); frames go to
-an unbounded-by-default queue; with ``max_queue`` set, the oldest frames are dropped and
-counted in ``rx_overflow`` — nothing is dropped silently.
+records and :meth:`ZenohCanBus.drain_frames` returns received plain data frames as such
+records, so the endpoint builds no :class:`can.Message` per frame. The paths mix freely,
+on the same wire format (:mod:`bus.can.wire`: compact binary, never pickle). Receiving is
+:mod:`bus.zenoh.can_rx`; nothing is dropped silently.
 """
 
 from __future__ import annotations
@@ -50,9 +71,19 @@ from bus import keys
 from bus.can.message import RawFrame
 from bus.can.wire import encode_batch, encode_frame, encode_records, record_message
 from bus.config import ZenohConfig
-from bus.errors import PeerTimeoutError
+from bus.errors import ConfigError, PeerTimeoutError, TransportError
+from bus.zenoh import rendezvous
+from bus.zenoh.can_config import (
+    BusSettings,
+    HilZenohConfigError,
+    HilZenohOpenError,
+    parse_settings,
+)
 from bus.zenoh.can_rx import BatchReceiver
-from bus.zenoh.session import close_session, open_session
+from bus.zenoh.session import open_session
+
+JOIN_TIMEOUT_S = 1.0
+"""How long a new bus waits to learn of the buses already on its channel."""
 
 _counter = itertools.count()
 _OPEN: weakref.WeakSet[ZenohCanBus] = weakref.WeakSet()  # this process's buses not shut down
@@ -68,72 +99,58 @@ def shutdown_open_buses() -> int:
     return len(buses)
 
 
-def _endpoints(value: str | Iterable[str] | None) -> tuple[str, ...]:
-    if value is None:
-        return ()
-    if isinstance(value, str):
-        return tuple(e.strip() for e in value.split(",") if e.strip())
-    return tuple(value)
+def _acquire_session(s: BusSettings, zenoh_config: ZenohConfig | None) -> zenoh.Session:
+    """This process's shared session for the settings (see :mod:`bus.zenoh.rendezvous`)."""
+    if zenoh_config is None and s.endpoint is not None:
+        ep, mode = s.endpoint, s.mode
+        return rendezvous.acquire(
+            ("rendezvous", ep, mode), lambda: rendezvous.open_rendezvous(ep, mode)
+        )
+    zc = zenoh_config or ZenohConfig(mode=s.mode, listen=s.listen, connect=s.connect)  # type: ignore[arg-type]
+    return rendezvous.acquire(("config", zc.mode, zc.listen, zc.connect), lambda: open_session(zc))
 
 
 class ZenohCanBus(can.BusABC):
-    """One CAN bus shared over Zenoh by every node that opens the same ``channel``.
-
-    :param channel: bus name (the key is ``hil/<robot>/can/<channel>``)
-    :param robot: robot name of the key space
-    :param node: this sender's unique name on the bus (default: host-pid-counter)
-    :param session: an open ``zenoh.Session`` to share (not closed by :meth:`shutdown`);
-        otherwise a session of its own is opened from ``zenoh_config`` or
-        ``mode``/``listen``/``connect`` (endpoint lists or comma-separated strings)
-    :param fd: CAN FD bus (FD frames are refused on a classic bus)
-    :param batch: buffer frames until :meth:`flush_batch` (default) or publish each at once
-    :param receive_own_messages: also receive this node's own frames (looped back locally)
-    :param preserve_timestamps: carry ``msg.timestamp`` (default) or stamp with wall time
-    :param max_queue: receive queue bound (oldest dropped and counted); None: unbounded
-    :param express: send each sample at once instead of letting Zenoh batch (lower latency)
-    :param polled: decode received batches in the reading thread instead of a callback
-    """
+    """One CAN bus shared over Zenoh by every node that opens the same ``channel``; the
+    settings are those of the module doc."""
 
     def __init__(
         self,
-        channel: Any,
+        channel: Any = None,
         can_filters: can.typechecking.CanFilters | None = None,
         *,
-        robot: str = "rig",
-        node: str | None = None,
         session: zenoh.Session | None = None,
         zenoh_config: ZenohConfig | None = None,
-        mode: str = "peer",
-        listen: str | Iterable[str] | None = None,
-        connect: str | Iterable[str] | None = None,
-        fd: bool = True,
-        batch: bool = True,
-        receive_own_messages: bool = False,
-        preserve_timestamps: bool = True,
-        max_queue: int | None = None,
-        express: bool = True,
-        polled: bool = False,
-        **kwargs: Any,
+        **settings: Any,
     ) -> None:
-        self.channel = str(channel)
-        self.robot = robot
-        self.node = node or f"{socket.gethostname()}-{os.getpid()}-{next(_counter)}"
-        self.key = keys.can(robot, self.channel)
-        token_key = keys.can_node(robot, self.channel, self.node)  # validates the name
-        self._fd = bool(fd)
-        self._can_protocol = can.CanProtocol.CAN_FD if fd else can.CanProtocol.CAN_20
-        self._batch = batch
-        self.receive_own_messages = receive_own_messages
-        self.preserve_timestamps = preserve_timestamps
-        self.channel_info = f"hil_zenoh {self.key} as {self.node}"
-        self._owns_session = session is None
-        if session is None:
-            zcfg = zenoh_config or ZenohConfig(
-                mode=mode,  # type: ignore[arg-type]
-                listen=_endpoints(listen),
-                connect=_endpoints(connect),
+        if channel is None or channel == "":
+            raise HilZenohConfigError(
+                "hil_zenoh needs a channel: the CAN bus name, e.g. channel='left_leg'"
             )
-            session = open_session(zcfg)
+        own = session is None and zenoh_config is None
+        s = parse_settings(settings, None if own else {})
+        self.channel = str(channel)
+        self.robot = s.robot
+        self.node = s.node or f"{socket.gethostname()}-{os.getpid()}-{next(_counter)}"
+        try:
+            self.key = keys.can(s.robot, self.channel)
+            token_key = keys.can_node(s.robot, self.channel, self.node)  # validates the name
+        except ConfigError as e:
+            raise HilZenohConfigError(f"hil_zenoh: {e}") from e
+        self._fd = s.fd
+        self._can_protocol = can.CanProtocol.CAN_FD if s.fd else can.CanProtocol.CAN_20
+        self._batch = s.batch
+        self.receive_own_messages = s.receive_own_messages
+        self.preserve_timestamps = s.preserve_timestamps
+        self.channel_info = f"hil_zenoh {self.key} as {self.node}"
+        self._shared = session is None
+        if session is None:
+            try:
+                session = _acquire_session(s, zenoh_config)
+            except ConfigError as e:
+                raise HilZenohConfigError(f"hil_zenoh channel {self.channel!r}: {e}") from e
+            except TransportError as e:
+                raise HilZenohOpenError(f"hil_zenoh channel {self.channel!r}: {e}") from e
         self.session = session
         self._cond = threading.Condition()  # guards peers
         self._tx: list[bytes] = []
@@ -143,22 +160,38 @@ class ZenohCanBus(can.BusABC):
         self.frames_sent = 0
         try:
             self._pub = session.declare_publisher(
-                self.key, congestion_control=zenoh.CongestionControl.BLOCK, express=express
+                self.key,
+                congestion_control=zenoh.CongestionControl.BLOCK,
+                express=s.express,
+                allowed_destination=zenoh.Locality.REMOTE,  # this session's: BatchReceiver.fan_out
             )
             self._in = BatchReceiver(
-                session, self.key, self.node, self.channel, polled=polled, max_queue=max_queue
-            )
+                session, self.key, self.node, self.channel, polled=s.polled,
+                max_queue=s.max_queue, stamp_rx=not s.preserve_timestamps,
+            )  # fmt: skip
             # declared after the data subscriber: a peer that sees this token has seen it
             self._token = session.liveliness().declare_token(token_key)
             self._live = session.liveliness().declare_subscriber(
                 f"{self.key}/nodes/*", self._on_liveliness, history=True
             )
+            if self._shared:
+                self._join(JOIN_TIMEOUT_S)
         except Exception:
-            if self._owns_session:
-                close_session(session)
+            if self._shared:
+                rendezvous.release(session)
             raise
-        super().__init__(channel, can_filters=can_filters, **kwargs)
+        super().__init__(channel, can_filters=can_filters)
         _OPEN.add(self)
+
+    def _join(self, timeout_s: float) -> None:
+        """Wait (at most ``timeout_s``) until every bus already on the channel is known."""
+        info = self.session.info
+        if not info.peers_zid() and not info.routers_zid():
+            return  # alone, or only buses of this session: they hear each other at once
+        replies = self.session.liveliness().get(f"{self.key}/nodes/*", timeout=timeout_s)
+        there = {keys.last_segment(str(r.ok.key_expr)) for r in replies if r.ok is not None}
+        with contextlib.suppress(PeerTimeoutError):
+            self.wait_for_nodes(there, timeout_s)
 
     # ------------------------------------------------------------------ sending
 
@@ -208,13 +241,13 @@ class ZenohCanBus(can.BusABC):
     def flush_batch(self) -> int:
         """Publish the buffered frames as one sample (also when empty); returns its seq."""
         seq = self.batch_seq
-        self._pub.put(encode_batch(self.node, seq, self._tx))
+        payload = encode_batch(self.node, seq, self._tx)
+        self._pub.put(payload)  # to other sessions
+        self._in.fan_out(payload)  # to this session's other buses of the channel
         self._tx = []
         self.batch_seq = seq + 1
-        if self._own:
-            with self._in.cond:  # own records become messages only when read as messages
-                self._in.push(self._own)
-                self._in.cond.notify_all()
+        if self._own:  # own records become messages only when read as messages
+            self._in.deliver(self._own)
             self._own = []
         return seq
 
@@ -276,7 +309,7 @@ class ZenohCanBus(can.BusABC):
 
         if self._in.wait_until(done, timeout_s):
             return
-        with self._in.cond:
+        with self._in.lock:
             last = {s: seqs.get(s) for s in want}
         missing = {s: v for s, v in last.items() if v is None or v < seq}
         raise PeerTimeoutError(
@@ -324,8 +357,8 @@ class ZenohCanBus(can.BusABC):
         for entity in (self._live, self._token, self._pub):
             with contextlib.suppress(Exception):  # the session may be closed already
                 entity.undeclare()
-        if self._owns_session:
-            close_session(self.session)
+        if self._shared:
+            rendezvous.release(self.session)
 
 
 def _ns_s(ts: float) -> float:

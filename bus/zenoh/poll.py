@@ -51,8 +51,9 @@ class PolledSubscriber:
                     return s
             return None
 
-    def recv(self, timeout_s: float | None) -> Any | None:
-        """The next sample; None after ``timeout_s`` seconds (None: wait forever)."""
+    def recv(self, timeout_s: float | None, *, wakeable: bool = False) -> Any | None:
+        """The next sample; None after ``timeout_s`` seconds (None: wait forever) or, with
+        ``wakeable``, as soon as :meth:`wake` is called."""
         deadline = None if timeout_s is None else time.monotonic() + timeout_s
         with self.lock:
             while True:
@@ -69,6 +70,13 @@ class PolledSubscriber:
                         self._deadline = None
                 if len(s.payload):
                     return s
+                if wakeable:
+                    return None
+
+    def wake(self) -> None:
+        """Wake a reader blocked in :meth:`recv` (it looks again, then waits on)."""
+        with contextlib.suppress(Exception):  # the session may be closed already
+            self._wake.put(b"")
 
     def _watch(self) -> None:
         while not self._closed.wait(WATCHDOG_PERIOD_S):

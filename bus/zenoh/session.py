@@ -70,8 +70,14 @@ def loopback_endpoint(port: int | None = None) -> str:
     return f"tcp/{LOOPBACK}:{free_tcp_port() if port is None else int(port)}"
 
 
-def build_config(cfg: ZenohConfig | None = None) -> zenoh.Config:
-    """The ``zenoh.Config`` for ``cfg`` (defaults: peer, loopback-private, nothing to connect)."""
+def build_config(
+    cfg: ZenohConfig | None = None, *, connect_timeout_s: float | None = None
+) -> zenoh.Config:
+    """The ``zenoh.Config`` for ``cfg`` (defaults: peer, loopback-private, nothing to connect).
+
+    ``connect_timeout_s``: opening fails unless a ``connect`` endpoint answers within it
+    (by default a peer opens anyway and keeps trying in the background).
+    """
     cfg = cfg or ZenohConfig()
     if cfg.mode == "client" and not cfg.connect:
         raise ConfigError(
@@ -90,6 +96,9 @@ def build_config(cfg: ZenohConfig | None = None) -> zenoh.Config:
     _insert(z, "listen/endpoints", listen)
     _insert(z, "connect/endpoints", list(cfg.connect))
     _insert(z, "timestamping/enabled", False)
+    if connect_timeout_s is not None and cfg.connect:
+        _insert(z, "connect/timeout_ms", round(connect_timeout_s * 1000))
+        _insert(z, "connect/exit_on_failure", True)
     return z
 
 
@@ -100,12 +109,15 @@ def _insert(z: zenoh.Config, key: str, value: object) -> None:
         raise ConfigError(f"zenoh config {key} = {value!r} rejected: {e}") from e
 
 
-def open_session(cfg: ZenohConfig | None = None) -> zenoh.Session:
-    """Open a session from ``cfg``. Raises TransportError (e.g. a listen port already in use).
+def open_session(
+    cfg: ZenohConfig | None = None, *, connect_timeout_s: float | None = None
+) -> zenoh.Session:
+    """Open a session from ``cfg`` (``connect_timeout_s``: see :func:`build_config`). Raises
+    TransportError (e.g. a listen port already in use, or no answer within the timeout).
 
     Never ``fork`` after this: start other nodes with ``subprocess`` or ``spawn``.
     """
-    z = build_config(cfg)
+    z = build_config(cfg, connect_timeout_s=connect_timeout_s)
     try:
         session = zenoh.open(z)
     except Exception as e:

@@ -23,6 +23,7 @@ from bus.zenoh.can_bus import ZenohCanBus
 from bus.zenoh.session import close_session, loopback_endpoint, open_session
 
 MS = 1_000_000
+SIM = {"batch": True, "preserve_timestamps": True}  # as the emulator's nodes open their buses
 
 
 @pytest.fixture(params=["callback", "polled"])
@@ -32,8 +33,8 @@ def zpair(request) -> Iterator[tuple[ZenohCanBus, ZenohCanBus]]:
     sb = open_session(ZenohConfig(connect=(ep,)))
     ch = f"raw_{uuid.uuid4().hex[:8]}"
     polled = request.param == "polled"
-    a = ZenohCanBus(ch, node="pc", session=sa, polled=polled)
-    b = ZenohCanBus(ch, node="boards", session=sb, polled=polled)
+    a = ZenohCanBus(ch, node="pc", session=sa, polled=polled, **SIM)
+    b = ZenohCanBus(ch, node="boards", session=sb, polled=polled, **SIM)
     a.wait_for_nodes(["boards"])
     b.wait_for_nodes(["pc"])
     yield a, b
@@ -106,7 +107,7 @@ def test_receive_own_raw_frames_and_filters() -> None:
     ep = loopback_endpoint()
     s = open_session(ZenohConfig(listen=(ep,)))
     ch = f"raw_{uuid.uuid4().hex[:8]}"
-    bus = ZenohCanBus(ch, node="solo", session=s, receive_own_messages=True)
+    bus = ZenohCanBus(ch, node="solo", session=s, receive_own_messages=True, **SIM)
     try:
         bus.set_filters([{"can_id": 0x200, "can_mask": 0x700}])
         bus.send_frames([(0.001, 0x201, b"\x01", True), (0.001, 0x101, b"\x02", True)])
