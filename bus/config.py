@@ -27,7 +27,11 @@ class CanBusConfig(Frozen):
     """One CAN bus. ``fd``: CAN FD with bit-rate switch, else classic CAN 2.0A."""
 
     name: str = Field(pattern=r"^[a-z][a-z0-9_]*$")
-    interface: Literal["virtual", "memory", "hil_zenoh", "socketcan"] = "virtual"
+    interface: Literal["virtual", "memory", "hil_zenoh", "socketcan"] | None = Field(
+        None,
+        description="python-can transport; None: the runtime's own (memory in-process, "
+        "hil_zenoh across processes), or python-can's virtual bus for open_can_bus alone",
+    )
     channel: str | None = Field(None, description="python-can channel; default: the bus name")
     fd: bool = True
     arbitration_bitrate: int = Field(1_000_000, gt=0)

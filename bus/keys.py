@@ -84,6 +84,12 @@ def clock(robot: str) -> str:
     return f"{root(robot)}/clock"
 
 
+def tick(robot: str) -> str:
+    """``hil/<robot>/clock/tick``: in real time, the clock master's finished ticks (the
+    nodes that are not the master tick on them)."""
+    return f"{clock(robot)}/tick"
+
+
 def ack(robot: str, node: str) -> str:
     """``hil/<robot>/ack/<node>``: one node's acknowledgement of a tick."""
     return f"{root(robot)}/ack/{_seg('node', node)}"

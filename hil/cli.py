@@ -31,6 +31,11 @@ class InProcessCan(str, Enum):
     virtual = "virtual"
 
 
+class Clock(str, Enum):
+    lockstep = "lockstep"
+    realtime = "realtime"
+
+
 class Rerun(str, Enum):
     none = "none"
     save = "save"
@@ -53,27 +58,38 @@ def summary_table(title: str, rows: dict[str, Any]) -> Table:
 @app.command()
 def run(
     config: Path = typer.Argument(..., help="scenario YAML, e.g. configs/single_joint.yaml"),
-    runtime: Runtime = typer.Option(Runtime.inprocess, help="lockstep runtime"),
+    runtime: Runtime = typer.Option(Runtime.inprocess, help="runtime"),
+    clock: Clock | None = typer.Option(
+        None,
+        help="lockstep (deterministic, the default) or realtime (paced to the wall clock; "
+        "needed by pc.controller external) (default: the file's clock)",
+    ),
     duration: float | None = typer.Option(None, help="simulated seconds (default: the file's)"),
     seed: int | None = typer.Option(None, help="run seed (default: the file's)"),
     out: Path = typer.Option(Path("out/run"), help="output folder"),
     rerun: Rerun = typer.Option(Rerun.none, help="telemetry: none, save (.rrd), spawn, serve"),
-    can: InProcessCan = typer.Option(
-        InProcessCan.memory, help="in-process CAN bus: memory, or python-can's virtual"
+    can: InProcessCan | None = typer.Option(
+        None,
+        help="in-process CAN bus: memory (default), or python-can's virtual (default: the "
+        "file's interface, else memory)",
     ),
 ) -> None:
     """Run a scenario (any robot and controller); writes OUT/metrics.json (and
-    OUT/recording.rrd with --rerun save)."""
+    OUT/recording.rrd with --rerun save). With an external PC (pc.controller external) it
+    writes OUT/external.json first: where your program connects its hil_zenoh buses."""
     from hil.runtime import load_scenario, run_scenario, scenario_metrics
 
     try:
-        scenario = load_scenario(config, **_overrides(duration, seed))
+        ov = _overrides(duration, seed)
+        if clock is not None:
+            ov["clock"] = clock.value
+        scenario = load_scenario(config, **ov)
         result = run_scenario(
             scenario,
             runtime=runtime.value,
             out_dir=out,
             rerun=rerun.value,
-            can_interface=can.value,
+            can_interface=None if can is None else can.value,
         )
         m = result.write(out, scenario_metrics(result, scenario))
     except HilError as e:
@@ -94,11 +110,35 @@ def run(
         rows[f"faults raised {joint}"] = ", ".join(f["ever"]) or "none"
     if "bus_load_median" in m:
         rows["bus load (median)"] = m["bus_load_median"]
+    rows.update(realtime_rows(m))
     console.print(summary_table(f"hil run {config}", rows))
     console.print(
         f"wrote {out / 'metrics.json'}"
         + (f" and {out / 'recording.rrd'}" if rerun == Rerun.save else "")
     )
+
+
+def realtime_rows(m: dict[str, Any]) -> dict[str, Any]:
+    """The summary rows of a real-time run's ``realtime`` figures (none in lockstep)."""
+    rt = m.get("realtime")
+    if not rt:
+        return {}
+    j = rt["jitter_us"]
+    rows: dict[str, Any] = {
+        "achieved rate (Hz)": rt["achieved_rate_hz"],
+        "deadline misses": f"{rt['deadline_misses']} of {rt['ticks']} ticks "
+        f"({100 * rt['deadline_miss_rate']:.2f} %), slip {rt['slip_s']:.3f} s",
+        "tick jitter p50 / p99 / max (µs)": f"{j['p50']:.0f} / {j['p99']:.0f} / {j['max']:.0f}",
+        "late frames": rt["late_frames_total"],
+    }
+    for node, n in (rt.get("nodes") or {}).items():
+        if n.get("ticks_skipped"):
+            rows[f"{node}: ticks skipped"] = n["ticks_skipped"]
+    for bus, c in (m.get("external") or {}).items():
+        rows[f"external {bus}: in / out / rejected"] = (
+            f"{c['frames_in']} / {c['frames_out']} / {c['rejected']}"
+        )
+    return rows
 
 
 def _fmt(x: Any, unit: str = "") -> str:
@@ -140,6 +180,7 @@ def body_rows(m: dict[str, Any]) -> dict[str, Any]:
         t = m.get(k)
         rows[f"{k} median / p99"] = "—" if t is None else f"{t['median']:.3f} / {t['p99']:.3f}"
     rows["qp_failures"] = m["qp_failures"]
+    rows.update(realtime_rows(m))
     rows["trace_sha256"] = m["trace_sha256"]
     rows["passed"] = m["passed"]
     return rows

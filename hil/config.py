@@ -156,7 +156,25 @@ class Bounds(Frozen):
     max_foot_slip_m: float = Field(gt=0)
 
 
-PcSection = Annotated[JointPcSection | WholeBodyPcSection, Field(discriminator="controller")]
+class ExternalPcSection(Frozen):
+    """``pc.controller: external``: no PC of the project's; the emulated robot (plant, boards,
+    buses) runs alone and each CAN bus is open to outside programs through python-can's
+    ``hil_zenoh`` interface (channel = the bus name, ``robot`` = the scenario's robot), on a
+    Zenoh session listening on ``listen`` (default: a free loopback port, announced at start
+    in ``OUT/external.json``). The PC link (``pc_link``) applies to their frames both ways.
+    Real time only (``clock: realtime``). The run starts once a program has joined every
+    bus, or fails after ``wait_for_controller_s`` (0: start at once)."""
+
+    controller: Literal["external"] = "external"
+    listen: tuple[str, ...] = ()
+    wait_for_controller_s: float = Field(60.0, ge=0)
+
+
+PcSection = Annotated[
+    JointPcSection | WholeBodyPcSection | ExternalPcSection, Field(discriminator="controller")
+]
+ClockMode = Literal["lockstep", "realtime"]
+CLOCKS: tuple[ClockMode, ...] = ("lockstep", "realtime")
 
 
 class Scenario(Frozen):
@@ -168,6 +186,11 @@ class Scenario(Frozen):
     robot: str = Field(pattern=r"^[a-z][a-z0-9_]*$")
     seed: int = 1
     duration_s: float = Field(10.0, gt=0)
+    clock: ClockMode = Field(
+        "lockstep",
+        description="lockstep (deterministic, as fast as possible) or realtime (paced to the "
+        "wall clock, not deterministic; hil.runtime.realtime)",
+    )
     rates: RatesConfig = Field(default_factory=RatesConfig)
     files: RobotFiles
     buses: dict[str, tuple[CanBusConfig, tuple[str, ...]]]
@@ -189,6 +212,9 @@ class Scenario(Frozen):
             raise ValueError("bounds: a whole-body scenario states the bounds its runs must meet")
         if self.pc.controller == "joint" and len(self.buses) != 1:
             raise ValueError(f"pc.controller joint drives one CAN bus, got {sorted(self.buses)}")
+        problem = clock_problem(self.pc.controller, self.clock)
+        if problem:
+            raise ValueError(problem)
         return self
 
     # ------------------------------------------------------------ derived
@@ -222,10 +248,23 @@ class Scenario(Frozen):
         return self.plant.rig
 
     @property
+    def external_pc(self) -> bool:
+        """Whether the PC is an outside program (``pc.controller: external``)."""
+        return isinstance(self.pc, ExternalPcSection)
+
+    @property
+    def external(self) -> ExternalPcSection:
+        """``pc`` of a ``controller: external`` scenario (ConfigError for another)."""
+        if not isinstance(self.pc, ExternalPcSection):
+            raise ConfigError(f"scenario {self.name!r}: needs pc.controller external")
+        return self.pc
+
+    @property
     def plant_to_pc(self) -> bool:
-        """Whether IMU and F/T samples go from the plant to the PC (the ``imu`` key, not
-        CAN): robots with an MJCF have them, the rig has none."""
-        return self.files.mjcf is not None
+        """Whether IMU and F/T samples go from the plant to the project's PC (the ``imu`` key,
+        not CAN): robots with an MJCF have them, the rig has none; an external PC sees the
+        robot through its CAN buses only."""
+        return self.files.mjcf is not None and not self.external_pc
 
     def bus_configs(self) -> dict[str, CanBusConfig]:
         return {
@@ -319,6 +358,10 @@ class Scenario(Frozen):
     def pc_config(self) -> PcControllerConfig | BodyControllerConfig:
         if isinstance(self.pc, JointPcSection):
             return self._joint_pc_config(self.pc)
+        if isinstance(self.pc, ExternalPcSection):
+            raise ConfigError(
+                f"scenario {self.name!r}: pc.controller external runs no PC of the project's"
+            )
         return self._whole_body_pc_config(self.pc)
 
     def _joint_pc_config(self, pc: JointPcSection) -> PcControllerConfig:
@@ -387,6 +430,19 @@ class Scenario(Frozen):
                 }
             ),
         )
+
+
+def clock_problem(controller: str, clock: str) -> str | None:
+    """Why the PC ``controller`` cannot run on ``clock``, or None if it can."""
+    if clock not in CLOCKS:
+        return f"clock must be one of {list(CLOCKS)}, got {clock!r}"
+    if controller == "external" and clock != "realtime":
+        return (
+            "pc.controller external needs clock: realtime (an outside program runs on the wall "
+            "clock and cannot be held in lockstep): run `hil run CONFIG --clock realtime` or set "
+            "`clock: realtime` in the scenario"
+        )
+    return None
 
 
 def model_from_actuator(a: ActuatorParams) -> MotorModel:
@@ -464,11 +520,9 @@ def load_scenario(path: str | Path, **overrides: Any) -> Scenario:
             f"{p}: not joints of the robot, or joints without an actuator: {unknown}; "
             f"joints: {list(joint_order)}"
         )
-    for part, build in (
-        ("pc", sc.pc_config),
-        ("plant", sc.plant_config),
-        ("boards", sc.board_host_configs),
-    ):
+    builds: list[tuple[str, Any]] = [] if sc.external_pc else [("pc", sc.pc_config)]
+    builds += [("plant", sc.plant_config), ("boards", sc.board_host_configs)]
+    for part, build in builds:
         try:
             build()  # cross-field checks of the component configs, reported against the file
         except ValidationError as e:
@@ -487,4 +541,13 @@ def _joint_order(mjcf: str) -> tuple[str, ...]:
     return tuple(names)
 
 
-__all__ = ["CONFIG_DIR", "Scenario", "load_scenario", "model_from_actuator"]
+__all__ = [
+    "CLOCKS",
+    "CONFIG_DIR",
+    "ClockMode",
+    "ExternalPcSection",
+    "Scenario",
+    "clock_problem",
+    "load_scenario",
+    "model_from_actuator",
+]

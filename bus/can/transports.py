@@ -1,6 +1,6 @@
 """Open the python-can bus a :class:`~bus.config.CanBusConfig` asks for.
 
-``virtual``
+``virtual`` (also ``interface: None``, the config's default)
     python-can's in-process bus (one process only), with ``preserve_timestamps=True`` so the
     simulated send time travels in ``msg.timestamp``. Channels are process-global: shut a
     bus down before a second run in the same process opens the same channel, or give each
@@ -88,7 +88,7 @@ def open_can_bus(
     in the thread that reads the bus, with no receive thread (see :mod:`bus.zenoh.can_rx`).
     """
     channel = cfg.channel or cfg.name
-    if cfg.interface == "virtual":
+    if cfg.interface in ("virtual", None):
         return can.Bus(
             interface="virtual",
             channel=f"{namespace}/{channel}" if namespace else channel,

@@ -1,4 +1,7 @@
-"""The multi-process lockstep runtime: plant, board host and PC as separate OS processes.
+"""The multi-process runtime: plant, board host and PC (or the external PC's gateway) as
+separate OS processes, in lockstep (below) or in real time (``clock: realtime``: the
+plant's process paces the run to the wall clock, the others tick on it and wait for no
+peer's batch; :mod:`hil.runtime.node_realtime`).
 
 Topology: every node process listens on its own loopback TCP port and connects to every other
 one (a full mesh, multicast scouting off). Plant ↔ board host over Zenoh keys
@@ -34,6 +37,7 @@ import tempfile
 import time
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import zenoh
 
@@ -41,8 +45,10 @@ from bus import keys
 from bus.clock import TickClock
 from bus.errors import PeerTimeoutError, TransportError
 from bus.messages import Ack, encode
-from bus.zenoh.session import free_tcp_port, open_session
+from bus.zenoh.session import free_tcp_port, loopback_endpoint, open_session
 from hil.config import Scenario
+from hil.runtime import realtime as rt
+from hil.runtime.interfaces import check_multiprocess
 from hil.runtime.result import RunResult
 from hil.runtime.timing import (
     EXIT_GRACE_S,
@@ -116,7 +122,16 @@ def run_multiprocess(
     """
     names = node_names(scenario)
     procs_roles = list(roles) if roles is not None else process_roles(scenario)
-    topology(scenario).check_roles(procs_roles)
+    graph = topology(scenario)
+    graph.check_roles(procs_roles)
+    check_multiprocess(graph.buses)
+    if scenario.external_pc:  # the gateway's outside endpoint, chosen and announced here
+        ext = scenario.external
+        listen = ext.listen or (loopback_endpoint(),)
+        scenario = scenario.model_copy(update={"pc": ext.model_copy(update={"listen": listen})})
+        from hil.runtime.gateway import announce
+
+        announce(scenario.robot, listen, graph.buses, out_dir)
     clock = TickClock(scenario.rates.control_hz)
     n_ticks = clock.ticks_for(scenario.duration_s)
     ports = {n: free_tcp_port() for n in [*procs_roles, SUPERVISOR]}
@@ -151,7 +166,12 @@ def run_multiprocess(
             result = _supervise(
                 scenario, session, names, n_ticks, clock, procs, logs, out_dir, rerun
             )
-            result.extra["nodes"] = {n: _read_stats(_stats_path(tmp, n)) for n in procs_roles}
+            stats = {n: _read_stats(_stats_path(tmp, n)) for n in procs_roles}
+            realtime = {n: s.pop("realtime", None) for n, s in stats.items()}
+            result.extra["nodes"] = stats
+            if scenario.clock == "realtime":
+                result.extra["realtime"] = _realtime_summary(realtime)
+                result.wall_time_s = result.extra["realtime"].get("wall_s", result.wall_time_s)
             return result
         finally:
             for p in procs.values():
@@ -172,17 +192,44 @@ def _stats_path(tmp: str, node: str) -> Path:
     return Path(tmp) / (node.replace("/", "_") + ".stats.json")
 
 
-def _read_stats(path: Path) -> dict[str, float]:
-    """A node's NodeStats as per-tick figures (µs), or {} if it wrote none."""
+def _read_stats(path: Path) -> dict[str, Any]:
+    """A node's NodeStats as per-tick figures (µs), or {} if it wrote none; in real time
+    also its loop's figures (``realtime``)."""
     if not path.exists():
         return {}
     s = json.loads(path.read_text())
     n = max(int(s["ticks"]), 1)
-    return {
+    out: dict[str, Any] = {
         "wall_us_per_tick": s["wall_s"] / n * 1e6,
         "cpu_us_per_tick": s["process_cpu_s"] / n * 1e6,
         "main_thread_cpu_us_per_tick": s["main_thread_cpu_s"] / n * 1e6,
     }
+    if s.get("realtime") is not None:
+        out["realtime"] = s["realtime"]
+    return out
+
+
+def _realtime_summary(stats: dict[str, dict[str, Any] | None]) -> dict[str, Any]:
+    """``metrics.json``'s ``realtime`` from the node processes' figures: the plant's loop
+    (the clock master), the late frames of every endpoint, each driven node's skips."""
+    master: dict[str, Any] = {}
+    boards: dict[str, int] = {}
+    pc: dict[str, int] = {}
+    nodes: dict[str, dict[str, Any]] = {}
+    for role, s in stats.items():
+        if not s:
+            continue
+        late = s.get("late_frames", {})
+        boards.update(late.get("boards", {}))
+        pc.update(late.get("pc", {}))
+        if "ticks_run" in s:
+            nodes[role] = {k: s[k] for k in ("ticks_run", "ticks_skipped")}
+        else:
+            master = {k: v for k, v in s.items() if k not in ("late_frames", "ports")}
+        stale = {p: c for p, c in s.get("ports", {}).items() if c["stale"] or c["late"]}
+        if stale:
+            nodes.setdefault(role, {})["ports"] = stale
+    return rt.summary(master, rt.late_frames(boards, pc), nodes)
 
 
 _EXC_LINE = re.compile(r"^[A-Za-z_][\w.]*(Error|Exception|Exit|Interrupt)\b.*$", re.M)
@@ -234,7 +281,8 @@ def _supervise(scenario, session, names, n_ticks, clock, procs, logs, out_dir, r
         if any(p.poll() is not None for p in procs.values()):
             raise TransportError(_exit_report(procs, logs))
 
-    deadline = time.monotonic() + START_TIMEOUT_S
+    wait = scenario.external.wait_for_controller_s if scenario.external_pc else 0.0
+    deadline = time.monotonic() + START_TIMEOUT_S + wait  # the gateway waits for its PC
     with col.cv:
         while not set(names) <= col.ready:
             col.cv.wait(timeout=0.2)

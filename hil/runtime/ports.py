@@ -2,6 +2,8 @@
 
 A port carries one message per tick (``msg.seq`` is the tick). ``get(k)`` returns the message
 of tick ``k``; over Zenoh it waits for it (the lockstep), with a timeout that names the peer.
+In real time (:class:`LatestPort`) nobody waits: ``get(k)`` is the newest message of a tick
+``≤ k`` that has arrived, or None (the reader holds what it had).
 """
 
 from __future__ import annotations
@@ -92,6 +94,7 @@ class ZenohPort(Port[M]):
         self._msgs: dict[int, M] = {}
         self._consumed = -1
         self.late = 0
+        self.stale = 0
         self._pub = (
             session.declare_publisher(
                 key, express=True, congestion_control=zenoh.CongestionControl.BLOCK
@@ -133,8 +136,70 @@ class ZenohPort(Port[M]):
             del msgs[old]
         return msg
 
+    # ---------------------------------------------------------------- real time
+
+    def _pump(self) -> None:
+        assert self._sub is not None
+        while (sample := self._sub.try_recv()) is not None:
+            self._take(sample)
+
+    def wait_newer(self, after: int, timeout_s: float) -> int:
+        """Real time: block until a message of a tick ``> after`` has arrived (none is
+        consumed); returns the newest tick held. PeerTimeoutError names the peer."""
+        assert self._sub is not None
+        msgs = self._msgs
+        deadline = time.monotonic() + timeout_s
+        self._pump()
+        while not msgs or max(msgs) <= after:
+            sample = self._sub.recv(max(deadline - time.monotonic(), 0.0))
+            if sample is None:
+                raise PeerTimeoutError(
+                    f"no message of a tick after {after} on '{self.key}' from {self.peer} "
+                    f"within {timeout_s} s: is that node running?"
+                )
+            self._take(sample)
+            self._pump()
+        return max(msgs)
+
+    def latest(self, tick: int) -> M | None:
+        """Real time: the newest message of a tick ``≤ tick`` that has arrived and was not
+        taken yet (older ones are dropped), or None; never waits. A call that does not get
+        the message of ``tick`` itself counts in ``stale``."""
+        if tick < 0:
+            return None
+        self._pump()
+        msgs = self._msgs
+        ready = [t for t in msgs if t <= tick]
+        if not ready:
+            self.stale += 1
+            return None
+        best = max(ready)
+        if best != tick:
+            self.stale += 1
+        msg = msgs.pop(best)
+        for t in ready:
+            msgs.pop(t, None)
+        self._consumed = best
+        return msg
+
     def close(self) -> None:
         if self._sub is not None:
             self._sub.close()
         if self._pub is not None:
             self._pub.undeclare()
+
+
+class LatestPort(Port[M]):
+    """Real time: a Zenoh port read without waiting (:meth:`ZenohPort.latest`)."""
+
+    def __init__(self, inner: ZenohPort[M]) -> None:
+        self.inner = inner
+
+    def put(self, tick: int, msg: M) -> None:
+        self.inner.put(tick, msg)
+
+    def get(self, tick: int) -> M | None:
+        return self.inner.latest(tick)
+
+    def close(self) -> None:
+        self.inner.close()

@@ -5,17 +5,23 @@ ports and the memory CAN bus in-process; Zenoh keys and ``hil_zenoh`` across pro
 For every robot (the single-joint rig is a robot with one joint on one bus):
 
 * nodes, in trace order: ``plant``, one ``boards/<bus>`` per CAN bus (buses sorted by name),
-  ``pc``;
+  ``pc`` — or, when the PC is an outside program (``pc.controller: external``), ``gateway``:
+  the emulator's end of the PC link, which carries each bus to and from the outside
+  (:mod:`hil.runtime.gateway`);
 * ports: ``sensors`` (plant → every board host: the joint sensors of all joints, each host
   reads its own), ``voltages/<bus>`` (the host of ``<bus>`` → plant: its joints' voltages),
-  and, where the robot has an IMU or F/T sensors, ``imu`` (plant → PC, not CAN);
-* CAN: each bus joins its board host and the PC;
+  and, where the robot has an IMU or F/T sensors and the PC is the project's, ``imu``
+  (plant → PC, not CAN); in real time also ``tick`` (plant → PC or gateway: the clock
+  master's finished ticks, which the PC's process ticks on; :mod:`hil.runtime.realtime`; the
+  in-process runtime, one loop, has no use for it);
+* CAN: each bus joins its board host and the PC (or the gateway);
 * processes (the default of the multi-process runtime): ``plant``, ``boards`` (every board
-  host in one process), ``pc``. A process role is also any single node's name, so
-  ``boards/<bus>`` runs one host alone.
+  host in one process), ``pc`` (or ``gateway``). A process role is also any single node's
+  name, so ``boards/<bus>`` runs one host alone.
 
 At tick ``k`` every node consumes what the others produced at tick ``k − 1``: one barrier per
-tick for the whole graph (ARCHITECTURE.md §3).
+tick for the whole graph (ARCHITECTURE.md §3); in real time nobody waits for a peer's
+batch, each node takes what has arrived by its tick.
 """
 
 from __future__ import annotations
@@ -28,9 +34,9 @@ from boards.config import BoardHostConfig
 from bus import keys
 from bus.config import CanBusConfig
 from bus.errors import ConfigError
-from bus.messages import ImuFtSample, MotorVoltages, PlantSensors
+from bus.messages import Ack, ImuFtSample, MotorVoltages, PlantSensors
 
-NodeKind = Literal["plant", "boards", "pc"]
+NodeKind = Literal["plant", "boards", "pc", "gateway"]
 BOARDS_GROUP = "boards"
 """The process role that hosts every board host of the robot."""
 
@@ -43,6 +49,12 @@ class GraphScenario(Protocol):
 
     @property
     def plant_to_pc(self) -> bool: ...
+
+    @property
+    def external_pc(self) -> bool: ...
+
+    @property
+    def clock(self) -> str: ...
 
     def bus_configs(self) -> dict[str, CanBusConfig]: ...
 
@@ -87,6 +99,11 @@ class Topology:
     def bus_names(self) -> tuple[str, ...]:
         return tuple(self.buses)
 
+    @property
+    def pc_node(self) -> NodeSpec:
+        """The node on the PC's end of every bus: ``pc``, or ``gateway`` for an external PC."""
+        return self.nodes[-1]
+
     def joint_indices(self, bus: str) -> tuple[int, ...]:
         """The plant joints driven by the board host of ``bus``."""
         return tuple(b.joint_index for b in self.hosts[bus].boards)
@@ -129,7 +146,8 @@ def topology(scenario: GraphScenario) -> Topology:
             f"every CAN bus needs one board host: buses {sorted(buses)}, hosts {sorted(hosts)}"
         )
     boards = tuple(NodeSpec(f"boards/{b}", "boards", b) for b in buses)
-    nodes = (NodeSpec("plant", "plant"), *boards, NodeSpec("pc", "pc"))
+    pc = NodeSpec("gateway", "gateway") if scenario.external_pc else NodeSpec("pc", "pc")
+    nodes = (NodeSpec("plant", "plant"), *boards, pc)
     ports = [
         PortSpec(
             "sensors",
@@ -150,11 +168,13 @@ def topology(scenario: GraphScenario) -> Topology:
         for n in boards
     ]
     if scenario.plant_to_pc:
-        ports.append(PortSpec("imu", keys.imu(robot), ImuFtSample, "plant", ("pc",)))
+        ports.append(PortSpec("imu", keys.imu(robot), ImuFtSample, "plant", (pc.name,)))
+    if scenario.clock == "realtime":
+        ports.append(PortSpec("tick", keys.tick(robot), Ack, "plant", (pc.name,)))
     processes = {
         "plant": ("plant",),
         BOARDS_GROUP: tuple(n.name for n in boards),
-        "pc": ("pc",),
+        pc.name: (pc.name,),
     }
     return Topology(robot, nodes, {p.name: p for p in ports}, buses, hosts, processes)
 
