@@ -124,7 +124,8 @@ def announce(
 
 class GatewayNode:
     """The ``gateway`` trace node (see the module doc): per bus the endpoint on the
-    emulator's bus (``cans``) and the outside bus (``outside``)."""
+    emulator's bus (``cans``) and the outside bus (``outside``: a ``ZenohCanBus``, or any
+    bus with ``send_frames`` and ``drain_frames``, e.g. ``memory``)."""
 
     name = "gateway"
 
@@ -137,6 +138,8 @@ class GatewayNode:
         self.period_ns = period_ns
         self.buses = tuple(sorted(cans))
         self.cans, self.outside = cans, outside
+        # hil_zenoh publishes a batch on flush; a bus without batches (memory) sends at once
+        self._flush = {b: getattr(outside[b], "flush_batch", None) for b in self.buses}
         self._max = {b: FD_MAX if cans[b].cfg.fd else CLASSIC_MAX for b in self.buses}
         self.counts = {b: dict.fromkeys(COUNTERS, 0) for b in self.buses}
         self._keys = tuple(f"gateway/{b}/{n}" for b in self.buses for n in COUNTERS) + tuple(
@@ -172,7 +175,9 @@ class GatewayNode:
             frames = ep.receive(t)
             if frames:
                 out.send_frames([(ts, f.arbitration_id, f.data, f.is_fd) for f in frames])
-                out.flush_batch()
+                flush = self._flush[b]
+                if flush is not None:
+                    flush()
                 self.counts[b]["frames_out"] += len(frames)
             ep.send(self._admit(b, out.drain_frames(), t), t)
         for b in self.buses:

@@ -112,8 +112,6 @@ def run_inprocess(
         pc_timings = getattr(getattr(pc, "pc", None), "timings", None)
         if pc_timings is not None:
             result.extra["pc_timings_ms"] = pc_timings
-        if isinstance(pc, gw.GatewayNode):
-            result.extra["external"] = {b: dict(c) for b, c in pc.counts.items()}
         return result
     finally:
         for bus in opened:

@@ -58,6 +58,9 @@ class RunResult:
         ]
         if loads:
             m["bus_load_median"] = float(np.nanmedian(np.concatenate(loads)))
+        external = external_report(tr)
+        if external:
+            m["external"] = external
         m.update(self.extra)
         return m
 
@@ -106,6 +109,19 @@ def tracking_metrics(tr: TraceRecorder) -> dict[str, Any]:
             joint = n.split("/")[1]
             q = tr.column(f"pc/{joint}/status_motor_position_rad")
             out.setdefault("rms_position_error_rad", {})[joint] = _rms(tr.column(n) - q)
+    return out
+
+
+def external_report(tr: TraceRecorder) -> dict[str, dict[str, int]]:
+    """An external PC's frames per bus (the gateway's ``gateway/<bus>/<counter>`` signals:
+    ``frames_in``, ``frames_out``, ``rejected``); empty without a gateway."""
+    out: dict[str, dict[str, int]] = {}
+    for n in tr.names():
+        if n.startswith("gateway/"):
+            _, bus, counter = n.split("/")
+            col = tr.column(n)
+            col = col[np.isfinite(col)]  # (a real-time node's skipped ticks are NaN)
+            out.setdefault(bus, {})[counter] = int(col[-1]) if col.size else 0
     return out
 
 

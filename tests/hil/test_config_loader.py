@@ -16,7 +16,9 @@ SCENARIOS = sorted(p for p in CONFIG_DIR.glob("single_joint*.yaml"))
 @pytest.mark.parametrize("path", SCENARIOS, ids=lambda p: p.name)
 def test_shipped_scenarios_validate(path: Path) -> None:
     s = load_scenario(path)
-    assert s.pc.controller == "joint" and s.joint_order == ("joint",)
+    assert s.joint_order == ("joint",)
+    assert s.pc.controller == ("external" if s.external_pc else "joint")
+    assert s.clock == ("realtime" if s.external_pc else "lockstep")
     # the board's model defaults to the actuator's data-sheet values
     (host,) = s.board_host_configs()
     (board,) = host.boards

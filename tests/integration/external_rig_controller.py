@@ -6,9 +6,11 @@ It joins the emulator's CAN bus through python-can's ``hil_zenoh`` interface, en
 reads STATUS_1 back, then sends CMD_DAMPING_1 and ENABLE_1(0) and leaves. A board that
 latched a fault (e.g. COMM_TIMEOUT when this program was not scheduled for 20 ms) is
 re-enabled with ClearFaults, and counted. It writes a JSON summary: STATUS frames read, the
-position RMS error against the reference (after the fade-in, compared at each STATUS's
-arrival), the states seen, the fault bits, the re-enables, and the round trip of a command
-(sent → its Seq echoed in STATUS.CmdSeq), ms.
+position RMS error after the fade-in against the reference of the command the board had
+last accepted (STATUS.CmdSeq: how well the rig follows its commands, whatever this
+program's own scheduling) and against the reference at each STATUS's arrival (what this
+program sees end to end), the states seen, the fault bits, the re-enables, and the round
+trip of a command (sent → its Seq echoed in STATUS.CmdSeq), ms.
 
     python external_rig_controller.py --connect tcp/127.0.0.1:PORT --dbc humanoid_hil.dbc \
         --out result.json
@@ -66,7 +68,8 @@ def main() -> int:
         bus.send(can.Message(arbitration_id=msg.frame_id, data=data, is_extended_id=False,
                              is_fd=True, bitrate_switch=True))  # fmt: skip
 
-    rows: list[tuple[float, float, float]] = []  # arrival s, position, reference then
+    rows: list[tuple[float, float, float, float]] = []  # arrival s, position, refs
+    ref_of: dict[int, float] = {}  # the reference sent with each command Seq
     states: set[int] = set()
     faults = 0
     sent_at: dict[int, float] = {}
@@ -92,8 +95,9 @@ def main() -> int:
                 send(enable, Enable=1, ClearFaults=1)
                 reenables += 1
                 last_reenable = now
-            rows.append((now - t0, float(d["MotorPosition"]), reference(now - t0)))
             echo = int(d["CmdSeq"])
+            accepted = ref_of.get(echo, math.nan)
+            rows.append((now - t0, float(d["MotorPosition"]), accepted, reference(now - t0)))
             if echo != last_echo and echo in sent_at:
                 rtts.append((now - sent_at.pop(echo)) * 1e3)
                 last_echo = echo
@@ -112,7 +116,8 @@ def main() -> int:
     while (t := time.monotonic() - t0) < a.seconds:
         seq = k % 256
         sent_at[seq] = time.monotonic()
-        send(position, Seq=seq, Flags=0, PositionRef=reference(t), Reserved=0)
+        ref_of[seq] = reference(t)
+        send(position, Seq=seq, Flags=0, PositionRef=ref_of[seq], Reserved=0)
         drain(t0)
         k += 1
         pause = t0 + k * period - time.monotonic()
@@ -124,15 +129,18 @@ def main() -> int:
     drain(t0, recover=False)
     bus.shutdown()
 
-    tracked = [(p - r) for t, p, r in rows if t >= 1.0]
-    rms = math.sqrt(sum(e * e for e in tracked) / len(tracked)) if tracked else math.nan
+    def rms(errors: list[float]) -> float:
+        errors = [e for e in errors if not math.isnan(e)]
+        return math.sqrt(sum(e * e for e in errors) / len(errors)) if errors else math.nan
+
+    late = [r for r in rows if r[0] >= 1.0]
+    positions = [p for _, p, _, _ in rows]
     summary = {
         "commands_sent": k,
         "status_frames": len(rows),
-        "rms_error_rad": rms,
-        "position_range_rad": [min(p for _, p, _ in rows), max(p for _, p, _ in rows)]
-        if rows
-        else None,
+        "rms_error_rad": rms([p - r for _, p, r, _ in late]),
+        "rms_error_vs_wall_rad": rms([p - r for _, p, _, r in late]),
+        "position_range_rad": [min(positions), max(positions)] if rows else None,
         "enabled_position_seen": ENABLED_POSITION in states,
         "states": sorted(states),
         "faults": faults,
