@@ -57,8 +57,13 @@ def test_inprocess_rig_in_real_time(tmp_path: Path) -> None:
 @pytest.mark.slow
 def test_multiprocess_rig_in_real_time(tmp_path: Path) -> None:
     """Three processes: the plant paces, board host and PC tick on it, nobody waits for a
-    CAN batch; what was late or skipped is counted, and the rig still tracks."""
-    m = run_file(RIG, tmp_path, runtime="multiprocess", clock="realtime", duration_s=3.0)
+    CAN batch; what was late or skipped is counted, and the rig still tracks. The board's
+    watchdog is 250 ms here, not 20 ms: a PC process this loaded machine does not schedule
+    for 20 ms trips it (as it should: COMM_TIMEOUT, latched), which is not what this test
+    is about."""
+    lenient = tmp_path / "rig_lenient_watchdog.yaml"
+    lenient.write_text(f"extends: {RIG}\nboards: {{watchdog_timeout_ms: 250}}\n")
+    m = run_file(lenient, tmp_path, runtime="multiprocess", clock="realtime", duration_s=3.0)
     rt = m["realtime"]
     _check_consistent(rt, 3000)
     assert 300 <= rt["achieved_rate_hz"] <= 1000.0 + 1e-6
