@@ -129,6 +129,7 @@ def realtime_rows(m: dict[str, Any]) -> dict[str, Any]:
         "deadline misses": f"{rt['deadline_misses']} of {rt['ticks']} ticks "
         f"({100 * rt['deadline_miss_rate']:.2f} %), slip {rt['slip_s']:.3f} s",
         "tick jitter p50 / p99 / max (µs)": f"{j['p50']:.0f} / {j['p99']:.0f} / {j['max']:.0f}",
+        "overrun p50 / max (µs)": f"{rt['overrun_us']['p50']:.0f} / {rt['overrun_us']['max']:.0f}",
         "late frames": rt["late_frames_total"],
     }
     for node, n in (rt.get("nodes") or {}).items():

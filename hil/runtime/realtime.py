@@ -5,18 +5,19 @@ The loop of the clock master (the in-process loop; the plant's process across pr
 runs tick ``k`` at its *deadline* ``D_k`` on the monotonic clock, one control period ``P``
 apart. Per tick:
 
-* **jitter**: the lateness of the tick's start against its deadline, ``S_k − D_k`` (the OS
-  waking the loop late, or the previous tick running into this one), µs;
+* **jitter**: the lateness of the tick's start against its deadline, ``S_k − D_k``, µs: the
+  OS waking the loop late (an overrun is a miss, below, not jitter);
 * **deadline miss**: the tick had not finished by the next tick's deadline, ``E_k > D_{k+1}``
-  (its work overran its period);
+  (its work overran its period); by how much is its *overrun* ``E_k − D_{k+1}``
+  (``overrun_us``: p50 / p99 / max over the missed ticks);
 * **overrun policy — run late, never burst**: after a miss the schedule re-anchors at the
-  late tick's end (``D_{k+1} = E_k``): the next tick starts at once, and the loop never runs
-  ticks back to back to win the lost time back. Simulated time stays continuous (the plant
-  integrates every tick: it cannot skip one) and falls behind the wall clock by the overrun,
-  summed in ``slip_s``. A loop that cannot keep up therefore runs at the rate it can
-  (``achieved_rate_hz`` < the control rate) and misses (nearly) every deadline; one that can
-  keeps ``achieved_rate_hz`` at the control rate with misses only where the machine stalled
-  it.
+  late tick's end (``D_{k+1} = E_k``): the next tick starts at once (with jitter 0), and the
+  loop never runs ticks back to back to win the lost time back. Simulated time stays
+  continuous (the plant integrates every tick: it cannot skip one) and falls behind the wall
+  clock by the overrun, summed in ``slip_s``. A loop that cannot keep up therefore runs at
+  the rate it can (``achieved_rate_hz`` < the control rate) and misses (nearly) every
+  deadline; one that can keeps ``achieved_rate_hz`` at the control rate with misses only
+  where the machine stalled it.
 
 Nodes that are not the clock master (board hosts, the PC, the external PC's gateway in the
 multi-process runtime) tick on the master's clock: each runs tick ``j + 1`` when the master's
@@ -80,6 +81,7 @@ class Pacer:
         self.period_ns = int(period_ns)
         self._now, self._sleep = now_ns, sleep
         self._late = np.zeros(max(int(n_ticks), 0), dtype=np.int64)
+        self._over = np.zeros(max(int(n_ticks), 0) + 1, dtype=np.int64)  # per miss, ns
         self.ticks = 0
         self.deadline_misses = 0
         self.slip_ns = 0
@@ -93,8 +95,7 @@ class Pacer:
         if self._next is None:  # the first tick: the schedule starts now
             self._t0 = self._next = now
         elif now > self._next:  # the previous tick overran: a miss, re-anchor, no burst
-            self.deadline_misses += 1
-            self.slip_ns += now - self._next
+            self._miss(now - self._next)
             self._next = now
         deadline = self._next
         if now < deadline:
@@ -111,9 +112,14 @@ class Pacer:
             return
         now = self._now()
         if now > self._next:
-            self.deadline_misses += 1
-            self.slip_ns += now - self._next
+            self._miss(now - self._next)
         self._end = max(now, self._next)
+
+    def _miss(self, overrun_ns: int) -> None:
+        if self.deadline_misses < self._over.size:
+            self._over[self.deadline_misses] = overrun_ns
+        self.deadline_misses += 1
+        self.slip_ns += overrun_ns
 
     @property
     def wall_ns(self) -> int:
@@ -133,6 +139,7 @@ class Pacer:
             "deadline_miss_rate": self.deadline_misses / self.ticks if self.ticks else 0.0,
             "slip_s": self.slip_ns / 1e9,
             "jitter_us": _percentiles(late_us),
+            "overrun_us": _percentiles(self._over[: self.deadline_misses] / 1e3),
             "wall_s": wall_s,
             "achieved_rate_hz": self.ticks / wall_s if wall_s > 0 else 0.0,
         }

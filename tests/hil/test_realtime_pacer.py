@@ -104,3 +104,12 @@ def test_summary_adds_late_frames_per_bus_and_direction() -> None:
     out = summary(_run(clock, [100_000] * 10).stats(), late, {"pc": {"ticks_skipped": 0}})
     assert out["clock"] == "realtime" and out["late_frames_total"] == 6
     assert out["nodes"] == {"pc": {"ticks_skipped": 0}} and out["ticks"] == 10
+
+
+def test_overruns_are_measured_per_missed_tick() -> None:
+    works = [100_000] * 20
+    works[3], works[7] = 1_400_000, 3_000_000
+    s = _run(FakeClock(), works).stats()
+    assert s["deadline_misses"] == 2
+    assert s["overrun_us"]["max"] == pytest.approx(2000.0)
+    assert s["overrun_us"]["p50"] == pytest.approx(1200.0)  # median of 400 and 2000 µs
