@@ -7,7 +7,9 @@ whose MuJoCo model is built from ``plant.rig``), then what the scenario sets: ra
 duration, the PC link, the plant (initial state, pushes, supports, IMU, F/T, the rig's link
 and hand), the boards' firmware (torque law, watchdog, gains) and the PC (``pc.controller:
 joint`` — the single-joint outer loop, PC-side torque loop and voltage PD — or
-``whole_body`` — estimators and QP inverse dynamics, with the ``bounds`` a run must meet).
+``whole_body`` — estimators and QP inverse dynamics, with the ``bounds`` a run must meet —
+or ``external`` — none of the project's: an outside program on the CAN buses), and the clock
+(``lockstep`` or ``realtime``).
 
 A file may start with ``extends: <file>`` (relative to itself): the named file is loaded
 first and this one is deep-merged over it (mappings merge key by key, lists and scalars

@@ -18,9 +18,9 @@ that session). Per tick ``k`` (``t = k·P``) and bus:
    than the bus allows, FD on a classic bus) is dropped and counted in ``rejected``.
 
 So an external controller sees the timing of the project's own: with ``pc_link``
-``latency_ns: 0`` a command arriving during tick ``k − 1`` acts at the board's tick ``k + 1``
-and its STATUS is out at tick ``k + 2``; ``latency_ns: 15000000`` adds the paper's 15 ms
-each way. Real time only: an outside program runs on the wall clock.
+``latency_ns: 0`` a command taken at tick ``k`` acts at the board's tick ``k + 1`` and the
+STATUS of that tick goes out at tick ``k + 2``; ``latency_ns: 15000000`` adds the paper's
+15 ms each way. Real time only: an outside program runs on the wall clock.
 """
 
 from __future__ import annotations

@@ -144,8 +144,9 @@ class ZenohPort(Port[M]):
             self._take(sample)
 
     def wait_newer(self, after: int, timeout_s: float) -> int:
-        """Real time: block until a message of a tick ``> after`` has arrived (none is
-        consumed); returns the newest tick held. PeerTimeoutError names the peer."""
+        """Real time: block until a message of a tick ``> after`` has arrived; returns the
+        newest tick held (kept for :meth:`latest`; older ones are dropped).
+        PeerTimeoutError names the peer."""
         assert self._sub is not None
         msgs = self._msgs
         deadline = time.monotonic() + timeout_s
@@ -159,7 +160,10 @@ class ZenohPort(Port[M]):
                 )
             self._take(sample)
             self._pump()
-        return max(msgs)
+        newest = max(msgs)
+        for t in [t for t in msgs if t < newest]:  # a reader goes to the newest anyway
+            del msgs[t]
+        return newest
 
     def latest(self, tick: int) -> M | None:
         """Real time: the newest message of a tick ``≤ tick`` that has arrived and was not

@@ -99,11 +99,6 @@ class Topology:
     def bus_names(self) -> tuple[str, ...]:
         return tuple(self.buses)
 
-    @property
-    def pc_node(self) -> NodeSpec:
-        """The node on the PC's end of every bus: ``pc``, or ``gateway`` for an external PC."""
-        return self.nodes[-1]
-
     def joint_indices(self, bus: str) -> tuple[int, ...]:
         """The plant joints driven by the board host of ``bus``."""
         return tuple(b.joint_index for b in self.hosts[bus].boards)

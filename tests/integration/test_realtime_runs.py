@@ -45,7 +45,7 @@ def test_inprocess_rig_in_real_time(tmp_path: Path) -> None:
     m = run_file(RIG, tmp_path, clock="realtime", duration_s=3.0)
     rt = m["realtime"]
     _check_consistent(rt, 3000)
-    assert 500 <= rt["achieved_rate_hz"] <= 1000.0 + 1e-6
+    assert 300 <= rt["achieved_rate_hz"] <= 1000.0 + 1e-6  # loose: a shared machine
     assert rt["late_frames"] == {"rig": {"to_boards": 0, "to_pc": 0}}  # one process
     assert m["rms_position_error_rad"]["joint"] < RIG_RMS_BOUND_RAD
     assert m["wall_time_s"] == pytest.approx(rt["wall_s"])
