@@ -3,8 +3,8 @@
 ``python -m hil.runtime.node_main ROLE --scenario FILE.json --ticks N --listen EP --connect EP…``
 ROLE is a process of :func:`hil.runtime.topology.topology` (``plant``, ``boards`` — every
 board host in this one process —, ``pc``) or a single node's name (``boards/<bus>``). A
-process runs one or more *parts*, each one trace node with its own wait, tick and trace
-stream, wired to Zenoh ports and ``hil_zenoh`` CAN:
+process runs one or more *parts* (:mod:`hil.runtime.node_parts`), each one trace node
+with its own wait, tick and trace stream, wired to Zenoh ports and ``hil_zenoh`` CAN:
 
 ``plant``
     publishes ``plant/sensors`` (to every board host) and, where the robot has them, ``imu``
@@ -14,9 +14,14 @@ stream, wired to Zenoh ports and ``hil_zenoh`` CAN:
     subscriber, each keeps its own CAN endpoint, voltages key and trace stream.
 ``pc``
     sees the robot only through the CAN buses (and the ``imu`` key).
+``gateway``
+    an external PC's place (:mod:`hil.runtime.gateway`): the PC's CAN endpoints, and the
+    outside ``hil_zenoh`` buses on a Zenoh session of their own (``pc.listen``).
 
 Lockstep: tick k of a node waits for its peers' tick k−1 (the ports wait for their
-message; the CAN endpoints for the peer's batch k−1).
+message; the CAN endpoints for the peer's batch k−1). Real time: the plant's process is
+the clock master, paced to the wall clock; the others tick on it and wait for nobody else
+(:mod:`hil.runtime.node_realtime`).
 """
 
 from __future__ import annotations
@@ -27,68 +32,24 @@ import sys
 import threading
 import time
 import traceback
-from collections.abc import Callable
 from pathlib import Path
-from typing import Any, NamedTuple, TypeVar
+from typing import Any
 
 import msgspec
 import zenoh
 
 from bus import keys
-from bus.can.endpoint import CanEndpoint, Role
-from bus.can.transports import open_can_bus
 from bus.clock import TickClock
 from bus.config import ZenohConfig
-from bus.errors import PeerTimeoutError
-from bus.messages import Ack, MotorVoltages, PlantSensors, decode, encode
-from bus.zenoh.can_bus import ZenohCanBus, shutdown_open_buses
-from bus.zenoh.session import open_session, wait_until_matched
+from bus.messages import Ack, encode
+from bus.zenoh.can_bus import shutdown_open_buses
+from bus.zenoh.session import close_session, open_session
 from hil.config import Scenario
-from hil.runtime.components import make_controller, make_plant
 from hil.runtime.heap import frozen_heap
-from hil.runtime.multiprocess import SUPERVISOR
-from hil.runtime.nodes import BoardsNode, PcNode, PlantNode, Signals
-from hil.runtime.ports import Port, SharedPort, ZenohPort
-from hil.runtime.timing import SUPERVISOR_LAG_TICKS, TICK_TIMEOUT_S, TRACE_CHUNK_TICKS
-from hil.runtime.topology import PortSpec, Topology, topology
+from hil.runtime.node_parts import build_parts
+from hil.runtime.node_realtime import run_driven, run_master
+from hil.runtime.realtime import Pacer, tighten_timer_slack
 from hil.runtime.trace_link import ChunkWriter
-
-M = TypeVar("M")
-
-
-class SupervisorGate:
-    """The plant's pacing: it may run at most ``lag`` ticks ahead of the hashed trace."""
-
-    def __init__(self, session, robot: str, lag: int) -> None:  # type: ignore[no-untyped-def]
-        self.cv = threading.Condition()
-        self.done = 0
-        self.lag = lag
-        self.sub = session.declare_subscriber(keys.ack(robot, SUPERVISOR), self._on)
-
-    def _on(self, sample) -> None:  # type: ignore[no-untyped-def]
-        ack = decode(sample.payload.to_bytes(), Ack)
-        with self.cv:
-            self.done = max(self.done, ack.tick)
-            self.cv.notify_all()
-
-    def wait(self, k: int) -> None:
-        with self.cv:
-            if not self.cv.wait_for(lambda: self.done >= k - self.lag, timeout=TICK_TIMEOUT_S):
-                raise PeerTimeoutError(
-                    f"plant at tick {k}: the supervisor has hashed only {self.done} ticks"
-                )
-
-
-Node = Callable[[int], Signals]
-
-
-class Part(NamedTuple):
-    """One trace node run by a node process: before tick k ``wait(k)`` (beyond its ports),
-    then ``tick(k)`` gives its logged signals."""
-
-    name: str
-    wait: Callable[[int], None]
-    tick: Node
 
 
 class NodeStats(msgspec.Struct, frozen=True):
@@ -100,99 +61,7 @@ class NodeStats(msgspec.Struct, frozen=True):
     wall_s: float
     process_cpu_s: float
     main_thread_cpu_s: float
-
-
-def _publisher(session: Any, spec: PortSpec) -> ZenohPort[Any]:
-    port: ZenohPort[Any] = ZenohPort(session, spec.key, spec.message, publish=True, subscribe=False)
-    # declarations travel asynchronously: a sample put before the reader's subscription
-    # has reached this session is lost (the supervisor's go comes only after every ready)
-    assert port._pub is not None
-    wait_until_matched(port._pub, timeout_s=TICK_TIMEOUT_S)
-    return port
-
-
-def _subscriber(session: Any, spec: PortSpec) -> ZenohPort[Any]:
-    return ZenohPort(
-        session,
-        spec.key,
-        spec.message,
-        publish=False,
-        subscribe=True,
-        peer=spec.producer,
-        timeout_s=TICK_TIMEOUT_S,
-    )
-
-
-def _can_node(side: Role, bus: str) -> str:
-    """The sender name on a bus: ``pc`` or ``boards.<bus>``."""
-    return "pc" if side == "pc" else f"boards.{bus}"
-
-
-def _other(side: Role) -> Role:
-    return "boards" if side == "pc" else "pc"
-
-
-def build_parts(role: str, scenario: Scenario, session: Any) -> list[Part]:
-    """The trace nodes ``role`` runs, in trace order (see the module doc)."""
-    graph: Topology = topology(scenario)
-    specs = graph.nodes_of(role)  # a ConfigError for an unknown role
-    robot = scenario.robot
-    period = TickClock(scenario.rates.control_hz).period_ns
-    cfgs = {b: c.model_copy(update={"interface": "hil_zenoh"}) for b, c in graph.buses.items()}
-
-    def endpoint(bus: str, side: Role) -> CanEndpoint:
-        can = open_can_bus(
-            cfgs[bus], node=_can_node(side, bus), zenoh=session, robot=robot, polled=True
-        )
-        assert isinstance(can, ZenohCanBus)
-        # no batch may leave before its reader's subscription has arrived
-        can.wait_for_nodes([_can_node(_other(side), bus)], timeout_s=TICK_TIMEOUT_S)
-        return CanEndpoint(can, cfgs[bus], side, scenario.seed, period)
-
-    def waiter(eps: dict[str, CanEndpoint], side: Role) -> Callable[[int], None]:
-        """Before tick k: the peer's CAN batch k−1 on every bus of ``eps``."""
-        peers = [(ep, [_can_node(_other(side), b)]) for b, ep in eps.items()]
-
-        def wait_can(k: int) -> None:
-            if k > 0:
-                for ep, peer in peers:
-                    ep.wait_for(peer, k - 1, TICK_TIMEOUT_S)
-
-        return wait_can
-
-    imu = graph.ports.get("imu")
-    parts: list[Part] = []
-    sensors_in: Port[PlantSensors] | None = None
-    for spec in specs:
-        if spec.kind == "plant":
-            sensors = _publisher(session, graph.ports["sensors"])
-            imu_ft = _publisher(session, imu) if imu is not None else None
-            volts: dict[str, Port[MotorVoltages]] = {
-                b: _subscriber(session, graph.ports[f"voltages/{b}"]) for b in graph.buses
-            }
-            indices = {b: graph.joint_indices(b) for b in graph.buses}
-            plant = PlantNode(make_plant(scenario), period, sensors, volts, indices, imu_ft)
-            gate = SupervisorGate(session, robot, SUPERVISOR_LAG_TICKS)
-
-            def pace(k: int, gate: SupervisorGate = gate) -> None:
-                if k % TRACE_CHUNK_TICKS == 0:
-                    gate.wait(k)
-
-            parts.append(Part(spec.name, pace, plant.tick))
-        elif spec.kind == "boards":
-            assert spec.bus is not None
-            if sensors_in is None:  # one subscriber for every host of this process
-                sensors_in = SharedPort(_subscriber(session, graph.ports["sensors"]))
-            out = _publisher(session, graph.ports[f"voltages/{spec.bus}"])
-            ep = endpoint(spec.bus, "boards")
-            node = BoardsNode(graph.hosts[spec.bus], sensors_in, out, ep)
-            parts.append(Part(spec.name, waiter({spec.bus: ep}, "boards"), node.tick))
-        else:
-            imu_in = _subscriber(session, imu) if imu is not None else None
-            eps = {b: endpoint(b, "pc") for b in graph.buses}
-            pc = PcNode(make_controller(scenario), period, eps, imu_in)
-            parts.append(Part(spec.name, waiter(eps, "pc"), pc.tick))
-    return parts
+    realtime: dict[str, Any] | None = None  # real time: the loop's figures
 
 
 def run_node(
@@ -204,7 +73,7 @@ def run_node(
     connect: tuple[str, ...] = (),
     stats_path: str | None = None,
 ) -> int:
-    """Run one node of the multi-process lockstep until ``ticks`` are done (0 on success)."""
+    """Run one node of the multi-process runtime until ``ticks`` are done (0 on success)."""
     zcfg = ZenohConfig(listen=listen, connect=connect, robot=scenario.robot)
     session = open_session(zcfg)
     robot = scenario.robot
@@ -213,21 +82,33 @@ def run_node(
     ack = session.declare_publisher(  # trace chunks: never dropped
         keys.ack(robot, role.replace("/", ".")), congestion_control=zenoh.CongestionControl.BLOCK
     )
-    parts = build_parts(role, scenario, session)
+    nodes = build_parts(role, scenario, session)
+    parts = nodes.parts
     while not go.wait(0.1):
         for p in parts:
             ack.put(encode(Ack(p.name, -1)))
     writers = [ChunkWriter(ack.put, p.name) for p in parts]
     steps = [(p.wait, p.tick, w.add) for p, w in zip(parts, writers, strict=True)]
+    realtime: dict[str, Any] | None = None
     with frozen_heap():
         t0, cpu0, main0 = time.perf_counter(), time.process_time(), time.thread_time()
-        for k in range(ticks):
-            for wait, tick, add in steps:
-                wait(k)
-                names, values = tick(k)
-                add(k, names, values)
+        if scenario.clock == "lockstep":
+            for k in range(ticks):
+                for wait, tick, add in steps:
+                    wait(k)
+                    names, values = tick(k)
+                    add(k, names, values)
+        elif nodes.newest is None:  # the clock master
+            tighten_timer_slack()
+            pacer = Pacer(TickClock(scenario.rates.control_hz).period_ns, ticks)
+            run_master(steps, ticks, pacer)
+            realtime = pacer.stats()
+        else:
+            realtime = run_driven(steps, ticks, nodes.newest)
         for w in writers:
             w.flush()
+    if realtime is not None:
+        realtime.update(nodes.realtime_stats())
     if stats_path:
         stats = NodeStats(
             role,
@@ -235,11 +116,13 @@ def run_node(
             time.perf_counter() - t0,
             time.process_time() - cpu0,
             time.thread_time() - main0,
+            realtime,
         )
         Path(stats_path).write_bytes(msgspec.json.encode(stats))
     time.sleep(0.2)  # let the last samples leave before the session closes
     shutdown_open_buses()  # before the session: no CAN callback into interpreter teardown
     go_sub.undeclare()
+    close_session(nodes.outside_session)
     session.close()
     return 0
 
