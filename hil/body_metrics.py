@@ -45,7 +45,6 @@ import numpy as np
 from bus.errors import HilError
 from hil.foot_metrics import foot_figures
 from hil.trace import TraceRecorder
-from plant.body_config import ComanPlantConfig
 
 if TYPE_CHECKING:
     from hil.config import Scenario
@@ -258,8 +257,8 @@ def body_metrics(
     com_ref = _columns(tr, [f"pc/ref/{com_task}/{a}_m" for a in "xyz"])
     com_err = rms((com_true - com_ref)[w])
 
-    feet = scenario.plant_config()
-    assert isinstance(feet, ComanPlantConfig)  # a whole-body robot has an MJCF
+    feet = scenario.plant_config().contacts
+    assert feet is not None  # a whole-body robot has an MJCF, and the plant reports its feet
     torso_task = _task_name(scenario, "orientation", "torso") or "torso"
     frames = ("torso", *feet.sole_sites)
     fk = true_frames(tr, scenario.mjcf, frames)

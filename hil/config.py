@@ -45,14 +45,20 @@ from pc_controller.config import (
 )
 from pc_controller.estimation.config import EstimatorConfig
 from pc_controller.wbc.config import WbcConfig
-from plant.body_config import (
-    BodyActuatorsConfig,
-    ComanPlantConfig,
+from plant.config import (
+    ActuatorParams,
+    ActuatorsConfig,
+    ContactsConfig,
     FtParams,
+    HandConfig,
+    HandPhase,
+    ImuParams,
     InitialState,
+    PlantConfig,
     PushConfig,
+    RigConfig,
+    check_hand_phases,
 )
-from plant.config import ActuatorParams, ImuParams, PlantConfig, RigConfig
 
 CONFIG_DIR = Path(__file__).resolve().parent.parent / "configs"
 
@@ -93,11 +99,29 @@ class SupportBox(Frozen):
         )
 
 
+class RigSection(RigConfig):
+    """The test rig (robots without an MJCF): its link and load (:class:`RigConfig`) and the
+    ``hand`` that holds its joint's link in phases (the plant's hand option, on the rig's
+    one joint)."""
+
+    hand: tuple[HandPhase, ...] = ()
+
+    @model_validator(mode="after")
+    def _phases_in_order(self) -> RigSection:
+        check_hand_phases(self.hand)
+        return self
+
+    def model(self) -> RigConfig:
+        """The rig's model parameters, without the hand."""
+        return RigConfig.model_validate(self.model_dump(exclude={"hand"}))
+
+
 class PlantSection(Frozen):
     """The plant's scenario settings (sensors per joint come with the actuators). ``rig``:
-    the single-joint rig's link, load and hand (robots without an MJCF only)."""
+    the single-joint rig's link, load and hand (robots without an MJCF only); ``imu``, ``ft``
+    (and the floor contact report): robots with an MJCF only."""
 
-    rig: RigConfig | None = None
+    rig: RigSection | None = None
     supports: tuple[SupportBox, ...] = ()
     imu: ImuParams = Field(default_factory=ImuParams)
     ft: FtParams = Field(default_factory=FtParams)
@@ -172,7 +196,7 @@ class Scenario(Frozen):
     files: RobotFiles
     buses: dict[str, tuple[CanBusConfig, tuple[str, ...]]]
     pc_link: LinkConfig = Field(default_factory=LinkConfig)
-    actuators: BodyActuatorsConfig
+    actuators: ActuatorsConfig
     joint_order: tuple[str, ...] = Field(min_length=1)
     plant: PlantSection = Field(default_factory=PlantSection)
     boards: BoardsSection = Field(default_factory=BoardsSection)
@@ -215,7 +239,7 @@ class Scenario(Frozen):
         return self.files.mjcf
 
     @property
-    def rig(self) -> RigConfig:
+    def rig(self) -> RigSection:
         """The single-joint rig's link and hand (ConfigError for a robot with an MJCF)."""
         if self.plant.rig is None:
             raise ConfigError(f"scenario {self.name!r}: robot {self.robot!r} is not the rig")
@@ -246,38 +270,42 @@ class Scenario(Frozen):
             return self.boards.model
         return model_from_actuator(self.actuator(joint))
 
-    def plant_config(self) -> PlantConfig | ComanPlantConfig:
+    def plant_config(self) -> PlantConfig:
+        """The plant of this robot: the rig's generated model (its hand on its one joint) or
+        the MJCF with the scenario's supports, IMU, F/T sensors and floor contact report."""
+        robot: dict[str, Any]
         if self.files.mjcf is None:
-            assert self.plant.rig is not None  # the validator's
+            rig = self.plant.rig
+            assert rig is not None  # the validator's
             (joint,) = self.joint_order
-            return PlantConfig(
-                seed=self.seed,
-                physics_hz=self.rates.physics_hz,
-                tick_hz=self.rates.control_hz,
-                joint_names=(joint,),
-                actuator=self.actuator(joint),
-                sensors=self.actuators.sensors(joint),
-                rig=self.plant.rig,
-                initial_position_rad=self.initial_joint_positions()[0],
-            )
-        model: dict[str, str] = {"mjcf_path": self.files.mjcf}
-        if self.plant.supports:  # world geometry only: the controller's model is unchanged
-            xml = Path(self.files.mjcf).read_text()
-            anchor = "<worldbody>"
-            if anchor not in xml:
-                raise ConfigError(f"{self.files.mjcf}: no <worldbody> to add supports to")
-            geoms = "".join(b.mjcf() for b in self.plant.supports)
-            model = {"mjcf_xml": xml.replace(anchor, anchor + geoms, 1)}
-        return ComanPlantConfig(
+            robot = {
+                "rig": rig.model(),
+                "hand": HandConfig(joint=joint, phases=rig.hand),
+                "detailed_signals": True,
+            }
+        else:
+            robot = {
+                "mjcf_path": self.files.mjcf,
+                "imu": self.plant.imu,
+                "ft": self.plant.ft,
+                "contacts": ContactsConfig(),
+            }
+            if self.plant.supports:  # world geometry only: the controller's model is unchanged
+                xml = Path(self.files.mjcf).read_text()
+                anchor = "<worldbody>"
+                if anchor not in xml:
+                    raise ConfigError(f"{self.files.mjcf}: no <worldbody> to add supports to")
+                geoms = "".join(b.mjcf() for b in self.plant.supports)
+                robot["mjcf_path"] = None
+                robot["mjcf_xml"] = xml.replace(anchor, anchor + geoms, 1)
+        return PlantConfig(
             seed=self.seed,
             physics_hz=self.rates.physics_hz,
             tick_hz=self.rates.control_hz,
-            **model,
             actuators=self.actuators,
-            imu=self.plant.imu,
-            ft=self.plant.ft,
             initial=self.plant.initial,
             pushes=self.plant.pushes,
+            **robot,
         )
 
     def board_host_configs(self) -> list[BoardHostConfig]:
@@ -435,7 +463,7 @@ def load_scenario(path: str | Path, **overrides: Any) -> Scenario:
         joint_order = tuple(j for _, joints in layout.values() for j in joints)
     act_path = Path(resolved["actuators"])
     try:
-        actuators = BodyActuatorsConfig.model_validate(read_yaml(act_path))
+        actuators = ActuatorsConfig.model_validate(read_yaml(act_path))
     except ValidationError as e:
         raise ConfigError(format_validation_error(act_path, e)) from e
     law = ((data.get("boards") or {}).get("torque_law")) or {}

@@ -1,51 +1,55 @@
-"""The robot's body: MuJoCo physics, actuator physics, raw sensors, the test rig's hand.
+"""The robot's body: MuJoCo physics, actuator physics, raw sensors, pushes, the hand.
 
-Knows about ``bus`` only (never ``boards``, ``pc_controller`` or ``hil``).
+One plant for every robot (:class:`Plant`, configured by one :class:`PlantConfig`). Knows
+about ``bus`` only (never ``boards``, ``pc_controller`` or ``hil``).
 """
 
 from __future__ import annotations
 
-from plant.actuator import ActuatorModel
 from plant.actuator_array import ActuatorArray
-from plant.body_config import (
+from plant.config import (
     ActuatorGroup,
-    BodyActuatorsConfig,
-    ComanPlantConfig,
+    ActuatorParams,
+    ActuatorsConfig,
+    ContactsConfig,
     FtParams,
+    HandConfig,
+    HandPhase,
+    ImuParams,
     InitialState,
+    PlantConfig,
     PushConfig,
+    RigConfig,
+    SensorParams,
 )
-from plant.coman_plant import ComanPlant
-from plant.coman_sensors import JointSensorArray
-from plant.config import ActuatorParams, HandPhase, PlantConfig, RigConfig, SensorParams
 from plant.errors import PlantInputError
 from plant.hand import Hand
+from plant.plant import Plant
 from plant.rig import MODEL_PATH, build_model, link_inertia_about_axis
-from plant.sensors import JointSensors
-from plant.single_joint import SIGNALS, SingleJointPlant
+from plant.sensor_arrays import JointSensorArray
+from plant.signals import JOINT_SIGNALS
 
 __all__ = [
+    "JOINT_SIGNALS",
     "MODEL_PATH",
-    "SIGNALS",
     "ActuatorArray",
     "ActuatorGroup",
-    "ActuatorModel",
     "ActuatorParams",
-    "BodyActuatorsConfig",
-    "ComanPlant",
-    "ComanPlantConfig",
+    "ActuatorsConfig",
+    "ContactsConfig",
     "FtParams",
     "Hand",
+    "HandConfig",
     "HandPhase",
+    "ImuParams",
     "InitialState",
     "JointSensorArray",
-    "JointSensors",
+    "Plant",
     "PlantConfig",
     "PlantInputError",
     "PushConfig",
     "RigConfig",
     "SensorParams",
-    "SingleJointPlant",
     "build_model",
     "link_inertia_about_axis",
 ]

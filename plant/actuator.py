@@ -49,13 +49,12 @@ and lies in ``[(|B| - dt τ_max)/A, |B|/A]``, a bracket only ``dt τ_max / A`` w
 from its lower end converges monotonically for the Coulomb model; a bisection guard covers the
 Stribeck term. Then ``θ ← θ + dt θ̇`` (semi-implicit Euler).
 
-Plain Python floats per joint (no numpy in the hot path): for a handful of joints a scalar loop
-is several times faster than numpy on tiny arrays.
+Plain Python floats per joint: the physics written out once per joint, the way it reads.
 
-This scalar model is the reference implementation (test oracle) of the physics: the
-single-joint rig (:mod:`plant.single_joint`) runs it, :class:`plant.actuator_array.ActuatorArray`
-vectorises it (agreeing to ~1e-12) and :class:`plant.native.NativeActuatorArray`, which the
-whole-body plant runs, is bit-identical to the latter.
+This scalar model is the reference implementation (test oracle) of the physics, run by no
+plant: :class:`plant.actuator_array.ActuatorArray` vectorises it (agreeing to ~1e-12,
+``tests/plant/test_actuator_array.py``) and :class:`plant.native.NativeActuatorArray`, which
+the plant runs for every robot, is bit-identical to the latter.
 """
 
 from __future__ import annotations

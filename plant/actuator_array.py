@@ -23,7 +23,7 @@ in θ, θ̇ and i; the friction torque ``τ_co tanh(θ̇/ε)``, whose slope is `
 (:meth:`ActuatorArray.substep` does both).
 
 This numpy class is the reference implementation (the test oracle) of the actuators the
-whole-body plant runs, :class:`plant.native.NativeActuatorArray` (``hw_native``, Rust), which
+plant runs for every robot, :class:`plant.native.NativeActuatorArray` (``hw_native``, Rust), which
 must stay bit-identical to it (``tests/plant/test_native.py``): a change of the physics is
 made here first, then in ``native/src/actuator.rs``, operation for operation.
 """
@@ -133,6 +133,7 @@ class ActuatorArray:
         # scratch buffers of the hot path (no allocation per substep)
         self._b = [np.empty(n) for _ in range(15)]
         self._m = [np.empty(n, dtype=bool) for _ in range(4)]
+        self._fric_tmp = np.empty(n)
 
     # ------------------------------------------------------------------ state
 
@@ -187,12 +188,22 @@ class ActuatorArray:
         np.add(out, tmp, out=out)
         return out
 
-    def friction_torque(self, velocity_rad_s: Array) -> Array:
-        """``τ_fric(θ̇)`` per joint, N·m (output side)."""
+    def friction_torque(self, velocity_rad_s: Array, out: Array | None = None) -> Array:
+        """``τ_fric(θ̇)`` per joint, N·m (output side); into ``out`` if given."""
         w = np.asarray(velocity_rad_s, dtype=np.float64)
-        level = self.t_co + self.t_st * np.exp(-((w * self.inv_vs) ** 2))
-        level = np.where(self.t_st > 0.0, level, self.t_co)
-        return level * np.tanh(w * self.inv_eps) + self.t_v * w
+        if out is None:
+            out = np.empty(self.n_joints)
+        _multiply(w, self.inv_eps, out=out)
+        _tanh(out, out=out)
+        if self.has_stribeck:
+            level = self.t_co + self.t_st * np.exp(-((w * self.inv_vs) ** 2))
+            _multiply(np.where(self.t_st > 0.0, level, self.t_co), out, out=out)
+        else:
+            _multiply(self.t_co, out, out=out)
+        tmp = self._fric_tmp
+        _multiply(self.t_v, w, out=tmp)
+        _add(out, tmp, out=out)
+        return out
 
     def hold_voltages(self, voltages_v: Array) -> None:
         """Set the PWM voltages (finite, V) that :meth:`substep_held` applies from now on,

@@ -1,4 +1,5 @@
-"""The "hand": a person holding the rig's link, as in the paper's Fig. 4b–c.
+"""The "hand": a person holding a joint's link, as in the paper's Fig. 4b–c (the test rig's
+experiments; a plant option on any robot, ``PlantConfig.hand``).
 
 A spring-damper from the link to a held position, on during each ``HandPhase``
 (``start_s <= t < end_s``, simulated time) and off otherwise::
@@ -7,7 +8,7 @@ A spring-damper from the link to a held position, on during each ``HandPhase``
 
 ``q_hold`` is the phase's ``hold_position_rad``, or, when that is ``None``, the link angle at the
 instant the hand closes (the first physics substep of the phase), kept for the whole phase.
-Phases are sorted and do not overlap (``plant.config.RigConfig`` checks it).
+Phases are sorted and do not overlap (``plant.config.HandConfig`` checks it).
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The whole-body plant's hot loops at native speed: actuators and sensors in ``hw_native``.
+"""The plant's hot loops at native speed: actuators and sensors in ``hw_native``.
 
 ARCHITECTURE.md §10: the emulated hardware side's per-tick work is one native extension
 (``native/``, Rust + PyO3, built by ``make setup``). This module is its plant half:
@@ -7,11 +7,11 @@ ARCHITECTURE.md §10: the emulated hardware side's per-tick work is one native e
   ``hold_voltages``, ``substep_held`` and ``spring_torque`` run by
   ``hw_native.ActuatorArrayCore`` on the same state arrays;
 * :class:`NativeJointSensorArray` and :class:`NativeFtSensors` are
-  :class:`plant.coman_sensors.JointSensorArray` and :class:`plant.coman_sensors.FtSensors`
+  :class:`plant.sensor_arrays.JointSensorArray` and :class:`plant.sensor_arrays.FtSensors`
   with their per-tick ``read`` in ``hw_native.JointSensorCore`` / ``FtSensorCore``.
 
 The numpy classes are the reference implementation (the test oracle); these are what
-:class:`plant.coman_plant.ComanPlant` runs. They are bit-identical to the references, not
+:class:`plant.plant.Plant` runs (every robot). They are bit-identical to the references, not
 merely close: the native code performs the same IEEE-754 operations in the same order, calls
 numpy's own float64 ``tanh``/``arctanh``/``exp`` kernels (numpy's ``tanh`` is not glibc's),
 and receives its noise from the very numpy ``Generator`` draws of the references (this module
@@ -35,9 +35,8 @@ import numpy.typing as npt
 from bus.messages import FtReading
 from bus.native import hw_native
 from plant.actuator_array import ActuatorArray
-from plant.body_config import FtParams
-from plant.coman_sensors import FtSensors, JointSensorArray
-from plant.config import ActuatorParams, SensorParams
+from plant.config import ActuatorParams, FtParams, SensorParams
+from plant.sensor_arrays import FtSensors, JointSensorArray
 
 Array = npt.NDArray[np.float64]
 

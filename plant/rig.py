@@ -3,8 +3,9 @@
 MuJoCo simulates the link: one hinge ``joint`` (axis = the rig frame's y) carrying the ``link``
 body, a mass ``m`` whose CoM sits ``l`` from the axis (hanging along −z of the rig frame at
 ``q = 0``) with inertia ``I_com`` about the CoM; so ``I_link = I_com + m l²`` about the axis.
-The motor, gearbox and spring are not in MuJoCo (see ``plant.actuator``): their torque enters as
-``qfrc_applied`` on the hinge.
+The motor, gearbox and spring are not in MuJoCo (the plant's actuator array,
+:mod:`plant.actuator_array`): their torque enters as ``qfrc_applied`` on the hinge, as on every
+robot. The hinge takes the name of the robot's one joint (``joint`` in ``configs/robots``).
 
 Gravity on: the rig frame is upright, the axis horizontal, the link a pendulum (stable at
 ``q = 0``, torque ``-m g l sin q``). Gravity off: the rig frame is turned so the axis is vertical
@@ -36,8 +37,9 @@ def link_inertia_about_axis(rig: RigConfig) -> float:
     return rig.link_inertia_kg_m2 + rig.link_mass_kg * rig.link_length_m**2
 
 
-def build_model(rig: RigConfig, physics_hz: float) -> mujoco.MjModel:
-    """Compile the rig for ``rig`` with timestep ``1/physics_hz`` (Euler integrator)."""
+def build_model(rig: RigConfig, physics_hz: float, joint: str = JOINT) -> mujoco.MjModel:
+    """Compile the rig for ``rig`` with timestep ``1/physics_hz`` (Euler integrator), its
+    hinge named ``joint``."""
     spec = mujoco.MjSpec.from_file(str(MODEL_PATH))
     spec.option.timestep = 1.0 / physics_hz
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_EULER
@@ -56,6 +58,7 @@ def build_model(rig: RigConfig, physics_hz: float) -> mujoco.MjModel:
         elif geom.name == "load":
             geom.pos = [0.0, 0.045, -rig.link_length_m]
 
-    joint = spec.joint(JOINT)
-    joint.damping[0] = rig.link_damping_nm_s_rad
+    hinge = spec.joint(JOINT)
+    hinge.damping[0] = rig.link_damping_nm_s_rad
+    hinge.name = joint
     return spec.compile()

@@ -14,6 +14,11 @@ nearest step (mid-tread), so a zero torque reads zero on average rather than −
 
 Noise is seeded per joint with ``bus.seeds.rng_for(seed, f"sensor/{joint}")`` and drawn in
 blocks (deterministic: the same seed and joint give the same readings, in every process).
+
+This scalar class is the test oracle of the semantics: the plant reads its joints with
+:class:`plant.sensor_arrays.JointSensorArray` (run natively:
+:class:`plant.native.NativeJointSensorArray`), which reads exactly what this class reads
+(``tests/plant/test_plant_sensors.py``).
 """
 
 from __future__ import annotations

@@ -1,5 +1,5 @@
-"""What every plant component shares: the reset guard, the one-tick-at-a-time check and the
-MuJoCo accessors (time semantics: see :mod:`plant.single_joint`)."""
+"""The plant component's stepping contract: the reset guard, the one-tick-at-a-time check and
+the MuJoCo accessors (time semantics: see :mod:`plant.plant`)."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ from plant.errors import PlantInputError
 
 
 class TickedPlant:
-    """Mixin of a plant component. Subclasses set ``_config`` (None until ``reset``),
+    """Base of :class:`plant.plant.Plant`. It sets ``_config`` (None until ``reset``),
     ``_model``, ``_data``, ``_period_ns``, ``_n_sub`` and ``_t_ns`` (None before the first
     step) in ``reset``."""
 

@@ -2,7 +2,7 @@
 pushed to the front (+x), the back (−x) and the side (+y) (paper §V.B, push recovery).
 
 Every trial is ``configs/scenarios/stance.yaml`` with one push added
-(:class:`plant.body_config.PushConfig`): ``impulse / push_duration_s`` newtons along the
+(:class:`plant.config.PushConfig`): ``impulse / push_duration_s`` newtons along the
 direction at the origin of the ``Waist`` body for ``push_duration_s`` from ``push_at_s``, and
 the run lasts ``after_s`` beyond the push's end. "Survived" = not fallen
 (:func:`hil.body_metrics.fall`: base below ``fell_base_height_m`` or a body other than the
@@ -72,7 +72,7 @@ def trial(job: tuple[PushSettings, str, float]) -> dict[str, Any]:
     from hil.body_metrics import body_metrics
     from hil.config import load_scenario
     from hil.runtime.inprocess import run_inprocess
-    from plant.body_config import PushConfig
+    from plant.config import PushConfig
 
     s, direction, impulse = job
     rec: dict[str, Any] = {"impulse_n_s": impulse, "force_n": impulse / s.push_duration_s}

@@ -13,13 +13,10 @@ from pc_controller import SingleJointController
 from pc_controller.body_config import BodyControllerConfig
 from pc_controller.config import PcControllerConfig
 from pc_controller.whole_body import WholeBodyController
-from plant import SingleJointPlant
-from plant.body_config import ComanPlantConfig
-from plant.coman_plant import ComanPlant
-from plant.config import PlantConfig
+from plant import Plant, PlantConfig
 
-PLANTS: dict[type, type] = {PlantConfig: SingleJointPlant, ComanPlantConfig: ComanPlant}
-"""Plant component by plant config type."""
+PLANTS: dict[type, type] = {PlantConfig: Plant}
+"""Plant component by plant config type: one plant runs every robot."""
 
 CONTROLLERS: dict[type, type] = {
     PcControllerConfig: SingleJointController,  # pc.controller: joint

@@ -3,7 +3,7 @@
   actuator driving a link about the hinge "joint".
 
   MuJoCo simulates the LINK side only. The motor, harmonic drive and series spring are integrated
-  by plant.actuator (they are richer than MuJoCo's actuator models: inductance, back-EMF,
+  by the plant's actuator array (they are richer than MuJoCo's actuator models: inductance, back-EMF,
   current limit, smoothed Coulomb friction); the spring torque enters as qfrc_applied on "joint".
 
   The numbers below are the defaults of plant.config.RigConfig; plant.rig loads this file and

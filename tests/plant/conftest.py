@@ -1,4 +1,4 @@
-"""Shared helpers of the plant tests: build configs and drive a plant tick by tick."""
+"""Shared helpers of the plant tests: build rig configs and drive a plant tick by tick."""
 
 from __future__ import annotations
 
@@ -8,7 +8,16 @@ from typing import Any
 import pytest
 
 from bus.messages import MotorVoltages, PlantInputs, PlantOutputs
-from plant import ActuatorParams, PlantConfig, RigConfig, SensorParams, SingleJointPlant
+from plant import (
+    ActuatorGroup,
+    ActuatorParams,
+    ActuatorsConfig,
+    HandConfig,
+    Plant,
+    PlantConfig,
+    RigConfig,
+    SensorParams,
+)
 
 Run = Callable[..., list[PlantOutputs]]
 
@@ -18,19 +27,30 @@ def make_config(
     actuator: dict[str, Any] | None = None,
     rig: dict[str, Any] | None = None,
     sensors: dict[str, Any] | None = None,
+    joint_names: tuple[str, ...] = ("joint",),
+    initial_position_rad: float = 0.0,
     **plant: Any,
 ) -> PlantConfig:
-    """A PlantConfig from the defaults with some fields overridden."""
+    """The test rig's PlantConfig as a scenario builds it (``hil.config.Scenario``: the hand
+    on its joint, detailed signals), from the defaults with some fields overridden; ``rig``
+    may hold the hand's ``phases`` as ``hand``."""
+    rig = dict(rig or {})
+    phases = rig.pop("hand", ())
+    group = ActuatorGroup(
+        actuator=ActuatorParams(**(actuator or {})), sensors=SensorParams(**(sensors or {}))
+    )
     return PlantConfig(
-        actuator=ActuatorParams(**(actuator or {})),
-        rig=RigConfig(**(rig or {})),
-        sensors=SensorParams(**(sensors or {})),
+        rig=RigConfig(**rig),
+        actuators=ActuatorsConfig(groups={"rig": group}, joints=dict.fromkeys(joint_names, "rig")),
+        initial={"joint_positions_rad": {joint_names[0]: initial_position_rad}},
+        hand=HandConfig(joint=joint_names[0], phases=phases),
+        detailed_signals=True,
         **plant,
     )
 
 
 def run_plant(
-    plant: SingleJointPlant,
+    plant: Plant,
     seconds: float,
     voltage: float | Callable[[float], float] = 0.0,
 ) -> list[PlantOutputs]:
@@ -52,11 +72,11 @@ def run() -> Run:
     plant just reset, for ``seconds`` from t = 0; returns every tick's outputs."""
 
     def _run(
-        target: PlantConfig | SingleJointPlant,
+        target: PlantConfig | Plant,
         seconds: float,
         voltage: float | Callable[[float], float] = 0.0,
     ) -> list[PlantOutputs]:
-        plant = target if isinstance(target, SingleJointPlant) else SingleJointPlant(target)
+        plant = target if isinstance(target, Plant) else Plant(target)
         return run_plant(plant, seconds, voltage)
 
     return _run

@@ -1,4 +1,4 @@
-"""The whole-body COMAN plant on real MuJoCo: standing, collapsing, sensors, pushes, errors."""
+"""The plant on the COMAN body (real MuJoCo): standing, collapsing, sensors, pushes, errors."""
 
 from __future__ import annotations
 
@@ -14,29 +14,34 @@ import yaml
 
 from bus.errors import ConfigError
 from bus.messages import MotorVoltages, PlantInputs, PlantOutputs, Push
-from plant.body_config import ComanPlantConfig
+from plant import ContactsConfig, FtParams, HandConfig, ImuParams, Plant, PlantConfig
 from plant.coman_model import MODEL
-from plant.coman_plant import JOINT_SIGNALS, ComanPlant
-from plant.coman_sensors import JointSensorArray
-from plant.config import SensorParams
 from plant.errors import PlantInputError
-from plant.sensors import JointSensors
+from plant.signals import BASIC_JOINT_SIGNALS
 
 ACTUATORS = yaml.safe_load((MODEL.parents[2] / "configs/robots/coman_actuators.yaml").read_text())
 G = 9.81
 MS = 1_000_000
 
 
-def make_config(**fields: Any) -> ComanPlantConfig:
-    return ComanPlantConfig.model_validate(
-        {"actuators": ACTUATORS, "mjcf_path": str(MODEL), **fields}
+def make_config(**fields: Any) -> PlantConfig:
+    """COMAN's plant as a scenario builds it (IMU, F/T, the feet's contact report)."""
+    return PlantConfig.model_validate(
+        {
+            "actuators": ACTUATORS,
+            "mjcf_path": str(MODEL),
+            "imu": ImuParams(),
+            "ft": FtParams(),
+            "contacts": ContactsConfig(),
+            **fields,
+        }
     )
 
 
-Controller = Callable[[ComanPlant, PlantOutputs], np.ndarray]
+Controller = Callable[[Plant, PlantOutputs], np.ndarray]
 
 
-def hold(plant: ComanPlant, out: PlantOutputs) -> np.ndarray:
+def hold(plant: Plant, out: PlantOutputs) -> np.ndarray:
     """Voltages that hold every rotor at its initial angle: the motor torque is the spring
     torque (feed-forward) plus a PD on the motor angle, inverted through the motor model
     (``v = R i + k_e N θ̇``), computed from the truth."""
@@ -49,12 +54,12 @@ def hold(plant: ComanPlant, out: PlantOutputs) -> np.ndarray:
     return np.asarray(r * tau / a.kt_n + a.ke_n * w)
 
 
-def zero(plant: ComanPlant, out: PlantOutputs) -> np.ndarray:
+def zero(plant: Plant, out: PlantOutputs) -> np.ndarray:
     return np.zeros(plant.n_joints)
 
 
 def run(
-    plant: ComanPlant,
+    plant: Plant,
     seconds: float,
     controller: Controller = zero,
     pushes: dict[int, tuple[Push, ...]] | None = None,
@@ -72,13 +77,13 @@ def run(
 
 
 @pytest.fixture(scope="module")
-def standing() -> tuple[ComanPlant, list[PlantOutputs]]:
-    plant = ComanPlant(make_config())
+def standing() -> tuple[Plant, list[PlantOutputs]]:
+    plant = Plant(make_config())
     return plant, run(plant, 1.5, hold)
 
 
 def test_joints_are_the_mjcf_hinges_and_the_mjcf_adds_no_damping() -> None:
-    plant = ComanPlant(make_config())
+    plant = Plant(make_config())
     m = plant.model
     hinges = [
         mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, i)
@@ -91,7 +96,7 @@ def test_joints_are_the_mjcf_hinges_and_the_mjcf_adds_no_damping() -> None:
 
 
 def test_springs_balance_gravity_at_t0_and_the_robot_does_not_drop() -> None:
-    relaxed = ComanPlant(make_config())
+    relaxed = Plant(make_config())
     out = relaxed.step(0, PlantInputs())
     tau = np.array(out.truth.spring_torque_nm)
     assert tau == pytest.approx(relaxed.gravity_torque_nm, abs=1e-9)
@@ -107,14 +112,14 @@ def test_springs_balance_gravity_at_t0_and_the_robot_does_not_drop() -> None:
     q0, q1 = (np.array(outs[i].truth.joint_position_rad) for i in (0, -1))
     assert np.abs(q1 - q0).max() < 1e-3
     # the same pose with unloaded springs sags at once: the knees fold
-    loose = ComanPlant(make_config(initial={"relax_springs": False}))
+    loose = Plant(make_config(initial={"relax_springs": False}))
     outs = run(loose, 0.02, hold)
     q0, q1 = (np.array(outs[i].truth.joint_position_rad) for i in (0, -1))
     assert q1[knee] - q0[knee] > 0.01
 
 
 def test_held_robot_stands_with_both_feet_on_the_floor(
-    standing: tuple[ComanPlant, list[PlantOutputs]],
+    standing: tuple[Plant, list[PlantOutputs]],
 ) -> None:
     plant, outs = standing
     z0 = outs[0].truth.base_position_in_world_m[2]
@@ -154,7 +159,7 @@ def test_held_robot_stands_with_both_feet_on_the_floor(
 def test_zero_voltage_collapses_onto_other_bodies() -> None:
     """Sanity that the actuators carry the robot: unpowered (back-EMF braking and friction
     only), it sinks and lands on bodies other than the feet, reported as floor contacts."""
-    plant = ComanPlant(make_config())
+    plant = Plant(make_config())
     outs = run(plant, 2.5, zero)
     z0 = outs[0].truth.base_position_in_world_m[2]
     assert z0 - outs[-1].truth.base_position_in_world_m[2] > 0.2
@@ -166,7 +171,7 @@ def test_zero_voltage_collapses_onto_other_bodies() -> None:
 
 
 def test_ankle_ft_carries_the_weight_standing_still(
-    standing: tuple[ComanPlant, list[PlantOutputs]],
+    standing: tuple[Plant, list[PlantOutputs]],
 ) -> None:
     plant, outs = standing
     m = plant.model
@@ -180,7 +185,7 @@ def test_ankle_ft_carries_the_weight_standing_still(
     assert np.std([o.ft[0].force_n[0] for o in outs[-200:]]) > 0.1
 
 
-def test_imu_arrives_at_its_own_rate(standing: tuple[ComanPlant, list[PlantOutputs]]) -> None:
+def test_imu_arrives_at_its_own_rate(standing: tuple[Plant, list[PlantOutputs]]) -> None:
     _, outs = standing
     ticks = [k for k, o in enumerate(outs) if o.imu is not None]
     assert ticks[:4] == [0, 5, 10, 15] and all(b - a == 5 for a, b in itertools.pairwise(ticks))
@@ -198,7 +203,7 @@ def _airborne_push(runtime: bool) -> tuple[float, np.ndarray]:
     push = Push(at_s=at, duration_s=duration, force_n=force, direction=(0.0, 1.0, 0.0))
     scripted = () if runtime else ({"at_s": at, "duration_s": duration, "force_n": force,
                                      "direction": (0.0, 1.0, 0.0)},)  # fmt: skip
-    plant = ComanPlant(make_config(initial={"sole_height_m": 1.0}, pushes=scripted))
+    plant = Plant(make_config(initial={"sole_height_m": 1.0}, pushes=scripted))
     mass = float(plant.model.body_subtreemass[1])
     outs = run(plant, 0.2, zero, {1: (push,)} if runtime else None)
     p = np.array([o.truth.com_velocity_in_world_m_s for o in outs]) * mass
@@ -216,7 +221,7 @@ def test_push_changes_the_momentum_by_force_times_duration(runtime: bool) -> Non
 
 
 def test_bad_voltages() -> None:
-    plant = ComanPlant(make_config())
+    plant = Plant(make_config())
     plant.step(0, PlantInputs())
     with pytest.raises(PlantInputError, match="carries 3 voltages, expected 23"):
         plant.step(MS, PlantInputs(MotorVoltages(0, 0, (0.0, 0.0, 0.0))))
@@ -230,12 +235,12 @@ def test_bad_voltages() -> None:
     with pytest.raises(PlantInputError, match="expected t_ns=2000000"):
         plant.step(5 * MS, PlantInputs())
     with pytest.raises(PlantInputError, match="reset"):
-        ComanPlant().step(0, PlantInputs())
+        Plant().step(0, PlantInputs())
 
 
 def test_same_seed_same_outputs_other_seed_other_noise() -> None:
     def trace(seed: int) -> tuple[list[PlantOutputs], list[list[float]]]:
-        plant = ComanPlant(make_config(seed=seed, pushes=({"at_s": 0.02, "duration_s": 0.02,
+        plant = Plant(make_config(seed=seed, pushes=({"at_s": 0.02, "duration_s": 0.02,
                                                           "force_n": 30.0},)))  # fmt: skip
         rng = np.random.default_rng(3)
         outs, sigs = [plant.step(0, PlantInputs())], []
@@ -254,12 +259,12 @@ def test_same_seed_same_outputs_other_seed_other_noise() -> None:
 
 
 def test_signals_have_a_fixed_order() -> None:
-    plant = ComanPlant(make_config())
+    plant = Plant(make_config())
     plant.step(0, PlantInputs())
     keys = list(plant.signals())
     assert keys == list(plant.signal_names)
-    assert keys[: len(JOINT_SIGNALS)] == [f"plant/WaistSag/{s}" for s in JOINT_SIGNALS]
-    assert len(keys) == 23 * len(JOINT_SIGNALS) + 16 + 6  # + the two feet's CoP (x, y, z)
+    assert keys[: len(BASIC_JOINT_SIGNALS)] == [f"plant/WaistSag/{s}" for s in BASIC_JOINT_SIGNALS]
+    assert len(keys) == 23 * len(BASIC_JOINT_SIGNALS) + 16 + 6  # + the two feet's CoP (x, y, z)
     assert keys[-6:] == [f"plant/contact/{f}/cop_{a}_m" for f in ("LFoot", "RFoot") for a in "xyz"]
     assert all(isinstance(v, float) for v in plant.signals().values())
 
@@ -269,9 +274,9 @@ def test_stability_check_names_the_too_stiff_joint() -> None:
         actuators={**ACTUATORS, "overrides": {"RShYaw": {"spring_stiffness_nm_rad": 2.0e4}}}
     )
     with pytest.raises(ConfigError, match=r"joint RShYaw: spring 20000"):
-        ComanPlant(cfg)
+        Plant(cfg)
     # at the same stiffness a 10 kHz physics would do (ω·dt scales with dt)
-    ComanPlant(cfg.model_copy(update={"physics_hz": 10000.0, "tick_hz": 1000.0}))
+    Plant(cfg.model_copy(update={"physics_hz": 10000.0, "tick_hz": 1000.0}))
 
 
 def test_config_errors() -> None:
@@ -280,34 +285,20 @@ def test_config_errors() -> None:
         "joints": {k: v for k, v in ACTUATORS["joints"].items() if k != "LElbj"},
     }
     with pytest.raises(ConfigError, match=r"missing \['LElbj'\]"):
-        ComanPlant(make_config(actuators=missing))
+        Plant(make_config(actuators=missing))
     with pytest.raises(ValueError, match="unknown actuator fields"):
         make_config(actuators={**ACTUATORS, "overrides": {"LElbj": {"stiffness": 1.0}}})
-    with pytest.raises(ValueError, match="exactly one of mjcf_path and mjcf_xml"):
-        ComanPlantConfig.model_validate({"actuators": ACTUATORS})
+    with pytest.raises(ValueError, match="exactly one of mjcf_path, mjcf_xml and rig"):
+        PlantConfig.model_validate({"actuators": ACTUATORS})
     with pytest.raises(ConfigError, match="unknown joints"):
-        ComanPlant(make_config(initial={"joint_positions_rad": {"Knee": 0.3}}))
+        Plant(make_config(initial={"joint_positions_rad": {"Knee": 0.3}}))
     xml = MODEL.read_text()
-    assert ComanPlant(make_config(mjcf_path=None, mjcf_xml=xml)).n_joints == 23
+    assert Plant(make_config(mjcf_path=None, mjcf_xml=xml)).n_joints == 23
     # the sole pairs' 2 ms friction time constant needs dt <= 1 ms
     with pytest.raises(
         ConfigError, match=r"'[lr]_sole_pad_floor'.*raise physics_hz to at least 1000"
     ):
-        ComanPlant(make_config(physics_hz=500.0, tick_hz=500.0))
-
-
-def test_joint_sensor_array_reads_like_joint_sensors() -> None:
-    rng = np.random.default_rng(5)
-    params = [SensorParams(torque_noise_std_nm=0.05 * (j + 1)) for j in range(3)]
-    names = ("a", "b", "c")
-    gears = [100.0, 80.0, 120.0]
-    vec = JointSensorArray(params, gears, 9, names)
-    single = [JointSensors(p, g, 9, n) for p, g, n in zip(params, gears, names, strict=True)]
-    for _ in range(2100):  # past two noise blocks
-        x = rng.normal(0, 1, (4, 3))
-        got = vec.read(*x)
-        for j, s in enumerate(single):
-            assert s.read(*x[:, j]) == tuple(float(g[j]) for g in got)
+        Plant(make_config(physics_hz=500.0, tick_hz=500.0))
 
 
 def _with_support(pos: str, size: str) -> str:
@@ -321,10 +312,10 @@ def test_a_support_carries_what_rests_on_it_and_reports_its_normal_force() -> No
     xml = _with_support("0.03 0 0.005", "0.3 0.3 0.005")  # top at z = 1 cm
     config = make_config(mjcf_path=None, mjcf_xml=xml, initial={"sole_height_m": 0.02})
     key = "plant/contact/support_normal_force_n"
-    plant = ComanPlant(config)
+    plant = Plant(config)
     run(plant, 0.01, hold)
     assert plant.signals()[key] == 0.0
-    plant = ComanPlant(config)
+    plant = Plant(config)
     run(plant, 1.5, hold)
     weight = float(mujoco.mj_getTotalmass(plant._model)) * G
     assert plant.signals()[key] == pytest.approx(weight, rel=0.05)
@@ -334,7 +325,7 @@ def test_a_support_carries_what_rests_on_it_and_reports_its_normal_force() -> No
 
 def test_a_support_touching_the_robot_at_reset_is_refused() -> None:
     with pytest.raises(ConfigError, match=r"'table' touches the robot's R\w+ in the initial pose"):
-        ComanPlant(make_config(mjcf_path=None, mjcf_xml=_with_support(
+        Plant(make_config(mjcf_path=None, mjcf_xml=_with_support(
             "0.08 -0.1558 0.19", "0.06 0.06 0.20")))  # fmt: skip
 
 
@@ -364,7 +355,7 @@ def test_a_pushed_robot_rolls_its_feet_onto_their_edges() -> None:
     pushed sideways (60 N for 0.15 s, the joints held stiff, so the robot tips as one body),
     the CoPs go to the soles' edges (±0.05 m) the push points to and the feet roll about them
     by degrees, without leaving the floor."""
-    plant = ComanPlant(make_config())
+    plant = Plant(make_config())
     push = Push(at_s=0.1, duration_s=0.15, force_n=60.0, direction=(0.0, 1.0, 0.0))
     outs = run(plant, 0.4, hold, pushes={100: (push,)})
     before = _sole_tilt_and_cop_y(outs[100])
@@ -380,3 +371,45 @@ def test_a_pushed_robot_rolls_its_feet_onto_their_edges() -> None:
         assert cop_y[k] > 0.04, (foot, cop_y[k])  # most tilted with the CoP at its edge
         reached.append(max(cop_y))
     assert max(reached) > 0.049, reached
+
+
+def test_a_hand_holds_a_coman_joint_like_the_rigs() -> None:
+    """The hand is a plant option on any robot: on RElbj (at -0.3 rad in the default pose) it
+    adds ``-k (q - q_hold) - d q̇`` to that joint's applied force, from the state it reads,
+    pulls the elbow towards the held angle, and is traced on that joint only."""
+    phase = {"start_s": 0.0, "end_s": 1.0, "stiffness_nm_rad": 50.0, "damping_nm_s_rad": 2.0,
+             "hold_position_rad": 0.0}  # fmt: skip
+    plant = Plant(make_config(hand=HandConfig(joint="RElbj", phases=(phase,))))
+    j = plant.joint_names.index("RElbj")
+    outs = run(plant, 0.3, hold)
+    names, sig = plant.signal_names, plant.signals()
+    assert [n for n in names if "hand" in n] == [
+        "plant/RElbj/hand_torque_nm",
+        "plant/RElbj/hand_active",
+    ]
+    tr = outs[-1].truth
+    q, qd = tr.joint_position_rad[j], tr.joint_velocity_rad_s[j]
+    tau_h = sig["plant/RElbj/hand_torque_nm"]
+    assert tau_h == -50.0 * (q - 0.0) - 2.0 * qd and sig["plant/RElbj/hand_active"] == 1.0
+    dof = int(plant.model.jnt_dofadr[plant.model.joint("RElbj").id])
+    assert plant.data.qfrc_applied[dof] == tr.spring_torque_nm[j] + tau_h
+    free = run(Plant(make_config()), 0.3, hold)[-1].truth.joint_position_rad[j]
+    assert abs(free + 0.3) < 0.01 and q - free > 0.02  # held towards 0 against the spring
+
+
+def test_imu_ft_and_contact_report_are_there_when_configured() -> None:
+    plant = Plant(make_config(imu=None, ft=None, contacts=None))
+    out = plant.step(0, PlantInputs())
+    assert out.imu is None and out.ft == ()
+    assert out.truth.floor_contact_bodies == () and out.truth.cop_in_world_m == ()
+    names = plant.signal_names
+    assert not [n for n in names if n.startswith("plant/contact/")]
+    assert names[23 * len(BASIC_JOINT_SIGNALS) :] == (
+        "plant/base/position_x_m", "plant/base/position_y_m", "plant/base/position_z_m",
+        "plant/base/orientation_w", "plant/base/orientation_x", "plant/base/orientation_y",
+        "plant/base/orientation_z", "plant/com/position_x_m", "plant/com/position_y_m",
+        "plant/com/position_z_m", "plant/push_active", "plant/nan_voltage_count",
+    )  # fmt: skip
+    # without the feet it is not standing: the springs start unloaded, the base is placed on
+    # the floor, not settled into it
+    assert not plant.gravity_torque_nm.any()

@@ -1,4 +1,4 @@
-"""Cost of one whole-body plant tick (2 physics substeps, 23 actuators, sensors, truth).
+"""Cost of one plant tick on the COMAN body (2 physics substeps, 23 actuators, sensors, truth).
 
 Run ``pytest tests/plant/test_coman_plant_timing.py -s`` to see the numbers: median µs per
 ``step`` (and the MuJoCo forward pass and actuator substep inside it, for the breakdown) on
@@ -14,15 +14,14 @@ import numpy as np
 import yaml
 
 from bus.messages import MotorVoltages, PlantInputs, PlantOutputs
-from plant.body_config import ComanPlantConfig
+from plant import ContactsConfig, FtParams, ImuParams, Plant, PlantConfig
 from plant.coman_model import MODEL
-from plant.coman_plant import ComanPlant
 
 MS = 1_000_000
 ACTUATORS = yaml.safe_load((MODEL.parents[2] / "configs/robots/coman_actuators.yaml").read_text())
 
 
-def hold(plant: ComanPlant, out: PlantOutputs, theta0: np.ndarray) -> np.ndarray:
+def hold(plant: Plant, out: PlantOutputs, theta0: np.ndarray) -> np.ndarray:
     """Spring torque feed-forward + PD on the motor angle, through ``v = R i + k_e N θ̇``."""
     a = plant.actuator
     tr = out.truth
@@ -43,8 +42,16 @@ def _median_us(fn, n: int = 1000) -> float:  # type: ignore[no-untyped-def]
 
 
 def test_plant_step_cost() -> None:
-    plant = ComanPlant(
-        ComanPlantConfig.model_validate({"actuators": ACTUATORS, "mjcf_path": str(MODEL)})
+    plant = Plant(
+        PlantConfig.model_validate(
+            {
+                "actuators": ACTUATORS,
+                "mjcf_path": str(MODEL),
+                "imu": ImuParams(),
+                "ft": FtParams(),
+                "contacts": ContactsConfig(),
+            }
+        )
     )
     out = plant.step(0, PlantInputs())
     theta0 = np.array(out.truth.motor_position_rad)
@@ -73,7 +80,7 @@ def test_plant_step_cost() -> None:
 
     sub_us = _median_us(substep) - _median_us(lambda: act.set_state(*state))
     print(
-        f"\nComanPlant.step: {step_us:.0f} µs median per 1 kHz tick (2 substeps); "
+        f"\nPlant.step (COMAN): {step_us:.0f} µs median per 1 kHz tick (2 substeps); "
         f"signals(): {sig_us:.0f} µs; inside: mj_forward {fwd_us:.0f} µs x2, "
         f"actuator substep {sub_us:.0f} µs x2"
     )

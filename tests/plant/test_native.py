@@ -20,10 +20,9 @@ from hypothesis import strategies as st
 
 import plant.native as native
 from plant.actuator_array import ActuatorArray
-from plant.body_config import FtParams
-from plant.coman_sensors import FtSensors, JointSensorArray
-from plant.config import ActuatorParams, SensorParams
+from plant.config import ActuatorParams, FtParams, SensorParams
 from plant.native import NativeActuatorArray, NativeFtSensors, NativeJointSensorArray
+from plant.sensor_arrays import FtSensors, JointSensorArray
 
 Array = npt.NDArray[np.float64]
 DT = 5e-4

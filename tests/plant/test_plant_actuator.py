@@ -1,4 +1,6 @@
-"""ActuatorModel on its own: exact current, saturation, current limit, implicit friction."""
+"""ActuatorModel, the scalar oracle of the actuator physics, on its own: exact current,
+saturation, current limit, implicit friction (the arrays the plant runs agree with it:
+``test_actuator_array.py``, ``test_native.py``)."""
 
 from __future__ import annotations
 
@@ -6,7 +8,8 @@ import math
 
 import pytest
 
-from plant import ActuatorModel, ActuatorParams
+from plant import ActuatorParams
+from plant.actuator import ActuatorModel
 
 DT = 5e-4
 

@@ -5,7 +5,8 @@ from __future__ import annotations
 import pytest
 from pydantic import ValidationError
 
-from plant import Hand, HandPhase, RigConfig, SingleJointPlant
+from bus.errors import ConfigError
+from plant import Hand, HandConfig, HandPhase, Plant
 
 MS = 1_000_000
 
@@ -46,8 +47,12 @@ def test_phases_must_be_ordered_and_not_overlap() -> None:
     with pytest.raises(ValidationError, match="end_s"):
         HandPhase(start_s=1.0, end_s=1.0)
     with pytest.raises(ValidationError, match="overlap"):
-        RigConfig(hand=(HandPhase(start_s=0.0, end_s=1.0), HandPhase(start_s=0.5, end_s=2.0)))
-    RigConfig(hand=(HandPhase(start_s=0.0, end_s=1.0), HandPhase(start_s=1.0, end_s=2.0)))
+        HandConfig(
+            joint="j", phases=(HandPhase(start_s=0.0, end_s=1.0), HandPhase(start_s=0.5, end_s=2.0))
+        )
+    HandConfig(
+        joint="j", phases=(HandPhase(start_s=0.0, end_s=1.0), HandPhase(start_s=1.0, end_s=2.0))
+    )
 
 
 def test_hand_holds_the_link_in_the_plant_then_lets_go(run, cfg) -> None:
@@ -73,9 +78,23 @@ def test_hand_holds_the_link_in_the_plant_then_lets_go(run, cfg) -> None:
 
 def test_hand_active_is_in_the_signals(run, cfg) -> None:
     config = cfg(rig={"hand": ({"start_s": 0.0, "end_s": 0.005},)})
-    plant = SingleJointPlant(config)
+    plant = Plant(config)
     run(plant, 0.002)
     assert plant.signals()["plant/joint/hand_active"] == 1.0
-    plant = SingleJointPlant(config)
+    plant = Plant(config)
     run(plant, 0.01)
     assert plant.signals()["plant/joint/hand_active"] == 0.0
+
+
+def test_a_hand_too_stiff_for_the_physics_rate_is_refused(cfg) -> None:
+    stiff = {"start_s": 0.0, "end_s": 1.0, "stiffness_nm_rad": 1e6}
+    with pytest.raises(ConfigError, match=r"joint joint: spring 200\.0 N·m/rad and the hand's"):
+        Plant(cfg(rig={"hand": (stiff,)}))
+    Plant(cfg(rig={"hand": (stiff,), "clamped": True}))  # a locked link: the hand cannot move it
+    Plant(cfg(rig={"hand": ({**stiff, "stiffness_nm_rad": 1e4},)}))
+
+
+def test_the_hand_must_hold_a_joint_of_the_robot(cfg) -> None:
+    config = cfg().model_copy(update={"hand": HandConfig(joint="elbow")})
+    with pytest.raises(ConfigError, match=r"plant\.hand\.joint: 'elbow' is not a joint"):
+        Plant(config)

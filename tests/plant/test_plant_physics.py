@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from bus.errors import ConfigError
-from plant import SingleJointPlant, link_inertia_about_axis
+from plant import Plant, link_inertia_about_axis
 
 KT_N = 0.04 * 100  # N·m/A at the output
 KE_N = 0.04 * 100  # V·s/rad at the output
@@ -88,8 +88,8 @@ def ring_down(run, cfg, k_s: float, clamped: bool, tick_hz: float = 1000.0, seco
         tick_hz=tick_hz,
         physics_hz=2000.0,
     )
-    plant = SingleJointPlant(config)
-    plant.actuator.set_state(0, position_rad=0.05)
+    plant = Plant(config)
+    plant.set_motor_state([0.05])
     out = run(plant, seconds, 0.0)
     t = np.array([o.truth.t_ns * 1e-9 for o in out])
     tau = np.array([o.truth.spring_torque_nm[0] for o in out])
@@ -154,7 +154,7 @@ def test_very_stiff_spring_stays_bounded_under_a_voltage_step(run, cfg) -> None:
 
 def test_a_spring_too_stiff_for_the_physics_rate_is_refused(cfg) -> None:
     with pytest.raises(ConfigError, match="physics_hz"):
-        SingleJointPlant(cfg(actuator={"spring_stiffness_nm_rad": 5e6}))
+        Plant(cfg(actuator={"spring_stiffness_nm_rad": 5e6}))
 
 
 def test_current_limit_and_voltage_saturation_hold_in_the_plant(run, cfg) -> None:

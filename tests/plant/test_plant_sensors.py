@@ -1,4 +1,5 @@
-"""Raw sensors: quantisation, noise statistics, seeding."""
+"""Raw sensors: quantisation, noise statistics, seeding (on the scalar oracle,
+:class:`plant.sensors.JointSensors`), and the arrays the plant runs read exactly like it."""
 
 from __future__ import annotations
 
@@ -7,8 +8,10 @@ import math
 import numpy as np
 import pytest
 
-from plant import JointSensors, SensorParams
-from plant.sensors import floor_quantise, round_quantise
+from plant import SensorParams
+from plant.native import NativeJointSensorArray
+from plant.sensor_arrays import JointSensorArray
+from plant.sensors import JointSensors, floor_quantise, round_quantise
 
 N = 100.0
 QUIET = SensorParams(torque_noise_std_nm=0.0, current_noise_std_a=0.0)
@@ -76,3 +79,18 @@ def test_same_seed_gives_identical_readings_and_other_seeds_differ() -> None:
     assert readings(3) == readings(3)
     assert readings(3) != readings(4)
     assert readings(3, "a") != readings(3, "b")  # seeded per joint
+
+
+@pytest.mark.parametrize("array", [JointSensorArray, NativeJointSensorArray])
+def test_joint_sensor_arrays_read_like_joint_sensors(array: type[JointSensorArray]) -> None:
+    rng = np.random.default_rng(5)
+    params = [SensorParams(torque_noise_std_nm=0.05 * (j + 1)) for j in range(3)]
+    names = ("a", "b", "c")
+    gears = [100.0, 80.0, 120.0]
+    vec = array(params, gears, 9, names)
+    single = [JointSensors(p, g, 9, n) for p, g, n in zip(params, gears, names, strict=True)]
+    for _ in range(2100):  # past two noise blocks
+        x = rng.normal(0, 1, (4, 3))
+        got = vec.read(*x)
+        for j, s in enumerate(single):
+            assert s.read(*x[:, j]) == tuple(float(g[j]) for g in got)

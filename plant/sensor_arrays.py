@@ -1,4 +1,4 @@
-"""The whole-body plant's joint and force sensors, vectorised over joints and F/T sites.
+"""The plant's joint and force sensors, vectorised over joints and F/T sites.
 
 :class:`JointSensorArray` has exactly the semantics and seeding of
 :class:`plant.sensors.JointSensors` (the same noise stream per ``(seed, joint)``), drawn in
@@ -24,8 +24,7 @@ from bus.messages import (
     FtReading,
 )
 from bus.seeds import rng_for
-from plant.body_config import FtParams
-from plant.config import SensorParams
+from plant.config import FtParams, SensorParams
 
 Array = npt.NDArray[np.float64]
 
@@ -142,6 +141,3 @@ class FtSensors:
             FtReading(t_ns, name, (r[0], r[1], r[2]), (r[3], r[4], r[5]))
             for name, r in zip(self.names, w, strict=True)
         )
-
-
-# ---------------------------------------------------------------------- the component
