@@ -54,10 +54,17 @@ controllers' operating point): compare runs of the same length.
                     "wrapper_overhead_per_call": float, "slot_call_overhead": float,
                     "calibration_calls": int, "slots": {"plant": "hil_profile_slot_00", ...}},
             "files": {"loop": path, "calibration": path, "valgrind_log": path},
-            "trace_sha256": str, "wall_s": float}
+            "trace_sha256": str, "numpy_cpu_features": [str, ...], "wall_s": float}
 
 Everything in ``instructions_per_tick`` is in instructions per control tick; ``raw`` holds
 the measured counts the figures come from (instructions, and instructions per call).
+
+``numpy_cpu_features``: the CPU features numpy saw in the profiled child. Valgrind's CPU has
+no AVX-512, so on an AVX-512 host numpy's float64 ``tanh``/``arctanh``/``exp`` (which the
+plant's native actuators call, bit for bit) run their AVX2 kernels there, which differ from the
+AVX-512 ones in the last bit: ``trace_sha256`` is that of an unprofiled run with the missing
+dispatch targets disabled (``NPY_DISABLE_CPU_FEATURES``), and the counts are those of the
+AVX2 kernels.
 """
 
 from __future__ import annotations
@@ -401,6 +408,13 @@ class NodeAttribution:
         self.shim.stop()
 
 
+def numpy_cpu_features() -> list[str]:
+    """The CPU features numpy detected in this process (its dispatch follows them)."""
+    from numpy._core._multiarray_umath import __cpu_features__
+
+    return sorted(k for k, v in __cpu_features__.items() if v)
+
+
 def _child(spec: dict[str, Any]) -> None:
     """Inside valgrind: run one case with the per-node wrappers; writes ``spec["meta"]``."""
     from bus.clock import TickClock
@@ -427,6 +441,7 @@ def _child(spec: dict[str, Any]) -> None:
         "slots": {n: SLOT_FN.format(s) for n, s in attribution.slots.items()},
         "control_hz": hz,
         "trace_sha256": result.trace.sha256,
+        "numpy_cpu_features": numpy_cpu_features(),
     }
     Path(spec["meta"]).write_text(json.dumps(meta))
 
@@ -499,6 +514,7 @@ def profile_case(
         **reduce_dumps(loop, cal, slots, cal_fn, ticks, calibration_calls),
         "files": {"loop": str(loop.path), "calibration": str(cal.path), "valgrind_log": str(log)},
         "trace_sha256": meta["trace_sha256"],
+        "numpy_cpu_features": meta["numpy_cpu_features"],
         "wall_s": wall,
     }
 

@@ -7,15 +7,16 @@ take well under a minute (mostly the profiled child's start-up under valgrind).
 from __future__ import annotations
 
 import json
+import os
 import shutil
 import subprocess
+import sys
 from pathlib import Path
 
 import pytest
 
 from hil.config import load_scenario
 from hil.profile import REPO, build_shim, parse_callgrind, run_profile
-from hil.runtime.inprocess import run_inprocess
 
 needs_valgrind = pytest.mark.skipif(
     shutil.which("valgrind") is None, reason="valgrind is not installed (apt-get install valgrind)"
@@ -62,9 +63,30 @@ def test_single_joint_profile_under_callgrind(tmp_path: Path) -> None:
     assert loop.total == pytest.approx(expected, rel=1e-6)
     assert Path(case["files"]["valgrind_log"]).exists()
 
-    # the wrappers change nothing the nodes do: same trace as an unprofiled run
-    plain = run_inprocess(load_scenario(REPO / SINGLE_JOINT, duration_s=(warmup + ticks) / 1e3))
-    assert plain.trace.sha256 == case["trace_sha256"]
+    # the wrappers change nothing the nodes do: same trace as an unprofiled run on numpy's
+    # kernels for the CPU valgrind emulates (no AVX-512: the dispatch targets it lacks off)
+    assert (
+        plain_trace_sha256((warmup + ticks) / 1e3, case["numpy_cpu_features"])
+        == (case["trace_sha256"])
+    )
+
+
+def plain_trace_sha256(duration_s: float, cpu_features: list[str]) -> str:
+    """``trace_sha256`` of the single joint run in a child whose numpy dispatches only to
+    targets within ``cpu_features``."""
+    from numpy._core._multiarray_umath import __cpu_dispatch__, __cpu_features__
+
+    off = [t for t in __cpu_dispatch__ if __cpu_features__.get(t) and t not in cpu_features]
+    code = (
+        "from hil.config import load_scenario; from hil.runtime.inprocess import run_inprocess; "
+        f"print(run_inprocess(load_scenario({str(REPO / SINGLE_JOINT)!r}, "
+        f"duration_s={duration_s!r})).trace.sha256)"
+    )
+    env = {**os.environ, "NPY_DISABLE_CPU_FEATURES": " ".join(off)}
+    r = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True
+    )
+    return r.stdout.strip().splitlines()[-1]
 
 
 DEMO_C = r"""
