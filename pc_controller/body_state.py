@@ -15,6 +15,7 @@ velocity by differencing when STATUS carries none, staleness, bad frames counted
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from typing import Final
 
 import numpy as np
 
@@ -30,6 +31,10 @@ from bus.errors import ProtocolError
 from bus.messages import BoardState, CanFrame, Fault, Status
 from pc_controller.body_config import BodyJointConfig
 from pc_controller.can_batch import StatusDecoder
+
+_any: Final = np.logical_or.reduce  # ndarray.any adds a Python-level wrapper
+_or: Final = np.bitwise_or.reduce
+_ALL: Final = slice(None)  # every joint, as an index
 
 
 class BodyJointState:
@@ -67,25 +72,28 @@ class BodyJointState:
             self._joint_of_status_id[j.bus][frame_id(FC_STATUS, j.node_id)] = i
             self._joint_of_node[j.bus][j.node_id] = i
         self._bus_of_joint = np.array([self.buses.index(j.bus) for j in self.joints])
-        # the last STATUS of each joint as decoded (rows: joints, columns: the decoder's);
-        # NaN before the first one, except a state of -1 and no faults
+        # the last STATUS of each joint as decoded, one row per signal (the decoder's columns)
+        # and one column per joint; NaN before the first one, except a state of -1 and no
+        # faults. ``_held``: the same with a NaN field keeping the previous value.
         c = dec.column
         self._col_state, self._col_faults, self._col_seq = c["StateMode"], c["Faults"], c["Seq"]
         self._col_motor, self._col_velocity = c["MotorPosition"], c["MotorVelocity"]
-        self._col_measured = [c["LinkPosition"], c["MotorPosition"], c["Torque"]]
-        self._status = np.full((n, len(c)), np.nan)
-        self._status[:, self._col_state] = -16.0  # state -1 in the high nibble
-        self._status[:, self._col_faults] = 0.0
+        self._status = np.full((len(c), n), np.nan)
+        self._status[self._col_state] = -16.0  # state -1 in the high nibble
+        self._status[self._col_faults] = 0.0
+        self._held = self._status.copy()
+        self._held[c["LinkPosition"]] = self._held[c["MotorPosition"]] = initial_positions_rad
+        self._held[c["Torque"]] = 0.0
+        self._not_nan = np.zeros(self._status.shape, dtype=bool)
         self.status_t_ns = np.full(n, -1, dtype=np.int64)  # the board's send time
         self.received_t_ns = np.full(n, -1, dtype=np.int64)  # the PC tick that took it
         self.updates = np.zeros(n, dtype=np.int64)
         self.seq_gaps = np.zeros(n, dtype=np.int64)
         self._raw_velocity = np.zeros(n)  # STATUS velocity, or differenced (classic CAN)
-        # what the PC uses: rows of one array (position, motor position, torque)
-        self._measured = np.empty((3, n))
-        self._measured[0] = self._measured[1] = initial_positions_rad
-        self._measured[2] = 0.0
-        self.position_rad, self.motor_position_rad, self.torque_nm = self._measured
+        # what the PC uses: views of the held rows
+        self.position_rad = self._held[c["LinkPosition"]]
+        self.motor_position_rad = self._held[c["MotorPosition"]]
+        self.torque_nm = self._held[c["Torque"]]
         self.velocity_rad_s = np.zeros(n)
         self.valid = np.zeros(n, dtype=bool)
         self.enabled = np.zeros(n, dtype=bool)
@@ -95,6 +103,9 @@ class BodyJointState:
         self.foreign_frames = 0
         self._pending_classic: dict[tuple[str, int], dict[int, dict[str, float]]] = {}
         self._fault_memo: dict[int, Fault] = {0: Fault.NONE}
+        # the joints of the last full batch in arrival order, and their order (_joint_order)
+        self._batch_joints: list[int] = []
+        self._batch_order: list[int] = []
 
     # ------------------------------------------------------------------ per tick
 
@@ -120,35 +131,50 @@ class BodyJointState:
                 else:
                     others.append((bus, f))
         if joints:
-            if len(set(joints)) == len(joints):
-                self._accept(t_ns, joints, sent, self._decoder.decode(payloads))
+            distinct = len(set(joints)) == len(joints)
+            if distinct and len(joints) == len(self.joints):  # every board once: joint order
+                order = self._joint_order(joints)
+                rows = self._decoder.decode([payloads[k] for k in order])
+                self._accept(t_ns, _ALL, [sent[k] for k in order], rows)
+            elif distinct:
+                self._accept(t_ns, np.array(joints), sent, self._decoder.decode(payloads))
             else:  # a board sent twice in one tick: in order, one at a time
                 for j, s, p in zip(joints, sent, payloads, strict=True):
-                    self._accept(t_ns, [j], [s], self._decoder.decode([p]))
+                    self._accept(t_ns, np.array([j]), [s], self._decoder.decode([p]))
         for bus, f in others:
             self._other_frame(t_ns, bus, f)
         self._count_stale(t_ns, frames_by_bus, polled)
         self._refresh()
 
-    def _accept(self, t_ns: int, joints: list[int], sent_ns: list[int], rows: np.ndarray) -> None:
-        """Take decoded STATUS rows for ``joints`` (distinct)."""
-        j = np.array(joints)
+    def _joint_order(self, joints: list[int]) -> list[int]:
+        """The positions in ``joints`` (every joint once) in joint order; the boards send in
+        the same order every tick, so the last answer is kept."""
+        if joints != self._batch_joints:
+            self._batch_joints = joints
+            self._batch_order = sorted(range(len(joints)), key=joints.__getitem__)
+        return self._batch_order
+
+    def _accept(
+        self, t_ns: int, j: np.ndarray | slice, sent_ns: list[int], rows: np.ndarray
+    ) -> None:
+        """Take decoded STATUS rows (frames × signals) for the joints ``j`` (distinct indices,
+        or ``_ALL``: every joint, rows in joint order)."""
         sent = np.array(sent_ns, dtype=np.int64)
         had = self.updates[j] > 0
-        seq_step = rows[:, self._col_seq] - self._status[j, self._col_seq]
+        seq_step = rows[:, self._col_seq] - self._status[self._col_seq, j]
         self.seq_gaps[j] += had & (np.mod(seq_step, 256.0) != 1.0)
         velocity = rows[:, self._col_velocity]
         no_velocity = np.isnan(velocity)
-        if no_velocity.any():
+        if _any(no_velocity):
             # classic CAN has no velocity: difference the motor position over the send times
             prev_sent = self.status_t_ns[j]
             differenced = had & no_velocity & (sent > prev_sent)
             dt = np.where(differenced, (sent - prev_sent) * 1e-9, 1.0)
-            step = rows[:, self._col_motor] - self._status[j, self._col_motor]
+            step = rows[:, self._col_motor] - self._status[self._col_motor, j]
             held = np.where(differenced, step / dt, self._raw_velocity[j])
             velocity = np.where(no_velocity, held, velocity)
         self._raw_velocity[j] = velocity
-        self._status[j] = rows
+        self._status[:, j] = rows.T
         self.status_t_ns[j] = sent
         self.received_t_ns[j] = t_ns
         self.updates[j] += 1
@@ -188,15 +214,15 @@ class BodyJointState:
         row[0, c["Torque"]] = st.torque_nm
         row[0, c["StateMode"]] = (int(st.state) << 4) | int(st.mode)
         row[0, c["Faults"]] = int(st.faults)
-        self._accept(t_ns, [j], [sent_ns], row)
+        self._accept(t_ns, np.array([j]), [sent_ns], row)
 
     def _count_stale(
         self, t_ns: int, frames_by_bus: Mapping[str, Sequence[CanFrame]], polled: int
     ) -> None:
         """Every joint of a bus polled this tick whose last STATUS is older than the limit
-        (or that has none) counts one stale tick."""
-        sent = self.status_t_ns
-        stale = (sent < 0) | (t_ns - sent > self.stale_after_ns)
+        (or that has none: a send time of -1) counts one stale tick."""
+        # sent < 0 or t - sent > limit, in integers: sent < max(0, t - limit)
+        stale = self.status_t_ns < max(0, t_ns - self.stale_after_ns)
         if polled != len(self.buses):
             buses = [self.buses.index(b) for b in frames_by_bus if b in self._joint_of_node]
             stale &= np.isin(self._bus_of_joint, buses)
@@ -206,13 +232,15 @@ class BodyJointState:
         """The arrays the PC uses, from each joint's last STATUS (every tick: the velocity
         low-pass runs on the last raw velocity also when no new STATUS came)."""
         np.greater(self.updates, 0, out=self.valid)
-        latest = self._status[:, self._col_measured].T
-        np.copyto(self._measured, latest, where=~np.isnan(latest))
+        not_nan = self._not_nan
+        np.isnan(self._status, out=not_nan)
+        np.invert(not_nan, out=not_nan)
+        np.copyto(self._held, self._status, where=not_nan)
         w, v = self._raw_velocity, self.velocity_rad_s
         np.copyto(v, v + self._alpha * (w - v), where=~np.isnan(w))
-        np.floor_divide(self._status[:, self._col_state], 16.0, out=self.state, casting="unsafe")
+        np.floor_divide(self._status[self._col_state], 16.0, out=self.state, casting="unsafe")
         np.equal(self.state, int(BoardState.ENABLED), out=self.enabled)
-        raw = int(np.bitwise_or.reduce(self._status[:, self._col_faults].astype(np.int64)))
+        raw = int(_or(self._status[self._col_faults].astype(np.int64)))
         f = self._fault_memo.get(raw)
         if f is None:
             f = self._fault_memo[raw] = Fault(raw)

@@ -78,6 +78,9 @@ class CommandEncoder:
     ``node_ids[i]``: the board of slot i; ``position_mode[i]``: slot i sends POSITION
     commands (stiff joints), else TORQUE. ``ids[i]`` is the arbitration id of slot i's
     command and :meth:`encode` returns all slots' payloads end to end, ``length`` bytes each.
+
+    The two scaled signals of every slot (the reference, AccelRef) are converted as one
+    (2 × slots) matrix in preallocated buffers: six numpy calls per tick for all frames.
     """
 
     def __init__(self, node_ids: Sequence[int], position_mode: Sequence[bool]) -> None:
@@ -95,13 +98,19 @@ class CommandEncoder:
             for n, p in zip(node_ids, position_mode, strict=True)
         ]
         self._packer = struct.Struct("<" + "".join(c.layout.format[1:] for c in codecs))
-        # per slot: the reference signal (scale, raw bounds, NaN code) and AccelRef's
+        # per slot, row 0: the reference signal (TorqueRef or PositionRef), row 1: AccelRef
         value = [next(s for s in c.signals if _ROLE[s.name] == 2) for c in codecs]
         accel = next(s for s in CODECS[frame_id(FC_CMD_TORQUE, 1)].signals if _ROLE[s.name] == 3)
-        self._value_scale = np.array([s.scale for s in value])
-        self._value_bounds = np.array([s.raw_bounds for s in value], dtype=float).T
-        self._value_invalid = np.array([s.invalid for s in value])
-        self._accel = accel
+        signals = (value, [accel] * len(codecs))
+        self._scale = np.array([[s.scale for s in row] for row in signals]).reshape(2, -1)
+        bounds = np.array([[s.raw_bounds for s in row] for row in signals], dtype=float)
+        self._raw_lo = bounds[..., 0].reshape(2, -1)
+        self._raw_hi = bounds[..., 1].reshape(2, -1)
+        self._raw_invalid = np.array([[s.invalid for s in row] for row in signals], dtype=float)
+        self._raw_invalid = self._raw_invalid.reshape(2, -1)
+        self._physical = np.zeros((2, len(codecs)))
+        self._scaled = np.zeros((2, len(codecs)))
+        self._is_nan = np.zeros((2, len(codecs)), dtype=bool)
         # the raw values of every frame, in wire order, as positions in the (slots × 5) matrix
         self._order = np.array(
             [i * len(_ROLE) + _ROLE[s.name] for i, c in enumerate(codecs) for s in c.signals]
@@ -111,20 +120,31 @@ class CommandEncoder:
     def encode(self, seq: np.ndarray, value: np.ndarray, accel_rad_s2: np.ndarray) -> bytes:
         """``value[i]``: slot i's τ_ref (N·m) or position (rad); ``accel_rad_s2[i]``: θ̈_ref
         (TORQUE slots only); ``seq`` the sequence numbers (0–255)."""
+        phys, x = self._physical, self._scaled
+        phys[0] = value
+        phys[1] = accel_rad_s2
+        lo, hi, invalid = self._raw_lo, self._raw_hi, self._raw_invalid
+        _fixed_point(phys, self._scale, lo, hi, invalid, x, self._is_nan)
         raw = self._raw
         raw[:, 0] = seq
-        raw[:, 2] = _fixed_point(value, self._value_scale, self._value_bounds, self._value_invalid)
-        a = self._accel
-        raw[:, 3] = _fixed_point(accel_rad_s2, a.scale, a.raw_bounds, a.invalid)
+        raw[:, 2:4] = x.T  # whole numbers: the cast to int64 is exact
         return self._packer.pack(*raw.ravel()[self._order].tolist())
 
 
 def _fixed_point(
     value: np.ndarray,
-    scale: float | np.ndarray,
-    bounds: tuple[int, int] | np.ndarray,
-    invalid: int | np.ndarray,
-) -> np.ndarray:
-    """Physical -> raw: round half to even, saturated; NaN -> ``invalid``."""
-    raw = np.rint(np.clip(value / scale, bounds[0], bounds[1]))
-    return np.where(np.isnan(value), invalid, raw).astype(np.int64)
+    scale: np.ndarray,
+    raw_lo: np.ndarray,
+    raw_hi: np.ndarray,
+    invalid: np.ndarray,
+    out: np.ndarray,
+    is_nan: np.ndarray,
+) -> None:
+    """Physical -> raw into ``out`` (float, whole numbers): round half to even, saturated at
+    ``[raw_lo, raw_hi]``; NaN -> ``invalid``. ``is_nan`` is scratch of value's shape."""
+    np.divide(value, scale, out=out)
+    np.maximum(out, raw_lo, out=out)  # with the next line np.clip's result, without its wrapper
+    np.minimum(out, raw_hi, out=out)
+    np.rint(out, out=out)
+    np.isnan(value, out=is_nan)
+    np.copyto(out, invalid, where=is_nan)

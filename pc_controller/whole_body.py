@@ -52,6 +52,7 @@ from pc_controller.wbc import WholeBodyId
 ENABLE_RETRY_NS: Final = 100_000_000
 TIMING_WINDOW_TICKS: Final = 600_000  # 10 min at 1 kHz: 4.8 MB per series of wall times
 ESTIMATORS = ("staged", "kinematic")
+_all: Final = np.logical_and.reduce  # ndarray.all adds a Python-level wrapper
 _EST_SIGNALS = (
     "base_x_m", "base_y_m", "base_z_m", "base_vx_m_s", "base_vy_m_s", "base_vz_m_s",
     "yaw_rad", "com_z_m",
@@ -113,6 +114,21 @@ class WholeBodyController(Component[BodyControllerConfig, PcInputs, PcOutputs]):
         self._encoder = CommandEncoder(
             [j.node_id for j in config.joints], [j.position_joint for j in config.joints]
         )
+        # per bus, the command of each of its joints (in joint order): (id, payload slice)
+        width = self._encoder.length
+        self._command_slots = tuple(
+            (
+                bus,
+                tuple(
+                    (self._encoder.ids[i], i * width, (i + 1) * width)
+                    for i, j in enumerate(config.joints)
+                    if j.bus == bus
+                ),
+            )
+            for bus in self._buses
+        )
+        self._is_fd = self._encoder.is_fd
+        self._command_value = np.zeros(self.n)  # τ_ref, or the hold angle of a stiff joint
         self._start_ns = round(config.start_s * 1e9)
         self._seq = np.zeros(self.n, dtype=np.int64)  # the next command seq of each board
         self._last_enable = np.full(self.n, -(1 << 62), dtype=np.int64)
@@ -239,14 +255,24 @@ class WholeBodyController(Component[BodyControllerConfig, PcInputs, PcOutputs]):
         ``start_s`` is reached, to every ENABLED board a POSITION command (hold the initial
         angle) or a TORQUE command (τ_ref, θ̈_ref)."""
         st = self.state
+        value = self._command_value
+        np.copyto(value, self.tau_ref)
+        np.copyto(value, self.q0_j, where=self.position_joint)
+        if t_ns >= self._start_ns and _all(st.enabled):  # running: a command to every board
+            payload = self._encoder.encode(self._seq, value, self.qdd_ref)
+            self._seq += 1
+            self._seq &= 0xFF
+            fd = self._is_fd
+            return tuple(
+                (bus, tuple([CanFrame(fid, payload[a:b], t_ns, fd) for fid, a, b in slots]))
+                for bus, slots in self._command_slots
+            )
         booting = (st.state == -1) | (st.state == int(BoardState.BOOT))
         booting |= st.state == int(BoardState.IDLE)
         enable = booting & (t_ns - self._last_enable >= ENABLE_RETRY_NS)
         command = ~booting & st.enabled & (t_ns >= self._start_ns)
         self._last_enable[enable] = t_ns
-        payload = self._encoder.encode(
-            self._seq, np.where(self.position_joint, self.q0_j, self.tau_ref), self.qdd_ref
-        )
+        payload = self._encoder.encode(self._seq, value, self.qdd_ref)
         self._seq[command] = (self._seq[command] + 1) & 0xFF
         outs: list[list[CanFrame]] = [[] for _ in self._buses]
         enc = self._encoder
