@@ -19,6 +19,8 @@ from pc_controller.robot import RobotModel
 from pc_controller.wbc import OrientationReference, PoseReference, PositionReference, WholeBodyId
 from pc_controller.wbc.controller import TaskReference
 
+_Signals = tuple[tuple[str, float], ...]  # (key, value) pairs
+
 
 def _quat_wxyz(R: np.ndarray) -> tuple[float, float, float, float]:
     """Unit quaternion (w, x, y, z) of a rotation matrix (Shepperd's method)."""
@@ -53,6 +55,9 @@ class ReferenceSet:
         self._applied: tuple[tuple[str, ...], tuple[str, ...]] | None = None
         self.initial: dict[str, tuple[np.ndarray, np.ndarray]] = {}
         self._signals: dict[str, float] = {}
+        # the reference of each task without motion, and each task's last signals
+        self._constant: dict[str, TaskReference] = {}
+        self._signal_cache: dict[str, tuple[TaskReference | None, _Signals]] = {}
         # read once (pydantic attribute reads and f-strings per tick are slow)
         self._initial_contacts = tuple(config.initial_contacts)
         self._event_times = [e.at_s for e in self.events]
@@ -101,42 +106,58 @@ class ReferenceSet:
                 self.initial[name] = (m.position(t.frame or ""), m.rotation(t.frame or ""))
 
     def references(self, t_s: float, q: np.ndarray, v: np.ndarray) -> dict[str, TaskReference]:
+        """The reference of every active task at ``t_s`` (latched from ``(q, v)`` at the first
+        call). A task without motion keeps one reference object, computed once."""
         if not self.initial:
             self._latch(q, v)
         out: dict[str, TaskReference] = {}
-        s = self._signals
-        kinds = self._kinds
+        constant = self._constant
         for name in self.wbc.active_tasks:
-            kind = kinds[name]
-            p0, R0 = self.initial[name]
-            ref = vector_reference(self.motions.get(name, ()), t_s)
-            if kind == "com" or kind == "position":
-                out[name] = PositionReference(p0 + ref.value, ref.rate, ref.accel)
-            elif kind == "orientation":
-                R = rotation_from_vector(ref.value) @ R0
-                out[name] = OrientationReference(R, ref.rate, ref.accel)
-            else:  # pose: the motion moves the position, the orientation holds
-                out[name] = PoseReference(
-                    PositionReference(p0 + ref.value, ref.rate, ref.accel),
-                    OrientationReference(R0),
-                )
-        for name, kind in kinds.items():
-            r: TaskReference | None = out.get(name)
-            # built above from exactly these classes: type checks (a failed isinstance on a
-            # msgspec Struct class costs ~0.2 µs)
-            if type(r) is PoseReference:
-                r = r.position
-            if type(r) is PositionReference:
-                kx, ky, kz = self._position_keys[name]
-                x, y, z = r.position_m.tolist()
-                s[kx], s[ky], s[kz] = x, y, z
-            elif type(r) is OrientationReference:
-                kw, kqx, kqy, kqz = self._orientation_keys[name]
-                s[kw], s[kqx], s[kqy], s[kqz] = _quat_wxyz(r.rotation)
-            elif kind in ("com", "position", "pose"):  # inactive (a swing task on the floor)
-                for k in self._position_keys[name]:
-                    s[k] = math.nan
+            ref = constant.get(name)
+            if ref is None:
+                ref = self._reference(name, t_s)
+                if not self.motions.get(name):
+                    constant[name] = ref
+            out[name] = ref
+        s = self._signals
+        cache = self._signal_cache
+        for name, kind in self._kinds.items():
+            r = out.get(name)
+            entry = cache.get(name)
+            if entry is None or entry[0] is not r:  # a new reference (or none): its signals
+                entry = cache[name] = (r, self._reference_signals(name, kind, r))
+            s.update(entry[1])
         return out
+
+    def _reference(self, name: str, t_s: float) -> TaskReference:
+        kind = self._kinds[name]
+        p0, R0 = self.initial[name]
+        ref = vector_reference(self.motions.get(name, ()), t_s)
+        if kind == "com" or kind == "position":
+            return PositionReference(p0 + ref.value, ref.rate, ref.accel)
+        if kind == "orientation":
+            R = rotation_from_vector(ref.value) @ R0
+            return OrientationReference(R, ref.rate, ref.accel)
+        # pose: the motion moves the position, the orientation holds
+        return PoseReference(
+            PositionReference(p0 + ref.value, ref.rate, ref.accel), OrientationReference(R0)
+        )
+
+    def _reference_signals(self, name: str, kind: str, r: TaskReference | None) -> _Signals:
+        """``pc/ref/<task>/…`` of one task's reference: its position (a pose's), or its
+        orientation quaternion; NaN positions for an inactive position task (a swing task
+        on the floor); nothing for an inactive orientation task."""
+        # built by _reference from exactly these classes: type checks (a failed isinstance
+        # on a msgspec Struct class costs ~0.2 µs)
+        if type(r) is PoseReference:
+            r = r.position
+        if type(r) is PositionReference:
+            return tuple(zip(self._position_keys[name], r.position_m.tolist(), strict=True))
+        if type(r) is OrientationReference:
+            return tuple(zip(self._orientation_keys[name], _quat_wxyz(r.rotation), strict=True))
+        if kind in ("com", "position", "pose"):
+            return tuple((k, math.nan) for k in self._position_keys[name])
+        return ()
 
     def signals(self) -> dict[str, float]:
         return self._signals

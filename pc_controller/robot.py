@@ -42,7 +42,7 @@ class RobotModel:
         self._frame_ids: dict[str, int] = {}
         self.q = pin.neutral(self.model)
         self.v = np.zeros(self.nv)
-        self._lower = np.tril_indices(self.nv, -1)
+        self._strictly_lower = np.tril(np.ones((self.nv, self.nv), dtype=bool), -1)
         self._zero_v = np.zeros(self.nv)
 
     # ------------------------------------------------------------------ lookups
@@ -92,7 +92,7 @@ class RobotModel:
         if dynamics:
             pin.crba(m, d, self.q)
             M = d.M  # a view of data.M: crba fills its upper triangle only
-            M[self._lower] = M.T[self._lower]
+            np.copyto(M, M.T, where=self._strictly_lower)
             pin.nonLinearEffects(m, d, self.q, self.v)
 
     @property

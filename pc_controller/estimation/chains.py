@@ -129,20 +129,19 @@ class BaseFrameKinematics:
         self.com_in_base_m = np.zeros(3)
         self.contacts = contacts
         self.imu_frame = imu_frame
-        self._fresh = False
+        self._key = b""  # the joint state of the last update (see update)
 
     def update(self, joint_positions_rad: np.ndarray, joint_velocities_rad_s: np.ndarray) -> None:
         """Forward kinematics (and joint-induced velocities) with the base at the origin."""
-        if (
-            self._fresh
-            and np.array_equal(self._q[7:], joint_positions_rad)
-            and np.array_equal(self._v[6:], joint_velocities_rad_s)
-        ):
+        # the joint state as bytes: equal bytes give equal results (a cheaper test than
+        # np.array_equal, which also says "not equal" for NaN, then recomputes)
+        key = joint_positions_rad.tobytes() + joint_velocities_rad_s.tobytes()
+        if key == self._key:
             return  # already at this joint state
+        self._key = key
         m, d = self.model, self.data
         self._q[7:] = joint_positions_rad
         self._v[6:] = joint_velocities_rad_s
-        self._fresh = True
         pin.forwardKinematics(m, d, self._q, self._v)
         self.com_in_base_m = pin.centerOfMass(m, d, pin.KinematicLevel.POSITION, False).copy()
         for k, fid in enumerate(self._ids):
