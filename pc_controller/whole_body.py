@@ -207,13 +207,14 @@ class WholeBodyController(Component[BodyControllerConfig, PcInputs, PcOutputs]):
         for name in self.contact_normal_n:
             w = out.contact_wrench.get(name)
             self.contact_normal_n[name] = float(w[2]) if out.ok and w is not None else 0.0
-        tau = np.where(out.torque_commanded, out.torque_joint_nm, 0.0)
-        self.tau_ref = np.clip(tau, self._neg_torque_limit, self._torque_limit)
+        # (np.minimum(np.maximum(…)) is np.clip without its Python-level wrapper)
+        tau = out.torque_joint_nm  # zero for the joints not commanded
+        self.tau_ref = np.minimum(np.maximum(tau, self._neg_torque_limit), self._torque_limit)
         if out.ok and out.joint_acceleration is not None:
             qdd = np.where(out.torque_commanded, out.joint_acceleration[6:], 0.0)
             a = self._accel_limit
             self.accel_clips += int(np.count_nonzero(np.abs(qdd) > a))
-            self.qdd_ref = np.clip(qdd, -a, a)
+            self.qdd_ref = np.minimum(np.maximum(qdd, -a), a)
         frames = self._frames(t_ns)
         self._record(t_s)
         return PcOutputs(frames)

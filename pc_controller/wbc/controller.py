@@ -74,8 +74,6 @@ class WholeBodyId:
         self._active = tuple(c.name for c in self.config.contacts)
         self._tasks = tuple(t.name for t in self.config.tasks)
         self._anchors: dict[str, tuple[np.ndarray, np.ndarray]] = {}
-        self._commanded_mask: np.ndarray | None = None
-        self._mask_for: tuple[int, ...] = ()
         self.layout = self._layout()
         self.last_safe_torque_nm = np.zeros(robot.n_joints)
         self.qp_failures = 0
@@ -107,6 +105,13 @@ class WholeBodyId:
             stiff_joints=self._stiff,
             active_tasks=self._tasks,
         )
+        # the joints whose torques are sent, and the bound their |τ| is checked against (∞
+        # for the others: their torques are what their boards supply, not sent)
+        commanded = np.ones(self.robot.n_joints, dtype=bool)
+        commanded[list(self._stiff)] = False
+        self._commanded_mask = commanded
+        limit = layout.torque_limit_nm
+        self._torque_check_nm = np.where(commanded, limit * (1 + 1e-6) + 1e-6, np.inf)
         # per floating task, what task_accelerations reads every tick (config read once):
         # (name, frame id (-1: the CoM), kp, kd, has position, has orientation)
         self._task_plan = tuple(
@@ -216,11 +221,12 @@ class WholeBodyId:
     def _fail(self, status: str, t0: float, build_ms: float = 0.0) -> WbcOutput:
         self.qp_failures += 1
         self.fault = True
+        commanded = self._commanded()
         return WbcOutput(
             ok=False,
             status=status,
-            torque_joint_nm=self.last_safe_torque_nm.copy(),
-            torque_commanded=self._commanded(),
+            torque_joint_nm=np.where(commanded, self.last_safe_torque_nm, 0.0),
+            torque_commanded=commanded,
             qp_failures=self.qp_failures,
             build_ms=build_ms,
             solve_ms=(time.perf_counter() - t0) * 1e3 - build_ms,
@@ -228,12 +234,7 @@ class WholeBodyId:
 
     def _commanded(self) -> np.ndarray:
         """True for every joint whose torque is commanded (not stiff): a new array."""
-        mask = self._commanded_mask
-        if mask is None or self._mask_for != self._stiff:
-            mask = np.ones(self.robot.n_joints, dtype=bool)
-            mask[list(self._stiff)] = False
-            self._commanded_mask, self._mask_for = mask, self._stiff
-        return mask.copy()
+        return self._commanded_mask.copy()
 
     def step(
         self,
@@ -268,11 +269,8 @@ class WholeBodyId:
             return self._fail(f"QP not solved: {result.status}", t0, build_ms)
         sol = problem.recover(result.x)
         commanded = self._commanded()
-        limit = self.layout.torque_limit_nm
         tau = sol.torque_joint_nm
-        if not _all(np.isfinite(tau)) or _any(
-            np.abs(tau[commanded]) > limit[commanded] * (1 + 1e-6) + 1e-6
-        ):
+        if not _all(np.isfinite(tau)) or _any(np.abs(tau) > self._torque_check_nm):
             return self._fail(
                 "QP solution violates the torque limits or is not finite", t0, build_ms
             )

@@ -38,9 +38,9 @@ N and N·m (at the contact frame's origin, in its axes), σ in m/s² or rad/s².
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
 from typing import Final
 
+import msgspec
 import numpy as np
 import pinocchio as pin
 from scipy.linalg.lapack import dposv as _dposv
@@ -98,8 +98,7 @@ def contact_inequalities(contact: ContactConfig) -> tuple[np.ndarray, np.ndarray
     return np.array(rows, dtype=float), np.zeros(10)
 
 
-@dataclass(frozen=True)
-class QpIndex:
+class QpIndex(msgspec.Struct, frozen=True):
     """Where each quantity of eq. 13 lives. ``x = [q̈_j (non-stiff joints); λ]``; the base
     acceleration, τ and σ are eliminated (recovered by :meth:`QpProblem.recover`)."""
 
@@ -115,8 +114,7 @@ class QpIndex:
     eliminated: tuple[str, ...] = ("base_acceleration", "torque", "task_slack")
 
 
-@dataclass(frozen=True)
-class QpSolution:
+class QpSolution(msgspec.Struct, frozen=True):
     """Eq. 13's variables recovered from x."""
 
     joint_acceleration: np.ndarray  # q̈, nv (base twist rate in the base frame, joints)
@@ -125,10 +123,11 @@ class QpSolution:
     task_slack: np.ndarray  # σ stacked, m/s² or rad/s²
 
 
-@dataclass(frozen=True)
-class QpProblem:
+class QpProblem(msgspec.Struct, frozen=True):
     """``min ½xᵀPx + cᵀx  s.t.  A x = b,  h_l ≤ G x ≤ h_u,  x_l ≤ x ≤ x_u`` (piqp's form),
-    dense, P and G Fortran-ordered, plus the affine maps back to eq. 13's variables."""
+    dense, P and G Fortran-ordered, plus the affine maps back to eq. 13's variables. (The
+    records of this module are msgspec Structs: built in C, where a frozen dataclass's
+    ``__init__`` is interpreted, ~1 µs per field.)"""
 
     P: np.ndarray
     c: np.ndarray
@@ -436,9 +435,11 @@ def build_qp(
 
     # Base rows solved for q̈_b: q̈_f = E x + e (step 2 of the module docstring).
     jd = layout.joint_dofs
+    # the columns of M of the free joints, gathered once: M_f[:6] = M_bj, M_f[6:] = M_jj
+    M_f = M[:, 6:].take(layout.free_joints, 1) if stiff else M[:, 6:]
     # One Cholesky solve M_bb [E_b | e_b] = [−M_bj | J_c,bᵀ | −h_b] (M_bb is SPD).
     rhs = layout.base_rhs
-    np.negative(M[:6, jd] if stiff else M[:6, 6:], out=rhs[:, :n_qdd])
+    np.negative(M_f[:6], out=rhs[:, :n_qdd])
     rhs[:, n_qdd:n] = J_contact[:, :6].T
     np.negative(h[:6], out=rhs[:, n])
     _, sol, info = _dposv(M[:6, :6], rhs)
@@ -450,7 +451,7 @@ def build_qp(
     M_jb = M[6:, :6]
     T, t_vec = layout.T, layout.t
     np.matmul(M_jb, E_b, out=T)
-    T[:, :n_qdd] += M[6:, jd] if stiff else M[6:, 6:]
+    T[:, :n_qdd] += M_f[6:]
     T[:, n_qdd:] -= J_contact[:, 6:].T
     np.matmul(M_jb, e_b, out=t_vec)
     t_vec += h[6:]

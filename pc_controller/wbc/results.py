@@ -42,7 +42,8 @@ TaskReference = PositionReference | OrientationReference | PoseReference
 
 class WbcOutput(msgspec.Struct, frozen=True):
     """One step. ``torque_joint_nm`` is what to send (the last safe torques if ``ok`` is
-    False); the other arrays are this step's solution (None when it failed)."""
+    False), zero for the joints whose torque is not commanded (``torque_commanded``); the
+    other arrays are this step's solution (None when it failed)."""
 
     ok: bool
     status: str

@@ -4,8 +4,7 @@ not raised; the solver object is set up once and then only updated."""
 
 from __future__ import annotations
 
-import dataclasses
-
+import msgspec
 import numpy as np
 import pytest
 
@@ -115,7 +114,7 @@ def test_setup_once_then_update_and_resetup_on_new_shape() -> None:
     s = QpSolver(QpSolverConfig(unconstrained_shortcut=False))
     p = _tiny_problem()
     for k in range(3):
-        res = s.solve(dataclasses.replace(p, c=np.array([-2.0 - k, -4.0])))
+        res = s.solve(msgspec.structs.replace(p, c=np.array([-2.0 - k, -4.0])))
         assert res.ok
     assert s.setups == 1
     bigger = _tiny_problem(
@@ -126,5 +125,5 @@ def test_setup_once_then_update_and_resetup_on_new_shape() -> None:
     assert s.solve(bigger).ok
     assert s.setups == 2
     # an update after a changed bound uses the new bound (not the setup's values)
-    res = s.solve(dataclasses.replace(bigger, h_u=np.array([0.5, 5.0])))
+    res = s.solve(msgspec.structs.replace(bigger, h_u=np.array([0.5, 5.0])))
     assert res.x.sum() == pytest.approx(0.5, abs=1e-6)
