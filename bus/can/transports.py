@@ -85,7 +85,8 @@ def open_can_bus(
 
     ``zenoh``: an open ``zenoh.Session`` (shared, not closed with the bus), a ZenohConfig
     (the bus opens a session, shared with this process's other buses of that config) or
-    None (a loopback-private session: only buses of this process can meet). ``robot``: the key space; default ``zenoh.robot`` or "rig".
+    None (a loopback-private session: only buses of this process can meet). ``robot``: the
+    key space; default ``zenoh.robot`` or "rig".
     ``namespace``: prefixes the channel of ``virtual`` and ``memory`` buses so that concurrent
     runs in one process do not share wires. ``polled`` (``hil_zenoh`` only): decode received batches
     in the thread that reads the bus, with no receive thread (see :mod:`bus.zenoh.can_rx`).

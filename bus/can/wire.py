@@ -119,7 +119,9 @@ def decode_batch_raw(
                 stop = pos + length
                 if stop > end:
                     raise ProtocolError("hil_zenoh batch truncated")
-                append((ts / 1e9 if rx_time is None else rx_time, fid, payload[pos:stop], flags == 3))
+                append(
+                    (ts / 1e9 if rx_time is None else rx_time, fid, payload[pos:stop], flags == 3)
+                )
                 pos = stop
                 continue
             n_data = 0 if flags & F_RTR else length

@@ -84,7 +84,9 @@ def listen_towards(endpoint: str) -> str:
     return f"tcp/[{local}]:0" if ":" in local else f"tcp/{local}:0"
 
 
-def settle_peers(session: Any, quiet_s: float = SETTLE_QUIET_S, max_s: float = SETTLE_MAX_S) -> None:
+def settle_peers(
+    session: Any, quiet_s: float = SETTLE_QUIET_S, max_s: float = SETTLE_MAX_S
+) -> None:
     """Return when ``session``'s set of peers has not changed for ``quiet_s`` (at most
     ``max_s``): the gossip links to the sessions already there are up."""
     deadline = time.monotonic() + max_s
