@@ -1,7 +1,7 @@
 # The single-joint rig with YOUR controller: the emulator runs the plant, the board and the CAN
 # bus alone, in real time, and opens the bus `rig` to outside programs through python-can's
 # hil_zenoh interface. `hil run` writes OUT/external.json (where to connect) and waits for a
-# program to join the bus; tests/integration/external_rig_controller.py is such a program
+# program to join the bus; examples/external_controller.py is such a program
 # (python-can, cantools and the DBC only). pc_link applies to its frames both ways.
 name: single_joint_external
 description: one joint on the test rig, commanded by an external program over hil_zenoh

@@ -43,15 +43,26 @@ def format_validation_error(path: Path | str, err: ValidationError) -> str:
     return "\n".join(lines)
 
 
+DISCRIMINATORS = ("controller",)
+"""Keys that pick a member of a discriminated union (``pc.controller``): a mapping that names
+another member than the base's replaces the base's mapping instead of merging into it."""
+
+
 def deep_merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
-    """``over`` merged into ``base``: mappings merge key by key, lists and scalars replace."""
+    """``over`` merged into ``base``: mappings merge key by key (unless they name another
+    member of a union, :data:`DISCRIMINATORS`), lists and scalars replace."""
     out = dict(base)
     for k, v in over.items():
-        if isinstance(v, dict) and isinstance(out.get(k), dict):
-            out[k] = deep_merge(out[k], v)
+        b = out.get(k)
+        if isinstance(v, dict) and isinstance(b, dict) and not _other_member(b, v):
+            out[k] = deep_merge(b, v)
         else:
             out[k] = v
     return out
+
+
+def _other_member(base: dict[str, Any], over: dict[str, Any]) -> bool:
+    return any(d in base and d in over and base[d] != over[d] for d in DISCRIMINATORS)
 
 
 def read_with_extends(path: Path, _seen: tuple[Path, ...] = ()) -> dict[str, Any]:

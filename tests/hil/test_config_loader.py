@@ -86,3 +86,18 @@ def test_yaml_syntax_error(tmp_path: Path) -> None:
     f.write_text("robot: [unclosed\n")
     with pytest.raises(ConfigError, match="not valid YAML"):
         load_scenario(f)
+
+
+def test_a_pc_of_another_controller_replaces_the_base_pc_instead_of_merging() -> None:
+    from hil.config_io import deep_merge
+
+    base = {"pc": {"controller": "whole_body", "wbc": {"a": 1}}, "seed": 1}
+    assert deep_merge(base, {"pc": {"controller": "external"}}) == {
+        "pc": {"controller": "external"},
+        "seed": 1,
+    }
+    merged = deep_merge(base, {"pc": {"controller": "whole_body", "wbc": {"b": 2}}})
+    assert merged["pc"]["wbc"] == {"a": 1, "b": 2}  # the same member still merges
+    s = load_scenario(CONFIG_DIR / "stance_external.yaml")
+    assert s.pc.controller == "external" and s.clock == "realtime"
+    assert s.robot == "coman" and len(s.joint_order) == 23

@@ -1,5 +1,5 @@
 """``pc: {controller: external}``: the emulated rig runs alone in real time and a separate
-program — python-can, cantools and the DBC only (``external_rig_controller.py``) — drives
+program — python-can, cantools and the DBC only (``examples/external_controller.py``) — drives
 it over ``hil_zenoh`` at the endpoint the emulator writes to ``OUT/external.json``.
 
 Wall-clock figures here are loose by design (real time, a shared machine); the one tight
@@ -21,7 +21,7 @@ from bus.can.codec import DBC_PATH
 from hil.config import CONFIG_DIR
 
 HERE = Path(__file__).parent
-EXTERNAL = HERE / "external_rig_controller.py"
+EXTERNAL = HERE.parents[1] / "examples" / "external_controller.py"
 SCENARIO = CONFIG_DIR / "single_joint_external.yaml"
 
 
