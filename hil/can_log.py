@@ -17,7 +17,7 @@ from __future__ import annotations
 import time
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Literal
+from typing import Any, Literal
 
 import can
 
@@ -72,4 +72,20 @@ class CanCapture:
         self._writer.stop()
 
 
-__all__ = ["FORMATS", "CanCapture", "CaptureClock", "CaptureFormat", "capture_path"]
+def open_capture(scenario: Any, bus: str) -> CanCapture | None:
+    """The capture of ``bus`` the scenario's ``can_log`` asks for (None: no capture)."""
+    log = scenario.can_log
+    if log is None:
+        return None
+    clock: CaptureClock = "wall" if scenario.clock == "realtime" else "sim"
+    return CanCapture(capture_path(Path(log.folder), bus, log.format), bus, clock)
+
+
+__all__ = [
+    "FORMATS",
+    "CanCapture",
+    "CaptureClock",
+    "CaptureFormat",
+    "capture_path",
+    "open_capture",
+]

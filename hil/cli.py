@@ -36,6 +36,12 @@ class Clock(str, Enum):
     realtime = "realtime"
 
 
+class CanLogFormat(str, Enum):
+    log = "log"
+    asc = "asc"
+    blf = "blf"
+
+
 class Rerun(str, Enum):
     none = "none"
     save = "save"
@@ -73,6 +79,12 @@ def run(
         help="in-process CAN bus: memory (default), or python-can's virtual (default: the "
         "file's interface, else memory)",
     ),
+    can_log: Path | None = typer.Option(
+        None, help="capture every bus's traffic to DIR/<bus>.<format> (python-can's writers)"
+    ),
+    can_log_format: CanLogFormat = typer.Option(
+        CanLogFormat.log, help="capture format: log (candump), asc or blf (Vector)"
+    ),
 ) -> None:
     """Run a scenario (any robot and controller); writes OUT/metrics.json (and
     OUT/recording.rrd with --rerun save). With an external PC (pc.controller external) it
@@ -83,6 +95,8 @@ def run(
         ov = _overrides(duration, seed)
         if clock is not None:
             ov["clock"] = clock.value
+        if can_log is not None:
+            ov["can_log"] = {"folder": str(can_log), "format": can_log_format.value}
         scenario = load_scenario(config, **ov)
         result = run_scenario(
             scenario,

@@ -203,6 +203,15 @@ ClockMode = Literal["lockstep", "realtime"]
 CLOCKS: tuple[ClockMode, ...] = ("lockstep", "realtime")
 
 
+class CanLogSection(Frozen):
+    """``can_log``: capture every bus's traffic at its board host (:mod:`hil.can_log`), one
+    file per bus, ``folder/<bus>.<format>``, with simulated timestamps in lockstep and the
+    wall clock in real time. ``hil run --can-log DIR`` sets it."""
+
+    folder: Path
+    format: Literal["log", "asc", "blf"] = "log"
+
+
 class Scenario(Frozen):
     """One run of one robot (see the module doc). ``buses``, ``actuators`` and ``joint_order``
     are filled by :func:`load_scenario` from the robot files."""
@@ -229,6 +238,7 @@ class Scenario(Frozen):
     bounds: Bounds | None = None
     fell_base_height_m: float = Field(0.35, gt=0, description="base below this: fallen")
     zenoh: ZenohConfig = Field(default_factory=ZenohConfig)
+    can_log: CanLogSection | None = None
 
     @model_validator(mode="after")
     def _consistent(self) -> Scenario:

@@ -25,6 +25,7 @@ from bus.clock import TickClock
 from bus.config import ZenohConfig
 from bus.messages import ImuFtSample, MotorVoltages, PlantSensors
 from bus.zenoh.session import close_session, loopback_endpoint, open_session
+from hil.can_log import open_capture
 from hil.runtime import gateway as gw
 from hil.runtime.components import make_controller, make_plant
 from hil.runtime.heap import frozen_heap
@@ -73,10 +74,10 @@ def run_inprocess(
     volts: dict[str, MemoryPort[MotorVoltages]] = {b: MemoryPort() for b in graph.buses}
     opened: list[can.BusABC] = []
     outside_session = None
+    board_nodes: list[BoardsNode] = []
     try:
         pc_eps: dict[str, CanEndpoint] = {}
         board_eps: dict[str, CanEndpoint] = {}
-        board_nodes: list[BoardsNode] = []
         for b, cfg in graph.buses.items():
             cfg = cfg.model_copy(update={"interface": interface})
             bus_b = open_can_bus(cfg, node=f"boards/{b}", namespace=ns)
@@ -84,7 +85,8 @@ def run_inprocess(
             opened += [bus_b, bus_p]
             board_eps[b] = CanEndpoint(bus_b, cfg, "boards", scenario.seed, period)
             pc_eps[b] = CanEndpoint(bus_p, cfg, "pc", scenario.seed, period)
-            board_nodes.append(BoardsNode(graph.hosts[b], sensors, volts[b], board_eps[b]))
+            capture = open_capture(scenario, b)
+            board_nodes.append(BoardsNode(graph.hosts[b], sensors, volts[b], board_eps[b], capture))
         indices = {b: graph.joint_indices(b) for b in graph.buses}
         plant = PlantNode(make_plant(scenario), period, sensors, volts, indices, imu_ft)
         pc: PcNode | gw.GatewayNode
@@ -114,6 +116,8 @@ def run_inprocess(
             result.extra["pc_timings_ms"] = pc_timings
         return result
     finally:
+        for node in board_nodes:
+            node.close()
         for bus in opened:
             bus.shutdown()
         close_session(outside_session)

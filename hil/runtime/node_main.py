@@ -107,6 +107,8 @@ def run_node(
             realtime = run_driven(steps, ticks, nodes.newest)
         for w in writers:
             w.flush()
+    for close in nodes.closers:
+        close()
     if realtime is not None:
         realtime.update(nodes.realtime_stats())
     if stats_path:

@@ -23,6 +23,7 @@ from bus.errors import PeerTimeoutError
 from bus.messages import Ack, PlantSensors, decode
 from bus.zenoh.can_bus import ZenohCanBus
 from bus.zenoh.session import open_session, wait_until_matched
+from hil.can_log import open_capture
 from hil.config import Scenario
 from hil.runtime import gateway as gw
 from hil.runtime.components import make_controller, make_plant
@@ -120,6 +121,7 @@ class NodeSet:
     endpoints: dict[str, dict[str, CanEndpoint]] = field(default_factory=dict)
     ports: dict[str, ZenohPort[Any]] = field(default_factory=dict)
     outside_session: Any = None
+    closers: list[Callable[[], None]] = field(default_factory=list)  # at the end of the run
 
     def realtime_stats(self) -> dict[str, Any]:
         """Late frames per side and bus, and the ports' stale/late counts."""
@@ -198,7 +200,9 @@ def build_parts(role: str, scenario: Scenario, session: Any) -> NodeSet:
                 out.newest = out.ports["sensors"].wait_newer
             volt_out = _publisher(session, graph.ports[f"voltages/{spec.bus}"])
             ep = endpoint(spec.bus, "boards")
-            node = BoardsNode(graph.hosts[spec.bus], sensors_in, volt_out, ep)
+            capture = open_capture(scenario, spec.bus)
+            node = BoardsNode(graph.hosts[spec.bus], sensors_in, volt_out, ep, capture)
+            out.closers.append(node.close)
             out.parts.append(Part(spec.name, waiter({spec.bus: ep}, "boards"), node.tick))
         else:
             imu_in = reader("imu") if imu is not None else None

@@ -27,6 +27,7 @@ from bus.messages import (
     PlantSensors,
     Push,
 )
+from hil.can_log import CanCapture
 from hil.runtime.ports import Port
 
 Signals = tuple[tuple[str, ...], tuple[float, ...]]
@@ -90,8 +91,10 @@ class BoardsNode:
         sensors_in: Port[PlantSensors],
         voltages_out: Port[MotorVoltages],
         can: CanEndpoint,
+        capture: CanCapture | None = None,
     ) -> None:
         self.name = f"boards/{host_config.bus}"
+        self.capture = capture  # the bus's traffic at this host (``can_log``), closed by close()
         self.host = BoardHost()
         self.host.reset(host_config)
         self.period_ns = TickClock(host_config.tick_hz).period_ns
@@ -104,7 +107,15 @@ class BoardsNode:
         out = self.host.step(t, BoardHostInputs(self.sensors_in.get(k - 1), frames))
         self.voltages_out.put(k, out.voltages)
         self.can.send(out.frames, t)
+        if self.capture is not None:
+            self.capture.record(t, frames, out.frames)
         return self._keys, self.host.signal_values()
+
+    def close(self) -> None:
+        """Close the capture file, if any (idempotent)."""
+        if self.capture is not None:
+            self.capture.close()
+            self.capture = None
 
 
 class PcNode:
