@@ -7,7 +7,9 @@ whose MuJoCo model is built from ``plant.rig``), then what the scenario sets: ra
 duration, the PC link, the plant (initial state, pushes, supports, IMU, F/T, the rig's link
 and hand), the boards' firmware (torque law, watchdog, gains) and the PC (``pc.controller:
 joint`` — the single-joint outer loop, PC-side torque loop and voltage PD — or
-``whole_body`` — estimators and QP inverse dynamics, with the ``bounds`` a run must meet).
+``whole_body`` — estimators and QP inverse dynamics, with the ``bounds`` a run must meet),
+and what its Rerun recording holds (``telemetry``: 3D and plot rates, the ghost's estimator,
+the ports of ``serve``).
 
 A file may start with ``extends: <file>`` (relative to itself): the named file is loaded
 first and this one is deep-merged over it (mappings merge key by key, lists and scalars
@@ -28,6 +30,7 @@ from bus.config import CanBusConfig, Frozen, LinkConfig, ZenohConfig
 from bus.errors import ConfigError
 from hil.bus_layout import load_bus_layout
 from hil.config_io import format_validation_error, read_with_extends, read_yaml
+from hil.telemetry.config import TelemetryConfig
 from pc_controller.body_config import (
     BodyControllerConfig,
     BodyJointConfig,
@@ -180,6 +183,7 @@ class Scenario(Frozen):
     bounds: Bounds | None = None
     fell_base_height_m: float = Field(0.35, gt=0, description="base below this: fallen")
     zenoh: ZenohConfig = Field(default_factory=ZenohConfig)
+    telemetry: TelemetryConfig = Field(default_factory=TelemetryConfig)
 
     @model_validator(mode="after")
     def _consistent(self) -> Scenario:
@@ -189,6 +193,13 @@ class Scenario(Frozen):
             raise ValueError("bounds: a whole-body scenario states the bounds its runs must meet")
         if self.pc.controller == "joint" and len(self.buses) != 1:
             raise ValueError(f"pc.controller joint drives one CAN bus, got {sorted(self.buses)}")
+        tel, control = self.telemetry, self.rates.control_hz
+        for name, rate in (("rate_3d_hz", tel.rate_3d_hz), ("plot_hz", tel.plot_hz)):
+            if rate is not None and rate > control:
+                raise ValueError(
+                    f"telemetry.{name}: {rate:g} Hz is above the control rate {control:g} Hz "
+                    "(the trace has one row per control tick)"
+                )
         return self
 
     # ------------------------------------------------------------ derived

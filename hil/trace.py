@@ -39,6 +39,7 @@ class _Segment:
     start: int
     blocks: list[np.ndarray] = field(default_factory=list)
     rows: int = 0
+    _col: dict[str, int] | None = None
 
     def array(self) -> np.ndarray:
         if len(self.blocks) != 1:
@@ -49,6 +50,12 @@ class _Segment:
     def add(self, block: np.ndarray) -> None:
         self.blocks.append(block)
         self.rows += block.shape[0]
+
+    def col_index(self) -> dict[str, int]:
+        """Column of each name (built once)."""
+        if self._col is None:
+            self._col = {n: j for j, n in enumerate(self.names)}
+        return self._col
 
 
 _PACKED = (bytes, bytearray, memoryview)
@@ -195,6 +202,37 @@ class TraceRecorder:
                 if lo < hi:
                     j = seg.names.index(name)
                     out[lo - start : hi - start] = seg.array()[lo - seg.start : hi - seg.start, j]
+        return out
+
+    def columns(self, names: Sequence[str], start: int = 0, stop: int | None = None) -> np.ndarray:
+        """Signals ``names`` at trace rows ``[start, stop)`` as one ``(len(names), rows)``
+        array (NaN where a node did not log a signal, or for a name the trace does not have):
+        :meth:`column` for many signals at once, one slice per segment."""
+        self._flush()
+        n = len(self.ticks)
+        stop = n if stop is None else min(stop, n)
+        out = np.full((len(names), max(stop - start, 0)), np.nan)
+        for segs in self._segments:
+            for seg in segs:
+                lo, hi = max(seg.start, start), min(seg.start + seg.rows, stop)
+                if lo >= hi:
+                    continue
+                col = seg.col_index()
+                rows, cols = [], []
+                for i, name in enumerate(names):
+                    j = col.get(name)
+                    if j is not None:
+                        rows.append(i)
+                        cols.append(j)
+                if not rows:
+                    continue
+                at = seg.start  # the blocks one by one: no copy of the whole segment
+                for block in seg.blocks:
+                    b_lo, b_hi = max(at, lo), min(at + block.shape[0], hi)
+                    if b_lo < b_hi:
+                        part = block[b_lo - at : b_hi - at][:, cols]
+                        out[rows, b_lo - start : b_hi - start] = part.T
+                    at += block.shape[0]
         return out
 
     def names(self) -> list[str]:

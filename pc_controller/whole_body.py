@@ -54,8 +54,13 @@ TIMING_WINDOW_TICKS: Final = 600_000  # 10 min at 1 kHz: 4.8 MB per series of wa
 ESTIMATORS = ("staged", "kinematic")
 _EST_SIGNALS = (
     "base_x_m", "base_y_m", "base_z_m", "base_vx_m_s", "base_vy_m_s", "base_vz_m_s",
-    "yaw_rad", "com_z_m",
+    "yaw_rad", "com_z_m", "base_qw", "base_qx", "base_qy", "base_qz",
 )  # fmt: skip
+"""Per estimator ``pc/est/<name>/<signal>``: base position (world, m), velocity (world, m/s),
+yaw (rad), CoM height (m) and the base orientation (unit quaternion w, x, y, z, world ← base)."""
+_WRENCH_SIGNALS = ("force_x_n", "force_y_n", "moment_x_nm", "moment_y_nm", "moment_z_nm")
+"""Per foot contact ``pc/wbc/<contact>/<signal>``: the QP's wrench in the sole frame's axes about
+its origin beside ``normal_force_n`` (its z force); 0 while inactive or failed."""
 
 
 class WholeBodyController(Component[BodyControllerConfig, PcInputs, PcOutputs]):
@@ -130,8 +135,11 @@ class WholeBodyController(Component[BodyControllerConfig, PcInputs, PcOutputs]):
         self._posture_kd = float(config.posture.kd)
         self.wbc_ok = 0.0
         self.qp_failures = 0
-        # the QP's normal force of every configured contact (0 while inactive or failed), N
+        # the QP's normal force of every configured contact (0 while inactive or failed), N,
+        # and the rest of each foot contact's wrench (_WRENCH_SIGNALS), N and N·m
         self.contact_normal_n = {c.name: 0.0 for c in self.wbc.config.contacts}
+        feet = tuple(c.name for c in self.wbc.config.contacts if c.kind == "foot")
+        self.contact_wrench_rest = {name: (0.0,) * len(_WRENCH_SIGNALS) for name in feet}
         # wall times of the last TIMING_WINDOW_TICKS ticks (bounded: a long real-time run
         # would otherwise keep every tick's)
         self.timings: dict[str, deque[float]] = {
@@ -141,15 +149,23 @@ class WholeBodyController(Component[BodyControllerConfig, PcInputs, PcOutputs]):
         self.estimates: dict[str, BaseEstimate] = {}
         self._signals: dict[str, float] = {}
         self._est_keys = {n: tuple(f"pc/est/{n}/{k}" for k in _EST_SIGNALS) for n in ESTIMATORS}
-        # per joint (τ_ref, q̈_ref): the names once, the values through one (n, 2) buffer
+        # per joint (τ_ref, q̈_ref, the measured link angle the controller uses): the names
+        # once, the values through one (n, 3) buffer
         self._joint_keys = tuple(
             k
             for j in config.joints
-            for k in (f"pc/{j.name}/tau_ref_nm", f"pc/{j.name}/qdd_ref_rad_s2")
+            for k in (
+                f"pc/{j.name}/tau_ref_nm",
+                f"pc/{j.name}/qdd_ref_rad_s2",
+                f"pc/{j.name}/position_rad",
+            )
         )
-        self._joint_values = np.zeros((self.n, 2))
+        self._joint_values = np.zeros((self.n, 3))
         self._keys_ready = False
         self._normal_keys = tuple(f"pc/wbc/{n}/normal_force_n" for n in self.contact_normal_n)
+        self._wrench_keys = tuple(
+            f"pc/wbc/{n}/{k}" for n in self.contact_wrench_rest for k in _WRENCH_SIGNALS
+        )
         self._counter_keys = tuple(f"pc/{k}" for k in self.state.counters())
         self._est_counter_keys = tuple(
             (f"pc/est/{n}/solver_failures", f"pc/est/{n}/imu_timeouts") for n in self.estimators
@@ -191,6 +207,14 @@ class WholeBodyController(Component[BodyControllerConfig, PcInputs, PcOutputs]):
         for name in self.contact_normal_n:
             w = out.contact_wrench.get(name)
             self.contact_normal_n[name] = float(w[2]) if out.ok and w is not None else 0.0
+        for name in self.contact_wrench_rest:
+            w = out.contact_wrench.get(name)
+            ok = out.ok and w is not None
+            self.contact_wrench_rest[name] = (
+                (float(w[0]), float(w[1]), float(w[3]), float(w[4]), float(w[5]))
+                if ok and w is not None
+                else (0.0,) * len(_WRENCH_SIGNALS)
+            )
         tau = np.where(out.torque_commanded, out.torque_joint_nm, 0.0)
         self.tau_ref = np.clip(tau, self._neg_torque_limit, self._torque_limit)
         if out.ok and out.joint_acceleration is not None:
@@ -274,7 +298,8 @@ class WholeBodyController(Component[BodyControllerConfig, PcInputs, PcOutputs]):
                 else e.linear_velocity_base_in_world_m_s
             )
             com_z = float(q[2] + e.rotation_base_to_world[2] @ com_in_base)
-            vals = (*q[:3].tolist(), *vw.tolist(), float(e.yaw_rad), com_z)
+            x, y, z, qx, qy, qz, qw = q[:7].tolist()  # Pinocchio's xyzw
+            vals = (x, y, z, *vw.tolist(), float(e.yaw_rad), com_z, qw, qx, qy, qz)
             for k, x in zip(self._est_keys[name], vals, strict=True):
                 s[k] = x
         s.update(self.refs.signals())
@@ -283,9 +308,12 @@ class WholeBodyController(Component[BodyControllerConfig, PcInputs, PcOutputs]):
         s["pc/wbc/accel_ref_clips"] = float(self.accel_clips)
         for k, fn in zip(self._normal_keys, self.contact_normal_n.values(), strict=True):
             s[k] = fn
+        rest = [x for w in self.contact_wrench_rest.values() for x in w]
+        s.update(zip(self._wrench_keys, rest, strict=True))
         jv = self._joint_values
         jv[:, 0] = self.tau_ref
         jv[:, 1] = self.qdd_ref
+        jv[:, 2] = self.state.position_rad
         s.update(zip(self._joint_keys, jv.ravel().tolist(), strict=True))
         counts = self.state.counters().values()
         s.update(zip(self._counter_keys, map(float, counts), strict=True))

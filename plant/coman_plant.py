@@ -116,7 +116,8 @@ BODY_SIGNALS = (
 ``support_normal_force_n`` is the total normal force between the robot and the world's geoms
 other than the floor (the scenario's supports), N. Last, per foot, its true CoP on the floor
 in world coordinates, ``plant/contact/<foot>/cop_{x,y,z}_m`` (the floor contact points
-weighted by their normal forces; NaN while the foot does not touch)."""
+weighted by their normal forces; NaN while the foot does not touch); then per foot the total
+normal force of the floor on it, ``plant/contact/<foot>/normal_force_n`` (N, 0 in the air)."""
 
 
 class ComanPlant(TickedPlant, Component[ComanPlantConfig, PlantInputs, PlantOutputs]):
@@ -211,6 +212,7 @@ class ComanPlant(TickedPlant, Component[ComanPlantConfig, PlantInputs, PlantOutp
         self._pyramidal = int(model.opt.cone) == int(mujoco.mjtCone.mjCONE_PYRAMIDAL)
         self._foot_slot = {b: k for k, b in enumerate(self._foot_ids)}
         self._no_cops = tuple((math.nan, math.nan, math.nan) for _ in self._foot_ids)
+        self._no_normals = tuple(0.0 for _ in self._foot_ids)
         self._foot_names = tuple(config.foot_bodies)
         self._sole_sites = ids.sole_sites
 
@@ -235,12 +237,14 @@ class ComanPlant(TickedPlant, Component[ComanPlantConfig, PlantInputs, PlantOutp
         joint_keys = tuple(f"plant/{j}/{s}" for j in names for s in JOINT_SIGNALS)
         contact_keys = tuple(f"plant/contact/{f}" for f in config.foot_bodies)
         cop_keys = tuple(f"plant/contact/{f}/cop_{a}_m" for f in config.foot_bodies for a in "xyz")
+        normal_keys = tuple(f"plant/contact/{f}/normal_force_n" for f in config.foot_bodies)
         self._keys = (
             *joint_keys,
             *BODY_SIGNALS[:10],
             *contact_keys,
             *BODY_SIGNALS[10:],
             *cop_keys,
+            *normal_keys,
         )
         self._per_joint = np.zeros((len(JOINT_SIGNALS), n))
         self._per_joint_rows = tuple(self._per_joint)  # its row views, made once
@@ -352,7 +356,7 @@ class ComanPlant(TickedPlant, Component[ComanPlantConfig, PlantInputs, PlantOutp
         com = self._com.tolist()
         mujoco.mj_subtreeVel(self._model, self._data)
         com_vel = self._com_vel.tolist()
-        touching, cops, support_n = self._contacts()
+        touching, cops, support_n, foot_normals = self._contacts()
         qbuf = self._quat_buf
         sole_quats = []
         for mat in self._sole_mats:
@@ -394,20 +398,22 @@ class ComanPlant(TickedPlant, Component[ComanPlantConfig, PlantInputs, PlantOutp
             1.0 if self._push_active else 0.0,
             float(_sum(self.nan_voltage_counts)),
             *(x for cop in cops for x in cop),
+            *foot_normals,
         ]
         return PlantOutputs(sensors=sensors, imu=imu, ft=ft, truth=truth)
 
     def _contacts(
         self,
-    ) -> tuple[tuple[str, ...], tuple[tuple[float, float, float], ...], float]:
+    ) -> tuple[tuple[str, ...], tuple[tuple[float, float, float], ...], float, tuple[float, ...]]:
         """Bodies touching the floor (body order), each foot's CoP in the world frame (the
-        mean of its floor contact points weighted by their normal forces, NaN if none) and
-        the total normal force on the supports (world geoms other than the floor), N."""
+        mean of its floor contact points weighted by their normal forces, NaN if none), the
+        total normal force on the supports (world geoms other than the floor) and each foot's
+        total floor normal force, N."""
         data = self._data
         ncon = data.ncon
         nan3 = (math.nan, math.nan, math.nan)
         if ncon == 0:
-            return (), self._no_cops, 0.0
+            return (), self._no_cops, 0.0, self._no_normals
         contact = data.contact
         floor = self._floor
         supports = self._support_geoms
@@ -457,7 +463,7 @@ class ComanPlant(TickedPlant, Component[ComanPlantConfig, PlantInputs, PlantOutp
         names = self._body_names
         touching = tuple(names[b] for b in sorted(bodies))
         cops = tuple((a[1] / a[0], a[2] / a[0], a[3] / a[0]) if a[0] > 0.0 else nan3 for a in sums)
-        return touching, cops, support_n
+        return touching, cops, support_n, tuple(a[0] for a in sums)
 
     def signals(self) -> Mapping[str, float]:
         """The last step's values: ``plant/<joint>/<signal>`` for every joint (joint order,

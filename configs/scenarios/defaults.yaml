@@ -26,6 +26,11 @@ boards:
 plant:
   imu: {rate_hz: 200, yaw_drift_rad_s: 0.01, yaw_noise_std_rad: 0.005}
 
+# Rerun (--rerun save|spawn|serve): the robot in 3D at 60 frames per simulated second, the
+# ~270 plotted signals at 200 Hz (5 ms; every tick would cost ~15 % of the in-process RTF,
+# `hil bench`'s telemetry figures); `ghost` places the translucent estimate.
+telemetry: {rate_3d_hz: 60, plot_hz: 200, ghost: staged}
+
 pc:
   controller: whole_body
   estimator_in_loop: staged

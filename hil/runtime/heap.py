@@ -11,7 +11,8 @@ from contextlib import contextmanager
 def frozen_heap() -> Iterator[None]:
     """Collect once, then keep every object of set-up (models, configs, buffers) out of the
     cyclic collector's scans for the loop (:func:`gc.freeze`): otherwise a full collection
-    of set-up's heap lands in whichever tick it falls (docs/design-notes.md). Unfrozen afterwards. Never changes a result."""
+    of set-up's heap lands in whichever tick it falls (docs/design-notes.md). Unfrozen
+    afterwards. Never changes a result."""
     gc.collect()
     gc.freeze()
     try:

@@ -27,7 +27,7 @@ from hil.runtime.ports import MemoryPort
 from hil.runtime.result import RunResult
 from hil.runtime.timing import SINK_FLUSH_TICKS
 from hil.runtime.topology import topology
-from hil.telemetry import RerunMode, RerunSink, telemetry_selection
+from hil.telemetry import RerunMode, RerunSink
 from hil.trace import TraceRecorder
 
 InProcessCan = Literal["memory", "virtual"]
@@ -117,7 +117,8 @@ def _loop(
     hooks: Sequence[TickHook] = (),
 ) -> RunResult:
     trace = TraceRecorder([n.name for n in nodes], clock.period_ns)
-    sink = RerunSink(rerun, out_dir or Path("."), select=telemetry_selection(scenario))
+    pc_timings = getattr(getattr(nodes[-1], "pc", None), "timings", None)
+    sink = RerunSink(rerun, out_dir or Path("."), scenario=scenario, timings=pc_timings)
     n_ticks = clock.ticks_for(scenario.duration_s)
     ticks = [n.tick for n in nodes]
     add = trace.add_rows

@@ -53,7 +53,7 @@ from hil.runtime.timing import (
 )
 from hil.runtime.topology import topology
 from hil.runtime.trace_link import ChunkCollector
-from hil.telemetry import RerunMode, RerunSink, telemetry_selection
+from hil.telemetry import RerunMode, RerunSink
 from hil.trace import TraceRecorder
 
 SUPERVISOR = "supervisor"
@@ -226,7 +226,7 @@ def _supervise(scenario, session, names, n_ticks, clock, procs, logs, out_dir, r
     )
     pub_go = session.declare_publisher(keys.clock(robot), congestion_control=block)
     trace = TraceRecorder(names, clock.period_ns)
-    sink = RerunSink(rerun, out_dir or Path("."), select=telemetry_selection(scenario))
+    sink = RerunSink(rerun, out_dir or Path("."), scenario=scenario)
 
     def check() -> None:
         if col.errors:

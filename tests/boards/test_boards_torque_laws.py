@@ -224,7 +224,7 @@ def test_every_declared_law_has_an_implementation_and_a_code() -> None:
     from boards.params import LAW_CODES
     from boards.torque_laws import LAWS
 
-    assert LAW_CODES == get_args(TorqueLawName)
+    assert get_args(TorqueLawName) == LAW_CODES
     assert sorted(LAWS) == sorted(LAW_CODES)
     for name, cls in LAWS.items():
         assert cls.name == name

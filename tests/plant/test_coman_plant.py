@@ -143,6 +143,8 @@ def test_held_robot_stands_with_both_feet_on_the_floor(
         assert cop == pytest.approx(sums[foot][1] / sums[foot][0], abs=1e-12)
         # and the trace carries the same CoP
         assert [sig[f"plant/contact/{foot}/cop_{a}_m"] for a in "xyz"] == list(cop)
+        normal = sig[f"plant/contact/{foot}/normal_force_n"]
+        assert normal == pytest.approx(sums[foot][0], rel=1e-12) and normal > 50.0
     assert tuple(sig) == plant.signal_names and tuple(sig.values()) == plant.signal_values()
     # each foot's centre of pressure lies under that foot
     for cop, sole in zip(
@@ -259,8 +261,11 @@ def test_signals_have_a_fixed_order() -> None:
     keys = list(plant.signals())
     assert keys == list(plant.signal_names)
     assert keys[: len(JOINT_SIGNALS)] == [f"plant/WaistSag/{s}" for s in JOINT_SIGNALS]
-    assert len(keys) == 23 * len(JOINT_SIGNALS) + 16 + 6  # + the two feet's CoP (x, y, z)
-    assert keys[-6:] == [f"plant/contact/{f}/cop_{a}_m" for f in ("LFoot", "RFoot") for a in "xyz"]
+    # + the two feet's CoP (x, y, z) and normal force
+    assert len(keys) == 23 * len(JOINT_SIGNALS) + 16 + 6 + 2
+    feet = ("LFoot", "RFoot")
+    assert keys[-8:-2] == [f"plant/contact/{f}/cop_{a}_m" for f in feet for a in "xyz"]
+    assert keys[-2:] == [f"plant/contact/{f}/normal_force_n" for f in feet]
     assert all(isinstance(v, float) for v in plant.signals().values())
 
 
