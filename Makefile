@@ -12,7 +12,7 @@ export OPENBLAS_NUM_THREADS := 1
 export MKL_NUM_THREADS := 1
 
 .DEFAULT_GOAL := help
-.PHONY: help setup codecs demo test check lint format typecheck contracts unit bench profile experiments clean
+.PHONY: help setup browser codecs demo test check lint format typecheck contracts unit bench profile experiments clean
 
 help: ## List the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk 'BEGIN{FS=":.*## "}{printf "  %-12s %s\n", $$1, $$2}'
@@ -28,6 +28,16 @@ $(NATIVE_STAMP): $(STAMP) $(NATIVE_SOURCES)
 	@touch $(NATIVE_STAMP)
 
 setup: $(STAMP) $(NATIVE_STAMP) ## Create .venv and install the project, its native module and dev tools
+
+browser: ## Headless Chromium for the web-viewer test (Debian's chromium via apt-get, as root; else it skips)
+	@if command -v chromium >/dev/null 2>&1 || command -v chromium-browser >/dev/null 2>&1; then \
+	  echo "browser: $$(command -v chromium || command -v chromium-browser)"; \
+	elif [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then \
+	  export DEBIAN_FRONTEND=noninteractive; \
+	  apt-get install -y -q chromium >/dev/null || { apt-get update -q && apt-get install -y -q chromium; }; \
+	else \
+	  echo "browser: no chromium and not root with apt-get: tests/integration/test_rerun_browser.py skips"; \
+	fi
 
 codecs: $(STAMP) ## Regenerate bus/can/codec_generated.py from the DBC (after editing bus/can/protocol/*.dbc)
 	$(PY) -m bus.can.codec_compile
@@ -54,7 +64,7 @@ check: lint typecheck contracts ## All static checks
 unit: $(STAMP) $(NATIVE_STAMP) ## The test suite only
 	$(PY) -m pytest -q
 
-test: check unit ## Set up, run static checks and the whole test suite
+test: browser check unit ## Set up, run static checks and the whole test suite (with the browser test)
 
 bench: $(STAMP) $(NATIVE_STAMP) ## Benchmarks (RTF, per-node cost, CAN, controller step) against the targets: prints and writes out/bench/bench.json
 	$(HIL) bench --out out/bench

@@ -22,9 +22,13 @@
   one CAN endpoint's ``receive`` + ``send`` per tick on a 6-board CAN FD bus, the native
   core beside the Python reference (:func:`bus.can.bench.endpoint_tick`).
 
+* the whole body's in-process RTF without telemetry and with ``--rerun save`` (3D at 60 Hz),
+  alternating run by run, and the sink's own time per tick (:func:`telemetry_cost`).
+
 ``targets`` (issue #16's): single joint in-process RTF ≥ 30 and multi-process ≥ 1; whole body
 in-process RTF ≥ 1.5 and multi-process ≥ 1.2; PC controller step ≤ 0.45 ms; WBC build +
-solve median ≤ 0.3 ms and p99 ≤ 0.8 ms; each estimator ≤ 0.1 ms; each says met or not. The
+solve median ≤ 0.3 ms and p99 ≤ 0.8 ms; each estimator ≤ 0.1 ms; issue #19's: telemetry
+(``save``) costs at most 10 % of the whole body's in-process RTF; each says met or not. The
 instruction counts per tick (the figure that does not depend on the machine) come from
 ``make profile`` (:mod:`hil.profile`).
 
@@ -38,6 +42,7 @@ import json
 import os
 import platform
 import statistics
+import tempfile
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -67,6 +72,7 @@ TARGETS: dict[str, tuple[str, float]] = {
     "wbc_build_solve_p99_ms": ("max", 0.8),
     "estimator_staged_median_ms": ("max", 0.1),
     "estimator_kinematic_median_ms": ("max", 0.1),
+    "telemetry_rtf_cost": ("max", 0.10),
 }
 """Each target: (``min``: the figure must reach it, or ``max``: stay under it), value."""
 SINGLE_JOINT_CONFIG = CONFIG_DIR / "single_joint.yaml"
@@ -140,10 +146,40 @@ def breakdown(body: dict[str, Any]) -> dict[str, float]:
     return out
 
 
+def telemetry_cost(scenario: Scenario, repeats: int) -> dict[str, Any]:
+    """The in-process RTF without telemetry and with ``--rerun save`` (the scenario's
+    telemetry settings: 3D at 60 Hz for the whole body), alternating run by run; ``cost`` is
+    ``1 - median(on) / median(off)``; ``sink_us_per_tick``: the sink's own wall time per tick
+    (median); the traces must not differ."""
+    off: list[float] = []
+    on: list[float] = []
+    sink_us: list[float] = []
+    hashes: set[str] = set()
+    with tempfile.TemporaryDirectory() as tmp:
+        for _ in range(repeats):
+            a = run_inprocess(scenario)
+            b = run_inprocess(scenario, out_dir=Path(tmp), rerun="save")
+            off.append(a.rtf)
+            on.append(b.rtf)
+            tel = b.extra["telemetry"]
+            sink_us.append(tel["busy_s"] / max(tel["ticks"], 1) * 1e6)
+            hashes.update((a.trace.sha256, b.trace.sha256))
+    return {
+        "rtf_off": _spread(off),
+        "rtf_save": _spread(on),
+        "cost": 1.0 - statistics.median(on) / statistics.median(off),
+        "sink_us_per_tick": statistics.median(sink_us),
+        "rate_3d_hz": scenario.telemetry.rate_3d_hz,
+        "plot_hz": scenario.telemetry.plot_hz,
+        "traces_identical": len(hashes) == 1,
+    }
+
+
 def whole_body(repeats: int, sim_s: float, n: int, config: Path = BODY_CONFIG) -> dict[str, Any]:
     """The whole body's runtimes, breakdown and isolated controller step (see the module doc)."""
     scenario = load_scenario(config, duration_s=sim_s)
     out = runtimes(scenario, repeats, virtual_can=False)
+    out["telemetry"] = telemetry_cost(scenario, repeats)
     out["config"] = str(config)
     out["sim_s"] = sim_s
     out["breakdown_us_per_tick"] = breakdown(out)
@@ -169,6 +205,7 @@ def targets(single: dict[str, Any], body: dict[str, Any]) -> dict[str, Any]:
         "wbc_build_solve_p99_ms": iso["wbc_build_solve"]["p99_ms"],
         "estimator_staged_median_ms": iso["estimator_staged"]["median_ms"],
         "estimator_kinematic_median_ms": iso["estimator_kinematic"]["median_ms"],
+        "telemetry_rtf_cost": body["telemetry"]["cost"],
     }
     out: dict[str, Any] = {}
     for name, (kind, target) in TARGETS.items():
@@ -364,6 +401,20 @@ def body_tables(summary: dict[str, Any]) -> list[Table]:
     ):
         t.add_row(name, f"{iso[key]['median_ms']:.3f}", f"{iso[key]['p99_ms']:.3f}")
     t.caption = f"PC step (sum of the medians): {body['pc_step_ms']:.3f} ms"
+    tel = body["telemetry"]
+    te = Table(
+        title=f"whole body, in-process RTF with telemetry (--rerun save, 3D at "
+        f"{tel['rate_3d_hz']:g} Hz, plots at {tel['plot_hz'] or 'every tick'} Hz; alternating)"
+    )
+    for col in ("telemetry", "median", "min", "max"):
+        te.add_column(col, justify="right" if col != "telemetry" else "left")
+    for name, key in (("off", "rtf_off"), ("save", "rtf_save")):
+        r_ = tel[key]
+        te.add_row(name, f"{r_['median']:.3f}", f"{r_['min']:.3f}", f"{r_['max']:.3f}")
+    te.caption = (
+        f"cost {tel['cost'] * 100:.1f} % of the RTF; the sink {tel['sink_us_per_tick']:.0f} µs "
+        f"per tick; traces identical: {tel['traces_identical']}"
+    )
     tg = Table(title=f"targets ({summary['machine']['cpu']})")
     for col in ("figure", "value", "target", "met"):
         tg.add_column(col, justify="left" if col == "figure" else "right")
@@ -371,4 +422,4 @@ def body_tables(summary: dict[str, Any]) -> list[Table]:
         op = "≥" if x["kind"] == "min" else "≤"
         tg.add_row(name, f"{x['value']:.3f}", f"{op} {x['target']:g}",
                    "met" if x["met"] else "NOT met")  # fmt: skip
-    return [bd, mp, t, tg]
+    return [bd, mp, t, te, tg]

@@ -12,7 +12,7 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
-from bus.errors import HilError
+from bus.errors import ConfigError, HilError
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, help=__doc__)
 experiment = typer.Typer(no_args_is_help=True, help="The paper's experiments.")
@@ -38,6 +38,11 @@ class Rerun(str, Enum):
     serve = "serve"
 
 
+class Ghost(str, Enum):
+    staged = "staged"
+    kinematic = "kinematic"
+
+
 def _fail(e: HilError) -> None:
     console.print(f"[bold red]error:[/] {e}")
     raise typer.Exit(2)
@@ -61,13 +66,22 @@ def run(
     can: InProcessCan = typer.Option(
         InProcessCan.memory, help="in-process CAN bus: memory, or python-can's virtual"
     ),
+    rerun_3d_hz: float | None = typer.Option(
+        None, help="3D frames per simulated second (default: the file's telemetry.rate_3d_hz)"
+    ),
+    rerun_plot_hz: float | None = typer.Option(
+        None, help="plotted samples per simulated second; 0: every tick (default: the file's)"
+    ),
+    rerun_ghost: Ghost | None = typer.Option(None, help="the ghost's estimator"),
 ) -> None:
     """Run a scenario (any robot and controller); writes OUT/metrics.json (and
-    OUT/recording.rrd with --rerun save)."""
+    OUT/recording.rrd with --rerun save; --rerun serve prints the viewer's URL and keeps
+    serving after the run until Ctrl-C)."""
     from hil.runtime import load_scenario, run_scenario, scenario_metrics
 
     try:
         scenario = load_scenario(config, **_overrides(duration, seed))
+        scenario = _telemetry(scenario, rerun_3d_hz, rerun_plot_hz, rerun_ghost)
         result = run_scenario(
             scenario,
             runtime=runtime.value,
@@ -81,7 +95,11 @@ def run(
         return
     if scenario.pc.controller == "whole_body":
         console.print(summary_table(f"hil run {config}", body_rows(m)))
-        console.print(f"wrote {out / 'metrics.json'}")
+        console.print(
+            f"wrote {out / 'metrics.json'}"
+            + (f" and {out / 'recording.rrd'}" if rerun == Rerun.save else "")
+        )
+        _keep_serving(rerun)
         return
     rows = {
         k: m[k] for k in ("runtime", "seed", "sim_time_s", "wall_time_s", "rtf", "trace_sha256")
@@ -99,6 +117,61 @@ def run(
         f"wrote {out / 'metrics.json'}"
         + (f" and {out / 'recording.rrd'}" if rerun == Rerun.save else "")
     )
+    _keep_serving(rerun)
+
+
+def _telemetry(
+    scenario: Any, rate_3d_hz: float | None, plot_hz: float | None, ghost: Ghost | None
+) -> Any:
+    """``scenario`` with the command line's telemetry options (None: the file's)."""
+    changes: dict[str, Any] = {}
+    if rate_3d_hz is not None:
+        changes["rate_3d_hz"] = rate_3d_hz
+    if plot_hz is not None:
+        changes["plot_hz"] = plot_hz or None  # 0: every tick
+    if ghost is not None:
+        changes["ghost"] = ghost.value
+    return scenario.with_telemetry(**changes) if changes else scenario
+
+
+def _keep_serving(rerun: Rerun) -> None:
+    """After a ``--rerun serve`` run: keep the viewer's server up until Ctrl-C."""
+    if rerun != Rerun.serve:
+        return
+    from hil.telemetry import serve_until_interrupted, serving_urls
+
+    for url in serving_urls():
+        console.print(f"serving the recording at {url} — Ctrl-C to stop")
+    serve_until_interrupted()
+
+
+@app.command()
+def view(
+    recording: Path = typer.Argument(..., help="a saved recording, e.g. out/run/recording.rrd"),
+    web: bool = typer.Option(False, help="serve it to a browser instead of a native viewer"),
+    web_port: int = typer.Option(9090, help="--web: the web viewer's port"),
+) -> None:
+    """Open a saved Rerun recording (its blueprint included) in Rerun's viewer."""
+    import shutil
+    import subprocess
+    import sys
+
+    if not recording.is_file():
+        _fail(ConfigError(f"{recording}: no such recording"))
+        return
+    exe = shutil.which("rerun", path=str(Path(sys.executable).parent)) or shutil.which("rerun")
+    if exe is None:
+        _fail(ConfigError("the rerun viewer is not installed (pip install rerun-sdk)"))
+        return
+    args = [exe, str(recording)]
+    if web:
+        args += ["--web-viewer", "--web-viewer-port", str(web_port)]
+        console.print(f"serving {recording} at http://127.0.0.1:{web_port}/ — Ctrl-C to stop")
+    try:
+        code = subprocess.call(args)
+    except KeyboardInterrupt:
+        code = 0
+    raise typer.Exit(code)
 
 
 def _fmt(x: Any, unit: str = "") -> str:
@@ -319,6 +392,7 @@ def supervise(
             f"hil supervise {config}", {k: m[k] for k in ("sim_time_s", "rtf", "trace_sha256")}
         )
     )
+    _keep_serving(rerun)
 
 
 def _overrides(duration: float | None, seed: int | None) -> dict[str, Any]:

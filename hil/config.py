@@ -193,14 +193,17 @@ class Scenario(Frozen):
             raise ValueError("bounds: a whole-body scenario states the bounds its runs must meet")
         if self.pc.controller == "joint" and len(self.buses) != 1:
             raise ValueError(f"pc.controller joint drives one CAN bus, got {sorted(self.buses)}")
-        tel, control = self.telemetry, self.rates.control_hz
-        for name, rate in (("rate_3d_hz", tel.rate_3d_hz), ("plot_hz", tel.plot_hz)):
-            if rate is not None and rate > control:
-                raise ValueError(
-                    f"telemetry.{name}: {rate:g} Hz is above the control rate {control:g} Hz "
-                    "(the trace has one row per control tick)"
-                )
+        _check_telemetry(self.telemetry, self.rates.control_hz)
         return self
+
+    def with_telemetry(self, **changes: Any) -> Scenario:
+        """This scenario with ``telemetry`` fields replaced (validated; ConfigError)."""
+        try:
+            tel = TelemetryConfig.model_validate({**self.telemetry.model_dump(), **changes})
+            _check_telemetry(tel, self.rates.control_hz)
+        except (ValidationError, ValueError) as e:
+            raise ConfigError(f"scenario {self.name!r}: telemetry: {e}") from e
+        return self.model_copy(update={"telemetry": tel})
 
     # ------------------------------------------------------------ derived
 
@@ -398,6 +401,15 @@ class Scenario(Frozen):
                 }
             ),
         )
+
+
+def _check_telemetry(tel: TelemetryConfig, control_hz: float) -> None:
+    for name, rate in (("rate_3d_hz", tel.rate_3d_hz), ("plot_hz", tel.plot_hz)):
+        if rate is not None and rate > control_hz:
+            raise ValueError(
+                f"telemetry.{name}: {rate:g} Hz is above the control rate {control_hz:g} Hz "
+                "(the trace has one row per control tick)"
+            )
 
 
 def model_from_actuator(a: ActuatorParams) -> MotorModel:

@@ -135,7 +135,10 @@ def _loop(
         trace.sha256  # noqa: B018 - the last chunk is hashed inside the timed run
         wall = time.perf_counter() - t0
     sink.close()
-    return RunResult("inprocess", scenario.seed, trace, n_ticks * clock.period_s, wall)
+    result = RunResult("inprocess", scenario.seed, trace, n_ticks * clock.period_s, wall)
+    if rerun != "none":
+        result.extra["telemetry"] = sink.stats()
+    return result
 
 
 __all__ = ["TickHook", "run_inprocess", "timing_hook"]

@@ -273,4 +273,7 @@ def _supervise(scenario, session, names, n_ticks, clock, procs, logs, out_dir, r
     for p in procs.values():
         p.wait(timeout=30)
     sub.undeclare()
-    return RunResult("multiprocess", scenario.seed, trace, n_ticks * clock.period_s, wall)
+    result = RunResult("multiprocess", scenario.seed, trace, n_ticks * clock.period_s, wall)
+    if rerun != "none":
+        result.extra["telemetry"] = sink.stats()
+    return result

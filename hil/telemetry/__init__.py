@@ -11,10 +11,16 @@ from hil.telemetry.layout import (
     select_signals,
     telemetry_selection,
 )
+from hil.telemetry.reader import (
+    blueprint_views,
+    read_blueprint,
+    read_recording,
+    read_scalar_series,
+)
 from hil.telemetry.sink import (
     RerunSink,
-    read_scalar_series,
     serve_until_interrupted,
+    serving_urls,
     stop_serving,
     web_viewer_url,
 )
@@ -25,11 +31,15 @@ __all__ = [
     "RerunSink",
     "ScalarLayout",
     "TelemetryConfig",
+    "blueprint_views",
     "entity_path",
     "limbs_of",
+    "read_blueprint",
+    "read_recording",
     "read_scalar_series",
     "select_signals",
     "serve_until_interrupted",
+    "serving_urls",
     "stop_serving",
     "telemetry_selection",
     "web_viewer_url",

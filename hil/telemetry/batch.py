@@ -29,10 +29,17 @@ VECTORS = rr.Arrows3D.descriptor_vectors()
 STRIPS = rr.LineStrips3D.descriptor_strips()
 
 
+_ITEM = pa.field("item", pa.float32(), nullable=False)
+VEC = {3: pa.list_(_ITEM, 3), 4: pa.list_(_ITEM, 4)}
+"""Rerun's vector components (positions, vectors, translations, quaternions): exactly the
+Arrow types its component batches make, or the viewer refuses them."""
+STRIP = pa.list_(pa.field("item", VEC[3], nullable=False))
+
+
 def _fixed(values: np.ndarray, width: int) -> pa.FixedSizeListArray:
     """``(n, width)`` floats as Rerun's vector components (float32 lists of ``width``)."""
-    flat = pa.array(np.ascontiguousarray(values, dtype=np.float32).reshape(-1))
-    return pa.FixedSizeListArray.from_arrays(flat, width)
+    flat = pa.array(np.ascontiguousarray(values, dtype=np.float32).reshape(-1), pa.float32())
+    return pa.FixedSizeListArray.from_arrays(flat, type=VEC[width])
 
 
 def _offsets(lengths: Sequence[int] | np.ndarray) -> pa.Array:
@@ -86,14 +93,15 @@ class Columns:
         """One line strip (``(points, 3)``) per row, or nothing for None."""
         present = [s for s in strips if s is not None]
         points = _fixed(np.vstack(present) if present else np.empty((0, 3)), 3)
-        one = pa.ListArray.from_arrays(_offsets([len(s) for s in present]), points)
+        one = pa.ListArray.from_arrays(_offsets([len(s) for s in present]), points, type=STRIP)
         lengths = [0 if s is None else 1 for s in strips]
         self._put(entity, STRIPS, pa.ListArray.from_arrays(_offsets(lengths), one))
 
     def strip_rows(self, entity: str, strips: np.ndarray) -> None:
         """One line strip per row, all of the same length: ``(rows, points, 3)``."""
         rows, k = strips.shape[0], strips.shape[1]
-        one = pa.ListArray.from_arrays(_offsets(np.full(rows, k)), _fixed(strips.reshape(-1, 3), 3))
+        points = _fixed(strips.reshape(-1, 3), 3)
+        one = pa.ListArray.from_arrays(_offsets(np.full(rows, k)), points, type=STRIP)
         self._put(entity, STRIPS, pa.ListArray.from_arrays(_offsets(np.ones(rows, np.int32)), one))
 
     def send(self, rec: rr.RecordingStream) -> None:

@@ -32,8 +32,9 @@ from hil.telemetry.config import TIMELINE, RerunMode, TelemetryConfig
 from hil.telemetry.layout import ScalarLayout, entity_path, limbs_of, telemetry_selection
 from hil.trace import TraceRecorder
 
-_SERVING: list[Any] = []
-"""The recording streams of ``serve`` sinks, kept alive after their run."""
+_SERVING: list[tuple[Any, str]] = []
+"""The recording streams of ``serve`` sinks and their web viewers' URLs, kept alive after
+their run."""
 
 
 def _port_free(port: int) -> bool:
@@ -106,7 +107,7 @@ class RerunSink:
             uri = self._rec.serve_grpc(grpc_port=grpc, default_blueprint=blueprint)
             rr.serve_web_viewer(web_port=web, open_browser=False, connect_to=uri)
             self.url = web_viewer_url(web, uri)
-            _SERVING.append(self._rec)
+            _SERVING.append((self._rec, self.url))
             print(f"rerun: open {self.url} (gRPC {uri})", file=sys.stderr, flush=True)
         if scenario is not None:
             self._parts = _Parts(scenario, self._rec, timings)
@@ -157,6 +158,17 @@ class RerunSink:
             self._rec.send_columns(
                 entity_path(name), indexes=times, columns=rr.Scalars.columns(scalars=vals)
             )
+
+    def stats(self) -> dict[str, Any]:
+        """What the sink did: mode, ticks sent, 3D frames, wall time spent in it (s), the
+        recording's path (``save``) or the viewer's URL (``serve``)."""
+        out: dict[str, Any] = {"mode": self.mode, "ticks": self._sent,
+                               "frames_3d": self.frames_3d, "busy_s": self.busy_s}  # fmt: skip
+        if self.mode == "save":
+            out["path"] = str(self.path)
+        if self.url is not None:
+            out["url"] = self.url
+        return out
 
     def close(self) -> None:
         """Flush the stream; ``save`` closes the file, ``serve`` keeps serving."""
@@ -269,10 +281,15 @@ def _foot_bodies(scenario: Any) -> tuple[str, ...]:
     return tuple(getattr(cfg, "foot_bodies", ()))
 
 
+def serving_urls() -> list[str]:
+    """The web-viewer URLs of the ``serve`` sinks still serving, oldest first."""
+    return [url for _, url in _SERVING]
+
+
 def stop_serving() -> None:
     """Shut the gRPC servers of every ``serve`` sink down."""
     while _SERVING:
-        _SERVING.pop().disconnect()
+        _SERVING.pop()[0].disconnect()
 
 
 def serve_until_interrupted() -> None:
@@ -286,19 +303,3 @@ def serve_until_interrupted() -> None:
         pass
     finally:
         stop_serving()
-
-
-def read_scalar_series(path: Path) -> dict[str, np.ndarray]:
-    """Every scalar series of a saved ``.rrd`` recording, by entity path, read back with
-    Rerun's own reader (for checks and offline analysis)."""
-    import rerun.chunk as rc
-
-    series: dict[str, list[float]] = {}
-    for chunk in rc.RrdReader(str(path)).store().stream().to_chunks():
-        rb = chunk.to_record_batch()
-        names = rb.schema.names
-        if "Scalars:scalars" not in names:
-            continue
-        vals = [v[0] for v in rb.column(names.index("Scalars:scalars")).to_pylist()]
-        series.setdefault(str(chunk.entity_path), []).extend(vals)
-    return {k: np.asarray(v) for k, v in series.items()}

@@ -100,11 +100,19 @@ def test_bench_writes_a_complete_summary(tmp_path: Path) -> None:
         )
     )
 
+    tel = body["telemetry"]  # in-process RTF without and with --rerun save, side by side
+    for key in ("rtf_off", "rtf_save"):
+        assert len(tel[key]["runs"]) == 1 and _positive(tel[key]["median"])
+    assert tel["cost"] == pytest.approx(1 - tel["rtf_save"]["median"] / tel["rtf_off"]["median"])
+    assert _positive(tel["sink_us_per_tick"]) and tel["rate_3d_hz"] == 60.0
+    assert tel["traces_identical"] is True  # telemetry never changes a run
+
     tg = on_disk["targets"]
     assert set(tg) == set(TARGETS)
     assert tg["body_inprocess_rtf"]["value"] == body["rtf"]["inprocess"]["median"]
     assert tg["single_joint_multiprocess_rtf"]["value"] == on_disk["rtf"]["multiprocess"]["median"]
+    assert tg["telemetry_rtf_cost"]["value"] == tel["cost"]
     for x in tg.values():
         assert x["met"] == (x["value"] >= x["target"] if x["kind"] == "min" else
                             x["value"] <= x["target"])  # fmt: skip
-    assert len(tables(summary)) == 5 and len(body_tables(summary)) == 4
+    assert len(tables(summary)) == 5 and len(body_tables(summary)) == 5

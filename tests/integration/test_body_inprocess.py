@@ -12,7 +12,7 @@ from bus.messages import BoardState, Mode
 from hil.config import CONFIG_DIR, load_scenario
 from hil.runtime.inprocess import run_inprocess
 from hil.runtime.topology import topology
-from hil.telemetry import read_scalar_series
+from hil.telemetry import ScalarLayout, limbs_of, read_scalar_series
 from pc_controller.whole_body import TIMING_WINDOW_TICKS
 
 STANCE = CONFIG_DIR / "scenarios" / "stance.yaml"
@@ -68,9 +68,12 @@ def test_trace_has_every_node_in_order(runs) -> None:
 
 
 def test_rerun_recording_holds_the_whole_body_selection(tmp_path) -> None:  # type: ignore[no-untyped-def]
-    s = load_scenario(STANCE).model_copy(update={"duration_s": 0.15})
+    # every tick plotted here (the scenarios' default is 200 Hz: tests/integration/
+    # test_rerun_recording.py checks the decimation)
+    s = load_scenario(STANCE).model_copy(update={"duration_s": 0.15}).with_telemetry(plot_hz=None)
     r = run_inprocess(s, out_dir=tmp_path, rerun="save")
     series = read_scalar_series(tmp_path / "recording.rrd")
+    layout = ScalarLayout(limbs_of(s))
     for signal in (
         "plant/base/position_z_m",
         "plant/com/position_x_m",
@@ -82,11 +85,11 @@ def test_rerun_recording_holds_the_whole_body_selection(tmp_path) -> None:  # ty
         "plant/RKneeSag/current_a",
         "can/left_leg/bus_load",
     ):
-        got = series["/signals/" + signal]
+        got = series["/" + layout.path(signal)]
         np.testing.assert_array_equal(got, r.trace.column(signal))
-    assert np.max(series["/signals/can/left_leg/bus_load"]) > 0
+    assert np.max(series["/bus/left_leg/bus_load"]) > 0
     # the selection: no per-board internals (the trace has them, the recording need not)
-    assert not any(k.startswith("/signals/board/") for k in series)
+    assert not any("/board/" in k or "/tau/board" in k for k in series)
     assert len(series) < len(r.trace.names()) / 2
 
 

@@ -11,7 +11,14 @@ import pytest
 from bus.messages import Fault
 from hil.config import CONFIG_DIR, load_scenario
 from hil.runtime import run_scenario
-from hil.telemetry import read_scalar_series
+from hil.telemetry import (
+    ScalarLayout,
+    blueprint_views,
+    limbs_of,
+    read_scalar_series,
+    serving_urls,
+    stop_serving,
+)
 
 
 @pytest.fixture(scope="module")
@@ -79,6 +86,7 @@ def test_rerun_recording_holds_the_signals(tmp_path: Path) -> None:
     s = load_scenario(CONFIG_DIR / "single_joint.yaml", duration_s=0.7)
     r = run_scenario(s, out_dir=tmp_path, rerun="save")
     series = read_scalar_series(tmp_path / "recording.rrd")
+    layout = ScalarLayout(limbs_of(s))
     for signal in (
         "board/joint/tau_ref_nm",
         "board/joint/torque_nm",
@@ -88,17 +96,30 @@ def test_rerun_recording_holds_the_signals(tmp_path: Path) -> None:
         "board/joint/current_a",
         "can/rig/bus_load",
     ):
-        got = series["/signals/" + signal]
-        assert len(got) == 700, signal
+        got = series["/" + layout.path(signal)]
+        assert len(got) == 700, signal  # the single joint plots every tick
         np.testing.assert_array_equal(got, r.trace.column(signal))
-    assert np.max(series["/signals/can/rig/bus_load"]) > 0
+    assert np.max(series["/bus/rig/bus_load"]) > 0
+    # its own blueprint: link angle, τ_ref vs τ, voltage, current, bus load (and the rig)
+    views = blueprint_views(tmp_path / "recording.rrd")
+    assert views == {
+        "link angle (rad)": "TimeSeries", "τ_ref vs τ (N·m)": "TimeSeries",
+        "voltage (V)": "TimeSeries", "current (A)": "TimeSeries", "bus load": "TimeSeries",
+        "rig": "3D", "faults and events": "TextLog",
+    }  # fmt: skip
 
 
 def test_rerun_serve_mode_serves_the_web_viewer(tmp_path: Path) -> None:
     import urllib.request
 
     s = load_scenario(CONFIG_DIR / "single_joint.yaml", duration_s=0.2)
-    run_scenario(s, out_dir=tmp_path, rerun="serve")
-    with urllib.request.urlopen("http://127.0.0.1:9090/", timeout=10) as resp:
-        assert resp.status == 200
-        assert b"<html" in resp.read(4096).lower()
+    r = run_scenario(s, out_dir=tmp_path, rerun="serve")
+    try:
+        url = r.extra["telemetry"]["url"]
+        assert serving_urls()[-1] == url  # still serving after the run
+        with urllib.request.urlopen(url, timeout=10) as resp:
+            assert resp.status == 200
+            assert b"<html" in resp.read(4096).lower()
+    finally:
+        stop_serving()
+    assert serving_urls() == []
