@@ -9,7 +9,8 @@ and hand), the boards' firmware (torque law, watchdog, gains) and the PC (``pc.c
 joint`` — the single-joint outer loop, PC-side torque loop and voltage PD — or
 ``whole_body`` — estimators and QP inverse dynamics, with the ``bounds`` a run must meet —
 or ``external`` — none of the project's: an outside program on the CAN buses), and the clock
-(``lockstep`` or ``realtime``).
+(``lockstep`` or ``realtime``), and what its Rerun recording holds (``telemetry``: 3D and
+plot rates, the ghost's estimator, the ports of ``serve``).
 
 A file may start with ``extends: <file>`` (relative to itself): the named file is loaded
 first and this one is deep-merged over it (mappings merge key by key, lists and scalars
@@ -30,6 +31,7 @@ from bus.config import CanBusConfig, Frozen, LinkConfig, ZenohConfig
 from bus.errors import ConfigError
 from hil.bus_layout import load_bus_layout
 from hil.config_io import format_validation_error, read_with_extends, read_yaml
+from hil.telemetry.config import TelemetryConfig
 from pc_controller.body_config import (
     BodyControllerConfig,
     BodyJointConfig,
@@ -239,6 +241,7 @@ class Scenario(Frozen):
     fell_base_height_m: float = Field(0.35, gt=0, description="base below this: fallen")
     zenoh: ZenohConfig = Field(default_factory=ZenohConfig)
     can_log: CanLogSection | None = None
+    telemetry: TelemetryConfig = Field(default_factory=TelemetryConfig)
 
     @model_validator(mode="after")
     def _consistent(self) -> Scenario:
@@ -251,7 +254,17 @@ class Scenario(Frozen):
         problem = clock_problem(self.pc.controller, self.clock)
         if problem:
             raise ValueError(problem)
+        _check_telemetry(self.telemetry, self.rates.control_hz)
         return self
+
+    def with_telemetry(self, **changes: Any) -> Scenario:
+        """This scenario with ``telemetry`` fields replaced (validated; ConfigError)."""
+        try:
+            tel = TelemetryConfig.model_validate({**self.telemetry.model_dump(), **changes})
+            _check_telemetry(tel, self.rates.control_hz)
+        except (ValidationError, ValueError) as e:
+            raise ConfigError(f"scenario {self.name!r}: telemetry: {e}") from e
+        return self.model_copy(update={"telemetry": tel})
 
     # ------------------------------------------------------------ derived
 
@@ -483,6 +496,15 @@ def clock_problem(controller: str, clock: str) -> str | None:
             "`clock: realtime` in the scenario"
         )
     return None
+
+
+def _check_telemetry(tel: TelemetryConfig, control_hz: float) -> None:
+    for name, rate in (("rate_3d_hz", tel.rate_3d_hz), ("plot_hz", tel.plot_hz)):
+        if rate is not None and rate > control_hz:
+            raise ValueError(
+                f"telemetry.{name}: {rate:g} Hz is above the control rate {control_hz:g} Hz "
+                "(the trace has one row per control tick)"
+            )
 
 
 def model_from_actuator(a: ActuatorParams) -> MotorModel:

@@ -11,6 +11,9 @@ import mujoco
 from plant.model_setup import PlantIds, support_geoms
 
 Cop = tuple[float, float, float]
+Report = tuple[tuple[str, ...], tuple[Cop, ...], float, tuple[float, ...]]
+"""Touching bodies, each foot's CoP (m, world), the supports' normal force and each foot's
+floor normal force (N)."""
 
 
 class FloorContacts:
@@ -29,15 +32,17 @@ class FloorContacts:
         self._foot_slot = {b: k for k, b in enumerate(ids.feet)}
         self._pyramidal = int(model.opt.cone) == int(mujoco.mjtCone.mjCONE_PYRAMIDAL)
         self._no_cops = tuple((math.nan, math.nan, math.nan) for _ in ids.feet)
+        self._no_normals = tuple(0.0 for _ in ids.feet)
 
-    def read(self, data: mujoco.MjData) -> tuple[tuple[str, ...], tuple[Cop, ...], float]:
+    def read(self, data: mujoco.MjData) -> Report:
         """Bodies touching the floor (body order), each foot's CoP in the world frame (the
-        mean of its floor contact points weighted by their normal forces, NaN if none) and
-        the total normal force on the supports (world geoms other than the floor), N."""
+        mean of its floor contact points weighted by their normal forces, NaN if none), the
+        total normal force on the supports (world geoms other than the floor) and each foot's
+        total floor normal force, N."""
         ncon = data.ncon
         nan3 = (math.nan, math.nan, math.nan)
         if ncon == 0:
-            return (), self._no_cops, 0.0
+            return (), self._no_cops, 0.0, self._no_normals
         contact = data.contact
         floor = self._floor
         supports = self._supports
@@ -87,4 +92,4 @@ class FloorContacts:
         names = self._body_names
         touching = tuple(names[b] for b in sorted(bodies))
         cops = tuple((a[1] / a[0], a[2] / a[0], a[3] / a[0]) if a[0] > 0.0 else nan3 for a in sums)
-        return touching, cops, support_n
+        return touching, cops, support_n, tuple(a[0] for a in sums)

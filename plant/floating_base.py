@@ -70,7 +70,9 @@ class FloatingBase:
         mujoco.mj_subtreeVel(self._model, self._data)
         com_vel = self._com_vel.tolist()
         contacts = self.contacts
-        touching, cops, support_n = contacts.read(self._data) if contacts else ((), (), 0.0)
+        touching, cops, support_n, normals = (
+            contacts.read(self._data) if contacts else ((), (), 0.0, ())
+        )
         qbuf = self._quat_buf
         sole_quats = []
         for mat in self._sole_mats:
@@ -106,4 +108,5 @@ class FloatingBase:
         others = len(touching) - int(sum(foot_flags))
         values += [*foot_flags, float(others), support_n, *robot]
         values += [x for cop in cops for x in cop]
+        values += normals
         return truth, values

@@ -10,7 +10,8 @@ and CoM (:data:`BASE_SIGNALS`); with a contact report, each foot's floor contact
 world's geoms other than the floor, N); always ``plant/push_active`` and the total
 ``plant/nan_voltage_count``; last, with a contact report, per foot its true CoP on the floor
 in world coordinates, ``plant/contact/<foot>/cop_{x,y,z}_m`` (the floor contact points
-weighted by their normal forces; NaN while the foot does not touch).
+weighted by their normal forces; NaN while the foot does not touch), then per foot the total
+normal force of the floor on it, ``plant/contact/<foot>/normal_force_n`` (N, 0 in the air).
 """
 
 from __future__ import annotations
@@ -106,4 +107,5 @@ def signal_names(
     keys += ROBOT_SIGNALS
     if feet is not None:
         keys += [f"plant/contact/{f}/cop_{a}_m" for f in feet for a in "xyz"]
+        keys += [f"plant/contact/{f}/normal_force_n" for f in feet]
     return tuple(keys)

@@ -36,7 +36,7 @@ from hil.runtime.realtime import Pacer, late_frames, summary, tighten_timer_slac
 from hil.runtime.result import RunResult
 from hil.runtime.timing import SINK_FLUSH_TICKS
 from hil.runtime.topology import topology
-from hil.telemetry import RerunMode, RerunSink, telemetry_selection
+from hil.telemetry import RerunMode, RerunSink
 from hil.trace import TraceRecorder
 
 InProcessCan = Literal["memory", "virtual"]
@@ -150,7 +150,8 @@ def _loop(
     hooks: Sequence[TickHook] = (),
 ) -> RunResult:
     trace = TraceRecorder([n.name for n in nodes], clock.period_ns)
-    sink = RerunSink(rerun, out_dir or Path("."), select=telemetry_selection(scenario))
+    pc_timings = getattr(getattr(nodes[-1], "pc", None), "timings", None)
+    sink = RerunSink(rerun, out_dir or Path("."), scenario=scenario, timings=pc_timings)
     n_ticks = clock.ticks_for(scenario.duration_s)
     ticks = [n.tick for n in nodes]
     add = trace.add_rows
@@ -167,7 +168,10 @@ def _loop(
         trace.sha256  # noqa: B018 - the last chunk is hashed inside the timed run
         wall = time.perf_counter() - t0
     sink.close()
-    return RunResult("inprocess", scenario.seed, trace, n_ticks * clock.period_s, wall)
+    result = RunResult("inprocess", scenario.seed, trace, n_ticks * clock.period_s, wall)
+    if rerun != "none":
+        result.extra["telemetry"] = sink.stats()
+    return result
 
 
 def _realtime_loop(
@@ -181,7 +185,7 @@ def _realtime_loop(
     """:func:`_loop` paced to the wall clock by a :class:`~hil.runtime.realtime.Pacer`
     (its figures in ``extra["pacer"]``); the wall time is the pacer's."""
     trace = TraceRecorder([n.name for n in nodes], clock.period_ns)
-    sink = RerunSink(rerun, out_dir or Path("."), select=telemetry_selection(scenario))
+    sink = RerunSink(rerun, out_dir or Path("."), scenario=scenario)
     n_ticks = clock.ticks_for(scenario.duration_s)
     ticks = [n.tick for n in nodes]
     add = trace.add_rows
