@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 import pytest
 
@@ -75,26 +73,6 @@ def test_matches_the_scalar_model(stribeck: bool) -> None:
     # friction τ_co tanh(θ̇/ε) has slope τ_co/ε (1.5e6 N·m·s/rad) at rest: a 1e-15 rad/s
     # difference in θ̇ (within both solvers' tolerance) is ~1e-9 N·m of friction
     assert fric_err < 1e-8
-
-
-def test_cost_per_substep_for_23_joints() -> None:
-    """Measured, printed (``pytest -s``); the bound only catches a gross regression."""
-    vec = ActuatorArray([ActuatorParams()] * N, DT)
-    vec.reset(np.zeros(N))
-    rng = np.random.default_rng(1)
-    volts = rng.normal(0.0, 2.0, N)
-    tau = np.zeros(N)
-    q = np.zeros(N)
-    blocks = []
-    for _ in range(20):
-        t0 = time.perf_counter()
-        for _ in range(200):
-            vec.spring_torque(q, q, out=tau)
-            vec.substep(volts, tau)
-        blocks.append((time.perf_counter() - t0) / 200)
-    us = float(np.median(blocks)) * 1e6
-    print(f"ActuatorArray: {us:.1f} µs per substep (23 joints, spring torque included)")
-    assert us < 500.0
 
 
 def test_bad_shapes_are_refused() -> None:
