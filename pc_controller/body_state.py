@@ -34,7 +34,10 @@ from pc_controller.can_batch import StatusDecoder
 
 _any: Final = np.logical_or.reduce  # ndarray.any adds a Python-level wrapper
 _or: Final = np.bitwise_or.reduce
+_sum: Final = np.add.reduce
 _ALL: Final = slice(None)  # every joint, as an index
+#: The names of :meth:`BodyJointState.counters`, in order.
+COUNTERS: Final = ("malformed_frames", "stale_ticks", "unknown_nodes", "seq_gaps")
 
 
 class BodyJointState:
@@ -248,4 +251,10 @@ class BodyJointState:
 
     def counters(self) -> dict[str, int]:
         """Totals over the buses: malformed frames, stale ticks, unknown nodes, seq gaps."""
-        return {**self._counts, "seq_gaps": int(self.seq_gaps.sum())}
+        return dict(zip(COUNTERS, self.counter_values(), strict=True))
+
+    def counter_values(self) -> tuple[int, int, int, int]:
+        """:meth:`counters`' values, in :data:`COUNTERS` order."""
+        c = self._counts
+        gaps = int(_sum(self.seq_gaps))
+        return (c["malformed_frames"], c["stale_ticks"], c["unknown_nodes"], gaps)

@@ -35,7 +35,7 @@ from bus.messages import (
 )
 from pc_controller.body_config import BodyControllerConfig
 from pc_controller.body_references import ReferenceSet
-from pc_controller.body_state import BodyJointState
+from pc_controller.body_state import COUNTERS, BodyJointState
 from pc_controller.can_batch import CommandEncoder
 from pc_controller.estimation import (
     BaseEstimate,
@@ -157,16 +157,12 @@ class WholeBodyController(Component[BodyControllerConfig, PcInputs, PcOutputs]):
         self.estimates: dict[str, BaseEstimate] = {}
         self._signals: dict[str, float] = {}
         self._est_keys = {n: tuple(f"pc/est/{n}/{k}" for k in _EST_SIGNALS) for n in ESTIMATORS}
-        # per joint (τ_ref, q̈_ref): the names once, the values through one (n, 2) buffer
-        self._joint_keys = tuple(
-            k
-            for j in config.joints
-            for k in (f"pc/{j.name}/tau_ref_nm", f"pc/{j.name}/qdd_ref_rad_s2")
-        )
-        self._joint_values = np.zeros((self.n, 2))
-        self._keys_ready = False
+        # per joint: the names of τ_ref and q̈_ref
+        self._tau_keys = tuple(f"pc/{j.name}/tau_ref_nm" for j in config.joints)
+        self._qdd_keys = tuple(f"pc/{j.name}/qdd_ref_rad_s2" for j in config.joints)
+        self._keys_ready = False  # set by the first _record
         self._normal_keys = tuple(f"pc/wbc/{n}/normal_force_n" for n in self.contact_normal_n)
-        self._counter_keys = tuple(f"pc/{k}" for k in self.state.counters())
+        self._counter_keys = tuple(f"pc/{k}" for k in COUNTERS)
         self._est_counter_keys = tuple(
             (f"pc/est/{n}/solver_failures", f"pc/est/{n}/imu_timeouts") for n in self.estimators
         )
@@ -310,11 +306,15 @@ class WholeBodyController(Component[BodyControllerConfig, PcInputs, PcOutputs]):
         s["pc/wbc/accel_ref_clips"] = float(self.accel_clips)
         for k, fn in zip(self._normal_keys, self.contact_normal_n.values(), strict=True):
             s[k] = fn
-        jv = self._joint_values
-        jv[:, 0] = self.tau_ref
-        jv[:, 1] = self.qdd_ref
-        s.update(zip(self._joint_keys, jv.ravel().tolist(), strict=True))
-        counts = self.state.counters().values()
+        if self._keys_ready:  # every key is in place: its order no longer changes
+            s.update(zip(self._tau_keys, self.tau_ref.tolist(), strict=True))
+            s.update(zip(self._qdd_keys, self.qdd_ref.tolist(), strict=True))
+        else:  # the first record: per joint (τ_ref, q̈_ref), the order of signal_names
+            for i, (k_tau, k_qdd) in enumerate(zip(self._tau_keys, self._qdd_keys, strict=True)):
+                s[k_tau] = float(self.tau_ref[i])
+                s[k_qdd] = float(self.qdd_ref[i])
+            self._keys_ready = True
+        counts = self.state.counter_values()
         s.update(zip(self._counter_keys, map(float, counts), strict=True))
         s["pc/faults"] = float(int(self.state.faults))
         for (k_fail, k_imu), estimator in zip(

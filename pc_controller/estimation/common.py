@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import struct
 
 import numpy as np
 
@@ -69,6 +70,12 @@ class Anchors:
         self.rotation_contact_to_world[i] = mm(R_b, kin.rotation_contact_to_base[i])
 
 
+def _read_only_array(values: list[float]) -> np.ndarray:
+    """A new read-only float64 array of ``values``: the floats packed into bytes and viewed
+    (``np.array`` on a list inspects every element's type; this costs a third of that)."""
+    return np.frombuffer(struct.pack(f"{len(values)}d", *values))
+
+
 def make_estimate(
     config: EstimatorConfig,
     kin: BaseFrameKinematics,
@@ -87,9 +94,8 @@ def make_estimate(
     """A fresh :class:`BaseEstimate` (no array in it aliases the estimator's state);
     ``yaw_rad`` None: the ZYX yaw of ``R_b``.
 
-    Its arrays are views of one new buffer, filled from one list and frozen once: seven
-    arrays each made and frozen cost ~3x as much (``flags.writeable = False`` alone ~0.8 µs
-    per array)."""
+    Its arrays are views of one new read-only buffer, made from one list of floats
+    (:func:`_read_only_array`)."""
     qx, qy, qz, qw = matrix_to_quat_xyzw(R_b)
     n_j = joint_positions_rad.shape[0]
     r0, r1, r2 = R_b
@@ -109,8 +115,7 @@ def make_estimate(
         p_b = add(kin.centre_in_base_m[i], mv(kin.rotation_contact_to_base[i], (px, py, 0.0)))
         cop_w += add(x_b, mv(R_b, p_b))
     vals += cop_w
-    buf = np.array(vals)
-    buf.setflags(write=False)  # views taken afterwards are read-only too
+    buf = _read_only_array(vals)  # views of it are read-only too
     o_v = 7 + n_j  # offsets of v, R, then the per-contact arrays
     o_r = o_v + 6 + n_j
     o_k = o_r + 9
