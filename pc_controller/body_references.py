@@ -69,6 +69,13 @@ class ReferenceSet:
         self._orientation_keys = {
             n: tuple(f"pc/ref/{n}/{a}" for a in ("qw", "qx", "qy", "qz")) for n in self.tasks
         }
+        # per task, in config order: its position (com, position, pose) or its orientation
+        self.signal_names: tuple[str, ...] = tuple(
+            k
+            for n, kind in self._kinds.items()
+            for k in (self._orientation_keys if kind == "orientation" else self._position_keys)[n]
+        )
+        self._signals.update(dict.fromkeys(self.signal_names, math.nan))
         self.update_contacts(0.0)
 
     def contact_active(self, name: str) -> bool:
@@ -160,4 +167,9 @@ class ReferenceSet:
         return ()
 
     def signals(self) -> dict[str, float]:
+        """The references' signals (:attr:`signal_names`; NaN until a task is active)."""
         return self._signals
+
+    def signal_values(self) -> tuple[float, ...]:
+        """:meth:`signals`' values, in :attr:`signal_names` order."""
+        return tuple(self._signals.values())

@@ -155,17 +155,44 @@ class WholeBodyController(Component[BodyControllerConfig, PcInputs, PcOutputs]):
             "wbc_ms": deque(maxlen=TIMING_WINDOW_TICKS),
         }
         self.estimates: dict[str, BaseEstimate] = {}
-        self._signals: dict[str, float] = {}
-        self._est_keys = {n: tuple(f"pc/est/{n}/{k}" for k in _EST_SIGNALS) for n in ESTIMATORS}
-        # per joint: the names of τ_ref and q̈_ref
-        self._tau_keys = tuple(f"pc/{j.name}/tau_ref_nm" for j in config.joints)
-        self._qdd_keys = tuple(f"pc/{j.name}/qdd_ref_rad_s2" for j in config.joints)
-        self._keys_ready = False  # set by the first _record
-        self._normal_keys = tuple(f"pc/wbc/{n}/normal_force_n" for n in self.contact_normal_n)
-        self._counter_keys = tuple(f"pc/{k}" for k in COUNTERS)
-        self._est_counter_keys = tuple(
-            (f"pc/est/{n}/solver_failures", f"pc/est/{n}/imu_timeouts") for n in self.estimators
+        self._init_signals(config)
+
+    def _init_signals(self, config: BodyControllerConfig) -> None:
+        """The names of the signals, fixed here, and one float array of their values that
+        :meth:`_record` fills in place, by the positions computed here."""
+        names: list[str] = []
+
+        def block(keys: tuple[str, ...] | list[str]) -> slice:
+            names.extend(keys)
+            return slice(len(names) - len(keys), len(names))
+
+        self._est_slots = tuple(
+            (n, block([f"pc/est/{n}/{k}" for k in _EST_SIGNALS])) for n in ESTIMATORS
         )
+        self._ref_slot = block(self.refs.signal_names)
+        self._wbc_slot = block(["pc/wbc/ok", "pc/wbc/qp_failures", "pc/wbc/accel_ref_clips"])
+        self._normal_slot = block([f"pc/wbc/{n}/normal_force_n" for n in self.contact_normal_n])
+        joints = block(
+            [
+                k
+                for j in config.joints
+                for k in (f"pc/{j.name}/tau_ref_nm", f"pc/{j.name}/qdd_ref_rad_s2")
+            ]
+        )
+        # per joint (τ_ref, q̈_ref): every second position from the block's first, second
+        self._tau_slot = slice(joints.start, joints.stop, 2)
+        self._qdd_slot = slice(joints.start + 1, joints.stop, 2)
+        self._counter_slot = block([f"pc/{k}" for k in COUNTERS])
+        self._faults_index = block(["pc/faults"]).start
+        self._est_counter_slot = block(
+            [
+                k
+                for n in self.estimators
+                for k in (f"pc/est/{n}/solver_failures", f"pc/est/{n}/imu_timeouts")
+            ]
+        )
+        self._signal_names = tuple(names)
+        self._values = np.full(len(names), np.nan)
 
     def _standing_q(self, q_j: np.ndarray) -> np.ndarray:
         """The known start: base upright at x = y = 0, the lower sole on the floor (z = 0)."""
@@ -207,7 +234,7 @@ class WholeBodyController(Component[BodyControllerConfig, PcInputs, PcOutputs]):
         tau = out.torque_joint_nm  # zero for the joints not commanded
         self.tau_ref = np.minimum(np.maximum(tau, self._neg_torque_limit), self._torque_limit)
         if out.ok and out.joint_acceleration is not None:
-            qdd = np.where(out.torque_commanded, out.joint_acceleration[6:], 0.0)
+            qdd = out.joint_acceleration[6:]  # zero for the stiff joints (q̈ = 0 in the QP)
             a = self._accel_limit
             self.accel_clips += int(np.count_nonzero(np.abs(qdd) > a))
             self.qdd_ref = np.minimum(np.maximum(qdd, -a), a)
@@ -218,16 +245,17 @@ class WholeBodyController(Component[BodyControllerConfig, PcInputs, PcOutputs]):
     def _estimator_inputs(
         self, imu: ImuReading | None, ft: tuple[FtReading, ...], t_ns: int
     ) -> EstimatorInputs:
+        # the readings' float tuples as they are: the estimators compute on floats
         for r in ft:
             i = self._ft_index.get(r.name)
             if i is not None:
-                self._wrenches[i] = SensorWrench(np.array(r.force_n), np.array(r.torque_nm))
+                self._wrenches[i] = SensorWrench(r.force_n, r.torque_nm)
         sample = None
         if imu is not None:
             sample = ImuSample(
-                np.array(imu.orientation_wxyz),
-                np.array(imu.gyro_rad_s),
-                np.array(imu.accel_m_s2),
+                imu.orientation_wxyz,
+                imu.gyro_rad_s,
+                imu.accel_m_s2,
                 max(0.0, (t_ns - imu.t_ns) * 1e-9),
             )
         sched = tuple(1.0 if self.refs.contact_active(c) else 0.0 for c in self._contact_names)
@@ -286,9 +314,9 @@ class WholeBodyController(Component[BodyControllerConfig, PcInputs, PcOutputs]):
     # ------------------------------------------------------------------ signals
 
     def _record(self, t_s: float) -> None:
-        s = self._signals
+        v = self._values
         com_in_base = self.leg_kinematics.com_in_base_m  # this tick's joints
-        for name in ESTIMATORS:
+        for name, slot in self._est_slots:
             e = self.estimates[name]
             q = e.q
             vw = (
@@ -297,40 +325,27 @@ class WholeBodyController(Component[BodyControllerConfig, PcInputs, PcOutputs]):
                 else e.linear_velocity_base_in_world_m_s
             )
             com_z = float(q[2] + e.rotation_base_to_world[2] @ com_in_base)
-            vals = (*q[:3].tolist(), *vw.tolist(), float(e.yaw_rad), com_z)
-            for k, x in zip(self._est_keys[name], vals, strict=True):
-                s[k] = x
-        s.update(self.refs.signals())
-        s["pc/wbc/ok"] = self.wbc_ok
-        s["pc/wbc/qp_failures"] = float(self.qp_failures)
-        s["pc/wbc/accel_ref_clips"] = float(self.accel_clips)
-        for k, fn in zip(self._normal_keys, self.contact_normal_n.values(), strict=True):
-            s[k] = fn
-        if self._keys_ready:  # every key is in place: its order no longer changes
-            s.update(zip(self._tau_keys, self.tau_ref.tolist(), strict=True))
-            s.update(zip(self._qdd_keys, self.qdd_ref.tolist(), strict=True))
-        else:  # the first record: per joint (τ_ref, q̈_ref), the order of signal_names
-            for i, (k_tau, k_qdd) in enumerate(zip(self._tau_keys, self._qdd_keys, strict=True)):
-                s[k_tau] = float(self.tau_ref[i])
-                s[k_qdd] = float(self.qdd_ref[i])
-            self._keys_ready = True
-        counts = self.state.counter_values()
-        s.update(zip(self._counter_keys, map(float, counts), strict=True))
-        s["pc/faults"] = float(int(self.state.faults))
-        for (k_fail, k_imu), estimator in zip(
-            self._est_counter_keys, self.estimators.values(), strict=True
-        ):
-            c = estimator.counters
-            s[k_fail] = float(c.solver_failures)
-            s[k_imu] = float(c.imu_timeouts)
+            v[slot] = (*q[:3].tolist(), *vw.tolist(), float(e.yaw_rad), com_z)
+        v[self._ref_slot] = self.refs.signal_values()
+        v[self._wbc_slot] = (self.wbc_ok, self.qp_failures, self.accel_clips)
+        v[self._normal_slot] = tuple(self.contact_normal_n.values())
+        v[self._tau_slot] = self.tau_ref
+        v[self._qdd_slot] = self.qdd_ref
+        v[self._counter_slot] = self.state.counter_values()
+        v[self._faults_index] = int(self.state.faults)
+        v[self._est_counter_slot] = [
+            x
+            for est in self.estimators.values()
+            for x in (est.counters.solver_failures, est.counters.imu_timeouts)
+        ]
 
     def signals(self) -> Mapping[str, float]:
-        return self._signals
+        return dict(zip(self._signal_names, self._values.tolist(), strict=True))
 
     @property
     def signal_names(self) -> tuple[str, ...]:
-        """The keys of :meth:`signals` (fixed after the first step)."""
-        return tuple(self._signals)
+        """The keys of :meth:`signals` (fixed at reset)."""
+        return self._signal_names
 
     def signal_values(self) -> tuple[float, ...]:
-        return tuple(self._signals.values())
+        return tuple(self._values.tolist())

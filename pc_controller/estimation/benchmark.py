@@ -98,16 +98,10 @@ def time_estimators(
         )
         imu = None
         if t % imu_every == 0:
-            imu = ImuSample(
-                np.array((q[6], q[3], q[4], q[5])) + rng.normal(0, 1e-3, 4) * (1, 1, 1, 0),
-                rng.normal(0, 0.005, 3),
-                np.array((0.0, 0.0, 9.81)) + rng.normal(0, 0.05, 3),
-            )
-            imu = ImuSample(
-                imu.orientation_wxyz / np.linalg.norm(imu.orientation_wxyz),
-                imu.gyro_base_rad_s,
-                imu.specific_force_base_m_s2,
-            )
+            quat = np.array((q[6], q[3], q[4], q[5])) + rng.normal(0, 1e-3, 4) * (1, 1, 1, 0)
+            gyro = rng.normal(0, 0.005, 3)
+            accel = np.array((0.0, 0.0, 9.81)) + rng.normal(0, 0.05, 3)
+            imu = ImuSample(quat / np.linalg.norm(quat), gyro, accel)
         inputs.append(
             EstimatorInputs(
                 q[7:] + rng.normal(0, 1e-4, robot.n_joints),

@@ -11,9 +11,13 @@ from dataclasses import dataclass
 import msgspec
 import numpy as np
 
+FloatVector = np.ndarray | tuple[float, ...]
+"""A vector as a float64 array or a tuple of floats (as the bus messages carry it)."""
+
 
 class ImuSample(msgspec.Struct, frozen=True):
     """One IMU sample; its sensor frame is the base frame (as ``bus.messages.ImuReading``).
+    Vectors as :data:`FloatVector`.
 
     * ``orientation_wxyz``: the IMU's fused attitude R_b^i as a unit quaternion (w, x, y, z).
       Roll and pitch are trusted; yaw drifts and is never used as such (only the gyro rate).
@@ -24,9 +28,9 @@ class ImuSample(msgspec.Struct, frozen=True):
       orientation over it with the gyro.
     """
 
-    orientation_wxyz: np.ndarray
-    gyro_base_rad_s: np.ndarray
-    specific_force_base_m_s2: np.ndarray
+    orientation_wxyz: FloatVector
+    gyro_base_rad_s: FloatVector
+    specific_force_base_m_s2: FloatVector
     age_s: float = 0.0
 
 
@@ -34,10 +38,10 @@ class SensorWrench(msgspec.Struct, frozen=True):
     """One 6-axis F/T reading in its sensor frame {s}: the wrench the part **above** the sensor
     (the leg) applies to the part **below** it (the foot), about the sensor origin — MuJoCo's
     ``force``/``torque`` sensor convention. Standing, ``force_sensor_n[2]`` ≈ −(weight share −
-    foot weight) < 0. Units N and N·m."""
+    foot weight) < 0. Units N and N·m; vectors as :data:`FloatVector`."""
 
-    force_sensor_n: np.ndarray
-    torque_sensor_nm: np.ndarray
+    force_sensor_n: FloatVector
+    torque_sensor_nm: FloatVector
 
 
 class EstimatorInputs(msgspec.Struct, frozen=True):
