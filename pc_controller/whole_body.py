@@ -35,7 +35,7 @@ from bus.messages import (
 )
 from pc_controller.body_config import BodyControllerConfig
 from pc_controller.body_references import ReferenceSet
-from pc_controller.body_state import BodyJointState
+from pc_controller.body_state import COUNTERS, BodyJointState
 from pc_controller.can_batch import CommandEncoder
 from pc_controller.estimation import (
     BaseEstimate,
@@ -163,29 +163,53 @@ class WholeBodyController(Component[BodyControllerConfig, PcInputs, PcOutputs]):
             "wbc_ms": deque(maxlen=TIMING_WINDOW_TICKS),
         }
         self.estimates: dict[str, BaseEstimate] = {}
-        self._signals: dict[str, float] = {}
-        self._est_keys = {n: tuple(f"pc/est/{n}/{k}" for k in _EST_SIGNALS) for n in ESTIMATORS}
-        # per joint (τ_ref, q̈_ref, the measured link angle the controller uses): the names
-        # once, the values through one (n, 3) buffer
-        self._joint_keys = tuple(
-            k
-            for j in config.joints
-            for k in (
-                f"pc/{j.name}/tau_ref_nm",
-                f"pc/{j.name}/qdd_ref_rad_s2",
-                f"pc/{j.name}/position_rad",
-            )
+        self._init_signals(config)
+
+    def _init_signals(self, config: BodyControllerConfig) -> None:
+        """The names of the signals, fixed here, and one float array of their values that
+        :meth:`_record` fills in place, by the positions computed here."""
+        names: list[str] = []
+
+        def block(keys: tuple[str, ...] | list[str]) -> slice:
+            names.extend(keys)
+            return slice(len(names) - len(keys), len(names))
+
+        self._est_slots = tuple(
+            (n, block([f"pc/est/{n}/{k}" for k in _EST_SIGNALS])) for n in ESTIMATORS
         )
-        self._joint_values = np.zeros((self.n, 3))
-        self._keys_ready = False
-        self._normal_keys = tuple(f"pc/wbc/{n}/normal_force_n" for n in self.contact_normal_n)
-        self._wrench_keys = tuple(
-            f"pc/wbc/{n}/{k}" for n in self.contact_wrench_rest for k in _WRENCH_SIGNALS
+        self._ref_slot = block(self.refs.signal_names)
+        self._wbc_slot = block(["pc/wbc/ok", "pc/wbc/qp_failures", "pc/wbc/accel_ref_clips"])
+        self._normal_slot = block([f"pc/wbc/{n}/normal_force_n" for n in self.contact_normal_n])
+        self._wrench_slot = block(
+            [f"pc/wbc/{n}/{k}" for n in self.contact_wrench_rest for k in _WRENCH_SIGNALS]
         )
-        self._counter_keys = tuple(f"pc/{k}" for k in self.state.counters())
-        self._est_counter_keys = tuple(
-            (f"pc/est/{n}/solver_failures", f"pc/est/{n}/imu_timeouts") for n in self.estimators
+        joints = block(
+            [
+                k
+                for j in config.joints
+                for k in (
+                    f"pc/{j.name}/tau_ref_nm",
+                    f"pc/{j.name}/qdd_ref_rad_s2",
+                    f"pc/{j.name}/position_rad",
+                )
+            ]
         )
+        # per joint (τ_ref, q̈_ref, the measured link angle the controller uses): every third
+        # position from the block's first, second, third
+        self._tau_slot = slice(joints.start, joints.stop, 3)
+        self._qdd_slot = slice(joints.start + 1, joints.stop, 3)
+        self._position_slot = slice(joints.start + 2, joints.stop, 3)
+        self._counter_slot = block([f"pc/{k}" for k in COUNTERS])
+        self._faults_index = block(["pc/faults"]).start
+        self._est_counter_slot = block(
+            [
+                k
+                for n in self.estimators
+                for k in (f"pc/est/{n}/solver_failures", f"pc/est/{n}/imu_timeouts")
+            ]
+        )
+        self._signal_names = tuple(names)
+        self._values = np.full(len(names), np.nan)
 
     def _standing_q(self, q_j: np.ndarray) -> np.ndarray:
         """The known start: base upright at x = y = 0, the lower sole on the floor (z = 0)."""
@@ -235,7 +259,7 @@ class WholeBodyController(Component[BodyControllerConfig, PcInputs, PcOutputs]):
         tau = out.torque_joint_nm  # zero for the joints not commanded
         self.tau_ref = np.minimum(np.maximum(tau, self._neg_torque_limit), self._torque_limit)
         if out.ok and out.joint_acceleration is not None:
-            qdd = np.where(out.torque_commanded, out.joint_acceleration[6:], 0.0)
+            qdd = out.joint_acceleration[6:]  # zero for the stiff joints (q̈ = 0 in the QP)
             a = self._accel_limit
             self.accel_clips += int(np.count_nonzero(np.abs(qdd) > a))
             self.qdd_ref = np.minimum(np.maximum(qdd, -a), a)
@@ -246,16 +270,17 @@ class WholeBodyController(Component[BodyControllerConfig, PcInputs, PcOutputs]):
     def _estimator_inputs(
         self, imu: ImuReading | None, ft: tuple[FtReading, ...], t_ns: int
     ) -> EstimatorInputs:
+        # the readings' float tuples as they are: the estimators compute on floats
         for r in ft:
             i = self._ft_index.get(r.name)
             if i is not None:
-                self._wrenches[i] = SensorWrench(np.array(r.force_n), np.array(r.torque_nm))
+                self._wrenches[i] = SensorWrench(r.force_n, r.torque_nm)
         sample = None
         if imu is not None:
             sample = ImuSample(
-                np.array(imu.orientation_wxyz),
-                np.array(imu.gyro_rad_s),
-                np.array(imu.accel_m_s2),
+                imu.orientation_wxyz,
+                imu.gyro_rad_s,
+                imu.accel_m_s2,
                 max(0.0, (t_ns - imu.t_ns) * 1e-9),
             )
         sched = tuple(1.0 if self.refs.contact_active(c) else 0.0 for c in self._contact_names)
@@ -314,9 +339,9 @@ class WholeBodyController(Component[BodyControllerConfig, PcInputs, PcOutputs]):
     # ------------------------------------------------------------------ signals
 
     def _record(self, t_s: float) -> None:
-        s = self._signals
+        v = self._values
         com_in_base = self.leg_kinematics.com_in_base_m  # this tick's joints
-        for name in ESTIMATORS:
+        for name, slot in self._est_slots:
             e = self.estimates[name]
             q = e.q
             vw = (
@@ -326,39 +351,29 @@ class WholeBodyController(Component[BodyControllerConfig, PcInputs, PcOutputs]):
             )
             com_z = float(q[2] + e.rotation_base_to_world[2] @ com_in_base)
             x, y, z, qx, qy, qz, qw = q[:7].tolist()  # Pinocchio's xyzw
-            vals = (x, y, z, *vw.tolist(), float(e.yaw_rad), com_z, qw, qx, qy, qz)
-            for k, x in zip(self._est_keys[name], vals, strict=True):
-                s[k] = x
-        s.update(self.refs.signals())
-        s["pc/wbc/ok"] = self.wbc_ok
-        s["pc/wbc/qp_failures"] = float(self.qp_failures)
-        s["pc/wbc/accel_ref_clips"] = float(self.accel_clips)
-        for k, fn in zip(self._normal_keys, self.contact_normal_n.values(), strict=True):
-            s[k] = fn
-        rest = [x for w in self.contact_wrench_rest.values() for x in w]
-        s.update(zip(self._wrench_keys, rest, strict=True))
-        jv = self._joint_values
-        jv[:, 0] = self.tau_ref
-        jv[:, 1] = self.qdd_ref
-        jv[:, 2] = self.state.position_rad
-        s.update(zip(self._joint_keys, jv.ravel().tolist(), strict=True))
-        counts = self.state.counters().values()
-        s.update(zip(self._counter_keys, map(float, counts), strict=True))
-        s["pc/faults"] = float(int(self.state.faults))
-        for (k_fail, k_imu), estimator in zip(
-            self._est_counter_keys, self.estimators.values(), strict=True
-        ):
-            c = estimator.counters
-            s[k_fail] = float(c.solver_failures)
-            s[k_imu] = float(c.imu_timeouts)
+            v[slot] = (x, y, z, *vw.tolist(), float(e.yaw_rad), com_z, qw, qx, qy, qz)
+        v[self._ref_slot] = self.refs.signal_values()
+        v[self._wbc_slot] = (self.wbc_ok, self.qp_failures, self.accel_clips)
+        v[self._normal_slot] = tuple(self.contact_normal_n.values())
+        v[self._wrench_slot] = [x for w in self.contact_wrench_rest.values() for x in w]
+        v[self._tau_slot] = self.tau_ref
+        v[self._qdd_slot] = self.qdd_ref
+        v[self._position_slot] = self.state.position_rad
+        v[self._counter_slot] = self.state.counter_values()
+        v[self._faults_index] = int(self.state.faults)
+        v[self._est_counter_slot] = [
+            x
+            for est in self.estimators.values()
+            for x in (est.counters.solver_failures, est.counters.imu_timeouts)
+        ]
 
     def signals(self) -> Mapping[str, float]:
-        return self._signals
+        return dict(zip(self._signal_names, self._values.tolist(), strict=True))
 
     @property
     def signal_names(self) -> tuple[str, ...]:
-        """The keys of :meth:`signals` (fixed after the first step)."""
-        return tuple(self._signals)
+        """The keys of :meth:`signals` (fixed at reset)."""
+        return self._signal_names
 
     def signal_values(self) -> tuple[float, ...]:
-        return tuple(self._signals.values())
+        return tuple(self._values.tolist())
