@@ -17,14 +17,18 @@
   estimators and the WBC's update + build + solve;
 * frames/s through each CAN transport (``virtual``, ``memory``, ``hil_zenoh`` over loopback
   TCP with one Zenoh sample per ``frames_per_batch`` frames; ``socketcan`` where the kernel
-  has it, else skipped with the reason); round trips across OS processes (a ``hil_zenoh``
-  batch to an echo process and back, beside a bare Zenoh ping-pong, callback and polled);
+  has it, else skipped with the reason); round trips across OS processes: one CAN frame
+  over ``hil_zenoh`` with its defaults (:func:`bus.zenoh.round_trip.frame_vs_bare`: python-can's
+  ``send`` and ``recv``) beside a bare Zenoh ping-pong of the same payload, their ratio
+  (``ratio_to_bare``), the frame polled, and a ``hil_zenoh`` batch as the emulator's
+  nodes send it beside bare Zenoh, callback and polled;
   one CAN endpoint's ``receive`` + ``send`` per tick on a 6-board CAN FD bus, the native
   core beside the Python reference (:func:`bus.can.bench.endpoint_tick`).
 
 ``targets`` (issue #16's): single joint in-process RTF ≥ 30 and multi-process ≥ 1; whole body
 in-process RTF ≥ 1.5 and multi-process ≥ 1.2; PC controller step ≤ 0.45 ms; WBC build +
-solve median ≤ 0.3 ms and p99 ≤ 0.8 ms; each estimator ≤ 0.1 ms; each says met or not. The
+solve median ≤ 0.3 ms and p99 ≤ 0.8 ms; each estimator ≤ 0.1 ms; issue #17's: a ``hil_zenoh``
+frame round trip ≤ 1.5× bare Zenoh's; each says met or not. The
 instruction counts per tick (the figure that does not depend on the machine) come from
 ``make profile`` (:mod:`hil.profile`).
 
@@ -46,9 +50,10 @@ from typing import Any
 import numpy as np
 from rich.table import Table
 
-from bus.can.bench import bare_zenoh_round_trip, endpoint_tick, through_rate, zenoh_can_round_trip
+from bus.can.bench import endpoint_tick, through_rate
 from bus.can.transports import open_can_bus, socketcan_status
 from bus.config import CanBusConfig, ZenohConfig
+from bus.zenoh.round_trip import bare_zenoh_round_trip, frame_vs_bare, zenoh_can_round_trip
 from bus.zenoh.session import loopback_endpoint
 from hil.bench_controller import controller_timings
 from hil.config import CONFIG_DIR, Scenario, load_scenario
@@ -67,6 +72,7 @@ TARGETS: dict[str, tuple[str, float]] = {
     "wbc_build_solve_p99_ms": ("max", 0.8),
     "estimator_staged_median_ms": ("max", 0.1),
     "estimator_kinematic_median_ms": ("max", 0.1),
+    "hil_zenoh_frame_rtt_ratio": ("max", 1.5),  # issue #17: against bare Zenoh, same payload
 }
 """Each target: (``min``: the figure must reach it, or ``max``: stay under it), value."""
 SINGLE_JOINT_CONFIG = CONFIG_DIR / "single_joint.yaml"
@@ -169,6 +175,7 @@ def targets(single: dict[str, Any], body: dict[str, Any]) -> dict[str, Any]:
         "wbc_build_solve_p99_ms": iso["wbc_build_solve"]["p99_ms"],
         "estimator_staged_median_ms": iso["estimator_staged"]["median_ms"],
         "estimator_kinematic_median_ms": iso["estimator_kinematic"]["median_ms"],
+        "hil_zenoh_frame_rtt_ratio": single["round_trip_us"]["hil_zenoh_frame"]["ratio_to_bare"],
     }
     out: dict[str, Any] = {}
     for name, (kind, target) in TARGETS.items():
@@ -222,6 +229,7 @@ def round_trips(n: int, frames_per_batch: int) -> dict[str, Any]:
     """The project's transport beside bare Zenoh, across processes (see the module doc)."""
     warmup = max(5, n // 20)
     return {
+        **frame_vs_bare(n, warmup),
         "hil_zenoh_batch": zenoh_can_round_trip(n, frames_per_batch, warmup),
         "hil_zenoh_batch_polled": zenoh_can_round_trip(n, frames_per_batch, warmup, polled=True),
         "bare_zenoh": bare_zenoh_round_trip(n, warmup=warmup),
@@ -319,6 +327,8 @@ def tables(summary: dict[str, Any]) -> list[Table]:
         rt.add_column(col, justify="right" if col != "path" else "left")
     for name, r in summary["round_trip_us"].items():
         rt.add_row(name, f"{r['median_us']:.0f}", f"{r['p99_us']:.0f}", str(r["n"]))
+    ratio = summary["round_trip_us"]["hil_zenoh_frame"]["ratio_to_bare"]
+    rt.caption = f"hil_zenoh frame / bare Zenoh frame (same payload): {ratio:.2f}×"
     ep = Table(title="CAN endpoint receive + send per tick, 6-board CAN FD bus (µs)")
     for col in ("endpoint", "role", "median", "p99"):
         ep.add_column(col, justify="left" if col in ("endpoint", "role") else "right")

@@ -55,6 +55,24 @@ def encode_frame(msg: can.Message, timestamp_ns: int) -> bytes:
     return _FRAME.pack(msg.arbitration_id, flags, length, timestamp_ns) + data
 
 
+def encode_one(sender: bytes, seq: int, msg: can.Message, timestamp_ns: int) -> bytes:
+    """``encode_batch(sender.decode(), seq, [encode_frame(msg, timestamp_ns)])``: a batch of
+    one frame, packed in one go (a plain data frame: an 11-bit id, no RTR, error or ESI)."""
+    if msg.is_extended_id or msg.is_remote_frame or msg.is_error_frame or msg.error_state_indicator:
+        return encode_batch(sender.decode(), seq, [encode_frame(msg, timestamp_ns)])
+    one = _ONE.get(len(sender)) or _ONE.setdefault(
+        len(sender), struct.Struct(f"<2sBBQI{len(sender)}sIBBq")
+    )
+    data = msg.data
+    flags = (F_FD if msg.is_fd else 0) | (F_BRS if msg.bitrate_switch else 0)
+    return (
+        one.pack(_MAGIC, _VERSION, len(sender), seq, 1, sender, msg.arbitration_id, flags,
+                 len(data), timestamp_ns)
+        + data
+    )  # fmt: skip
+
+
+_ONE: dict[int, struct.Struct] = {}  # header + one frame, by the sender's length
 _RAW_FLAGS = (0, F_FD | F_BRS)  # the flags of a record's frame, by fd
 _pack_frame = _FRAME.pack
 _unpack_frame = _FRAME.unpack_from

@@ -69,7 +69,7 @@ import zenoh
 
 from bus import keys
 from bus.can.message import RawFrame
-from bus.can.wire import encode_batch, encode_frame, encode_records, record_message
+from bus.can.wire import encode_batch, encode_frame, encode_one, encode_records, record_message
 from bus.config import ZenohConfig
 from bus.errors import ConfigError, PeerTimeoutError, TransportError
 from bus.zenoh import rendezvous
@@ -132,6 +132,7 @@ class ZenohCanBus(can.BusABC):
         self.channel = str(channel)
         self.robot = s.robot
         self.node = s.node or f"{socket.gethostname()}-{os.getpid()}-{next(_counter)}"
+        self._name = self.node.encode()
         try:
             self.key = keys.can(s.robot, self.channel)
             token_key = keys.can_node(s.robot, self.channel, self.node)  # validates the name
@@ -201,12 +202,19 @@ class ZenohCanBus(can.BusABC):
         if msg.is_fd and not self._fd:
             raise can.CanOperationError(f"{self.channel_info}: FD frame on a classic CAN bus")
         ts = round(msg.timestamp * 1e9) if self.preserve_timestamps else time.time_ns()
-        self._tx.append(encode_frame(msg, ts))
-        if self.receive_own_messages:
-            self._own.append(_copy(msg, ts, self.channel))
         self.frames_sent += 1
-        if not self._batch:
-            self.flush_batch()
+        if self._batch or self.receive_own_messages:
+            self._tx.append(encode_frame(msg, ts))
+            if self.receive_own_messages:
+                self._own.append(_copy(msg, ts, self.channel))
+            if not self._batch:
+                self.flush_batch()
+            return
+        seq = self.batch_seq  # one frame, one sample: flush_batch's work, lean
+        payload = encode_one(self._name, seq, msg, ts)
+        self._pub.put(payload)
+        self._in.fan_out(payload)
+        self.batch_seq = seq + 1
 
     def send_frames(self, frames: list[RawFrame]) -> None:
         """Add ``(timestamp s, id, data, fd)`` records (:data:`~bus.can.message.RawFrame`:

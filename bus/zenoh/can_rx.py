@@ -42,7 +42,7 @@ import can
 import zenoh
 
 from bus.can.message import RawFrame
-from bus.can.wire import batch_sender, decode_batch_raw, record_message
+from bus.can.wire import decode_batch_raw, record_message
 from bus.errors import ProtocolError
 from bus.zenoh.poll import PolledSubscriber
 
@@ -82,7 +82,9 @@ class BatchReceiver:
             None
             if polled
             else session.declare_subscriber(
-                key, self._on_sample, allowed_origin=zenoh.Locality.REMOTE
+                key,
+                self._on_sample,
+                allowed_origin=zenoh.Locality.REMOTE,
             )
         )
         self._local_key = (id(session), key)
@@ -98,13 +100,13 @@ class BatchReceiver:
         if not payload:  # a reader's wake-up (bus.zenoh.poll), not a batch
             return
         try:
-            if batch_sender(payload) == self.node:
-                return
             rx_time = time.time() if self.stamp_rx else None
             sender, seq, msgs = decode_batch_raw(payload, self.channel, rx_time)
         except ProtocolError:
             with self.lock:
                 self.malformed_batches += 1
+            return
+        if sender == self.node:  # never from this bus (see the module doc): a namesake's
             return
         with self.lock:
             last = self.last_batch_seq.get(sender)
@@ -124,7 +126,10 @@ class BatchReceiver:
     def fan_out(self, payload: bytes) -> None:
         """Hand a batch this bus published to the other receivers of its key in this
         session (Zenoh delivers it to other sessions only)."""
-        for r in _local.get(self._local_key, ()):
+        peers = _local.get(self._local_key, ())
+        if len(peers) < 2:
+            return
+        for r in peers:
             if r is not self:
                 r.on_payload(payload)
                 if r._poll is not None:
@@ -139,8 +144,9 @@ class BatchReceiver:
                 self.rx_overflow += 1
 
     def _ring(self) -> None:
-        for _ in range(self._sleepers):  # a stale ring only makes a reader look again
-            self._bell.put(None)
+        if self._sleepers:
+            for _ in range(self._sleepers):  # a stale ring only makes a reader look again
+                self._bell.put(None)
 
     def pump(self, timeout_s: float | None = 0.0) -> None:
         """Polled mode: decode what has arrived; wait up to ``timeout_s`` for a first sample."""
@@ -184,14 +190,40 @@ class BatchReceiver:
 
     def pop(self, timeout_s: float | None, shut: Callable[[], bool]) -> can.Message | None:
         """The next frame; None after ``timeout_s`` or when ``shut()``."""
-        try:
-            return self._message(self.rx.popleft())
-        except IndexError:
+        rx = self.rx
+        if not rx:
             if timeout_s is not None and timeout_s <= 0:
                 self.pump(0.0)
-                return self._message(self.rx.popleft()) if self.rx else None
-        self.wait_until(lambda: bool(self.rx) or shut(), timeout_s)
-        return self._message(self.rx.popleft()) if self.rx else None
+            elif self._poll is None:
+                self._wait_for_frame(timeout_s, shut)
+            else:
+                self.wait_until(lambda: bool(rx) or shut(), timeout_s)
+            if not rx:
+                return None
+        return self._message(rx.popleft())
+
+    def _wait_for_frame(self, timeout_s: float | None, shut: Callable[[], bool]) -> None:
+        """Callback mode: :meth:`wait_until` a frame is queued, inlined (the hot path of a
+        python-can reader)."""
+        rx, lock, bell = self.rx, self.lock, self._bell
+        deadline = None if timeout_s is None else time.monotonic() + timeout_s
+        left = timeout_s
+        while True:
+            with lock:
+                if rx or self._closed or shut():
+                    return
+                if deadline is not None:
+                    left = deadline - time.monotonic()
+                    if left <= 0:
+                        return
+                self._sleepers += 1
+            try:
+                bell.get(True, left)
+            except queue.Empty:
+                pass
+            finally:
+                with lock:
+                    self._sleepers -= 1
 
     def _message(self, frame: can.Message | RawFrame) -> can.Message:
         return record_message(frame, self.channel) if isinstance(frame, tuple) else frame

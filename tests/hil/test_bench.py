@@ -68,6 +68,9 @@ def test_bench_writes_a_complete_summary(tmp_path: Path) -> None:
 
     rt = on_disk["round_trip_us"]
     assert set(rt) == {
+        "hil_zenoh_frame",
+        "bare_zenoh_frame",
+        "hil_zenoh_frame_polled",
         "hil_zenoh_batch",
         "hil_zenoh_batch_polled",
         "bare_zenoh",
@@ -100,8 +103,10 @@ def test_bench_writes_a_complete_summary(tmp_path: Path) -> None:
         )
     )
 
+    assert rt["hil_zenoh_frame"]["payload_bytes"] == rt["bare_zenoh_frame"]["payload_bytes"]
     tg = on_disk["targets"]
     assert set(tg) == set(TARGETS)
+    assert tg["hil_zenoh_frame_rtt_ratio"]["value"] == rt["hil_zenoh_frame"]["ratio_to_bare"]
     assert tg["body_inprocess_rtf"]["value"] == body["rtf"]["inprocess"]["median"]
     assert tg["single_joint_multiprocess_rtf"]["value"] == on_disk["rtf"]["multiprocess"]["median"]
     for x in tg.values():
