@@ -39,7 +39,7 @@ from bus.zenoh.session import close_session, loopback_endpoint, open_session
 
 _STOP = b"stop"
 _STOP_ID = 0x7FF  # the frame that ends a frame echo
-_SIM = {"batch": True, "preserve_timestamps": True}  # the emulator nodes' settings
+_SIM: dict[str, Any] = {"batch": True, "preserve_timestamps": True}  # the emulator nodes' settings
 _START_S = 20.0  # an echo process's time to start and answer
 
 
@@ -69,7 +69,7 @@ def _stop(child: subprocess.Popen[str]) -> None:
 def _default_bus(endpoint: str, channel: str, polled: bool = False) -> can.BusABC:
     """A ``hil_zenoh`` bus with the interface's defaults but the rendezvous endpoint (and
     python-can's config files ignored: the figure is this machine's, not a user's)."""
-    extra = {"polled": True} if polled else {}
+    extra: dict[str, Any] = {"polled": True} if polled else {}
     return can.Bus(interface="hil_zenoh", channel=channel, endpoint=endpoint,
                    ignore_config=True, **extra)  # fmt: skip
 

@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 from bus.can.bench import send_rate
-from bus.zenoh.round_trip import bare_zenoh_round_trip, frame_vs_bare, zenoh_can_round_trip
 from bus.can.transports import open_can_bus
 from bus.config import CanBusConfig
+from bus.zenoh.round_trip import bare_zenoh_round_trip, frame_vs_bare, zenoh_can_round_trip
 
 
 def test_send_rate_virtual() -> None:
