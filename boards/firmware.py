@@ -10,7 +10,7 @@ State machine::
     BOOT ──(one tick)──▶ IDLE ──ENABLE(1)──▶ ENABLED(mode) ──ENABLE(0)──▶ IDLE
                                                  │ watchdog / overcurrent / bad sensor
                                                  ▼
-                       any state ──ESTOP──▶ ESTOP          FAULT (latched, DAMPING)
+                       any state ──ESTOP──▶ ESTOP (DAMPING)   FAULT (latched, DAMPING)
                        FAULT, ESTOP ──ENABLE(clear_faults=1)──▶ IDLE
 
 * ENABLED starts in mode NONE (0 V); each valid command selects its mode by its frame:
@@ -22,7 +22,8 @@ State machine::
   host's decoder and reported here with :meth:`Board.reject_length` / :meth:`reject_unknown`.
 * Fault bits latch until ENABLE(clear_faults=1). Validation faults only flag (the board stays
   ENABLED); COMM_TIMEOUT (watchdog), OVERCURRENT and SENSOR move the board to FAULT, whose
-  mode is DAMPING (0 V if the sensors themselves are bad). ESTOP gives 0 V. In every state
+  mode is DAMPING (0 V if the sensors themselves are bad). ESTOP (from any node, acted on in
+  the tick it arrives) latches the ESTOP bit and damps the same way. In every state
   the board keeps running and sending STATUS.
 * ENABLE frames are ignored during BOOT; commands are counted as valid in any state but act
   only in ENABLED. ENABLE(1, clear_faults=1) clears first, then enables.
@@ -55,6 +56,7 @@ _BOOT: Final = BoardState.BOOT
 _IDLE: Final = BoardState.IDLE
 _ENABLED: Final = BoardState.ENABLED
 _FAULT: Final = BoardState.FAULT
+_ESTOP: Final = BoardState.ESTOP
 _VOLTAGE: Final = Mode.VOLTAGE
 _TORQUE: Final = Mode.TORQUE
 _POSITION: Final = Mode.POSITION
@@ -239,7 +241,8 @@ class Board:
         self._damping = c.damping_v_s_per_rad
 
     def on_estop(self) -> None:
-        self.state, self.mode = BoardState.ESTOP, Mode.NONE
+        self.state = BoardState.ESTOP
+        self.mode = Mode.NONE if self.faults & Fault.SENSOR else Mode.DAMPING
         self.faults |= Fault.ESTOP
         self.counters.estops += 1
 
@@ -264,7 +267,7 @@ class Board:
         self.faults |= fault
         if self.state != BoardState.ESTOP:
             self.state = BoardState.FAULT
-            self.mode = Mode.NONE if self.faults & Fault.SENSOR else Mode.DAMPING
+        self.mode = Mode.NONE if self.faults & Fault.SENSOR else Mode.DAMPING
 
     def step(self, t_ns: int, sensors: PlantSensors | None) -> float:
         """Run one tick on this tick's sensor sample; returns the voltage to apply over
@@ -346,7 +349,7 @@ class Board:
             if mode == _DAMPING:
                 return -self._damping * self.filter.velocity_rad_s
             return 0.0
-        if state == _FAULT and self.mode == _DAMPING:
+        if self.mode == _DAMPING and state in (_FAULT, _ESTOP):
             return -self._damping * self.filter.velocity_rad_s
         return 0.0
 

@@ -212,6 +212,25 @@ class CanLogSection(Frozen):
     format: Literal["log", "asc", "blf"] = "log"
 
 
+class FaultsSection(Frozen):
+    """``faults``: faults the project's PC injects on every CAN bus (:mod:`hil.runtime.faults`;
+    an external PC injects its own). ``estop_at_s``: one ESTOP frame on every bus;
+    ``pc_silent_from_s`` .. ``pc_silent_until_s``: the PC sends nothing (the boards' watchdogs
+    must trip), then re-enables every board with ENABLE(1, clear_faults=1); no ``until``:
+    silent to the end. Times in s of simulated time."""
+
+    estop_at_s: float | None = Field(None, ge=0)
+    pc_silent_from_s: float | None = Field(None, ge=0)
+    pc_silent_until_s: float | None = Field(None, gt=0)
+
+    @model_validator(mode="after")
+    def _window(self) -> FaultsSection:
+        until, start = self.pc_silent_until_s, self.pc_silent_from_s
+        if until is not None and (start is None or until <= start):
+            raise ValueError("pc_silent_until_s: needs pc_silent_from_s before it")
+        return self
+
+
 class Scenario(Frozen):
     """One run of one robot (see the module doc). ``buses``, ``actuators`` and ``joint_order``
     are filled by :func:`load_scenario` from the robot files."""
@@ -239,6 +258,7 @@ class Scenario(Frozen):
     fell_base_height_m: float = Field(0.35, gt=0, description="base below this: fallen")
     zenoh: ZenohConfig = Field(default_factory=ZenohConfig)
     can_log: CanLogSection | None = None
+    faults: FaultsSection | None = None
 
     @model_validator(mode="after")
     def _consistent(self) -> Scenario:
@@ -248,6 +268,8 @@ class Scenario(Frozen):
             raise ValueError("bounds: a whole-body scenario states the bounds its runs must meet")
         if self.pc.controller == "joint" and len(self.buses) != 1:
             raise ValueError(f"pc.controller joint drives one CAN bus, got {sorted(self.buses)}")
+        if self.faults is not None and self.pc.controller == "external":
+            raise ValueError("faults: the project's PC injects them; an external PC sends its own")
         problem = clock_problem(self.pc.controller, self.clock)
         if problem:
             raise ValueError(problem)
@@ -586,6 +608,7 @@ __all__ = [
     "CONFIG_DIR",
     "ClockMode",
     "ExternalPcSection",
+    "FaultsSection",
     "Scenario",
     "clock_problem",
     "load_scenario",

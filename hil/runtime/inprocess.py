@@ -28,6 +28,7 @@ from bus.zenoh.session import close_session, loopback_endpoint, open_session
 from hil.can_log import open_capture
 from hil.runtime import gateway as gw
 from hil.runtime.components import make_controller, make_plant
+from hil.runtime.faults import scenario_faults
 from hil.runtime.heap import frozen_heap
 from hil.runtime.interfaces import inprocess_interface
 from hil.runtime.nodes import BoardsNode, PcNode, PlantNode
@@ -100,7 +101,8 @@ def run_inprocess(
             gw.wait_for_controllers(outside, ext.wait_for_controller_s)
             pc = gw.GatewayNode(period, pc_eps, outside)
         else:
-            pc = PcNode(make_controller(scenario), period, pc_eps, imu_ft)
+            faults = scenario_faults(scenario, graph.hosts, period)
+            pc = PcNode(make_controller(scenario), period, pc_eps, imu_ft, faults)
         nodes: list[PlantNode | BoardsNode | PcNode | gw.GatewayNode] = [plant, *board_nodes, pc]
         assert [n.name for n in nodes] == graph.node_names
         hooks = [h for h in (tick_hook, timing_hook(timings) if timings is not None else None) if h]

@@ -27,6 +27,7 @@ from hil.can_log import open_capture
 from hil.config import Scenario
 from hil.runtime import gateway as gw
 from hil.runtime.components import make_controller, make_plant
+from hil.runtime.faults import scenario_faults
 from hil.runtime.interfaces import check_multiprocess
 from hil.runtime.multiprocess import SUPERVISOR
 from hil.runtime.nodes import BoardsNode, PcNode, PlantNode, Signals
@@ -218,7 +219,8 @@ def build_parts(role: str, scenario: Scenario, session: Any) -> NodeSet:
                 gate_node = gw.GatewayNode(period, eps, outside)
                 out.parts.append(Part(spec.name, waiter(eps, "pc"), gate_node.tick))
                 continue
-            pc = PcNode(make_controller(scenario), period, eps, imu_in)
+            faults = scenario_faults(scenario, graph.hosts, period)
+            pc = PcNode(make_controller(scenario), period, eps, imu_in, faults)
             out.parts.append(Part(spec.name, waiter(eps, "pc"), pc.tick))
     return out
 

@@ -20,6 +20,7 @@ from bus.can.endpoint import CanEndpoint
 from bus.clock import TickClock
 from bus.messages import (
     BoardHostInputs,
+    CanFrame,
     ImuFtSample,
     MotorVoltages,
     PcInputs,
@@ -28,6 +29,7 @@ from bus.messages import (
     Push,
 )
 from hil.can_log import CanCapture
+from hil.runtime.faults import NO_FAULTS, PcFaults
 from hil.runtime.ports import Port
 
 Signals = tuple[tuple[str, ...], tuple[float, ...]]
@@ -119,7 +121,8 @@ class BoardsNode:
 
 
 class PcNode:
-    """The PC: every CAN bus (and the plant's IMU/F/T where the robot has them)."""
+    """The PC: every CAN bus (and the plant's IMU/F/T where the robot has them); ``faults``
+    rewrites the frames it sends (the scenario's injected faults, :mod:`hil.runtime.faults`)."""
 
     name = "pc"
 
@@ -129,8 +132,10 @@ class PcNode:
         period_ns: int,
         cans: Mapping[str, CanEndpoint],
         imu_ft_in: Port[ImuFtSample] | None = None,
+        faults: PcFaults = NO_FAULTS,
     ) -> None:
         self.pc = controller
+        self.faults = faults
         self.period_ns = period_ns
         self.imu_ft_in, self.cans = imu_ft_in, cans
         self.buses = tuple(sorted(cans))
@@ -144,8 +149,12 @@ class PcNode:
         inputs = PcInputs(frames, s.imu, s.ft) if s is not None else PcInputs(frames)
         out = self.pc.step(t, inputs)
         sent = dict(out.frames)
+        faults = self.faults
         for b in self.buses:
-            self.cans[b].send(sent.get(b, ()), t)
+            to_bus: Sequence[CanFrame] = sent.get(b, ())
+            if faults.active:
+                to_bus = faults.frames(k, t, b, to_bus)
+            self.cans[b].send(to_bus, t)
         if self._keys is None:  # fixed after the first step
             self._keys = self.pc.signal_names + self.can_names
         values = self.pc.signal_values()

@@ -50,7 +50,7 @@ class RunResult:
             n: tr.last(n)
             for n in tr.names()
             if any(w in n for w in ("count", "rejected", "trips", "frames", "lost", "late", "miss"))
-            or n.endswith(("stale_ticks", "seq_gaps", "saturations"))
+            or n.endswith(("stale_ticks", "seq_gaps", "saturations", "estops"))
         }
         m["bus"] = {n: tr.last(n) for n in tr.names() if n.startswith("can/")}
         loads = [

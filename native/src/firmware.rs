@@ -7,7 +7,7 @@
 //! BOOT ──(one tick)──▶ IDLE ──ENABLE(1)──▶ ENABLED(mode) ──ENABLE(0)──▶ IDLE
 //!                                              │ watchdog / overcurrent / bad sensor
 //!                                              ▼
-//!                    any state ──ESTOP──▶ ESTOP          FAULT (latched, DAMPING)
+//!                    any state ──ESTOP──▶ ESTOP (DAMPING)   FAULT (latched, DAMPING)
 //!                    FAULT, ESTOP ──ENABLE(clear_faults=1)──▶ IDLE
 //! ```
 //!
@@ -369,7 +369,11 @@ impl Board {
 
     pub fn on_estop(&mut self) {
         self.state = state::ESTOP;
-        self.mode = mode::NONE;
+        self.mode = if self.faults & fault::SENSOR != 0 {
+            mode::NONE
+        } else {
+            mode::DAMPING
+        };
         self.faults |= fault::ESTOP;
         self.counters.estops += 1;
     }
@@ -399,12 +403,12 @@ impl Board {
         self.faults |= f;
         if self.state != state::ESTOP {
             self.state = state::FAULT;
-            self.mode = if self.faults & fault::SENSOR != 0 {
-                mode::NONE
-            } else {
-                mode::DAMPING
-            };
         }
+        self.mode = if self.faults & fault::SENSOR != 0 {
+            mode::NONE
+        } else {
+            mode::DAMPING
+        };
     }
 
     /// Run one tick on this tick's sensor sample (None: none yet); returns the voltage to
@@ -509,7 +513,9 @@ impl Board {
                 let err = self.value - self.motor_position_rad;
                 p.position_kp_v_per_rad * err - p.position_kd_v_s_per_rad * velocity
             }
-            (state::ENABLED, mode::DAMPING) | (state::FAULT, mode::DAMPING) => {
+            (state::ENABLED, mode::DAMPING)
+            | (state::FAULT, mode::DAMPING)
+            | (state::ESTOP, mode::DAMPING) => {
                 -p.damping_v_s_per_rad * velocity
             }
             _ => 0.0,

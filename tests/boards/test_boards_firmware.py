@@ -353,7 +353,8 @@ def test_estop_stops_every_board_until_cleared() -> None:
     assert [s.node_id for s in sts] == [1, 2]  # type: ignore[union-attr]
     for s in sts:
         assert isinstance(s, Status) and s.state == BoardState.ESTOP and s.faults & Fault.ESTOP
-    assert out.voltages.voltage_v == (0.0, 0.0)
+        assert s.mode == Mode.DAMPING
+    assert out.voltages.voltage_v == (0.0, 0.0)  # damping a joint at rest
     out = host.step(4 * MS, BoardHostInputs(sensors, en))  # enable without clear: ignored
     assert all(b.state == BoardState.ESTOP for b in host.boards)
     clear = tuple(encode_enable(Enable(n, True, clear_faults=True)) for n in (1, 2))

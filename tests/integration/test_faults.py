@@ -1,0 +1,147 @@
+"""Faults of issue 17 on the single-joint bench, asserted on the trace: the fault bits, the
+ticks from the fault to DAMPING, and the counters (see README "Faults")."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from bus.link import LinkModel
+from bus.messages import BoardState, Fault, Mode
+from hil.config import CONFIG_DIR, load_scenario
+from hil.runtime import run_scenario
+
+J = "board/joint"
+
+
+def _first(mask: np.ndarray) -> int:
+    (idx,) = np.nonzero(mask)
+    assert idx.size, "never"
+    return int(idx[0])
+
+
+@pytest.fixture(scope="module")
+def estop():
+    return load_scenario(CONFIG_DIR / "single_joint_estop.yaml")
+
+
+def test_estop_damps_the_board_within_one_can_cycle(estop, tmp_path: Path) -> None:
+    r = run_scenario(estop)
+    tr = r.trace
+    k_frame = round(estop.faults.estop_at_s * estop.rates.control_hz)
+    state = tr.column(f"{J}/state")
+    mode = tr.column(f"{J}/mode")
+    faults = tr.column(f"{J}/faults").astype(int)
+    estops = tr.column(f"{J}/estops")
+    assert np.all(state[:k_frame] != BoardState.ESTOP) and np.all(estops[:k_frame] == 0)
+    assert state[k_frame - 1] == BoardState.ENABLED  # tracking when the frame was sent
+    k_stop = _first(state == BoardState.ESTOP)
+    # acted on in the tick the frame arrives: the next one (one CAN cycle; pc_link latency 0
+    # here, and a frame is usable one receiver period after its send at the earliest)
+    assert estop.pc_link.latency_ns == 0
+    assert k_stop - k_frame == 1
+    after = slice(k_stop, None)
+    assert np.all(state[after] == BoardState.ESTOP)  # latched: nothing cleared it
+    assert np.all(mode[after] == Mode.DAMPING)
+    assert np.all(faults[after] & int(Fault.ESTOP))
+    assert not np.any(faults[after] & int(Fault.COMM_TIMEOUT))
+    assert np.all(estops[after] == 1)  # one frame, counted once
+    # damping: the voltage opposes the motor's velocity (v = -kd * velocity)
+    v = tr.column(f"{J}/voltage_v")[k_stop + 2 :]
+    w = tr.column(f"{J}/motor_velocity_rad_s")[k_stop + 2 :]
+    assert np.all(v * w <= 0) and np.any(v != 0)
+    m = r.write(tmp_path)
+    assert "ESTOP" in m["faults"]["joint"]["final"]
+    assert m["counters"][f"{J}/estops"] == 1
+    assert len(tr.ticks) == round(estop.duration_s * estop.rates.control_hz)
+
+
+def test_estop_trace_is_the_same_in_both_runtimes(estop) -> None:
+    short = estop.model_copy(update={"duration_s": 0.6})
+    a = run_scenario(short)
+    m = run_scenario(short, runtime="multiprocess")
+    assert m.trace.sha256 == a.trace.sha256
+    assert m.trace.last(f"{J}/estops") == 1
+
+
+def test_silent_pc_trips_the_watchdog_then_reenable_by_command(tmp_path: Path) -> None:
+    s = load_scenario(CONFIG_DIR / "single_joint_pc_silent.yaml")
+    r = run_scenario(s)
+    tr = r.trace
+    hz = s.rates.control_hz
+    (host,) = s.board_host_configs()
+    (board,) = host.boards
+    watchdog_ticks = round(board.watchdog_timeout_ms * 1e-3 * hz)
+    k_from = round(s.faults.pc_silent_from_s * hz)
+    k_until = round(s.faults.pc_silent_until_s * hz)
+    state = tr.column(f"{J}/state")
+    mode = tr.column(f"{J}/mode")
+    faults = tr.column(f"{J}/faults").astype(int)
+    trips = tr.column(f"{J}/watchdog_trips")
+    cmds = tr.column(f"{J}/commands_ok")
+    sent = tr.column(f"can/{host.bus}/frames_sent")  # the PC's endpoint (node order: pc last)
+    # the PC sent nothing over [from, until), and resumed after
+    assert np.all(np.diff(sent[k_from - 1 : k_until]) == 0)
+    assert sent[k_until] > sent[k_until - 1]
+    # the last command reached the board before the silence; the watchdog trips in time
+    k_last_cmd = _first(np.diff(cmds[k_from - 5 :]) == 0) + k_from - 5
+    assert np.all(cmds[k_last_cmd:k_until] == cmds[k_last_cmd])
+    k_fault = _first(state == BoardState.FAULT)
+    assert watchdog_ticks <= k_fault - k_last_cmd <= watchdog_ticks + 1
+    assert np.all(faults[k_fault:k_until] & int(Fault.COMM_TIMEOUT))
+    assert np.all(state[k_fault:k_until] == BoardState.FAULT)
+    assert np.all(mode[k_fault:k_until] == Mode.DAMPING)
+    assert np.all(trips[:k_fault] == 0) and np.all(trips[k_fault:] == 1)  # latched: once
+    # re-enabled by command: ENABLE(clear_faults) in the first tick back, then tracking
+    k_back = _first((state == BoardState.ENABLED) & (np.arange(len(state)) > k_fault))
+    assert k_until < k_back <= k_until + 2
+    assert np.all(state[k_back:] == BoardState.ENABLED)
+    assert np.all(faults[k_back:] == 0)
+    assert cmds[-1] > cmds[k_until]
+    m = r.write(tmp_path)
+    assert m["faults"]["joint"]["final"] == []
+    assert "COMM_TIMEOUT" in m["faults"]["joint"]["ever"]
+    assert m["counters"][f"{J}/watchdog_trips"] == 1
+    # no node stopped: every tick traced, STATUS reached the PC every tick to the end
+    assert len(tr.ticks) == round(s.duration_s * hz)
+    assert tr.column("pc/joint/status_seq_gaps")[-1] == 0
+    # the link left its sine while damped, and tracks again by the end
+    err = np.abs(tr.column("pc/joint/q_ref_rad") - tr.column("pc/joint/status_link_position_rad"))
+    assert np.max(err[k_from - 100 : k_from]) < 0.05
+    assert np.max(err[k_fault:k_until]) > 0.2
+    assert np.max(err[-100:]) < 0.05
+
+
+def test_lossy_link_counters_match_the_injected_drops_and_delays() -> None:
+    """Every STATUS (one per tick, sent at tick i) takes draw i of the PC link's seeded
+    stream: lost iff u_i < p, else usable at the first tick >= its wire end + latency + j_i.
+    The PC's counters must match that replay exactly (lost) and within the wire time
+    (delivered: the end is after the send, before the next tick)."""
+    s = load_scenario(CONFIG_DIR / "single_joint_lossy_link.yaml")
+    tr = run_scenario(s).trace
+    (bus,) = s.bus_configs().values()
+    link = bus.pc_link
+    p = round(1e9 / s.rates.control_hz)
+    n = len(tr.ticks)
+    u, j = LinkModel.for_link(link, s.seed, f"can/{bus.name}/boards->pc").draw_block()
+    assert n <= len(u)
+    lost_i = u[:n] < link.loss_probability
+    lost = tr.column(f"can/{bus.name}/frames_lost")
+    expected_lost = np.concatenate(([0], np.cumsum(lost_i)[:-1]))  # tick k drew frames < k
+    assert np.array_equal(lost, expected_lost)
+    assert lost[-1] == expected_lost[-1] > 20  # ~5 % of 1000
+    t_i = np.arange(n, dtype=np.int64) * p
+    at_lo = -(-(t_i + link.latency_ns + j[:n]) // p)  # ticks; the wire end > send time
+    ok = ~lost_i
+    k = np.arange(n)
+    lo = np.array([np.count_nonzero(ok & (at_lo + 1 <= kk)) for kk in k])
+    hi = np.array([np.count_nonzero(ok & (at_lo <= kk)) for kk in k])
+    delivered = tr.column(f"can/{bus.name}/frames_delivered")
+    assert np.all((lo <= delivered) & (delivered <= hi))
+    # every frame is lost, delivered or still on its way at the end (at most 4 ms of them)
+    in_flight = np.count_nonzero(ok & (at_lo + 1 > n - 1))
+    assert delivered[-1] + lost[-1] + in_flight >= n - 1
+    # the delays were really drawn: the PC saw gaps and late STATUS, and kept running
+    assert tr.column("pc/joint/status_seq_gaps")[-1] >= lost[-1]
