@@ -101,3 +101,21 @@ def test_a_pc_of_another_controller_replaces_the_base_pc_instead_of_merging() ->
     s = load_scenario(CONFIG_DIR / "stance_external.yaml")
     assert s.pc.controller == "external" and s.clock == "realtime"
     assert s.robot == "coman" and len(s.joint_order) == 23
+
+
+def test_faults_window_and_external_pc_are_validated(tmp_path: Path) -> None:
+    text = (CONFIG_DIR / "single_joint.yaml").read_text()
+    for faults, match in (
+        ("{pc_silent_until_s: 0.5}", r"faults.*pc_silent_until_s: needs pc_silent_from_s"),
+        ("{pc_silent_from_s: 0.5, pc_silent_until_s: 0.5}", r"needs pc_silent_from_s before"),
+        ("{estop_at_s: -1}", r"faults\.estop_at_s.*greater than or equal to 0"),
+    ):
+        bad = _rig_copy(tmp_path, f"{text}\nfaults: {faults}\n")
+        with pytest.raises(ConfigError, match=match):
+            load_scenario(bad)
+    ext = (CONFIG_DIR / "single_joint_external.yaml").read_text()
+    bad = _rig_copy(tmp_path, f"{ext}\nfaults: {{estop_at_s: 0.1}}\n")
+    with pytest.raises(ConfigError, match=r"faults: the project's PC injects them"):
+        load_scenario(bad)
+    s = load_scenario(CONFIG_DIR / "single_joint_pc_silent.yaml")
+    assert s.faults is not None and s.faults.pc_silent_until_s == 0.8
