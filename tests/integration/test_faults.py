@@ -10,7 +10,7 @@ import pytest
 
 from bus.link import LinkModel
 from bus.messages import BoardState, Fault, Mode
-from hil.config import CONFIG_DIR, load_scenario
+from hil.config import CONFIG_DIR, FaultsSection, load_scenario
 from hil.runtime import run_scenario
 
 J = "board/joint"
@@ -145,3 +145,21 @@ def test_lossy_link_counters_match_the_injected_drops_and_delays() -> None:
     assert delivered[-1] + lost[-1] + in_flight >= n - 1
     # the delays were really drawn: the PC saw gaps and late STATUS, and kept running
     assert tr.column("pc/joint/status_seq_gaps")[-1] >= lost[-1]
+
+
+def test_estop_damps_every_board_of_the_whole_robot() -> None:
+    s = load_scenario(CONFIG_DIR / "scenarios" / "stance.yaml", duration_s=0.12)
+    s = s.model_copy(update={"faults": FaultsSection(estop_at_s=0.06)})
+    tr = run_scenario(s).trace
+    k_frame = round(0.06 * s.rates.control_hz)
+    joints = [b.joint_name for h in s.board_host_configs() for b in h.boards]
+    assert len(joints) == 23 and len(s.buses) == 5
+    for j in joints:
+        state = tr.column(f"board/{j}/state")
+        assert state[k_frame] != BoardState.ESTOP, j
+        k_stop = _first(state == BoardState.ESTOP)
+        # usable at the first tick after its wire end + the 1 ms PC link: the same for all
+        assert k_stop - k_frame == 1 + round(s.pc_link.latency_ns * 1e-9 * s.rates.control_hz), j
+        assert np.all(tr.column(f"board/{j}/mode")[k_stop:] == Mode.DAMPING), j
+        assert np.all(tr.column(f"board/{j}/estops")[k_stop:] == 1), j
+    assert len(tr.ticks) == round(s.duration_s * s.rates.control_hz)
