@@ -163,3 +163,34 @@ def test_estop_damps_every_board_of_the_whole_robot() -> None:
         assert np.all(tr.column(f"board/{j}/mode")[k_stop:] == Mode.DAMPING), j
         assert np.all(tr.column(f"board/{j}/estops")[k_stop:] == 1), j
     assert len(tr.ticks) == round(s.duration_s * s.rates.control_hz)
+
+
+def test_silent_pc_on_the_whole_robot_damps_every_board_and_reenables() -> None:
+    s = load_scenario(CONFIG_DIR / "scenarios" / "stance.yaml", duration_s=0.3)
+    faults = FaultsSection(pc_silent_from_s=0.05, pc_silent_until_s=0.15)
+    s = s.model_copy(update={"faults": faults})
+    tr = run_scenario(s).trace
+    hz = s.rates.control_hz
+    k_from, k_until = round(0.05 * hz), round(0.15 * hz)
+    link = round(s.pc_link.latency_ns * 1e-9 * hz)
+    boards = [b for h in s.board_host_configs() for b in h.boards]
+    assert len(boards) == 23
+    for b in boards:
+        j = f"board/{b.joint_name}"
+        wd = round(b.watchdog_timeout_ms * 1e-3 * hz)
+        state = tr.column(f"{j}/state")
+        cmds = tr.column(f"{j}/commands_ok")
+        k_last_cmd = int(np.nonzero(np.diff(cmds[:k_until]))[0][-1]) + 1
+        assert k_last_cmd <= k_from + link
+        k_fault = _first(state == BoardState.FAULT)
+        assert wd <= k_fault - k_last_cmd <= wd + 1, j
+        window = slice(k_fault, k_until)
+        assert np.all(tr.column(f"{j}/faults")[window].astype(int) & int(Fault.COMM_TIMEOUT))
+        assert np.all(tr.column(f"{j}/mode")[window] == Mode.DAMPING), j
+        assert tr.last(f"{j}/watchdog_trips") == 1, j
+        k_back = _first((state == BoardState.ENABLED) & (np.arange(len(state)) > k_fault))
+        assert k_until < k_back <= k_until + 2 + link, j
+        assert np.all(state[k_back:] == BoardState.ENABLED), j
+    z = tr.column("plant/base/position_z_m")
+    assert z[k_from] - z[k_until] > 5e-4  # sank 0.87 mm while damped (0.31 mm standing)
+    assert len(tr.ticks) == round(s.duration_s * hz)  # no node stopped
