@@ -307,6 +307,8 @@ class ActuatorArrayCore:
         self, q_rad: _F64, q_dot_rad_s: _F64, out: _F64, copy_to: _F64 | None = None
     ) -> None:
         """``k_s (θ - q) + d_s (θ̇ - q̇)`` N·m into ``out`` (and ``copy_to``)."""
+    def friction_torque(self, velocity_rad_s: _F64, out: _F64) -> None:
+        """``τ_fric(w)`` N·m into ``out`` (not ``velocity_rad_s``)."""
     def substep_spring(self, tau: _F64, q_rad: _F64, q_dot_rad_s: _F64, copy_to: _F64) -> None:
         """``substep_held(tau)``, then the new state's spring torque into ``tau`` and
         ``copy_to``."""

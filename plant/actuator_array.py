@@ -189,8 +189,9 @@ class ActuatorArray:
         return out
 
     def friction_torque(self, velocity_rad_s: Array, out: Array | None = None) -> Array:
-        """``τ_fric(θ̇)`` per joint, N·m (output side); into ``out`` if given."""
-        w = np.asarray(velocity_rad_s, dtype=np.float64)
+        """``τ_fric(θ̇)`` per joint, N·m (output side); into ``out`` (not ``velocity_rad_s``)
+        if given."""
+        w = velocity_rad_s
         if out is None:
             out = np.empty(self.n_joints)
         _multiply(w, self.inv_eps, out=out)

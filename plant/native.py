@@ -4,7 +4,7 @@ ARCHITECTURE.md §10: the emulated hardware side's per-tick work is one native e
 (``native/``, Rust + PyO3, built by ``make setup``). This module is its plant half:
 
 * :class:`NativeActuatorArray` is :class:`plant.actuator_array.ActuatorArray` with
-  ``hold_voltages``, ``substep_held`` and ``spring_torque`` run by
+  ``hold_voltages``, ``substep_held``, ``spring_torque`` and ``friction_torque`` run by
   ``hw_native.ActuatorArrayCore`` on the same state arrays;
 * :class:`NativeJointSensorArray` and :class:`NativeFtSensors` are
   :class:`plant.sensor_arrays.JointSensorArray` and :class:`plant.sensor_arrays.FtSensors`
@@ -91,6 +91,7 @@ class NativeActuatorArray(ActuatorArray):
             "thr": self._thr,
             "c_inv_eps": self._c_inv_eps,
             "a_plus_c_inv_eps": self._a_plus_c_inv_eps,
+            "t_v": self.t_v,
         }
 
     def spring_torque(self, q_rad: Array, q_dot_rad_s: Array, out: Array | None = None) -> Array:
@@ -98,6 +99,14 @@ class NativeActuatorArray(ActuatorArray):
         if out is None:
             out = np.empty(self.n_joints)
         self.core.spring_torque(q_rad, q_dot_rad_s, out)
+        return out
+
+    def friction_torque(self, velocity_rad_s: Array, out: Array | None = None) -> Array:
+        """``τ_fric(θ̇)`` per joint, N·m (output side); into ``out`` (not ``velocity_rad_s``)
+        if given."""
+        if out is None:
+            out = np.empty(self.n_joints)
+        self.core.friction_torque(velocity_rad_s, out)
         return out
 
     def hold_voltages(self, voltages_v: Array) -> None:

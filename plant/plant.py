@@ -75,7 +75,6 @@ from plant.native import NativeActuatorArray, NativeFtSensors, NativeJointSensor
 from plant.push import PushApplier
 from plant.signals import (
     BASIC_JOINT_SIGNALS,
-    DETAIL_JOINT_SIGNALS,
     hand_offset,
     joint_rows,
     signal_names,
@@ -83,10 +82,20 @@ from plant.signals import (
 from plant.ticked import TickedPlant
 
 Array = npt.NDArray[np.float64]
-# ufunc reductions called directly: ndarray.any/.sum add a Python-level wrapper (~1 µs)
-_any: Final = np.logical_or.reduce
+# a ufunc reduction called directly: ndarray.sum adds a Python-level wrapper (~1 µs)
 _sum: Final = np.add.reduce
 _multiply: Final = np.multiply
+_concatenate: Final = np.concatenate
+_DETAILED_ROWS = (
+    *BASIC_JOINT_SIGNALS[:8],
+    "motor_torque_nm",
+    "friction_nm",
+    "nan_voltage_count",
+    "measured_motor_position_rad",
+    "measured_link_position_rad",
+    "measured_torque_nm",
+    "measured_current_a",
+)
 
 
 class Plant(TickedPlant, Component[PlantConfig, PlantInputs, PlantOutputs]):
@@ -153,6 +162,7 @@ class Plant(TickedPlant, Component[PlantConfig, PlantInputs, PlantOutputs]):
         self._v_cmd = np.zeros(n)
         self._tau = np.zeros(n)
         self.nan_voltage_counts = np.zeros(n)
+        self._nan_total = 0.0  # its sum
         self._prepare(0)  # the forward pass at t = 0 (sensors of the first sample)
 
         detailed = config.detailed_signals
@@ -165,9 +175,9 @@ class Plant(TickedPlant, Component[PlantConfig, PlantInputs, PlantOutputs]):
             feet=feet,
         )
         self._per_joint = np.zeros((len(rows), n))
-        row = dict(zip(rows, self._per_joint, strict=True))  # its row views, made once
-        self._rows = tuple(row[s] for s in BASIC_JOINT_SIGNALS)
-        self._detail_rows = tuple(row[s] for s in DETAIL_JOINT_SIGNALS) if detailed else None
+        self._per_joint_flat = self._per_joint.reshape(-1)  # a view: rows one after the other
+        assert rows == (_DETAILED_ROWS if detailed else BASIC_JOINT_SIGNALS)  # _sample's order
+        self._detail = (np.zeros(n), np.zeros(n)) if detailed else None  # motor torque, friction
         self._hand_index = (
             None if a.hand_index is None else a.hand_index * len(rows) + hand_offset(detailed)
         )
@@ -215,9 +225,11 @@ class Plant(TickedPlant, Component[PlantConfig, PlantInputs, PlantOutputs]):
                 f"(one per joint, in the order {list(self.joint_names)})"
             )
         v = np.array(volts, dtype=np.float64)
-        nan = np.isnan(v)
-        if _any(nan):
+        total = sum(volts)
+        if total != total:  # a NaN among them (or +inf and -inf): find the NaNs
+            nan = np.isnan(v)
             self.nan_voltage_counts += nan
+            self._nan_total += float(_sum(nan))
             v[nan] = 0.0
         self._v_cmd = v
 
@@ -265,27 +277,26 @@ class Plant(TickedPlant, Component[PlantConfig, PlantInputs, PlantOutputs]):
 
     def _sample(self, t_ns: int) -> PlantOutputs:
         act = self.actuator
-        # per-joint state at t_ns, one row per joint signal (also the trace's values)
-        theta, w, q, qd, tau, cur, volt, vcmd, nans, m_tau = self._rows
-        theta[:] = act.theta
-        w[:] = act.theta_dot
-        q[:] = self._q
-        qd[:] = self._qd
-        tau[:] = self._tau  # spring torques at t_ns (set by the last _prepare)
-        cur[:] = act.current
-        volt[:] = act.voltage
-        vcmd[:] = self._v_cmd
-        nans[:] = self.nan_voltage_counts
-        m_pos, l_pos, m_tau_read, m_cur = self.sensors.read(theta, q, tau, cur)
-        m_tau[:] = m_tau_read
-        detail = self._detail_rows
-        if detail is not None:
-            mot, fric, m_pos_row, l_pos_row, m_cur_row = detail
-            _multiply(act.kt_n, act.current, out=mot)
-            act.friction_torque(act.theta_dot, out=fric)
-            m_pos_row[:] = m_pos
-            l_pos_row[:] = l_pos
-            m_cur_row[:] = m_cur
+        theta, w, cur, tau = act.theta, act.theta_dot, act.current, self._tau
+        # spring torques at t_ns: set by the last _prepare
+        m_pos, l_pos, m_tau, m_cur = self.sensors.read(theta, self._q, tau, cur)
+        # per-joint state at t_ns, one row per joint signal (also the trace's values), in the
+        # order of plant.signals.joint_rows, copied in one call
+        detail = self._detail
+        if detail is None:
+            rows_now: tuple[Array, ...] = (
+                theta, w, self._q, self._qd, tau, cur, act.voltage, self._v_cmd,
+                self.nan_voltage_counts, m_tau,
+            )  # fmt: skip
+        else:
+            mot, fric = detail
+            _multiply(act.kt_n, cur, out=mot)
+            act.friction_torque(w, out=fric)
+            rows_now = (
+                theta, w, self._q, self._qd, tau, cur, act.voltage, self._v_cmd, mot, fric,
+                self.nan_voltage_counts, m_pos, l_pos, m_tau, m_cur,
+            )  # fmt: skip
+        _concatenate(rows_now, out=self._per_joint_flat)
         seq = self._seq
         self._seq = seq + 1
         sensors = PlantSensors(
@@ -298,14 +309,14 @@ class Plant(TickedPlant, Component[PlantConfig, PlantInputs, PlantOutputs]):
         ft: tuple[FtReading, ...] = ()
         if self.ft is not None:
             ft = self.ft.read(t_ns, self._sensordata)
-        robot = [1.0 if self._push_active else 0.0, float(_sum(self.nan_voltage_counts))]
+        robot = [1.0 if self._push_active else 0.0, self._nan_total]
         rows = self._per_joint.tolist()
         base = self.base
         if base is not None:
             imu = base.imu_sample(t_ns)
             body, self._body_values = base.truth(t_ns, rows, self._push_active, robot)
             return PlantOutputs(sensors=sensors, imu=imu, ft=ft, truth=body)
-        fric = detail[1] if detail is not None else act.friction_torque(act.theta_dot)
+        fric = detail[1] if detail is not None else act.friction_torque(w)
         truth = JointTruth(
             t_ns,
             tuple(rows[0]),

@@ -1,7 +1,7 @@
-# Per-joint actuators of the whole-body COMAN plant (plant.body_config.BodyActuatorsConfig):
+# Per-joint actuators of the whole-body COMAN plant (plant.config.ActuatorsConfig):
 # groups of parameters, every actuated joint mapped to a group, optional per-joint overrides.
 # SI units; "output side" = after the harmonic drive. hil.config reads this file; the plant
-# only validates the data (ComanPlantConfig.model_validate({"actuators": <this>, ...})).
+# only validates the data (PlantConfig.model_validate({"actuators": <this>, ...})).
 #
 # Provenance. Every group starts from configs/actuators.yaml (the single-joint rig, whose
 # values are documented there: Kollmorgen RBE frameless motor class, HD CSD 100:1, series

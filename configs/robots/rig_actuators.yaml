@@ -1,5 +1,5 @@
 # The single-joint test rig's COMAN-like series-elastic actuator and its sensors, as a robot's
-# actuator file (plant.body_config.BodyActuatorsConfig: groups of plant.config.ActuatorParams
+# actuator file (plant.config.ActuatorsConfig: groups of plant.config.ActuatorParams
 # and plant.config.SensorParams, each joint mapped to one). SI units; "output side" = after
 # the harmonic drive.
 #

@@ -13,7 +13,7 @@ name: three_contacts
 description: right hand on a fixed support, both feet on the floor
 plant:
   initial:
-    # the default standing pose (plant.body_config) with the right elbow at -0.8
+    # the default standing pose (plant.config.InitialState) with the right elbow at -0.8
     joint_positions_rad: {RHipSag: -0.25, LHipSag: -0.25, RKneeSag: 0.5, LKneeSag: 0.5, RAnkSag: -0.25, LAnkSag: -0.25, RElbj: -0.8, LElbj: -0.3}
   supports:
     # a table top (a world box needs no legs): 12 x 12 x 4.8 cm, its top at 0.444 m, 1 cm

@@ -1,4 +1,4 @@
-//! The whole-body plant's actuator electrics and rotor mechanics at native speed.
+//! The plant's actuator electrics and rotor mechanics at native speed.
 //!
 //! `ActuatorArrayCore` is `plant.actuator_array.ActuatorArray` (the Python/numpy reference,
 //! the test oracle) operation for operation: the same IEEE-754 double operations in the same
@@ -141,7 +141,7 @@ pub(crate) fn np_max(a: f64, b: f64) -> f64 {
 }
 
 /// The reference's per-joint coefficient arrays, by name (all length `n`).
-const COEFFICIENTS: [&str; 26] = [
+const COEFFICIENTS: [&str; 27] = [
     "v_supply",
     "neg_v_supply",
     "inv_r",
@@ -168,6 +168,7 @@ const COEFFICIENTS: [&str; 26] = [
     "thr",
     "c_inv_eps",
     "a_plus_c_inv_eps",
+    "t_v",
 ];
 
 struct Coeffs {
@@ -197,6 +198,7 @@ struct Coeffs {
     thr: Vec<f64>,
     c_inv_eps: Vec<f64>,
     a_plus_c_inv_eps: Vec<f64>,
+    t_v: Vec<f64>,
 }
 
 /// Scratch arrays of the solvers (no allocation per substep).
@@ -211,8 +213,9 @@ struct Scratch {
     active: Vec<bool>,
 }
 
-/// `ActuatorArray`'s hot path (`hold_voltages`, `substep_held`, `spring_torque`) for `n`
-/// joints, on the reference's own state arrays (shared, updated in place).
+/// `ActuatorArray`'s hot path (`hold_voltages`, `substep_held`, `spring_torque`,
+/// `friction_torque`) for `n` joints, on the reference's own state arrays (shared, updated in
+/// place).
 #[pyclass(module = "hw_native", name = "ActuatorArrayCore")]
 pub struct ActuatorArrayCore {
     n: usize,
@@ -552,6 +555,7 @@ impl ActuatorArrayCore {
             thr: get("thr")?,
             c_inv_eps: get("c_inv_eps")?,
             a_plus_c_inv_eps: get("a_plus_c_inv_eps")?,
+            t_v: get("t_v")?,
         };
         let has_stribeck = k.t_st.iter().any(|&t| t > 0.0);
         let z = || vec![0.0; n];
@@ -665,6 +669,48 @@ impl ActuatorArrayCore {
         );
         if let Some(mut c) = copy_to {
             slice_mut("copy_to", &mut c, n)?.copy_from_slice(out);
+        }
+        Ok(())
+    }
+
+    /// The reference's `friction_torque`: `τ_fric(w) = level(w) tanh(w/ε) + τ_v w` (N·m) of
+    /// the velocities `velocity_rad_s` into `out`, with `level = τ_co + τ_st e^{-(w/v_s)²}`
+    /// where `τ_st > 0`, else `τ_co`.
+    fn friction_torque(
+        &mut self,
+        velocity_rad_s: PyReadonlyArray1<'_, f64>,
+        mut out: PyReadwriteArray1<'_, f64>,
+    ) -> PyResult<()> {
+        let n = self.n;
+        let w = slice("velocity_rad_s", &velocity_rad_s, n)?;
+        let out = slice_mut("out", &mut out, n)?;
+        let k = &self.k;
+        for j in 0..n {
+            out[j] = w[j] * k.inv_eps[j];
+        }
+        self.tanh.apply_in_place(out);
+        if self.has_stribeck {
+            let x = &mut self.s.x;
+            for j in 0..n {
+                let xj = w[j] * k.inv_vs[j];
+                x[j] = -(xj * xj);
+            }
+            self.exp.apply_in_place(x);
+            for j in 0..n {
+                let level = if k.t_st[j] > 0.0 {
+                    k.t_co[j] + k.t_st[j] * x[j]
+                } else {
+                    k.t_co[j]
+                };
+                out[j] = level * out[j];
+            }
+        } else {
+            for j in 0..n {
+                out[j] = k.t_co[j] * out[j];
+            }
+        }
+        for j in 0..n {
+            out[j] = out[j] + k.t_v[j] * w[j];
         }
         Ok(())
     }

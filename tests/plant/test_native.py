@@ -156,7 +156,8 @@ def test_coulomb_actuators_are_bit_identical(params: list[ActuatorParams], seed:
     seed=st.integers(0, 2**32 - 1),
 )
 def test_stribeck_actuators_are_bit_identical(params: list[ActuatorParams], seed: int) -> None:
-    drive(params, seed, 240)
+    ref, nat, _ = drive(params, seed, 240)
+    assert same_bits(ref.friction, nat.friction)  # the native friction_torque, Stribeck too
 
 
 @settings(max_examples=15, deadline=None)
