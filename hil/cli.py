@@ -166,7 +166,7 @@ def view(
     args = [exe, str(recording)]
     if web:
         args += ["--web-viewer", "--web-viewer-port", str(web_port)]
-        console.print(f"serving {recording} at http://127.0.0.1:{web_port}/ — Ctrl-C to stop")
+        console.print(f"serving {recording} to a browser (rerun prints the URL) — Ctrl-C to stop")
     try:
         code = subprocess.call(args)
     except KeyboardInterrupt:
@@ -486,13 +486,18 @@ def profile(
     out: Path = typer.Option(Path("out/profile"), help="output folder"),
     single_joint_ticks: int = typer.Option(2000, min=1, help="measured single-joint ticks"),
     whole_body_ticks: int = typer.Option(200, min=1, help="measured whole-body ticks"),
+    telemetry: bool = typer.Option(
+        False, help="also the whole body over 1000 ticks without and with --rerun save"
+    ),
 ) -> None:
     """Callgrind instructions per tick, in total and per node, of the single joint and the
     whole body in the in-process runtime; writes OUT/profile.json (see hil/profile.py)."""
-    from hil.profile import CASES, ProfileError, profile_table, run_profile
+    from hil.profile import CASES, TELEMETRY_CASES, ProfileError, profile_table, run_profile
 
     ticks = {"single_joint": single_joint_ticks, "whole_body": whole_body_ticks}
     cases = {name: (cfg, warmup, ticks[name]) for name, (cfg, warmup, _) in CASES.items()}
+    if telemetry:
+        cases.update(TELEMETRY_CASES)
     try:
         summary = run_profile(out, cases)
     except ProfileError as e:

@@ -200,9 +200,12 @@ class Scenario(Frozen):
         """This scenario with ``telemetry`` fields replaced (validated; ConfigError)."""
         try:
             tel = TelemetryConfig.model_validate({**self.telemetry.model_dump(), **changes})
-            _check_telemetry(tel, self.rates.control_hz)
-        except (ValidationError, ValueError) as e:
+        except ValidationError as e:
             raise ConfigError(f"scenario {self.name!r}: telemetry: {e}") from e
+        try:
+            _check_telemetry(tel, self.rates.control_hz)
+        except ValueError as e:
+            raise ConfigError(f"scenario {self.name!r}: {e}") from e
         return self.model_copy(update={"telemetry": tel})
 
     # ------------------------------------------------------------ derived

@@ -88,6 +88,14 @@ CASES: dict[str, tuple[str, int, int]] = {
     "single_joint": ("configs/single_joint.yaml", 500, 2000),
     "whole_body": ("configs/scenarios/stance.yaml", 50, 200),
 }
+TELEMETRY_CASES: dict[str, tuple[str, int, int]] = {
+    "whole_body_1000": ("configs/scenarios/stance.yaml", 500, 1000),
+    "whole_body_1000_telemetry": ("configs/scenarios/stance.yaml", 500, 1000),
+}
+"""``hil profile --telemetry``: the whole body without and with ``--rerun save`` (a case
+named ``*_telemetry``) over the same ticks, two sink flushes (every 500 ticks) among them;
+the difference of their totals is the telemetry's instructions per tick, its threads
+included (callgrind counts every thread)."""
 N_SLOTS = 16  # trampolines in the shim: nodes of one run, the trace and the calibration
 CALIBRATION_CALLS = 2000
 SLOT_FN = "hil_profile_slot_{:02d}"
@@ -420,7 +428,9 @@ def _child(spec: dict[str, Any]) -> None:
     attribution.calibrate(int(spec["calibration_calls"]))
     from hil.runtime.inprocess import run_inprocess
 
-    result = run_inprocess(scenario, tick_hook=attribution)
+    rerun = spec.get("rerun", "none")
+    out_dir = Path(spec["meta"]).parent / "recording" if rerun != "none" else None
+    result = run_inprocess(scenario, tick_hook=attribution, rerun=rerun, out_dir=out_dir)
     if not (attribution.started and attribution.dumped):
         raise ProfileError("the loop never reached the measured ticks")
     meta = {
@@ -463,6 +473,7 @@ def profile_case(
         "shim": str(shim),
         "meta": str(meta_path),
         "calibration_calls": calibration_calls,
+        "rerun": "save" if name.endswith("_telemetry") else "none",
     }
     cmd = [
         vg,
@@ -493,6 +504,7 @@ def profile_case(
     return {
         "config": config,
         "runtime": "inprocess",
+        "rerun": spec["rerun"],
         "control_hz": meta["control_hz"],
         "warmup_ticks": warmup,
         "ticks": ticks,

@@ -185,3 +185,32 @@ def test_the_multiprocess_runtime_records_the_same_scene(saved, tmp_path: Path) 
         a = rec[path].rows("Transform3D:translation")[: len(frames)]
         assert got[path].rows("Transform3D:translation") == a  # the same trace, the same poses
     assert blueprint_views(tmp_path / "recording.rrd")["robot (ghost: estimate)"] == "3D"
+
+
+def test_the_command_line_sets_rates_and_the_ghost(tmp_path: Path) -> None:
+    from typer.testing import CliRunner
+
+    from hil.cli import app
+
+    runner = CliRunner()
+    out = tmp_path / "run"
+    args = ["run", str(STANCE), "--duration", "0.1", "--out", str(out), "--rerun", "save",
+            "--rerun-3d-hz", "30", "--rerun-plot-hz", "0", "--rerun-ghost", "kinematic"]  # fmt: skip
+    r = runner.invoke(app, args)
+    assert r.exit_code == 0, r.output
+    assert "recording.rrd" in r.output
+    rec = read_recording(out / "recording.rrd")
+    frames = first_ticks_after_boundaries(100, 30)
+    assert len(frames) == 3
+    ghost = rec["/world/ghost/Waist"]
+    np.testing.assert_allclose(ghost.times("Transform3D:translation"), frames * 1e-3, atol=1e-9)
+    est_x = rec["/estimator/kinematic/base_x_m"]  # every tick plotted (0: no decimation)
+    assert len(est_x.rows("Scalars:scalars")) == 100
+    x = np.array([row[0] for row in est_x.rows("Scalars:scalars")])[frames]
+    np.testing.assert_allclose([row[0][0] for row in ghost.rows("Transform3D:translation")], x,
+                               atol=1e-6)  # the kinematic estimate places the ghost  # fmt: skip
+    bad = runner.invoke(app, ["run", str(STANCE), "--duration", "0.1", "--out", str(out),
+                              "--rerun-3d-hz", "5000"])  # fmt: skip
+    assert bad.exit_code == 2 and "above the control rate" in " ".join(bad.output.split())
+    missing = runner.invoke(app, ["view", str(tmp_path / "none.rrd")])
+    assert missing.exit_code == 2 and "no such recording" in " ".join(missing.output.split())
