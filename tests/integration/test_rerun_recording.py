@@ -194,8 +194,8 @@ def test_the_command_line_sets_rates_and_the_ghost(tmp_path: Path) -> None:
 
     runner = CliRunner()
     out = tmp_path / "run"
-    args = ["run", str(STANCE), "--duration", "0.1", "--out", str(out), "--rerun", "save",
-            "--rerun-3d-hz", "30", "--rerun-plot-hz", "0", "--rerun-ghost", "kinematic"]  # fmt: skip
+    args = ["run", str(STANCE), "--duration", "0.1", "--out", str(out), "--rerun", "save"]
+    args += ["--rerun-3d-hz", "30", "--rerun-plot-hz", "0", "--rerun-ghost", "kinematic"]
     r = runner.invoke(app, args)
     assert r.exit_code == 0, r.output
     assert "recording.rrd" in r.output
