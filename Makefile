@@ -34,7 +34,8 @@ browser: ## Headless Chromium for the web-viewer test (Debian's chromium via apt
 	  echo "browser: $$(command -v chromium || command -v chromium-browser)"; \
 	elif [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then \
 	  export DEBIAN_FRONTEND=noninteractive; \
-	  apt-get install -y -q chromium >/dev/null || { apt-get update -q && apt-get install -y -q chromium; }; \
+	  apt-get install -y -q chromium >/dev/null || { apt-get update -q && apt-get install -y -q chromium; } \
+	    || echo "browser: apt-get could not install chromium: tests/integration/test_rerun_browser.py skips"; \
 	else \
 	  echo "browser: no chromium and not root with apt-get: tests/integration/test_rerun_browser.py skips"; \
 	fi
