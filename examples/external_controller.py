@@ -6,8 +6,8 @@ emulator started with ``pc: {controller: external}`` writes where: ``OUT/externa
 finds the boards of each bus from their STATUS frames, enables them and closes the loop at
 ``--rate`` Hz on the wall clock in POSITION mode (the boards' joint-space PD):
 
-* ``--mode sine``: every joint follows ``amplitude · sin(2π f t)`` around where it started
-  (faded in over 0.5 s); the single-joint rig's demo;
+* ``--mode sine``: every joint follows ``amplitude · sin(2π f t)`` around zero (faded in
+  over 0.5 s); the single-joint rig's demo;
 * ``--mode hold``: every joint holds the angle it had when enabled; the whole robot stands.
 
 It stops after ``--seconds`` (0: until Ctrl-C): every board is sent CMD_DAMPING, then
@@ -40,6 +40,7 @@ ENABLED, FAULT = 2, 3  # StateMode >> 4
 ENABLED_POSITION = 0x23  # StateMode: state ENABLED (2) << 4 | mode POSITION (3)
 REENABLE_S = 0.05  # a latched fault is cleared at most this often per board
 FADE_S = 0.5
+INVALID_RAD = 1000.0  # a STATUS position beyond this is the DBC's "no value" code
 
 
 @dataclass
@@ -100,10 +101,16 @@ def main() -> int:
         for i, bus in enumerate(buses):
             while (m := bus.recv(timeout=0.001)) is not None:
                 node = status_node.get(m.arbitration_id)
-                if node is not None and (i, node) not in boards:
-                    d = msg[f"STATUS_{node}"].decode(m.data, decode_choices=False)
-                    boards[(i, node)] = Board(bus, node, float(d["MotorPosition"]))
+                if node is None:
+                    continue
+                d = msg[f"STATUS_{node}"].decode(m.data, decode_choices=False)
+                position = float(d["MotorPosition"])
+                valid = abs(position) < INVALID_RAD  # a board without sensors sends the code
+                if (i, node) not in boards:
+                    boards[(i, node)] = Board(bus, node, position if valid else 0.0)
                     quiet_until = min(quiet_until, time.monotonic() + 0.2)
+                elif valid:
+                    boards[(i, node)].start_rad = position
     if not boards:
         raise SystemExit("no STATUS from the emulator within 60 s")
 
@@ -124,7 +131,7 @@ def main() -> int:
         if a.mode == "hold":
             return b.start_rad
         fade = min(max(t / FADE_S, 0.0), 1.0)
-        return b.start_rad + fade * a.amplitude * math.sin(2 * math.pi * a.frequency * t)
+        return fade * a.amplitude * math.sin(2 * math.pi * a.frequency * t)
 
     def drain(t0: float, recover: bool = True) -> None:
         nonlocal faults, reenables
