@@ -277,8 +277,9 @@ def _rows(ticks: np.ndarray, rate_hz: float, control_hz: float) -> np.ndarray:
 
 
 def _foot_bodies(scenario: Any) -> tuple[str, ...]:
-    cfg = scenario.plant_config()
-    return tuple(getattr(cfg, "foot_bodies", ()))
+    """The plant's foot bodies (none without a contact report)."""
+    contacts = scenario.plant_config().contacts
+    return tuple(contacts.foot_bodies) if contacts is not None else ()
 
 
 def serving_urls() -> list[str]:
