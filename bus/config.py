@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 
 class Frozen(BaseModel):
@@ -21,6 +21,33 @@ class LinkConfig(Frozen):
     latency_ns: int = Field(1_000_000, ge=0, description="fixed one-way latency, ns")
     jitter_ns: int = Field(0, ge=0, description="uniform extra delay in [0, jitter_ns], seeded")
     loss_probability: float = Field(0.0, ge=0.0, lt=1.0, description="per-frame drop, counted")
+    duplicate_probability: float = Field(
+        0.0,
+        ge=0.0,
+        lt=1.0,
+        description="per-frame duplication, counted: the copy arrives with the original "
+        "(a retransmission after a lost acknowledgement)",
+    )
+    reorder_probability: float = Field(
+        0.0,
+        ge=0.0,
+        lt=1.0,
+        description="per-frame hold-back by reorder_delay_ns, counted: the frames sent after "
+        "it overtake it",
+    )
+    reorder_delay_ns: int = Field(
+        5_000_000, gt=0, description="extra delay of a reordered frame, ns"
+    )
+
+    @model_validator(mode="after")
+    def _outcomes_fit(self) -> LinkConfig:
+        total = self.loss_probability + self.duplicate_probability + self.reorder_probability
+        if total >= 1.0:
+            raise ValueError(
+                f"loss_probability + duplicate_probability + reorder_probability = {total:g} "
+                "must be below 1 (each frame gets at most one of the three)"
+            )
+        return self
 
 
 class CanBusConfig(Frozen):

@@ -147,6 +147,9 @@ class CanEndpoint:
             sim_timestamps=bool(sim_timestamps),
             latency_ns=link.latency_ns,
             loss_probability=link.loss_probability,
+            duplicate_probability=link.duplicate_probability,
+            reorder_probability=link.reorder_probability,
+            reorder_delay_ns=link.reorder_delay_ns,
             draw_block=self.link.draw_block,
             frame_cls=CanFrame,
             sink=sink,
@@ -228,6 +231,16 @@ class CanEndpoint:
         return self._core.frames_lost
 
     @property
+    def frames_duplicated(self) -> int:
+        """Frames the PC link delivered twice (each counted once)."""
+        return self._core.frames_duplicated
+
+    @property
+    def frames_reordered(self) -> int:
+        """Frames the PC link held back by ``reorder_delay_ns``."""
+        return self._core.frames_reordered
+
+    @property
     def malformed(self) -> int:
         """Messages that were not valid data frames of this bus, counted once due."""
         return self._core.malformed
@@ -237,6 +250,8 @@ class CanEndpoint:
         "frames_received",
         "frames_delivered",
         "frames_lost",
+        "frames_duplicated",
+        "frames_reordered",
         "late_frames",
         "deadline_misses",
         "bus_load",

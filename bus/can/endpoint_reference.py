@@ -17,7 +17,8 @@ step by step:
    matters where two frames share a send time and an id, so the sort is skipped otherwise);
 3. advances the :class:`~bus.can.bus_model.CanBusModel` to ``t``; each frame of the other
    role, in wire order, then passes the PC link (``cfg.pc_link``, seeded by run seed and
-   direction; a loss is counted) and becomes usable at the first receiver tick
+   direction; a loss, a duplicate and a hold-back are counted: ``frames_lost``,
+   ``frames_duplicated``, ``frames_reordered``) and becomes usable at the first receiver tick
    ``≥ max(send + receiver period, wire delivery + link delay)``;
 4. returns the frames usable at ``t`` in canonical order, as ``CanFrame`` with ``t_ns``
    the sender's simulated send time.
@@ -40,7 +41,7 @@ from bus.can.message import RawFrame, data_message
 from bus.can.timing import CLASSIC_MAX, FD_MAX
 from bus.config import CanBusConfig
 from bus.errors import ConfigError, FrameLengthError
-from bus.link import LinkModel
+from bus.link import COPIES, LOST, ONCE, TWICE, LinkModel
 from bus.messages import CanFrame
 
 Role = Literal["pc", "boards"]
@@ -154,6 +155,8 @@ class ReferenceCanEndpoint:
         self.frames_received = 0
         self.frames_delivered = 0
         self.frames_lost = 0
+        self.frames_duplicated = 0
+        self.frames_reordered = 0
         self.malformed = 0
 
     # ------------------------------------------------------------------ send
@@ -204,10 +207,15 @@ class ReferenceCanEndpoint:
                 tag = d.tag  # None for this endpoint's own frames, else (key, fd)
                 if tag is None:
                     continue
-                delay = link.next_delay_ns()
-                if delay is None:
-                    self.frames_lost += 1
-                    continue
+                outcome, delay = link.next_delivery()
+                if outcome != ONCE:
+                    if outcome == LOST:
+                        self.frames_lost += 1
+                        continue
+                    if outcome == TWICE:
+                        self.frames_duplicated += 1
+                    else:
+                        self.frames_reordered += 1
                 key = tag[0]
                 sent: int = key[0]
                 end: int = d.end_ns
@@ -217,10 +225,9 @@ class ReferenceCanEndpoint:
                 at = -(-ready // P) * P
                 bucket = usable.get(at)
                 if bucket is None:
-                    usable[at] = [(key, tag[1])]
+                    usable[at] = bucket = []
                     _heappush(usable_at, at)
-                else:
-                    bucket.append((key, tag[1]))
+                bucket.extend([(key, tag[1])] * COPIES[outcome])
         if not usable_at or usable_at[0] > t_ns:
             return ()
         out = usable.pop(_heappop(usable_at))
@@ -230,7 +237,7 @@ class ReferenceCanEndpoint:
             key, fd = out[0]
             self.frames_delivered += 1
             return (_CanFrame(key[1], key[3], key[0], fd),)
-        out.sort()  # keys are unique (see _queue_due): fd is never compared
+        out.sort()  # keys are unique but for a duplicate's copies (see _queue_due)
         self.frames_delivered += len(out)
         return tuple([_CanFrame(k[1], k[3], k[0], fd) for k, fd in out])
 
@@ -318,6 +325,8 @@ class ReferenceCanEndpoint:
         "frames_received",
         "frames_delivered",
         "frames_lost",
+        "frames_duplicated",
+        "frames_reordered",
         "late_frames",
         "deadline_misses",
         "bus_load",
@@ -336,6 +345,8 @@ class ReferenceCanEndpoint:
             self.frames_received,
             self.frames_delivered,
             self.frames_lost,
+            self.frames_duplicated,
+            self.frames_reordered,
             m.late_frames,
             m.deadline_misses,
             m.bus_load,

@@ -24,7 +24,8 @@ BODY_SIGNALS = (
     "plant/*/spring_torque_nm", "plant/*/link_position_rad", "plant/*/voltage_v",
     "plant/*/current_a", "pc/est/*", "pc/ref/*", "pc/wbc/*", "pc/faults",
     "pc/*/tau_ref_nm", "pc/*/position_rad", "can/*/bus_load*", "can/*/late_frames",
-    "can/*/deadline_misses", "can/*/frames_lost",
+    "can/*/deadline_misses", "can/*/frames_lost", "can/*/frames_duplicated",
+    "can/*/frames_reordered",
 )  # fmt: skip
 """What a whole-body recording plots (the trace has ~1000 signals per tick): true and
 estimated base and CoM, references, contacts (true and planned), per-joint torque (reference

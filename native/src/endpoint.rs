@@ -11,7 +11,8 @@
 //!    same sender's frames of that time and id in this call; the sort only happens when
 //!    two frames share a send time and an id, the only case where the order matters);
 //! 3. advances the wire model to `t`; each frame of the other role, in wire order, takes
-//!    the next draw of the PC link (a loss is counted) and becomes usable at the first
+//!    the next draw of the PC link (a loss, a duplicate — two copies — and a hold-back are
+//!    counted) and becomes usable at the first
 //!    receiver tick ≥ `max(send + receiver period, wire end + link delay)`;
 //! 4. returns the frames usable at `t`, sorted by canonical key, as `CanFrame(id, data,
 //!    send t_ns, fd)` (the class given at construction, called positionally).
@@ -29,7 +30,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyByteArray, PyBytes, PyDict, PyFloat, PyList, PyTuple};
 
 use crate::errors;
-use crate::link::Draws;
+use crate::link::{Draws, LinkParams, Outcome};
 use crate::wire::{self, Delivery, Wire};
 
 /// Largest |send time| accepted, ns (≈146 years): beyond it a timestamp is malformed.
@@ -159,6 +160,8 @@ pub struct EndpointCore {
     frames_received: i64,
     frames_delivered: i64,
     frames_lost: i64,
+    frames_duplicated: i64,
+    frames_reordered: i64,
     malformed: i64,
     // scratch, kept to avoid allocations per tick
     keyed: Vec<(Entry, bool)>,
@@ -325,15 +328,27 @@ impl EndpointCore {
             if result.is_err() {
                 continue;
             }
-            match self.draws.next_delay_ns(py) {
+            match self.draws.next_delivery(py) {
                 Err(err) => result = Err(err),
-                Ok(None) => self.frames_lost += 1,
-                Ok(Some(delay)) => {
+                Ok((Outcome::Lost, _)) => self.frames_lost += 1,
+                Ok((outcome, delay)) => {
                     let mut ready = e.t + p; // max(send + receiver period, end + delay)
                     if d.end_ns + delay > ready {
                         ready = d.end_ns + delay;
                     }
                     let at = -(-ready).div_euclid(p) * p; // the first receiver tick ≥ ready
+                    match outcome {
+                        Outcome::Twice => {
+                            self.frames_duplicated += 1;
+                            let copy = Entry {
+                                data: e.data.clone_ref(py),
+                                ..e
+                            };
+                            self.usable.push((at, copy));
+                        }
+                        Outcome::Held => self.frames_reordered += 1,
+                        _ => {}
+                    }
                     self.usable.push((at, e));
                 }
             }
@@ -351,7 +366,7 @@ impl EndpointCore {
     /// frame; `draw_block`: the link's numpy draws (`LinkModel.draw_block`); `frame_cls`:
     /// the class of the returned frames, called as `frame_cls(id, data, t_ns, fd)`.
     #[new]
-    #[pyo3(signature = (*, bus_name, fd, nominal_bps, data_bps, cycle_hz, role_rank, rx_period_ns, sim_timestamps, latency_ns, loss_probability, draw_block, frame_cls, sink, sink_batch, keep_reports=false))]
+    #[pyo3(signature = (*, bus_name, fd, nominal_bps, data_bps, cycle_hz, role_rank, rx_period_ns, sim_timestamps, latency_ns, loss_probability, duplicate_probability, reorder_probability, reorder_delay_ns, draw_block, frame_cls, sink, sink_batch, keep_reports=false))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -365,6 +380,9 @@ impl EndpointCore {
         sim_timestamps: bool,
         latency_ns: i64,
         loss_probability: f64,
+        duplicate_probability: f64,
+        reorder_probability: f64,
+        reorder_delay_ns: i64,
         draw_block: Py<PyAny>,
         frame_cls: Py<PyAny>,
         sink: Py<PyAny>,
@@ -388,7 +406,16 @@ impl EndpointCore {
             .map_err(|e| e.to_py(py))?;
         Ok(EndpointCore {
             wire,
-            draws: Draws::new(latency_ns, loss_probability, draw_block),
+            draws: Draws::new(
+                LinkParams {
+                    latency_ns,
+                    loss_probability,
+                    duplicate_probability,
+                    reorder_probability,
+                    reorder_delay_ns,
+                },
+                draw_block,
+            ),
             own: Vec::new(),
             rx: Vec::new(),
             bad: Vec::new(),
@@ -407,6 +434,8 @@ impl EndpointCore {
             frames_received: 0,
             frames_delivered: 0,
             frames_lost: 0,
+            frames_duplicated: 0,
+            frames_reordered: 0,
             malformed: 0,
             keyed: Vec::new(),
             out: Vec::new(),
@@ -523,25 +552,32 @@ impl EndpointCore {
         self.rx.len() + self.usable.len()
     }
 
-    /// `(frames_sent, frames_received, frames_delivered, frames_lost, late_frames,
+    /// `(frames_sent, frames_received, frames_delivered, frames_lost, frames_duplicated,
+    /// frames_reordered, late_frames,
     /// deadline_misses, bus_load, bus_load_max, malformed, late_arrivals, backlog_frames)`:
     /// `CanEndpoint.COUNTERS`' values.
     fn counter_values<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
         let w = &self.wire;
-        (
+        let ints = [
             self.frames_sent,
             self.frames_received,
             self.frames_delivered,
             self.frames_lost,
+            self.frames_duplicated,
+            self.frames_reordered,
             w.late_frames,
             w.deadline_misses,
-            w.bus_load,
-            w.bus_load_max,
-            self.malformed,
-            w.late_arrivals,
-            w.backlog(),
-        )
-            .into_pyobject(py)
+        ];
+        let mut items: Vec<Bound<'py, PyAny>> = Vec::with_capacity(13);
+        for v in ints {
+            items.push(v.into_pyobject(py)?.into_any());
+        }
+        items.push(PyFloat::new(py, w.bus_load).into_any());
+        items.push(PyFloat::new(py, w.bus_load_max).into_any());
+        items.push(self.malformed.into_pyobject(py)?.into_any());
+        items.push(w.late_arrivals.into_pyobject(py)?.into_any());
+        items.push(w.backlog().into_pyobject(py)?.into_any());
+        PyTuple::new(py, items)
     }
 
     #[getter]
@@ -559,6 +595,14 @@ impl EndpointCore {
     #[getter]
     fn frames_lost(&self) -> i64 {
         self.frames_lost
+    }
+    #[getter]
+    fn frames_duplicated(&self) -> i64 {
+        self.frames_duplicated
+    }
+    #[getter]
+    fn frames_reordered(&self) -> i64 {
+        self.frames_reordered
     }
     #[getter]
     fn malformed(&self) -> i64 {

@@ -515,9 +515,7 @@ impl Board {
             }
             (state::ENABLED, mode::DAMPING)
             | (state::FAULT, mode::DAMPING)
-            | (state::ESTOP, mode::DAMPING) => {
-                -p.damping_v_s_per_rad * velocity
-            }
+            | (state::ESTOP, mode::DAMPING) => -p.damping_v_s_per_rad * velocity,
             _ => 0.0,
         }
     }

@@ -1,11 +1,14 @@
-"""Seeded link model: latency, jitter, loss."""
+"""Seeded link model: latency, jitter, loss, duplication, reordering."""
 
 from __future__ import annotations
 
 import math
 
+import pytest
+from pydantic import ValidationError
+
 from bus.config import LinkConfig
-from bus.link import LinkModel
+from bus.link import HELD, LOST, ONCE, TWICE, LinkModel
 
 
 def test_latency_and_jitter_bounds() -> None:
@@ -28,7 +31,48 @@ def test_loss_rate_within_binomial_tolerance() -> None:
     link = LinkModel.for_link(LinkConfig(loss_probability=p), 42, "lossy")
     lost = sum(d is None for d in link.delays_ns(n))
     assert abs(lost - n * p) < 5 * math.sqrt(n * p * (1 - p))
-    assert link.counters == {"lost": lost, "delivered": n - lost}
+    assert link.counters == {"lost": lost, "delivered": n - lost, "duplicated": 0, "reordered": 0}
+
+
+def test_outcome_rates_within_binomial_tolerance_and_counted() -> None:
+    n = 30_000
+    cfg = LinkConfig(
+        latency_ns=1_000_000,
+        jitter_ns=200_000,
+        loss_probability=0.05,
+        duplicate_probability=0.1,
+        reorder_probability=0.15,
+        reorder_delay_ns=4_000_000,
+    )
+    link = LinkModel.for_link(cfg, 3, "faulty")
+    draws = [link.next_delivery() for _ in range(n)]
+    seen = {o: [d for oc, d in draws if oc == o] for o in (LOST, ONCE, TWICE, HELD)}
+    for outcome, p in ((LOST, 0.05), (TWICE, 0.1), (HELD, 0.15)):
+        assert abs(len(seen[outcome]) - n * p) < 5 * math.sqrt(n * p * (1 - p)), outcome
+    assert link.counters == {
+        "lost": len(seen[LOST]),
+        "delivered": n - len(seen[LOST]),
+        "duplicated": len(seen[TWICE]),
+        "reordered": len(seen[HELD]),
+    }
+    assert set(seen[LOST]) == {0}
+    for outcome in (ONCE, TWICE):
+        assert min(seen[outcome]) >= 1_000_000 and max(seen[outcome]) <= 1_200_000
+    assert min(seen[HELD]) >= 5_000_000 and max(seen[HELD]) <= 5_200_000
+    assert link.max_delay_ns == 5_200_000
+
+
+def test_duplication_and_reordering_off_give_the_lossy_link_stream() -> None:
+    lossy = LinkConfig(latency_ns=10, jitter_ns=99, loss_probability=0.3)
+    also = lossy.model_copy(update={"reorder_delay_ns": 123})
+    assert LinkModel.for_link(lossy, 4, "l").delays_ns(3000) == LinkModel.for_link(
+        also, 4, "l"
+    ).delays_ns(3000)
+
+
+def test_outcome_probabilities_must_leave_room() -> None:
+    with pytest.raises(ValidationError, match="must be below 1"):
+        LinkConfig(loss_probability=0.5, duplicate_probability=0.3, reorder_probability=0.2)
 
 
 def test_same_seed_same_sequence_other_seed_other() -> None:

@@ -147,6 +147,43 @@ def test_lossy_link_counters_match_the_injected_drops_and_delays() -> None:
     assert tr.column("pc/joint/status_seq_gaps")[-1] >= lost[-1]
 
 
+def test_faulty_link_counters_match_the_injected_outcomes_exactly() -> None:
+    """Loss, duplication and reordering: STATUS i (one per tick, sent at tick i) takes
+    draw i of the PC link's seeded stream, its uniform u_i picking lost / twice / held back
+    by consecutive ranges of [0, 1). The PC endpoint's counters, tick by tick, equal that
+    replay; the duplicates and the held-back frames reach the PC controller, which counts
+    each as a sequence gap and keeps control."""
+    s = load_scenario(CONFIG_DIR / "single_joint_faulty_link.yaml")
+    tr = run_scenario(s).trace
+    (bus,) = s.bus_configs().values()
+    link = bus.pc_link
+    n = len(tr.ticks)
+    assert n == round(s.duration_s * s.rates.control_hz)  # no node stopped
+    u, _ = LinkModel.for_link(link, s.seed, f"can/{bus.name}/boards->pc").draw_block()
+    u = u[:n]
+    p_loss, p_dup = link.loss_probability, link.duplicate_probability
+    injected = {
+        "frames_lost": u < p_loss,
+        "frames_duplicated": (p_loss <= u) & (u < p_loss + p_dup),
+        "frames_reordered": (p_loss + p_dup <= u) & (u < p_loss + p_dup + link.reorder_probability),
+    }
+    for name, hit in injected.items():
+        expected = np.concatenate(([0], np.cumsum(hit)[:-1]))  # tick k drew the frames < k
+        got = tr.column(f"can/{bus.name}/{name}")
+        assert np.array_equal(got, expected), name
+        assert got[-1] > 10, name  # ~2-3 % of 1000
+    counts = {k: tr.column(f"can/{bus.name}/{k}")[-1] for k in injected}
+    assert tr.column("pc/joint/status_seq_gaps")[-1] >= sum(counts.values())
+    # every STATUS that got through reached the PC: once, or twice if duplicated
+    delivered = tr.column(f"can/{bus.name}/frames_delivered")[-1]
+    in_flight = n - 1 - tr.column(f"can/{bus.name}/frames_received")[-1]
+    assert delivered <= n - counts["frames_lost"] + counts["frames_duplicated"]
+    assert delivered >= n - counts["frames_lost"] + counts["frames_duplicated"] - 5 - in_flight
+    q_ref, q = tr.column("pc/joint/q_ref_rad"), tr.column("pc/joint/status_link_position_rad")
+    ok = np.isfinite(q_ref) & np.isfinite(q)
+    assert ok.sum() > n // 2 and np.max(np.abs(q_ref[ok] - q[ok])) < 0.1
+
+
 def test_estop_damps_every_board_of_the_whole_robot() -> None:
     s = load_scenario(CONFIG_DIR / "scenarios" / "stance.yaml", duration_s=0.12)
     s = s.model_copy(update={"faults": FaultsSection(estop_at_s=0.06)})

@@ -185,3 +185,46 @@ def test_data_message_equals_python_cans_constructor_slot_by_slot(fd: bool, data
             assert getattr(fast, slot) == getattr(ref, slot), slot
             assert type(getattr(fast, slot)) is type(getattr(ref, slot)), slot
     assert fast.equals(ref, timestamp_delta=0)
+
+
+@pytest.mark.parametrize("impl", ["native", "reference"])
+def test_drops_duplicates_and_reorders_seen_by_the_receiver_match_the_counters(
+    wires, impl: str
+) -> None:
+    """One numbered frame per tick through a link that loses, duplicates and holds back
+    frames; the receiver's own view of the numbers — never seen, seen twice, seen after a
+    later number — equals the endpoint's counters exactly. (A held-back frame is overtaken
+    when one of the frames of the next 4 ticks gets through unheld: with this seed, always.)"""
+    from bus.can.endpoint_reference import ReferenceCanEndpoint
+
+    link = LinkConfig(
+        latency_ns=1_000_000,
+        jitter_ns=300_000,
+        loss_probability=0.04,
+        duplicate_probability=0.05,
+        reorder_probability=0.06,
+        reorder_delay_ns=5_000_000,
+    )
+    cfg = CanBusConfig(name="b", pc_link=link)
+    cls = CanEndpoint if impl == "native" else ReferenceCanEndpoint
+    a, b = wires
+    pc, boards = cls(a, cfg, "pc", 11, MS), cls(b, cfg, "boards", 11, MS)
+    n, seen = 3000, []
+    for k in range(n + 20):
+        seen += [int.from_bytes(f.data[:2], "little") for f in boards.receive(k * MS)]
+        if k < n:
+            pc.send([CanFrame(0x201, k.to_bytes(2, "little") + bytes(6))], k * MS)
+    counts = {i: 0 for i in range(n)}
+    late, highest = 0, -1
+    for i in seen:
+        counts[i] += 1
+        if counts[i] == 1:
+            late += i < highest
+            highest = max(highest, i)
+    c = boards.counters
+    assert c["frames_received"] == n
+    assert c["frames_lost"] == sum(v == 0 for v in counts.values()) > 0
+    assert c["frames_duplicated"] == sum(v == 2 for v in counts.values()) > 0
+    assert max(counts.values()) == 2
+    assert c["frames_reordered"] == late > 0
+    assert c["frames_delivered"] == len(seen) == n - c["frames_lost"] + c["frames_duplicated"]

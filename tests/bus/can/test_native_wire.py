@@ -155,20 +155,36 @@ def test_wire_model_schedule_and_errors() -> None:
 @given(
     latency=st.sampled_from([0, 1, 1_000_000, 7_500_000]),
     jitter=st.sampled_from([0, 1, 999, 400_000]),
-    loss=st.sampled_from([0.0, 0.05, 0.5, 0.999]),
+    loss=st.sampled_from([0.0, 0.05, 0.5, 0.8]),
+    dup=st.sampled_from([0.0, 0.03, 0.09]),
+    reorder=st.sampled_from([0.0, 0.04, 0.09]),
     seed=st.integers(0, 2**32),
     chunks=st.lists(st.integers(0, 1500), max_size=6),
 )
 def test_link_draws_equal_link_model(
-    latency: int, jitter: int, loss: float, seed: int, chunks: list[int]
+    latency: int,
+    jitter: int,
+    loss: float,
+    dup: float,
+    reorder: float,
+    seed: int,
+    chunks: list[int],
 ) -> None:
-    cfg = LinkConfig(latency_ns=latency, jitter_ns=jitter, loss_probability=loss)
+    cfg = LinkConfig(
+        latency_ns=latency,
+        jitter_ns=jitter,
+        loss_probability=loss,
+        duplicate_probability=dup,
+        reorder_probability=reorder,
+        reorder_delay_ns=3_000_000,
+    )
     ref = LinkModel.for_link(cfg, seed, "l")
     source = LinkModel.for_link(cfg, seed, "l")
-    nat = hw_native.LinkDraws(latency, loss, source.draw_block)
+    nat = hw_native.LinkDraws(latency, loss, source.draw_block, dup, reorder, 3_000_000)
     for n in chunks:
-        assert nat.delays_ns(n) == ref.delays_ns(n)
+        assert [nat.next_delivery() for _ in range(n)] == [ref.next_delivery() for _ in range(n)]
     assert (nat.lost, nat.delivered) == (ref.lost, ref.delivered)
+    assert (nat.duplicated, nat.reordered) == (ref.duplicated, ref.reordered)
 
 
 # ---------------------------------------------------------------- the endpoint
@@ -248,6 +264,7 @@ def _state(ep: Any) -> tuple[Any, ...]:
     latency=st.sampled_from([0, 1_000_000, 1_500_000, 7_500_000]),
     jitter=st.sampled_from([0, 400_000, 2_000_000]),
     loss=st.sampled_from([0.0, 0.05, 0.3]),
+    dup_reorder=st.sampled_from([(0.0, 0.0), (0.1, 0.0), (0.0, 0.1), (0.05, 0.2)]),
     cycle_hz=st.sampled_from([500.0, 1000.0, 2000.0]),
     sim_ts=st.booleans(),
     keep=st.booleans(),
@@ -260,13 +277,22 @@ def test_endpoint_equals_reference(
     latency: int,
     jitter: int,
     loss: float,
+    dup_reorder: tuple[float, float],
     cycle_hz: float,
     sim_ts: bool,
     keep: bool,
     seed: int,
     ticks: list[Any],
 ) -> None:
-    link = LinkConfig(latency_ns=latency, jitter_ns=jitter, loss_probability=loss)
+    dup, reorder = dup_reorder
+    link = LinkConfig(
+        latency_ns=latency,
+        jitter_ns=jitter,
+        loss_probability=loss,
+        duplicate_probability=dup,
+        reorder_probability=reorder,
+        reorder_delay_ns=2_500_000,
+    )
     cfg = CanBusConfig(name="b", fd=fd, cycle_hz=cycle_hz, pc_link=link)
     sides: dict[str, dict[str, Any]] = {}
     buses: list[can.BusABC] = []
@@ -305,7 +331,8 @@ def test_endpoint_equals_reference(
         for role in ("pc", "boards"):
             c = sides["nat"][role].counters
             assert c == sides["ref"][role].counters
-            for name in ("frames_lost", "late_frames", "late_arrivals", "malformed"):
+            names = ("frames_lost", "frames_duplicated", "frames_reordered", "late_frames")
+            for name in (*names, "late_arrivals", "malformed"):
                 event(f"{name} > 0" if c[name] > 0 else f"{name} = 0")
     finally:
         for bus in buses:
@@ -321,9 +348,9 @@ def test_endpoint_returns_canframes_with_bytes(memory_pair) -> None:
     assert type(f) is CanFrame and type(f.data) is bytes
     assert f == CanFrame(0x201, b"\x01\x02", 0, True)
     load = frame_time_ns(2, True) / MS
-    assert boards.counter_values() == (0, 1, 1, 0, 0, 0, load, load, 0, 0, 0)
+    assert boards.counter_values() == (0, 1, 1, 0, 0, 0, 0, 0, load, load, 0, 0, 0)
     assert pc.receive(MS) == ()  # own frames never come back
-    assert pc.counter_values() == (1, 0, 0, 0, 0, 0, load, load, 0, 0, 0)
+    assert pc.counter_values() == (1, 0, 0, 0, 0, 0, 0, 0, load, load, 0, 0, 0)
 
 
 def test_send_error_keeps_the_frames_before_it(memory_pair) -> None:
