@@ -333,7 +333,7 @@ def body_run_metrics(result: RunResult, scenario: Scenario) -> dict[str, Any]:
     """``metrics.json`` of a whole-body run: :meth:`RunResult.run_info` (runtime, seed, hash,
     ticks, sim_time_s, wall_time_s, rtf), the runtime's ``extra`` figures but the raw PC
     timings, :func:`body_metrics` and the board faults raised."""
-    from hil.runtime.result import fault_report
+    from hil.runtime.result import fault_report, lost_report
 
     m = result.run_info()
     # the runtime's own figures (e.g. per-node CPU of the multi-process runtime), not the
@@ -343,6 +343,9 @@ def body_run_metrics(result: RunResult, scenario: Scenario) -> dict[str, Any]:
     m["faults_raised"] = {
         j: f["ever"] for j, f in fault_report(result.trace).items() if f["ever"] or f["final"]
     }
+    lost = lost_report(result.trace)
+    if lost is not None:
+        m["boards_lost"] = lost
     return m
 
 

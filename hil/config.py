@@ -174,6 +174,9 @@ class WholeBodyPcSection(Frozen):
     kinematic_base_velocity_filter_hz: float = Field(0.0, ge=0)
     estimators: EstimatorConfig = Field(default_factory=EstimatorConfig)
     wbc: WbcConfig = Field(default_factory=WbcConfig)
+    board_lost_after_ms: float = Field(
+        20.0, gt=0, description="a board silent this long is lost: the PC damps the others"
+    )
 
 
 class Bounds(Frozen):
@@ -219,18 +222,31 @@ class FaultsSection(Frozen):
     an external PC injects its own). ``estop_at_s``: one ESTOP frame on every bus;
     ``pc_silent_from_s`` .. ``pc_silent_until_s``: the PC sends nothing (the boards' watchdogs
     must trip), then re-enables every board with ENABLE(1, clear_faults=1); no ``until``:
-    silent to the end. Times in s of simulated time."""
+    silent to the end; ``board_host_dies_at_s`` with ``board_host`` (a bus): that bus's
+    board host dies (:class:`hil.runtime.nodes.BoardsNode`). Times in s of simulated time."""
 
     estop_at_s: float | None = Field(None, ge=0)
     pc_silent_from_s: float | None = Field(None, ge=0)
     pc_silent_until_s: float | None = Field(None, gt=0)
+    board_host_dies_at_s: float | None = Field(
+        None, gt=0, description="the board host of `board_host` dies (silent, 0 V) at this time"
+    )
+    board_host: str | None = Field(None, description="the bus whose board host dies")
 
     @model_validator(mode="after")
     def _window(self) -> FaultsSection:
         until, start = self.pc_silent_until_s, self.pc_silent_from_s
         if until is not None and (start is None or until <= start):
             raise ValueError("pc_silent_until_s: needs pc_silent_from_s before it")
+        if (self.board_host_dies_at_s is None) != (self.board_host is None):
+            raise ValueError("board_host_dies_at_s and board_host: give both or neither")
         return self
+
+    def host_death_tick(self, bus: str, period_ns: int) -> int | None:
+        """The tick the board host of ``bus`` dies at (at least 1), or None."""
+        if self.board_host != bus or self.board_host_dies_at_s is None:
+            return None
+        return max(1, round(self.board_host_dies_at_s * 1e9 / period_ns))
 
 
 class Scenario(Frozen):
@@ -273,6 +289,9 @@ class Scenario(Frozen):
             raise ValueError(f"pc.controller joint drives one CAN bus, got {sorted(self.buses)}")
         if self.faults is not None and self.pc.controller == "external":
             raise ValueError("faults: the project's PC injects them; an external PC sends its own")
+        host = self.faults.board_host if self.faults is not None else None
+        if host is not None and self.buses and host not in self.buses:
+            raise ValueError(f"faults.board_host: no bus {host!r}; the buses: {sorted(self.buses)}")
         problem = clock_problem(self.pc.controller, self.clock)
         if problem:
             raise ValueError(problem)
@@ -499,6 +518,7 @@ class Scenario(Frozen):
             joint_velocity_filter_hz=pc.joint_velocity_filter_hz,
             kinematic_base_velocity_filter_hz=pc.kinematic_base_velocity_filter_hz,
             estimators=pc.estimators,
+            board_lost_after_ms=pc.board_lost_after_ms,
             wbc=pc.wbc.model_copy(
                 update={
                     "joint_torque_limits_nm": {

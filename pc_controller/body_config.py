@@ -100,6 +100,12 @@ class BodyControllerConfig(Frozen):
     estimators: EstimatorConfig = Field(default_factory=EstimatorConfig)
     wbc: WbcConfig = Field(default_factory=WbcConfig)
     stale_after_ms: float = Field(5.0, gt=0)
+    board_lost_after_ms: float = Field(
+        20.0,
+        gt=0,
+        description="a board heard from before and silent this long is lost: the PC latches "
+        "the fault and commands every other board to DAMPING",
+    )
     accel_ref_limit_rad_s2: float = Field(
         2500.0,
         gt=0,

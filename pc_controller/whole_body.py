@@ -10,6 +10,12 @@ angle) for joints in stiff position control, after ENABLE once the board is IDLE
 Never raises out of :meth:`step` for bad data from the robot: a failed QP holds the last safe
 torques (counted, flagged); a missing IMU sample is the estimators' business (held and
 propagated); a board in FAULT is reported in ``pc/faults``.
+
+A board heard from and then silent for ``board_lost_after_ms`` (its host died, its bus or
+link was cut) is *lost*: the PC latches the fault (``pc/boards_lost``: how many;
+``pc/buses_lost``: a bit per bus, in sorted bus order) and from then on commands every other
+board to DAMPING, every tick, instead of the WBC's torques: a robot that lost part of its
+actuation cannot be balanced by the rest.
 """
 
 from __future__ import annotations
@@ -21,15 +27,17 @@ from typing import Final
 
 import numpy as np
 
-from bus.can.codec import encode_enable
+from bus.can.codec import encode_command, encode_enable
 from bus.clock import TickClock
 from bus.component import Component
 from bus.messages import (
     BoardState,
     CanFrame,
+    Command,
     Enable,
     FtReading,
     ImuReading,
+    Mode,
     PcInputs,
     PcOutputs,
 )
@@ -135,6 +143,9 @@ class WholeBodyController(Component[BodyControllerConfig, PcInputs, PcOutputs]):
         self._is_fd = self._encoder.is_fd
         self._command_value = np.zeros(self.n)  # τ_ref, or the hold angle of a stiff joint
         self._start_ns = round(config.start_s * 1e9)
+        self._lost_after_ns = round(config.board_lost_after_ms * 1e6)
+        self.lost = np.zeros(self.n, dtype=bool)  # latched: boards lost (see the module doc)
+        self._bus_bit = np.array([1 << b for b, _ in self._joint_plan], dtype=np.int64)
         self._seq = np.zeros(self.n, dtype=np.int64)  # the next command seq of each board
         self._last_enable = np.full(self.n, -(1 << 62), dtype=np.int64)
         self.tau_ref = np.zeros(self.n)
@@ -201,6 +212,7 @@ class WholeBodyController(Component[BodyControllerConfig, PcInputs, PcOutputs]):
         self._position_slot = slice(joints.start + 2, joints.stop, 3)
         self._counter_slot = block([f"pc/{k}" for k in COUNTERS])
         self._faults_index = block(["pc/faults"]).start
+        self._lost_slot = block(["pc/boards_lost", "pc/buses_lost"])
         self._est_counter_slot = block(
             [
                 k
@@ -263,9 +275,28 @@ class WholeBodyController(Component[BodyControllerConfig, PcInputs, PcOutputs]):
             a = self._accel_limit
             self.accel_clips += int(np.count_nonzero(np.abs(qdd) > a))
             self.qdd_ref = np.minimum(np.maximum(qdd, -a), a)
-        frames = self._frames(t_ns)
+        frames = self._damp_the_rest(t_ns) if self._check_lost(t_ns) else self._frames(t_ns)
         self._record(t_s)
         return PcOutputs(frames)
+
+    def _check_lost(self, t_ns: int) -> bool:
+        """Latch the boards heard from before and silent for ``board_lost_after_ms``;
+        whether any board is lost."""
+        sent = self.state.status_t_ns
+        silent = (sent >= 0) & (sent < t_ns - self._lost_after_ns)
+        if silent.any():
+            self.lost |= silent
+        return bool(self.lost.any())
+
+    def _damp_the_rest(self, t_ns: int) -> tuple[tuple[str, tuple[CanFrame, ...]], ...]:
+        """A DAMPING command to every board not lost, on every bus."""
+        outs: list[list[CanFrame]] = [[] for _ in self._buses]
+        for i in np.flatnonzero(~self.lost).tolist():
+            b, node = self._joint_plan[i]
+            seq = int(self._seq[i])
+            self._seq[i] = (seq + 1) & 0xFF
+            outs[b].append(encode_command(Command(node, Mode.DAMPING, seq), t_ns))
+        return tuple((b, tuple(f)) for b, f in zip(self._buses, outs, strict=True))
 
     def _estimator_inputs(
         self, imu: ImuReading | None, ft: tuple[FtReading, ...], t_ns: int
@@ -361,6 +392,8 @@ class WholeBodyController(Component[BodyControllerConfig, PcInputs, PcOutputs]):
         v[self._position_slot] = self.state.position_rad
         v[self._counter_slot] = self.state.counter_values()
         v[self._faults_index] = int(self.state.faults)
+        lost = self.lost
+        v[self._lost_slot] = (np.count_nonzero(lost), np.bitwise_or.reduce(self._bus_bit[lost]))
         v[self._est_counter_slot] = [
             x
             for est in self.estimators.values()

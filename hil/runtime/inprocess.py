@@ -87,7 +87,9 @@ def run_inprocess(
             board_eps[b] = CanEndpoint(bus_b, cfg, "boards", scenario.seed, period)
             pc_eps[b] = CanEndpoint(bus_p, cfg, "pc", scenario.seed, period)
             capture = open_capture(scenario, b)
-            board_nodes.append(BoardsNode(graph.hosts[b], sensors, volts[b], board_eps[b], capture))
+            dies = scenario.faults.host_death_tick(b, period) if scenario.faults else None
+            node = BoardsNode(graph.hosts[b], sensors, volts[b], board_eps[b], capture, dies)
+            board_nodes.append(node)
         indices = {b: graph.joint_indices(b) for b in graph.buses}
         plant = PlantNode(make_plant(scenario), period, sensors, volts, indices, imu_ft)
         pc: PcNode | gw.GatewayNode

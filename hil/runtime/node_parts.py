@@ -202,7 +202,9 @@ def build_parts(role: str, scenario: Scenario, session: Any) -> NodeSet:
             volt_out = _publisher(session, graph.ports[f"voltages/{spec.bus}"])
             ep = endpoint(spec.bus, "boards")
             capture = open_capture(scenario, spec.bus)
-            node = BoardsNode(graph.hosts[spec.bus], sensors_in, volt_out, ep, capture)
+            fs = scenario.faults
+            dies = fs.host_death_tick(spec.bus, period) if fs else None
+            node = BoardsNode(graph.hosts[spec.bus], sensors_in, volt_out, ep, capture, dies)
             out.closers.append(node.close)
             out.parts.append(Part(spec.name, waiter({spec.bus: ep}, "boards"), node.tick))
         else:

@@ -85,7 +85,12 @@ class PlantNode:
 
 
 class BoardsNode:
-    """The board host of one bus."""
+    """The board host of one bus.
+
+    ``dies_at_tick`` (the scenario's ``faults.board_host_dies_at_s``): from that tick on the
+    host is dead: it reads and answers nothing (no STATUS; its signals are NaN) and its
+    motor drivers output 0 V (no PWM). Its CAN batches stay empty rather than absent, so a
+    lockstep peer waits on nothing: the PC sees a silent bus, the same in both runtimes."""
 
     def __init__(
         self,
@@ -94,8 +99,12 @@ class BoardsNode:
         voltages_out: Port[MotorVoltages],
         can: CanEndpoint,
         capture: CanCapture | None = None,
+        dies_at_tick: int | None = None,
     ) -> None:
         self.name = f"boards/{host_config.bus}"
+        self.dies_at_tick = dies_at_tick
+        self._dead: tuple[float, ...] | None = None
+        self._zero_volts: tuple[float, ...] = ()
         self.capture = capture  # the bus's traffic at this host (``can_log``), closed by close()
         self.host = BoardHost()
         self.host.reset(host_config)
@@ -105,13 +114,23 @@ class BoardsNode:
 
     def tick(self, k: int) -> Signals:
         t = k * self.period_ns
+        if self.dies_at_tick is not None and k >= self.dies_at_tick:
+            return self._dead_tick(k, t)
         frames = self.can.receive(t)
         out = self.host.step(t, BoardHostInputs(self.sensors_in.get(k - 1), frames))
+        self._zero_volts = (0.0,) * len(out.voltages.voltage_v)
         self.voltages_out.put(k, out.voltages)
         self.can.send(out.frames, t)
         if self.capture is not None:
             self.capture.record(t, frames, out.frames)
         return self._keys, self.host.signal_values()
+
+    def _dead_tick(self, k: int, t: int) -> Signals:
+        if self._dead is None:
+            self._dead = (float("nan"),) * len(self._keys)
+        self.voltages_out.put(k, MotorVoltages(t, k, self._zero_volts))
+        self.can.send((), t)
+        return self._keys, self._dead
 
     def close(self) -> None:
         """Close the capture file, if any (idempotent)."""

@@ -46,6 +46,9 @@ class RunResult:
         m = self.run_info()
         m.update(tracking_metrics(tr))
         m["faults"] = fault_report(tr)
+        lost = lost_report(tr)
+        if lost is not None:
+            m["boards_lost"] = lost
         m["counters"] = {
             n: tr.last(n)
             for n in tr.names()
@@ -123,6 +126,30 @@ def external_report(tr: TraceRecorder) -> dict[str, dict[str, int]]:
             col = col[np.isfinite(col)]  # (a real-time node's skipped ticks are NaN)
             out.setdefault(bus, {})[counter] = int(col[-1]) if col.size else 0
     return out
+
+
+def lost_report(tr: TraceRecorder) -> dict[str, Any] | None:
+    """The PC's lost boards (``pc/boards_lost``, ``pc/buses_lost``: a bit per bus in sorted
+    order), or None when none was lost: when, which buses, how many boards, and the cause in
+    words."""
+    if "pc/boards_lost" not in tr.names():
+        return None
+    count = np.nan_to_num(tr.column("pc/boards_lost"))
+    hit = np.flatnonzero(count > 0)
+    if not hit.size:
+        return None
+    buses = sorted({n.split("/")[1] for n in tr.names() if n.startswith("can/")})
+    mask = int(np.nan_to_num(tr.column("pc/buses_lost"))[-1])
+    lost = [b for i, b in enumerate(buses) if mask >> i & 1]
+    at_s = float(tr.ticks[int(hit[0])] * tr.period_ns * 1e-9)
+    return {
+        "at_s": at_s,
+        "buses": lost,
+        "boards": int(count[-1]),
+        "cause": f"no STATUS from {int(count[-1])} board(s) on {', '.join(lost)} (board host "
+        f"dead or bus cut): lost at {at_s:.3f} s; the PC commanded every other board to "
+        "DAMPING",
+    }
 
 
 def fault_report(tr: TraceRecorder) -> dict[str, Any]:

@@ -231,3 +231,53 @@ def test_silent_pc_on_the_whole_robot_damps_every_board_and_reenables() -> None:
     z = tr.column("plant/base/position_z_m")
     assert z[k_from] - z[k_until] > 5e-4  # sank 0.87 mm while damped (0.31 mm standing)
     assert len(tr.ticks) == round(s.duration_s * hz)  # no node stopped
+
+
+def test_a_dead_board_host_is_noticed_and_every_other_board_damped() -> None:
+    """The left leg's board host dies at 0.3 s (silent, its drivers at 0 V): the PC notices
+    the missing STATUS ``board_lost_after_ms`` after the last one, latches the fault naming
+    the bus, commands the 17 other boards to DAMPING (they stay ENABLED: commanded every
+    tick, no watchdog trips), no node stops, the metrics name the cause; the multi-process
+    runtime gives the same trace."""
+    from hil.body_metrics import body_run_metrics
+    from hil.runtime.multiprocess import run_multiprocess
+
+    s = load_scenario(CONFIG_DIR / "scenarios" / "stance.yaml", duration_s=0.4)
+    s = s.model_copy(
+        update={"faults": FaultsSection(board_host_dies_at_s=0.3, board_host="left_leg")}
+    )
+    r = run_scenario(s)
+    tr = r.trace
+    hz = s.rates.control_hz
+    n, k_die = round(s.duration_s * hz), round(0.3 * hz)
+    assert len(tr.ticks) == n
+    hosts = {h.bus: h for h in s.board_host_configs()}
+    dead = {b.joint_name for b in hosts["left_leg"].boards}
+    others = [b for h in hosts.values() for b in h.boards if h.bus != "left_leg"]
+    assert len(dead) == 6 and len(others) == 17
+    for j in dead:
+        state = tr.column(f"board/{j}/state")
+        assert np.all(np.isfinite(state[:k_die])) and np.all(np.isnan(state[k_die:])), j
+    # the last STATUS of the dead host was sent at k_die - 1: lost once older than the limit
+    lost_ms = s.whole_body_pc.board_lost_after_ms
+    k_lost = k_die - 1 + round(lost_ms * 1e-3 * hz) + 1
+    boards_lost = tr.column("pc/boards_lost")
+    assert _first(boards_lost > 0) == k_lost
+    assert np.all(boards_lost[k_lost:] == 6)
+    bit = sorted(s.buses).index("left_leg")
+    assert np.all(tr.column("pc/buses_lost")[k_lost:] == 1 << bit)
+    link = round(s.pc_link.latency_ns * 1e-9 * hz)
+    for b in others:
+        j = f"board/{b.joint_name}"
+        mode, state = tr.column(f"{j}/mode"), tr.column(f"{j}/state")
+        assert np.all(mode[k_lost - 5 : k_lost + 1] != Mode.DAMPING), j
+        k_damp = _first(mode == Mode.DAMPING)
+        assert k_lost < k_damp <= k_lost + 1 + link, j  # the next tick after the link
+        assert np.all(mode[k_damp:] == Mode.DAMPING), j
+        assert np.all(state[k_damp:] == BoardState.ENABLED), j
+        assert tr.last(f"{j}/watchdog_trips") == 0, j
+    m = body_run_metrics(r, s)
+    lost = m["boards_lost"]
+    assert lost["buses"] == ["left_leg"] and lost["boards"] == 6
+    assert lost["at_s"] == pytest.approx(k_lost / hz) and "left_leg" in lost["cause"]
+    assert run_multiprocess(s).trace.sha256 == tr.sha256
