@@ -10,6 +10,11 @@ finds the boards of each bus from their STATUS frames, enables them and closes t
   over 0.5 s); the single-joint rig's demo;
 * ``--mode hold``: every joint holds the angle it had when enabled; the whole robot stands.
 
+``--cut-at S --cut-for D`` tries the link-cut fault: at S every bus is shut down (its Zenoh
+session closed) and reopened D later; the boards' watchdogs trip meanwhile, and the latched
+faults are cleared by re-enabling, as always (summary ``cut``: when, the fault bits seen after
+reopening, the seconds until a board was back in ENABLED/POSITION).
+
 It stops after ``--seconds`` (0: until Ctrl-C): every board is sent CMD_DAMPING, then
 ENABLE 0, and the program leaves. A board that latched a fault (e.g. COMM_TIMEOUT when this
 program was not scheduled for its watchdog time) is re-enabled with ClearFaults, and
@@ -69,6 +74,9 @@ def main() -> int:
     ap.add_argument("--frequency", type=float, default=1.0, help="sine frequency, Hz")
     ap.add_argument("--rate", type=float, default=1000.0, help="command rate, Hz")
     ap.add_argument("--out", help="write the JSON summary here")
+    ap.add_argument("--cut-at", type=float, help="cut this program's link at this time, s: "
+                    "close every bus (its Zenoh session) ...")  # fmt: skip
+    ap.add_argument("--cut-for", type=float, default=0.5, help="... and reopen it after this, s")
     a = ap.parse_args()
     connect, robot, channels = a.connect, a.robot, list(a.channel)
     if a.external:
@@ -83,11 +91,15 @@ def main() -> int:
     msg = {m.name: m for m in db.messages}
     status_node = {m.frame_id: int(m.name.split("_")[1]) for m in db.messages
                    if m.name.startswith("STATUS_") and m.name[7:].isdigit()}  # fmt: skip
-    buses = [
-        can.Bus(interface="hil_zenoh", channel=ch, robot=robot, connect=connect, fd=True,
-                batch=False, node=f"external_pc_{ch}", ignore_config=True)
-        for ch in channels
-    ]  # fmt: skip
+
+    def open_buses() -> list[can.BusABC]:
+        return [
+            can.Bus(interface="hil_zenoh", channel=ch, robot=robot, connect=connect, fd=True,
+                    batch=False, node=f"external_pc_{ch}", ignore_config=True)
+            for ch in channels
+        ]  # fmt: skip
+
+    buses = open_buses()
 
     def send(bus: can.BusABC, name: str, **signals: float) -> None:
         m = msg[name]
@@ -126,6 +138,7 @@ def main() -> int:
     rtts: list[float] = []
     states: set[int] = set()
     faults = reenables = 0
+    cut: dict[str, float | int | None] = {}  # the link cut's figures (--cut-at)
 
     def reference(b: Board, t: float) -> float:
         if a.mode == "hold":
@@ -135,6 +148,7 @@ def main() -> int:
 
     def drain(t0: float, recover: bool = True) -> None:
         nonlocal faults, reenables
+        reopened = cut.get("reopened_s")
         for i, bus in enumerate(buses):
             while (m := bus.recv(timeout=0)) is not None:
                 b = boards.get((i, status_node.get(m.arbitration_id, -1)))
@@ -145,6 +159,10 @@ def main() -> int:
                 state_mode = int(d["StateMode"])
                 states.add(state_mode)
                 faults |= int(d["Faults"])
+                if isinstance(reopened, float):  # after a cut: what the boards latched
+                    cut["faults_after"] = int(cut.get("faults_after") or 0) | int(d["Faults"])
+                    if state_mode == ENABLED_POSITION and cut.get("recovered_s") is None:
+                        cut["recovered_s"] = now - t0 - reopened
                 if recover and state_mode >> 4 == FAULT and now - b.last_reenable > REENABLE_S:
                     send(bus, f"ENABLE_{b.node}", Enable=1, ClearFaults=1)
                     reenables += 1
@@ -167,6 +185,17 @@ def main() -> int:
     k = 0
     while not stop and (a.seconds <= 0 or time.monotonic() - t0 < a.seconds):
         t, seq = time.monotonic() - t0, k % 256
+        if a.cut_at is not None and t >= a.cut_at and not cut:
+            for bus in buses:  # the link is cut: every session closed ...
+                bus.shutdown()
+            cut["closed_s"] = t
+            time.sleep(a.cut_for)
+            buses[:] = open_buses()  # ... and reopened; a board in FAULT is re-enabled
+            for (i, _), b in boards.items():
+                b.bus = buses[i]
+            cut["reopened_s"] = time.monotonic() - t0
+            cut["recovered_s"] = None
+            continue
         for b in boards.values():
             b.sent_at[seq], b.ref_of[seq] = time.monotonic(), reference(b, t)
             send(b.bus, f"CMD_POSITION_{b.node}", Seq=seq, Flags=0, PositionRef=b.ref_of[seq],
@@ -203,6 +232,7 @@ def main() -> int:
         "reenables": reenables,
         "round_trip_ms_median": statistics.median(rtts) if rtts else None,
         "round_trips": len(rtts),
+        "cut": cut or None,
     }
     if a.out:
         with open(a.out, "w") as f:

@@ -18,15 +18,22 @@ from typing import Any
 import pytest
 
 from bus.can.codec import DBC_PATH
+from bus.messages import Fault
 from hil.config import CONFIG_DIR
 
 HERE = Path(__file__).parent
 EXTERNAL = HERE.parents[1] / "examples" / "external_controller.py"
 SCENARIO = CONFIG_DIR / "single_joint_external.yaml"
+COMM_TIMEOUT = int(Fault.COMM_TIMEOUT)
 
 
 def _drive(
-    tmp: Path, scenario: Path, runtime: str, emulate_s: float, command_s: float
+    tmp: Path,
+    scenario: Path,
+    runtime: str,
+    emulate_s: float,
+    command_s: float,
+    extra: tuple[str, ...] = (),
 ) -> tuple[dict[str, Any], dict[str, Any]]:
     """Start the emulator (``hil run``), then the external program at the endpoint it
     announced; return (the program's summary, the emulator's metrics.json)."""
@@ -50,7 +57,7 @@ def _drive(
         ext = subprocess.run(
             [sys.executable, str(EXTERNAL), "--connect", info["connect"][0],
              "--channel", "rig", "--robot", info["robot"], "--dbc", str(DBC_PATH),
-             "--seconds", str(command_s), "--out", str(result)],
+             "--seconds", str(command_s), "--out", str(result), *extra],
             capture_output=True, timeout=180,
         )  # fmt: skip
         assert ext.returncode == 0, ext.stderr.decode()
@@ -113,3 +120,25 @@ def test_the_whole_body_runs_alone_with_every_bus_open(tmp_path: Path) -> None:
     for bus, c in m["external"].items():
         assert c["frames_in"] == 0 and c["frames_out"] > 0, bus
     assert r.extra["realtime"]["ticks"] == 200
+
+
+@pytest.mark.slow
+def test_a_cut_zenoh_link_trips_the_watchdog_and_resumes_by_command(tmp_path: Path) -> None:
+    """The program's sessions closed at 1.5 s and reopened 0.4 s later: the board latches
+    COMM_TIMEOUT (its 20 ms watchdog) and goes to FAULT in DAMPING, STATUS shows it after
+    the reopening, the program re-enables with ClearFaults and the rig tracks again; both
+    processes exit cleanly (nothing hangs)."""
+    ext, m = _drive(
+        tmp_path, SCENARIO, "inprocess", emulate_s=6.0, command_s=4.0,
+        extra=("--cut-at", "1.5", "--cut-for", "0.4"),
+    )  # fmt: skip
+    cut = ext["cut"]
+    assert cut["reopened_s"] - cut["closed_s"] >= 0.4
+    assert cut["faults_after"] & COMM_TIMEOUT  # latched while cut, reported after
+    assert cut["recovered_s"] is not None and cut["recovered_s"] < 1.0
+    assert ext["reenables"] >= 1 and ext["rms_error_rad"] < 0.15
+    c = m["counters"]
+    assert c["board/joint/watchdog_trips"] >= 1
+    assert "COMM_TIMEOUT" in m["faults"]["joint"]["ever"]
+    # re-enabled by command: not in FAULT at the end (the program's stop left it IDLE)
+    assert m["faults"]["joint"]["final"] == []
