@@ -217,6 +217,16 @@ class CanLogSection(Frozen):
     format: Literal["log", "asc", "blf"] = "log"
 
 
+class FuzzSection(Frozen):
+    """``faults.fuzz``: frames every receiver must reject, added on every bus both ways
+    (:mod:`hil.runtime.fuzz`), ``frames_per_tick`` per bus and direction over
+    ``[from_s, until_s)`` (s of simulated time; no ``until_s``: to the end)."""
+
+    frames_per_tick: int = Field(1, ge=1, le=16)
+    from_s: float = Field(0.0, ge=0)
+    until_s: float | None = Field(None, gt=0)
+
+
 class FaultsSection(Frozen):
     """``faults``: faults the project's PC injects on every CAN bus (:mod:`hil.runtime.faults`;
     an external PC injects its own). ``estop_at_s``: one ESTOP frame on every bus;
@@ -232,6 +242,7 @@ class FaultsSection(Frozen):
         None, gt=0, description="the board host of `board_host` dies (silent, 0 V) at this time"
     )
     board_host: str | None = Field(None, description="the bus whose board host dies")
+    fuzz: FuzzSection | None = None
 
     @model_validator(mode="after")
     def _window(self) -> FaultsSection:

@@ -58,8 +58,10 @@ class BodyJointState:
         stale_after_ns: int,
         velocity_filter_hz: float = 0.0,
         dt_s: float = 1e-3,
+        fd_buses: Sequence[str] = (),
     ) -> None:
         self.joints = tuple(joints)
+        self.fd_buses = frozenset(fd_buses)  # their boards send FD STATUS: a classic half is bad
         n = len(self.joints)
         self.stale_after_ns = int(stale_after_ns)
         # first-order low-pass on the velocities (0: off): alpha = dt / (dt + 1/(2π f))
@@ -191,6 +193,9 @@ class BodyJointState:
             self._counts["malformed_frames"] += 1
             return
         if isinstance(d, dict):  # classic STATUS_A / STATUS_B halves
+            if bus in self.fd_buses:  # not what a board of a CAN FD bus sends
+                self._counts["malformed_frames"] += 1
+                return
             node = f.arbitration_id & 0x7F
             halves = self._pending_classic.setdefault((bus, node), {})
             halves[int(d["_fc"])] = d

@@ -93,6 +93,7 @@ class WholeBodyController(Component[BodyControllerConfig, PcInputs, PcOutputs]):
             round(config.stale_after_ms * 1e6),
             config.joint_velocity_filter_hz,
             self.dt_s,
+            fd_buses=tuple(b for b, fd in config.bus_fd.items() if fd),
         )
         q0 = self._standing_q(q0_j)
         # both estimators see the same joint state: one pass of the leg chains serves both

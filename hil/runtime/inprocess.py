@@ -28,7 +28,7 @@ from bus.zenoh.session import close_session, loopback_endpoint, open_session
 from hil.can_log import open_capture
 from hil.runtime import gateway as gw
 from hil.runtime.components import make_controller, make_plant
-from hil.runtime.faults import scenario_faults
+from hil.runtime.faults import scenario_faults, wire_fuzzer
 from hil.runtime.heap import frozen_heap
 from hil.runtime.interfaces import inprocess_interface
 from hil.runtime.nodes import BoardsNode, PcNode, PlantNode
@@ -88,7 +88,8 @@ def run_inprocess(
             pc_eps[b] = CanEndpoint(bus_p, cfg, "pc", scenario.seed, period)
             capture = open_capture(scenario, b)
             dies = scenario.faults.host_death_tick(b, period) if scenario.faults else None
-            node = BoardsNode(graph.hosts[b], sensors, volts[b], board_eps[b], capture, dies)
+            fuzz = wire_fuzzer(scenario, graph.hosts[b], "to_pc", period)
+            node = BoardsNode(graph.hosts[b], sensors, volts[b], board_eps[b], capture, dies, fuzz)
             board_nodes.append(node)
         indices = {b: graph.joint_indices(b) for b in graph.buses}
         plant = PlantNode(make_plant(scenario), period, sensors, volts, indices, imu_ft)

@@ -27,7 +27,7 @@ from hil.can_log import open_capture
 from hil.config import Scenario
 from hil.runtime import gateway as gw
 from hil.runtime.components import make_controller, make_plant
-from hil.runtime.faults import scenario_faults
+from hil.runtime.faults import scenario_faults, wire_fuzzer
 from hil.runtime.interfaces import check_multiprocess
 from hil.runtime.multiprocess import SUPERVISOR
 from hil.runtime.nodes import BoardsNode, PcNode, PlantNode, Signals
@@ -204,7 +204,9 @@ def build_parts(role: str, scenario: Scenario, session: Any) -> NodeSet:
             capture = open_capture(scenario, spec.bus)
             fs = scenario.faults
             dies = fs.host_death_tick(spec.bus, period) if fs else None
-            node = BoardsNode(graph.hosts[spec.bus], sensors_in, volt_out, ep, capture, dies)
+            host = graph.hosts[spec.bus]
+            fuzz = wire_fuzzer(scenario, host, "to_pc", period)
+            node = BoardsNode(host, sensors_in, volt_out, ep, capture, dies, fuzz)
             out.closers.append(node.close)
             out.parts.append(Part(spec.name, waiter({spec.bus: ep}, "boards"), node.tick))
         else:

@@ -30,6 +30,7 @@ from bus.messages import (
 )
 from hil.can_log import CanCapture
 from hil.runtime.faults import NO_FAULTS, PcFaults
+from hil.runtime.fuzz import WireFuzzer
 from hil.runtime.ports import Port
 
 Signals = tuple[tuple[str, ...], tuple[float, ...]]
@@ -100,9 +101,11 @@ class BoardsNode:
         can: CanEndpoint,
         capture: CanCapture | None = None,
         dies_at_tick: int | None = None,
+        fuzz: WireFuzzer | None = None,
     ) -> None:
         self.name = f"boards/{host_config.bus}"
         self.dies_at_tick = dies_at_tick
+        self.fuzz = fuzz  # frames the PC must reject, after the host's (faults.fuzz)
         self._dead: tuple[float, ...] | None = None
         self._zero_volts: tuple[float, ...] = ()
         self.capture = capture  # the bus's traffic at this host (``can_log``), closed by close()
@@ -110,7 +113,7 @@ class BoardsNode:
         self.host.reset(host_config)
         self.period_ns = TickClock(host_config.tick_hz).period_ns
         self.sensors_in, self.voltages_out, self.can = sensors_in, voltages_out, can
-        self._keys = self.host.signal_names
+        self._keys = self.host.signal_names + (fuzz.signal_names() if fuzz else ())
 
     def tick(self, k: int) -> Signals:
         t = k * self.period_ns
@@ -120,10 +123,13 @@ class BoardsNode:
         out = self.host.step(t, BoardHostInputs(self.sensors_in.get(k - 1), frames))
         self._zero_volts = (0.0,) * len(out.voltages.voltage_v)
         self.voltages_out.put(k, out.voltages)
-        self.can.send(out.frames, t)
+        sent = out.frames if self.fuzz is None else self.fuzz.frames(k, t, out.frames)
+        self.can.send(sent, t)
         if self.capture is not None:
-            self.capture.record(t, frames, out.frames)
-        return self._keys, self.host.signal_values()
+            self.capture.record(t, frames, sent)
+        if self.fuzz is None:
+            return self._keys, self.host.signal_values()
+        return self._keys, self.host.signal_values() + self.fuzz.signal_values()
 
     def _dead_tick(self, k: int, t: int) -> Signals:
         if self._dead is None:
@@ -175,10 +181,12 @@ class PcNode:
                 to_bus = faults.frames(k, t, b, to_bus)
             self.cans[b].send(to_bus, t)
         if self._keys is None:  # fixed after the first step
-            self._keys = self.pc.signal_names + self.can_names
+            self._keys = self.pc.signal_names + self.can_names + faults.signal_names
         values = self.pc.signal_values()
         for b in self.buses:
             values += self.cans[b].counter_values()
+        if faults.fuzzers:
+            values += faults.signal_values()
         return self._keys, values
 
 
