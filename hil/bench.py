@@ -25,13 +25,18 @@
   one CAN endpoint's ``receive`` + ``send`` per tick on a 6-board CAN FD bus, the native
   core beside the Python reference (:func:`bus.can.bench.endpoint_tick`).
 
+* real time (:mod:`hil.bench_realtime`): deadline misses, miss rate, tick jitter and the
+  achieved rate of the single joint in both runtimes and of the whole body with its PC in
+  its own process, ``realtime_sim_s`` / ``realtime_body_sim_s`` each;
+
 * the whole body's in-process RTF without telemetry and with ``--rerun save`` (3D at 60 Hz),
   alternating run by run, and the sink's own time per tick (:func:`telemetry_cost`).
 
 ``targets`` (issue #16's): single joint in-process RTF ≥ 30 and multi-process ≥ 1; whole body
 in-process RTF ≥ 1.5 and multi-process ≥ 1.2; PC controller step ≤ 0.45 ms; WBC build +
 solve median ≤ 0.3 ms and p99 ≤ 0.8 ms; each estimator ≤ 0.1 ms; issue #17's: a ``hil_zenoh``
-frame round trip ≤ 1.5× bare Zenoh's; issue #19's: telemetry (``save``) costs at most 10 % of
+frame round trip ≤ 1.5× bare Zenoh's, the whole body in real time (multi-process) with < 0.5 %
+deadline misses; issue #19's: telemetry (``save``) costs at most 10 % of
 the whole body's in-process RTF; each says met or not. The
 instruction counts per tick (the figure that does not depend on the machine) come from
 ``make profile`` (:mod:`hil.profile`).
@@ -61,6 +66,7 @@ from bus.config import CanBusConfig, ZenohConfig
 from bus.zenoh.round_trip import bare_zenoh_round_trip, frame_vs_bare, zenoh_can_round_trip
 from bus.zenoh.session import loopback_endpoint
 from hil.bench_controller import controller_timings
+from hil.bench_realtime import realtime_runs
 from hil.config import CONFIG_DIR, Scenario, load_scenario
 from hil.machine import cpu_model
 from hil.runtime.inprocess import run_inprocess
@@ -79,6 +85,7 @@ TARGETS: dict[str, tuple[str, float]] = {
     "estimator_kinematic_median_ms": ("max", 0.1),
     "telemetry_rtf_cost": ("max", 0.10),
     "hil_zenoh_frame_rtt_ratio": ("max", 1.5),  # issue #17: against bare Zenoh, same payload
+    "body_realtime_miss_rate": ("max", 0.005),  # issue #17: PC in its own process, stance
 }
 """Each target: (``min``: the figure must reach it, or ``max``: stay under it), value."""
 SINGLE_JOINT_CONFIG = CONFIG_DIR / "single_joint.yaml"
@@ -213,6 +220,7 @@ def targets(single: dict[str, Any], body: dict[str, Any]) -> dict[str, Any]:
         "estimator_kinematic_median_ms": iso["estimator_kinematic"]["median_ms"],
         "telemetry_rtf_cost": body["telemetry"]["cost"],
         "hil_zenoh_frame_rtt_ratio": single["round_trip_us"]["hil_zenoh_frame"]["ratio_to_bare"],
+        "body_realtime_miss_rate": single["realtime"]["body_multiprocess"]["deadline_miss_rate"],
     }
     out: dict[str, Any] = {}
     for name, (kind, target) in TARGETS.items():
@@ -286,6 +294,8 @@ def run_bench(
     body_sim_s: float = 1.0,
     body_timing_n: int = 2000,
     endpoint_ticks: int = 5000,
+    realtime_sim_s: float = 3.0,
+    realtime_body_sim_s: float = 3.0,
 ) -> dict[str, Any]:
     """Measure everything of the module doc; write ``out/bench.json``; return the summary."""
     if repeats < 1:
@@ -312,6 +322,7 @@ def run_bench(
         for impl in ("native", "reference")
     }
     summary["whole_body"] = whole_body(repeats, body_sim_s, body_timing_n)
+    summary["realtime"] = realtime_runs(realtime_sim_s, realtime_body_sim_s)
     summary["targets"] = targets(summary, summary["whole_body"])
     summary["machine"]["load_avg_1min_after"] = os.getloadavg()[0]
     summary["bench_wall_s"] = time.perf_counter() - t0
@@ -425,6 +436,17 @@ def body_tables(summary: dict[str, Any]) -> list[Table]:
         f"cost {tel['cost'] * 100:.1f} % of the RTF; the sink {tel['sink_us_per_tick']:.0f} µs "
         f"per tick; traces identical: {tel['traces_identical']}"
     )
+    rt = Table(title="real time (wall clock), one run each")
+    for col in ("case", "ticks", "misses", "miss rate", "jitter p50/p99/max µs", "rate Hz"):
+        rt.add_column(col, justify="left" if col == "case" else "right")
+    for name, c in summary["realtime"].items():
+        j = c["jitter_us"]
+        fell = " (fell)" if c.get("fell") else ""
+        rt.add_row(
+            name + fell, str(c["ticks"]), str(c["deadline_misses"]),
+            f"{c['deadline_miss_rate'] * 100:.2f} %",
+            f"{j['p50']:.0f} / {j['p99']:.0f} / {j['max']:.0f}", f"{c['achieved_rate_hz']:.0f}",
+        )  # fmt: skip
     tg = Table(title=f"targets ({summary['machine']['cpu']})")
     for col in ("figure", "value", "target", "met"):
         tg.add_column(col, justify="left" if col == "figure" else "right")
@@ -432,4 +454,4 @@ def body_tables(summary: dict[str, Any]) -> list[Table]:
         op = "≥" if x["kind"] == "min" else "≤"
         tg.add_row(name, f"{x['value']:.3f}", f"{op} {x['target']:g}",
                    "met" if x["met"] else "NOT met")  # fmt: skip
-    return [bd, mp, t, te, tg]
+    return [bd, mp, t, te, rt, tg]

@@ -28,11 +28,14 @@ def test_bench_writes_a_complete_summary(tmp_path: Path) -> None:
         body_sim_s=0.1,
         body_timing_n=30,
         endpoint_ticks=50,
+        realtime_sim_s=0.2,
+        realtime_body_sim_s=0.1,
     )
     on_disk = json.loads((tmp_path / "bench.json").read_text())
     assert on_disk.keys() == summary.keys()
     keys = ("rtf", "inprocess_us_per_tick", "multiprocess_us_per_tick", "can_frames_per_s",
-            "round_trip_us", "can_endpoint_us", "whole_body", "targets", "machine")  # fmt: skip
+            "round_trip_us", "can_endpoint_us", "whole_body", "targets", "machine",
+            "realtime")  # fmt: skip
     for key in keys:
         assert key in on_disk, key
     assert isinstance(on_disk["machine"]["cpu"], str) and on_disk["machine"]["cpu"]
@@ -57,6 +60,16 @@ def test_bench_writes_a_complete_summary(tmp_path: Path) -> None:
                 "main_thread_cpu_us_per_tick",
             }
             assert all(_positive(v) for v in figures.values())
+
+    real = on_disk["realtime"]
+    assert set(real) == {"single_joint_inprocess", "single_joint_multiprocess", "body_multiprocess"}
+    for name, c in real.items():
+        assert c["ticks"] == round(c["sim_s"] * 1000), name
+        assert 0 <= c["deadline_misses"] <= c["ticks"]
+        assert c["deadline_miss_rate"] == pytest.approx(c["deadline_misses"] / c["ticks"])
+        j = c["jitter_us"]
+        assert 0 <= j["p50"] <= j["p99"] <= j["max"] and _positive(c["achieved_rate_hz"])
+    assert isinstance(real["body_multiprocess"]["fell"], bool)
 
     can = on_disk["can_frames_per_s"]
     assert set(can) == set(TRANSPORTS)
@@ -117,7 +130,9 @@ def test_bench_writes_a_complete_summary(tmp_path: Path) -> None:
     assert tg["body_inprocess_rtf"]["value"] == body["rtf"]["inprocess"]["median"]
     assert tg["single_joint_multiprocess_rtf"]["value"] == on_disk["rtf"]["multiprocess"]["median"]
     assert tg["telemetry_rtf_cost"]["value"] == tel["cost"]
+    miss = real["body_multiprocess"]["deadline_miss_rate"]
+    assert tg["body_realtime_miss_rate"]["value"] == miss
     for x in tg.values():
         assert x["met"] == (x["value"] >= x["target"] if x["kind"] == "min" else
                             x["value"] <= x["target"])  # fmt: skip
-    assert len(tables(summary)) == 5 and len(body_tables(summary)) == 5
+    assert len(tables(summary)) == 5 and len(body_tables(summary)) == 6
