@@ -2,7 +2,9 @@
 DBC file only (no package of humanoid-hil is imported).
 
 It joins each of the emulator's CAN buses through python-can's ``hil_zenoh`` interface (the
-emulator started with ``pc: {controller: external}`` writes where: ``OUT/external.json``),
+emulator started with ``pc: {controller: external}`` writes where: ``OUT/external.json``), or
+with ``--interface socketcan`` a kernel CAN interface the emulator carries a bus to
+(``pc.socketcan``, e.g. ``configs/single_joint_socketcan.yaml`` on ``vcan0``),
 finds the boards of each bus from their STATUS frames, enables them and closes the loop at
 ``--rate`` Hz on the wall clock in POSITION mode (the boards' joint-space PD):
 
@@ -65,7 +67,9 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     ap.add_argument("--external", help="the emulator's external.json (connect, robot, channels)")
     ap.add_argument("--connect", help="the emulator's Zenoh endpoint (instead of --external)")
-    ap.add_argument("--channel", action="append", default=[], help="a bus (repeatable)")
+    ap.add_argument("--interface", choices=("hil_zenoh", "socketcan"), default="hil_zenoh")
+    ap.add_argument("--channel", action="append", default=[],
+                    help="a bus (repeatable); socketcan: its interface")  # fmt: skip
     ap.add_argument("--robot", default="rig")
     ap.add_argument("--dbc", required=True, help="bus/can/protocol/humanoid_hil.dbc")
     ap.add_argument("--mode", choices=("sine", "hold"), default="sine")
@@ -84,7 +88,9 @@ def main() -> int:
             ext = json.load(f)
         connect, robot = connect or ext["connect"][0], ext["robot"]
         channels = channels or list(ext["channels"])
-    if not connect or not channels:
+    if a.interface == "socketcan" and not channels:
+        ap.error("--interface socketcan needs --channel (the interface, e.g. vcan0)")
+    if a.interface == "hil_zenoh" and (not connect or not channels):
         ap.error("give --external, or --connect and --channel")
 
     db = cantools.database.load_file(a.dbc)
@@ -93,6 +99,8 @@ def main() -> int:
                    if m.name.startswith("STATUS_") and m.name[7:].isdigit()}  # fmt: skip
 
     def open_buses() -> list[can.BusABC]:
+        if a.interface == "socketcan":  # the emulator's pc.socketcan: channel = the interface
+            return [can.Bus(interface="socketcan", channel=ch, fd=True) for ch in channels]
         return [
             can.Bus(interface="hil_zenoh", channel=ch, robot=robot, connect=connect, fd=True,
                     batch=False, node=f"external_pc_{ch}", ignore_config=True)

@@ -192,13 +192,20 @@ class ExternalPcSection(Frozen):
     buses) runs alone and each CAN bus is open to outside programs through python-can's
     ``hil_zenoh`` interface (channel = the bus name, ``robot`` = the scenario's robot), on a
     Zenoh session listening on ``listen`` (default: a free loopback port, announced at start
-    in ``OUT/external.json``). The PC link (``pc_link``) applies to their frames both ways.
-    Real time only (``clock: realtime``). The run starts once a program has joined every
-    bus, or fails after ``wait_for_controller_s`` (0: start at once)."""
+    in ``OUT/external.json``), or, for the buses named in ``socketcan``, on a kernel CAN
+    interface (:mod:`hil.runtime.outside_can`). The PC link (``pc_link``) applies to their
+    frames both ways. Real time only (``clock: realtime``). The run starts once a program has
+    joined every ``hil_zenoh`` bus, or fails after ``wait_for_controller_s`` (0: start at
+    once)."""
 
     controller: Literal["external"] = "external"
     listen: tuple[str, ...] = ()
     wait_for_controller_s: float = Field(60.0, ge=0)
+    socketcan: dict[str, str] = Field(
+        default_factory=dict,
+        description="bus -> SocketCAN interface (vcan0, can0): that bus goes to the kernel's "
+        "CAN interface instead of hil_zenoh (needs AF_CAN; refused with the reason otherwise)",
+    )
 
 
 PcSection = Annotated[

@@ -37,48 +37,70 @@ import can
 from bus.can.endpoint import CanEndpoint
 from bus.can.timing import CLASSIC_MAX, FD_MAX
 from bus.config import CanBusConfig
-from bus.errors import PeerTimeoutError
+from bus.errors import ConfigError, PeerTimeoutError
 from bus.messages import CanFrame
 from bus.zenoh.can_bus import ZenohCanBus
 from hil.runtime.nodes import Signals
+from hil.runtime.outside_can import open_socketcan
 
 GATEWAY_NODE = "emulator"
 """The gateway's sender name on every outside bus."""
 
-COUNTERS = ("frames_in", "frames_out", "rejected")
-"""Per bus: frames taken from outside, frames sent outside, outside frames dropped."""
+COUNTERS = ("frames_in", "frames_out", "rejected", "send_failed")
+"""Per bus: frames taken from outside, frames sent outside, outside frames dropped, frames
+the outside bus could not send (a SocketCAN interface's full queue)."""
 
 
 def open_outside(
-    session: Any, robot: str, buses: Mapping[str, CanBusConfig]
-) -> dict[str, ZenohCanBus]:
-    """One outside ``hil_zenoh`` bus per emulator bus on ``session`` (channel = bus name).
-    Batched, polled (read by the gateway's tick), sender timestamps kept: every keyword
-    is explicit, so the interface's defaults do not matter here."""
-    return {
-        b: ZenohCanBus(
-            b,
-            robot=robot,
-            node=GATEWAY_NODE,
-            session=session,
-            fd=cfg.fd,
-            batch=True,
-            polled=True,
-            preserve_timestamps=True,
-            receive_own_messages=False,
-        )
-        for b, cfg in buses.items()
-    }
+    session: Any,
+    robot: str,
+    buses: Mapping[str, CanBusConfig],
+    socketcan: Mapping[str, str] | None = None,
+) -> dict[str, Any]:
+    """One outside bus per emulator bus: on the SocketCAN interface ``socketcan[bus]`` where
+    one is named (:func:`hil.runtime.outside_can.open_socketcan`), else a ``hil_zenoh`` bus on
+    ``session`` (channel = bus name; batched, polled by the gateway's tick, sender
+    timestamps kept: every keyword is explicit, so the interface's defaults do not matter
+    here). ConfigError for a SocketCAN interface the kernel does not have."""
+    kernel = dict(socketcan or {})
+    unknown = sorted(set(kernel) - set(buses))
+    if unknown:
+        raise ConfigError(f"pc.socketcan: no bus {unknown}; the buses: {sorted(buses)}")
+    out: dict[str, Any] = {}
+    try:
+        for b, cfg in buses.items():
+            out[b] = (
+                open_socketcan(cfg, kernel[b])
+                if b in kernel
+                else ZenohCanBus(
+                    b,
+                    robot=robot,
+                    node=GATEWAY_NODE,
+                    session=session,
+                    fd=cfg.fd,
+                    batch=True,
+                    polled=True,
+                    preserve_timestamps=True,
+                    receive_own_messages=False,
+                )
+            )
+    except BaseException:
+        for bus in out.values():
+            bus.shutdown()
+        raise
+    return out
 
 
-def wait_for_controllers(outside: Mapping[str, ZenohCanBus], timeout_s: float) -> None:
-    """Block until an outside program has joined every bus (its ``hil_zenoh`` bus's
-    liveliness token); PeerTimeoutError naming the buses nobody joined. 0 s: no wait."""
+def wait_for_controllers(outside: Mapping[str, Any], timeout_s: float) -> None:
+    """Block until an outside program has joined every ``hil_zenoh`` bus (its liveliness
+    token; a SocketCAN interface has no such token: nobody is waited for there);
+    PeerTimeoutError naming the buses nobody joined. 0 s: no wait."""
     if timeout_s <= 0:
         return
+    zenoh = {b: bus for b, bus in outside.items() if hasattr(bus, "peers")}
     deadline = time.monotonic() + timeout_s
     while True:
-        empty = sorted(b for b, bus in outside.items() if not bus.peers)
+        empty = sorted(b for b, bus in zenoh.items() if not bus.peers)
         if not empty:
             return
         if time.monotonic() > deadline:
@@ -95,19 +117,25 @@ def announce(
     endpoints: Sequence[str],
     buses: Mapping[str, CanBusConfig],
     out_dir: Path | None,
+    socketcan: Mapping[str, str] | None = None,
 ) -> dict[str, Any]:
-    """Tell the user where to connect: ``out_dir/external.json`` and a line on stderr."""
+    """Tell the user where to connect: ``out_dir/external.json`` and a line on stderr.
+    ``channels``: the buses on ``hil_zenoh``; ``socketcan``: bus → kernel interface."""
+    kernel = dict(socketcan or {})
     info = {
         "interface": "hil_zenoh",
         "robot": robot,
         "connect": list(endpoints),
-        "channels": list(buses),
+        "channels": [b for b in buses if b not in kernel],
+        "socketcan": kernel,
         "fd": {b: cfg.fd for b, cfg in buses.items()},
-        "example": (
-            f"can.Bus(interface='hil_zenoh', channel='{next(iter(buses))}', robot='{robot}', "
-            f"connect='{endpoints[0]}', fd={next(iter(buses.values())).fd}, batch=False)"
-        ),
     }
+    zenoh = [b for b in buses if b not in kernel]
+    if zenoh:
+        info["example"] = (
+            f"can.Bus(interface='hil_zenoh', channel='{zenoh[0]}', robot='{robot}', "
+            f"connect='{endpoints[0]}', fd={buses[zenoh[0]].fd}, batch=False)"
+        )
     if out_dir is not None:
         out_dir.mkdir(parents=True, exist_ok=True)
         tmp = out_dir / "external.json.tmp"
@@ -115,7 +143,8 @@ def announce(
         tmp.replace(out_dir / "external.json")  # readers never see half a file
     print(
         f"hil: external controller: connect hil_zenoh to {', '.join(endpoints)} "
-        f"(robot {robot!r}, channels {list(buses)})",
+        f"(robot {robot!r}, channels {info['channels']})"
+        + "".join(f"; bus {b} on SocketCAN {ch}" for b, ch in kernel.items()),
         file=sys.stderr,
         flush=True,
     )
@@ -181,6 +210,7 @@ class GatewayNode:
                 self.counts[b]["frames_out"] += len(frames)
             ep.send(self._admit(b, out.drain_frames(), t), t)
         for b in self.buses:
+            self.counts[b]["send_failed"] = getattr(self.outside[b], "send_failed", 0)
             values += self.counts[b].values()
         for b in self.buses:
             values += self.cans[b].counter_values()

@@ -98,9 +98,9 @@ def run_inprocess(
             ext = scenario.external
             endpoints = ext.listen or (loopback_endpoint(),)
             outside_session = open_session(ZenohConfig(listen=endpoints))
-            outside = gw.open_outside(outside_session, scenario.robot, graph.buses)
+            outside = gw.open_outside(outside_session, scenario.robot, graph.buses, ext.socketcan)
             opened += outside.values()
-            gw.announce(scenario.robot, endpoints, graph.buses, out_dir)
+            gw.announce(scenario.robot, endpoints, graph.buses, out_dir, ext.socketcan)
             gw.wait_for_controllers(outside, ext.wait_for_controller_s)
             pc = gw.GatewayNode(period, pc_eps, outside)
         else:

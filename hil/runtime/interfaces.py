@@ -9,8 +9,9 @@ silently carries the bus on something else:
 * in-process: ``memory`` (the default) or ``virtual`` — the scenario's, or ``--can``'s (the
   two must agree);
 * multi-process: ``hil_zenoh``;
-* ``socketcan``: no runtime (the buses of an emulated robot live inside the emulator; and
-  this kernel has no ``AF_CAN``).
+* ``socketcan``: no runtime (the buses of an emulated robot live inside the emulator); the
+  external PC's gateway carries a bus to a kernel CAN interface instead (``pc: {controller:
+  external, socketcan: {bus: vcan0}}``, :mod:`hil.runtime.outside_can`).
 
 ``interface: None`` (unset) lets the runtime choose.
 """
@@ -38,7 +39,8 @@ def _refusal(bus: str, interface: str, runtime: str, carried: str) -> str:
         msg += (
             f". No runtime carries an emulated bus on SocketCAN (here: {socketcan_status()[1]}); "
             "for your own program on the buses use `pc: {controller: external}` with "
-            "`--clock realtime` (python-can's hil_zenoh interface)"
+            "`--clock realtime` (python-can's hil_zenoh interface), and "
+            "`pc.socketcan: {<bus>: vcan0}` to carry a bus to a kernel CAN interface"
         )
     return msg
 

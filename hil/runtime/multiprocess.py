@@ -131,7 +131,7 @@ def run_multiprocess(
         scenario = scenario.model_copy(update={"pc": ext.model_copy(update={"listen": listen})})
         from hil.runtime.gateway import announce
 
-        announce(scenario.robot, listen, graph.buses, out_dir)
+        announce(scenario.robot, listen, graph.buses, out_dir, scenario.external.socketcan)
     clock = TickClock(scenario.rates.control_hz)
     n_ticks = clock.ticks_for(scenario.duration_s)
     ports = {n: free_tcp_port() for n in [*procs_roles, SUPERVISOR]}

@@ -218,7 +218,8 @@ def build_parts(role: str, scenario: Scenario, session: Any) -> NodeSet:
             if spec.kind == "gateway":
                 ext = scenario.external
                 out.outside_session = open_session(ZenohConfig(listen=ext.listen))
-                outside = gw.open_outside(out.outside_session, robot, graph.buses)
+                outside = gw.open_outside(out.outside_session, robot, graph.buses, ext.socketcan)
+                out.closers += [b.shutdown for b in outside.values() if hasattr(b, "send_failed")]
                 gw.wait_for_controllers(outside, ext.wait_for_controller_s)
                 gate_node = gw.GatewayNode(period, eps, outside)
                 out.parts.append(Part(spec.name, waiter(eps, "pc"), gate_node.tick))

@@ -11,6 +11,7 @@ import can
 from bus.can.endpoint import CanEndpoint
 from bus.can.transports import open_can_bus
 from bus.config import CanBusConfig, LinkConfig
+from bus.messages import CanFrame
 from hil.runtime.gateway import GatewayNode
 
 P = 1_000_000
@@ -87,3 +88,68 @@ def test_an_fd_frame_on_a_classic_bus_is_rejected() -> None:
     finally:
         for b in opened:
             b.shutdown()
+
+
+def test_a_bus_on_a_kernel_can_interface_goes_through_python_can() -> None:
+    """The SocketCAN path of the gateway (``pc.socketcan``) on python-can's ``virtual``
+    interface, the same python-can API the kernel's sockets are reached through: a program's
+    command reaches the boards, a board's frame reaches the program, a frame the interface
+    cannot send is counted."""
+    from hil.runtime.outside_can import PythonCanOutside
+
+    cfg = CanBusConfig(name="rig", interface="memory", pc_link=LinkConfig(latency_ns=0))
+    ns, channel = uuid.uuid4().hex, uuid.uuid4().hex
+    inside_b = open_can_bus(cfg, "boards", namespace=ns)
+    inside_p = open_can_bus(cfg, "pc", namespace=ns)
+    kernel = can.Bus(interface="virtual", channel=channel, receive_own_messages=False)
+    program = can.Bus(interface="virtual", channel=channel, receive_own_messages=False)
+    outside = PythonCanOutside(kernel)
+    boards = CanEndpoint(inside_b, cfg, "boards", 1, P)
+    gateway = GatewayNode(P, {"rig": CanEndpoint(inside_p, cfg, "pc", 1, P)}, {"rig": outside})
+    try:
+        program.send(_msg(0x301, 8, is_fd=True, bitrate_switch=True))
+        gateway.tick(0), boards.receive(0)
+        (got,) = boards.receive(P)
+        assert (got.arbitration_id, got.t_ns) == (0x301, 0)
+        boards.send([CanFrame(0x181, bytes(20), P)], P)  # a STATUS at 1 ms
+        gateway.tick(1)
+        names, values = gateway.tick(2)
+        msg = program.recv(1.0)
+        assert msg is not None and (msg.arbitration_id, len(msg.data), msg.is_fd) == (
+            0x181,
+            20,
+            True,
+        )
+        counts = dict(zip(names, values, strict=True))
+        assert counts["gateway/rig/frames_out"] == 1 and counts["gateway/rig/frames_in"] == 1
+        assert counts["gateway/rig/send_failed"] == 0
+        kernel.shutdown()  # the interface gone: sends fail, counted, the tick goes on
+        outside.send_frames([(0.0, 0x181, bytes(20), True)])
+        assert outside.send_failed == 1
+    finally:
+        for b in (inside_b, inside_p, program):
+            b.shutdown()
+
+
+def test_a_socketcan_bus_the_kernel_lacks_is_refused_naming_the_field(tmp_path) -> None:
+    import pytest
+
+    from bus.can.transports import socketcan_status
+    from bus.errors import ConfigError
+    from hil.config import CONFIG_DIR, load_scenario
+    from hil.runtime import run_scenario
+
+    if socketcan_status("vcan0")[0]:
+        pytest.skip("this kernel has vcan0: the run would start (tests/vm runs it)")
+    s = load_scenario(CONFIG_DIR / "single_joint_socketcan.yaml", duration_s=0.1)
+    with pytest.raises(
+        ConfigError, match=r"pc\.socketcan: bus 'rig' on SocketCAN interface 'vcan0'"
+    ):
+        run_scenario(s, out_dir=tmp_path)
+    bad = load_scenario(
+        CONFIG_DIR / "single_joint_external.yaml",
+        duration_s=0.1,
+        pc={"controller": "external", "socketcan": {"nope": "vcan0"}},
+    )
+    with pytest.raises(ConfigError, match=r"pc\.socketcan: no bus \['nope'\]"):
+        run_scenario(bad, out_dir=tmp_path)
