@@ -11,8 +11,8 @@ seed: 1
 duration_s: 5.0
 rates: {physics_hz: 2000, control_hz: 1000}
 files:
-  buses: robots/rig_buses.yaml
-  actuators: robots/rig_actuators.yaml
+  buses: robots/rig/buses.yaml
+  actuators: robots/rig/actuators.yaml
 pc_link: {latency_ns: 0}
 
 plant:

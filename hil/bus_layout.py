@@ -1,4 +1,4 @@
-"""The robot's CAN wiring (``configs/robots/<robot>_buses.yaml``): which joints sit on which
+"""The robot's CAN wiring (``configs/robots/<robot>/buses.yaml``): which joints sit on which
 bus, checked against the robot's joint list (its model's, or the parameters file the wiring
 names; a robot with neither, the single-joint rig, is defined by its wiring) and against each
 bus's capacity for one cycle."""

@@ -3,7 +3,7 @@ component configs handed to ``reset``.
 
 Every robot is described the same way: its **files** (the CAN wiring: which joints on which
 bus; the per-joint actuators and sensors; the MJCF, or none for the single-joint test rig,
-whose MuJoCo model is built from ``plant.rig``), then what the scenario sets: rates, seed and
+whose MuJoCo model is built from ``plant.robots.rig``), then what the scenario sets: rates, seed and
 duration, the PC link, the plant (initial state, pushes, supports, IMU, F/T, the rig's link
 and hand), the boards' firmware (torque law, watchdog, gains) and the PC (``pc.controller:
 joint`` — the single-joint outer loop, PC-side torque loop and voltage PD — or
@@ -93,7 +93,7 @@ class SupportBox(Frozen):
     def mjcf(self) -> str:
         p, h = self.position_m, self.half_size_m
         # a static body of its own, not a world geom: the feet's contacts with the world body
-        # are the MJCF's explicit sole-floor pairs (plant/coman_model.py), and a foot must
+        # are the MJCF's explicit sole-floor pairs (plant/robots/coman/model.py), and a foot must
         # still be able to stand on a support
         return (
             f'<body name="{self.name}" pos="{p[0]} {p[1]} {p[2]}">'

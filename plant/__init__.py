@@ -25,13 +25,12 @@ from plant.config import (
 from plant.errors import PlantInputError
 from plant.hand import Hand
 from plant.plant import Plant
-from plant.rig import MODEL_PATH, build_model, link_inertia_about_axis
+from plant.robots.rig import build_model, link_inertia_about_axis
 from plant.sensor_arrays import JointSensorArray
 from plant.signals import JOINT_SIGNALS
 
 __all__ = [
     "JOINT_SIGNALS",
-    "MODEL_PATH",
     "ActuatorArray",
     "ActuatorGroup",
     "ActuatorParams",

@@ -1,7 +1,7 @@
 """The plant's configuration: one :class:`PlantConfig` for every robot, and its parts.
 
 Plain pydantic models (``bus.config.Frozen``: immutable, unknown keys rejected). Nothing here
-reads a file: ``hil.config`` reads the robot's actuator file (``configs/robots/*_actuators.yaml``,
+reads a file: ``hil.config`` reads the robot's actuator file (``configs/robots/*/actuators.yaml``,
 which says where each number comes from) and its MJCF, and builds the config. All quantities
 are SI; "output side" means after the harmonic drive.
 """
@@ -158,7 +158,7 @@ class HandConfig(Frozen):
 
 
 class RigConfig(Frozen):
-    """The single-joint test rig's MuJoCo model (:func:`plant.rig.build_model`): a link of
+    """The single-joint test rig's MuJoCo model (:func:`plant.robots.rig.build_model`): a link of
     adjustable load on one hinge, optionally clamped."""
 
     link_mass_kg: float = Field(1.0, gt=0)
@@ -276,9 +276,9 @@ class PlantConfig(Frozen):
 
     The MuJoCo model is exactly one of ``mjcf_path`` (the plant reads that one file;
     ``hil.config`` resolves it), ``mjcf_xml`` or ``rig`` (the test rig's generated model,
-    :func:`plant.rig.build_model`). Its hinges are the actuated joints, each with its actuator
-    and sensors from ``actuators``; a free joint, if any, is the floating base. The IMU, the F/T
-    sensors, the contact report, pushes and the hand are there when given here.
+    :func:`plant.robots.rig.build_model`). Its hinges are the actuated joints, each with its
+    actuator and sensors from ``actuators``; a free joint, if any, is the floating base. The
+    IMU, the F/T sensors, the contact report, pushes and the hand are there when given here.
     ``detailed_signals``: also trace each joint's motor torque, friction torque and raw encoder
     and current readings (the rig's scenarios do; the whole body's trace is large enough).
     """

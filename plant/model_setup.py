@@ -12,7 +12,7 @@ import numpy.typing as npt
 
 from bus.errors import ConfigError
 from plant.config import PlantConfig
-from plant.rig import build_model
+from plant.robots.rig import build_model
 
 
 def support_geoms(model: mujoco.MjModel, floor: int) -> frozenset[int]:

@@ -1,7 +1,7 @@
 """The plant of every robot as a component: MuJoCo + the actuator array + raw sensors.
 
 One class for the COMAN body and the single-joint test rig alike (ARCHITECTURE.md §2, §6): the
-MuJoCo model is the robot's MJCF or the rig's generated one (:func:`plant.rig.build_model`);
+MuJoCo model is the robot's MJCF or the rig's generated one (:func:`plant.robots.rig.build_model`);
 its ``n >= 1`` hinges are the actuated joints, driven by the series-elastic actuators of
 :class:`plant.native.NativeActuatorArray` and read by the joint sensors of
 :class:`plant.native.NativeJointSensorArray`. What the model and the config have is there: a

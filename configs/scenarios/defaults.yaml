@@ -1,7 +1,7 @@
 # What every whole-body scenario shares (each scenario file `extends` this one and overrides).
 #
-# The robot: COMAN from plant/models/coman.xml, 23 joints on five CAN FD buses
-# (configs/robots/coman_buses.yaml), per-joint actuators (configs/robots/coman_actuators.yaml).
+# The robot: COMAN from plant/robots/coman/coman.xml, 23 joints on five CAN FD buses
+# (configs/robots/coman/buses.yaml), per-joint actuators (configs/robots/coman/actuators.yaml).
 # Boards run the on-board torque loop, FF+P (paper eq. 2-4); the PC runs both estimators
 # (staged in the loop, kinematic in the shadow) and the QP inverse dynamics (eq. 13) with the
 # paper's weights. Sensor noise and IMU yaw drift are on (the actuator file's sensor groups and
@@ -11,9 +11,9 @@ seed: 1
 duration_s: 10.0
 rates: {physics_hz: 2000, control_hz: 1000}
 files:
-  mjcf: ../../plant/models/coman.xml
-  buses: ../robots/coman_buses.yaml
-  actuators: ../robots/coman_actuators.yaml
+  mjcf: ../../plant/robots/coman/coman.xml
+  buses: ../robots/coman/buses.yaml
+  actuators: ../robots/coman/actuators.yaml
 pc_link: {latency_ns: 1000000}   # PC <-> bus one CAN cycle each way
 
 boards:

@@ -15,7 +15,7 @@ from pc_controller.estimation.types import EstimatorInputs, ImuSample, SensorWre
 from pc_controller.robot import RobotModel
 
 #: The COMAN MJCF of this repository (read as a file; ``plant`` is never imported here).
-DEFAULT_MJCF = Path(__file__).resolve().parents[2] / "plant" / "models" / "coman.xml"
+DEFAULT_MJCF = Path(__file__).resolve().parents[2] / "plant" / "robots" / "coman" / "coman.xml"
 
 
 def standing_configuration(

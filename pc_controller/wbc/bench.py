@@ -18,7 +18,7 @@ from pc_controller.wbc.controller import OrientationReference, PositionReference
 from pc_controller.wbc.qp import build_qp
 from pc_controller.wbc.solver import QpSolver
 
-DEFAULT_MJCF = Path(__file__).resolve().parents[2] / "plant" / "models" / "coman.xml"
+DEFAULT_MJCF = Path(__file__).resolve().parents[2] / "plant" / "robots" / "coman" / "coman.xml"
 
 # Standing: hips and ankles pitched by −0.2 rad and knees by +0.4 rad keep the soles flat.
 STANDING_JOINTS_RAD = {

@@ -1,8 +1,8 @@
 """Configuration of the whole-body inverse dynamics layer (paper §IV, eq. 13–16).
 
 Defaults are the paper's where it gives numbers (the eq. 13 weights, §IV.A) and the project's
-own elsewhere (torque limit: ``configs/robots/rig_actuators.yaml`` ``torque_limit_nm``
-"for boards and WBC"; the sole rectangle of ``plant/models/coman.xml``). Reading YAML is the
+own elsewhere (torque limit: ``configs/robots/rig/actuators.yaml`` ``torque_limit_nm``
+"for boards and WBC"; the sole rectangle of ``plant/robots/coman/coman.xml``). Reading YAML is the
 loader's job; these classes only hold values.
 """
 
@@ -134,7 +134,7 @@ class WbcConfig(Frozen):
     contacts: tuple[ContactConfig, ...] = Field(default_factory=_default_contacts)
     tasks: tuple[TaskConfig, ...] = Field(default_factory=_default_tasks)
     torque_limit_nm: float = Field(
-        30.0, gt=0, description="|τ| limit of every joint (configs/robots/rig_actuators.yaml), N·m"
+        30.0, gt=0, description="|τ| limit of every joint (configs/robots/rig/actuators.yaml), N·m"
     )
     joint_torque_limits_nm: dict[str, float] = Field(
         default_factory=dict, description="per-joint overrides of torque_limit_nm, N·m"

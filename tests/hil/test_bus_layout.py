@@ -10,7 +10,7 @@ from bus.errors import BusCapacityError, ConfigError
 from hil.bus_layout import load_bus_layout
 from hil.config import CONFIG_DIR
 
-LAYOUT = CONFIG_DIR / "robots" / "coman_buses.yaml"
+LAYOUT = CONFIG_DIR / "robots" / "coman" / "buses.yaml"
 
 
 def test_coman_fits_on_five_can_fd_buses() -> None:
@@ -24,12 +24,12 @@ def test_classic_can_is_rejected_naming_the_bus() -> None:
     with pytest.raises(BusCapacityError) as e:
         load_bus_layout(LAYOUT, fd=False)
     msg = str(e.value)
-    assert "coman_buses.yaml" in msg and "left_leg" in msg and "use CAN FD" in msg
+    assert str(LAYOUT) in msg and "left_leg" in msg and "use CAN FD" in msg
 
 
 def test_a_joint_missing_or_doubled_is_rejected(tmp_path: Path) -> None:
-    (tmp_path / "coman_parameters.yaml").write_text(
-        (CONFIG_DIR / "robots" / "coman_parameters.yaml").read_text()
+    (tmp_path / "parameters.yaml").write_text(
+        (CONFIG_DIR / "robots" / "coman" / "parameters.yaml").read_text()
     )
     text = LAYOUT.read_text().replace(
         "waist: [WaistSag, WaistLat, WaistYaw]", "waist: [WaistSag, WaistLat, LElbj]"

@@ -27,10 +27,10 @@ def test_shipped_scenarios_validate(path: Path) -> None:
 
 def _rig_copy(tmp_path: Path, text: str) -> Path:
     """``text`` as a scenario in ``tmp_path``, beside copies of the rig's robot files."""
-    robots = tmp_path / "robots"
-    robots.mkdir(exist_ok=True)
-    for f in ("rig_buses.yaml", "rig_actuators.yaml"):
-        shutil.copy(CONFIG_DIR / "robots" / f, robots / f)
+    rig = tmp_path / "robots" / "rig"
+    rig.mkdir(parents=True, exist_ok=True)
+    for f in ("buses.yaml", "actuators.yaml"):
+        shutil.copy(CONFIG_DIR / "robots" / "rig" / f, rig / f)
     p = tmp_path / "bad.yaml"
     p.write_text(text)
     return p
@@ -61,13 +61,13 @@ def test_the_boards_model_is_given_in_one_place(tmp_path: Path) -> None:
 
 def test_unknown_key_and_bad_include(tmp_path: Path) -> None:
     text = (CONFIG_DIR / "single_joint.yaml").read_text()
-    f = _rig_copy(tmp_path, text.replace("robots/rig_actuators.yaml", "robots/missing.yaml"))
+    f = _rig_copy(tmp_path, text.replace("robots/rig/actuators.yaml", "robots/missing.yaml"))
     with pytest.raises(ConfigError, match=r"files\.actuators: .*missing\.yaml does not exist"):
         load_scenario(f)
     f = _rig_copy(tmp_path, text)
-    acts = tmp_path / "robots" / "rig_actuators.yaml"
+    acts = tmp_path / "robots" / "rig" / "actuators.yaml"
     acts.write_text("groups: {rig: {actuator: {resistance_ohm: zero}}}\njoints: {joint: rig}\n")
-    with pytest.raises(ConfigError, match=r"(?s)rig_actuators.yaml.*actuator.resistance_ohm"):
+    with pytest.raises(ConfigError, match=r"(?s)rig/actuators.yaml.*actuator.resistance_ohm"):
         load_scenario(f)
     acts.write_text("groups: {rig: {}}\njoints: {joint: rig}\n")
     f.write_text(text + "bogus: 1\n")

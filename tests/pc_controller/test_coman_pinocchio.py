@@ -15,13 +15,13 @@ from bus.floating_base import (
     v_pinocchio_to_mujoco,
     velocity_map,
 )
-from plant.coman_model import MODEL
+from plant.robots.coman import MJCF
 
 
 @pytest.fixture(scope="module")
 def models():
-    m = mujoco.MjModel.from_xml_path(str(MODEL))
-    p = pin.buildModelFromMJCF(str(MODEL))
+    m = mujoco.MjModel.from_xml_path(str(MJCF))
+    p = pin.buildModelFromMJCF(str(MJCF))
     return m, mujoco.MjData(m), p, p.createData()
 
 

@@ -23,7 +23,7 @@ from pc_controller.estimation import (
 )
 from pc_controller.estimation.chains import ContactGeometry
 from pc_controller.robot import RobotModel
-from plant.coman_model import MODEL
+from plant.robots.coman import MJCF
 
 
 def _geometry(R_sensor_to_contact=((1.0, 0, 0), (0, 1.0, 0), (0, 0, 1.0))) -> ContactGeometry:
@@ -102,8 +102,8 @@ def test_mujoco_ankle_sensors_give_weight_and_cop_under_the_com() -> None:
     """COMAN standing in MuJoCo (joints held by stiff springs, 2 s to settle): the plant's
     own ``l/r_ankle_force/torque`` sensors, read with this package's convention, give
     normal forces summing to the robot's weight and a combined CoP under the CoM."""
-    robot = RobotModel(MODEL)
-    m = mujoco.MjModel.from_xml_path(str(MODEL))
+    robot = RobotModel(MJCF)
+    m = mujoco.MjModel.from_xml_path(str(MJCF))
     d = mujoco.MjData(m)
     m.opt.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     q0 = q_pinocchio_to_mujoco(standing_configuration(robot))

@@ -25,9 +25,9 @@ from pc_controller.estimation import (
     standing_configuration,
 )
 from pc_controller.robot import RobotModel
-from plant.coman_model import MODEL
 from plant.config import ImuParams, MagneticDisturbance
 from plant.imu import ImuModel
+from plant.robots.coman import MJCF
 
 G = 9.81
 LEGS = {
@@ -46,7 +46,7 @@ class Tick:
 
 
 def robot() -> RobotModel:
-    return RobotModel(MODEL)
+    return RobotModel(MJCF)
 
 
 class Kin:

@@ -12,7 +12,7 @@ from pc_controller.robot import RobotModel
 from pc_controller.wbc.bench import standing_configuration, standing_references, time_wbc
 from pc_controller.wbc.config import QpSolverConfig, WbcConfig, WbcWeights
 from pc_controller.wbc.controller import PositionReference, WholeBodyId
-from plant.coman_model import MODEL
+from plant.robots.coman import MJCF
 
 G0 = 9.81
 WAIST_AND_ARMS = ("WaistSag", "WaistLat", "WaistYaw", "RShSag", "RShLat", "RShYaw", "RElbj",
@@ -21,7 +21,7 @@ WAIST_AND_ARMS = ("WaistSag", "WaistLat", "WaistYaw", "RShSag", "RShLat", "RShYa
 
 @pytest.fixture()
 def robot() -> RobotModel:
-    return RobotModel(MODEL)
+    return RobotModel(MJCF)
 
 
 def _world_force(robot: RobotModel, wbc: WholeBodyId, out) -> np.ndarray:

@@ -20,14 +20,14 @@ from pc_controller.wbc.qp import (
     joint_limit_bounds,
 )
 from pc_controller.wbc.solver import QpSolver, is_feasible
-from plant.coman_model import MODEL
+from plant.robots.coman import MJCF
 
 G0 = 9.81
 
 
 @pytest.fixture(scope="module")
 def robot() -> RobotModel:
-    return RobotModel(MODEL)
+    return RobotModel(MJCF)
 
 
 def _random_state(robot: RobotModel, rng: np.random.Generator):

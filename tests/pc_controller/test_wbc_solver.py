@@ -15,7 +15,7 @@ from pc_controller.wbc.bench import standing_configuration
 from pc_controller.wbc.config import QpSolverConfig, WbcConfig
 from pc_controller.wbc.qp import QpIndex, QpLayout, QpProblem, build_qp
 from pc_controller.wbc.solver import QpSolver
-from plant.coman_model import MODEL
+from plant.robots.coman import MJCF
 
 
 def _tiny_problem(**over) -> QpProblem:
@@ -101,7 +101,7 @@ def test_infeasible_problem_is_reported_not_raised() -> None:
 
 
 def test_iteration_limit_is_reported() -> None:
-    robot = RobotModel(MODEL)
+    robot = RobotModel(MJCF)
     robot.update(standing_configuration(robot), np.full(robot.nv, 0.1))
     layout = QpLayout(robot, WbcConfig())
     rng = np.random.default_rng(0)

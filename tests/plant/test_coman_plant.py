@@ -15,11 +15,11 @@ import yaml
 from bus.errors import ConfigError
 from bus.messages import MotorVoltages, PlantInputs, PlantOutputs, Push
 from plant import ContactsConfig, FtParams, HandConfig, ImuParams, Plant, PlantConfig
-from plant.coman_model import MODEL
 from plant.errors import PlantInputError
+from plant.robots.coman import MJCF
 from plant.signals import BASIC_JOINT_SIGNALS
 
-ACTUATORS = yaml.safe_load((MODEL.parents[2] / "configs/robots/coman_actuators.yaml").read_text())
+ACTUATORS = yaml.safe_load((MJCF.parents[3] / "configs/robots/coman/actuators.yaml").read_text())
 G = 9.81
 MS = 1_000_000
 
@@ -29,7 +29,7 @@ def make_config(**fields: Any) -> PlantConfig:
     return PlantConfig.model_validate(
         {
             "actuators": ACTUATORS,
-            "mjcf_path": str(MODEL),
+            "mjcf_path": str(MJCF),
             "imu": ImuParams(),
             "ft": FtParams(),
             "contacts": ContactsConfig(),
@@ -297,7 +297,7 @@ def test_config_errors() -> None:
         PlantConfig.model_validate({"actuators": ACTUATORS})
     with pytest.raises(ConfigError, match="unknown joints"):
         Plant(make_config(initial={"joint_positions_rad": {"Knee": 0.3}}))
-    xml = MODEL.read_text()
+    xml = MJCF.read_text()
     assert Plant(make_config(mjcf_path=None, mjcf_xml=xml)).n_joints == 23
     # the sole pairs' 2 ms friction time constant needs dt <= 1 ms
     with pytest.raises(
@@ -308,7 +308,7 @@ def test_config_errors() -> None:
 
 def _with_support(pos: str, size: str) -> str:
     box = f'<body name="table" pos="{pos}"><geom name="table" type="box" size="{size}"/></body>'
-    return MODEL.read_text().replace("<worldbody>", "<worldbody>" + box, 1)
+    return MJCF.read_text().replace("<worldbody>", "<worldbody>" + box, 1)
 
 
 def test_a_support_carries_what_rests_on_it_and_reports_its_normal_force() -> None:

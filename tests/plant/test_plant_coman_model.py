@@ -7,17 +7,17 @@ import numpy as np
 import pytest
 import yaml
 
-from plant.coman_model import MODEL, PARAMS, build_mjcf
+from plant.robots.coman import MJCF, PARAMS, build_mjcf
 
 P = yaml.safe_load(PARAMS.read_text())
 
 
 def test_committed_xml_is_the_generators_output() -> None:
-    assert MODEL.read_text() == build_mjcf(P), "run: python -m plant.coman_model"
+    assert MJCF.read_text() == build_mjcf(P), "run: python -m plant.robots.coman"
 
 
 def test_joints_names_axes_limits_and_mass() -> None:
-    m = mujoco.MjModel.from_xml_path(str(MODEL))
+    m = mujoco.MjModel.from_xml_path(str(MJCF))
     names = [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, i) for i in range(m.njnt)]
     assert names[0] == "base" and sorted(names[1:]) == sorted(P["actuated_joints"])
     revolute = {j["name"]: j for j in P["joints"] if j["type"] == "revolute"}
@@ -29,7 +29,7 @@ def test_joints_names_axes_limits_and_mass() -> None:
 
 
 def test_sole_sites_are_where_the_reference_puts_them() -> None:
-    m = mujoco.MjModel.from_xml_path(str(MODEL))
+    m = mujoco.MjModel.from_xml_path(str(MJCF))
     d = mujoco.MjData(m)
     mujoco.mj_forward(m, d)
     waist = d.xpos[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "Waist")]
@@ -42,7 +42,7 @@ def test_sole_sites_are_where_the_reference_puts_them() -> None:
 
 
 def test_imu_ft_sensors_and_soft_soles() -> None:
-    m = mujoco.MjModel.from_xml_path(str(MODEL))
+    m = mujoco.MjModel.from_xml_path(str(MJCF))
     d = mujoco.MjData(m)
     sensors = {mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_SENSOR, i) for i in range(m.nsensor)}
     assert {"imu_accel", "imu_gyro", "imu_quat"} <= sensors

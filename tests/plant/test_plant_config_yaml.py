@@ -8,7 +8,7 @@ import yaml
 
 from plant import ActuatorParams, SensorParams
 
-YAML = Path(__file__).resolve().parents[2] / "configs" / "robots" / "rig_actuators.yaml"
+YAML = Path(__file__).resolve().parents[2] / "configs" / "robots" / "rig" / "actuators.yaml"
 
 
 def test_actuators_yaml_validates_and_equals_the_defaults() -> None:

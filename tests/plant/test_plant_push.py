@@ -7,13 +7,13 @@ import numpy as np
 import pytest
 
 from bus.messages import Push
-from plant.coman_model import MODEL
 from plant.errors import PlantInputError
 from plant.push import PushApplier
+from plant.robots.coman import MJCF
 
 
 def _floating_coman() -> tuple[mujoco.MjModel, mujoco.MjData]:
-    m = mujoco.MjModel.from_xml_path(str(MODEL))
+    m = mujoco.MjModel.from_xml_path(str(MJCF))
     m.opt.gravity[:] = 0.0
     m.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT  # also the explicit sole pairs
     return m, mujoco.MjData(m)

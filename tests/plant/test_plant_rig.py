@@ -8,11 +8,12 @@ import mujoco
 import numpy as np
 import pytest
 
-from plant import MODEL_PATH, RigConfig, build_model, link_inertia_about_axis
+from plant import RigConfig, build_model, link_inertia_about_axis
+from plant.robots.rig import MJCF
 
 
 def test_the_xml_file_is_valid_mjcf_on_its_own() -> None:
-    model = mujoco.MjModel.from_xml_path(str(MODEL_PATH))
+    model = mujoco.MjModel.from_xml_path(str(MJCF))
     assert model.nq == 1 and model.nv == 1 and model.nu == 0
     assert mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, "joint") == 0
     assert model.opt.timestep == 0.0005

@@ -18,13 +18,13 @@ import mujoco
 import numpy as np
 import pytest
 
-from plant.coman_model import MODEL
+from plant.robots.coman import MJCF
 
 STEPS = 6000  # 3 s at the plant's 2 kHz: settled to well under a micrometre
 
 
 def _lone_foot_xml() -> tuple[str, float]:
-    m = mujoco.MjModel.from_xml_path(str(MODEL))
+    m = mujoco.MjModel.from_xml_path(str(MJCF))
     pad = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "l_sole_pad")
     pair = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_PAIR, "l_sole_pad_floor")
     assert pad >= 0 and pair >= 0

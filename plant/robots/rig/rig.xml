@@ -6,7 +6,7 @@
   by the plant's actuator array (they are richer than MuJoCo's actuator models: inductance, back-EMF,
   current limit, smoothed Coulomb friction); the spring torque enters as qfrc_applied on "joint".
 
-  The numbers below are the defaults of plant.config.RigConfig; plant.rig loads this file and
+  The numbers below are the defaults of plant.config.RigConfig; plant.robots.rig loads this file and
   overwrites the link's mass, CoM distance and inertia, the joint damping, the timestep and the
   rig orientation (gravity on: hinge axis horizontal, the link hangs down at q = 0; gravity off:
   hinge axis vertical, the link swings in the horizontal plane) from RigConfig at load time.
@@ -25,7 +25,7 @@
   <worldbody>
     <light pos="0 -1 1.5" dir="0 1 -1"/>
     <geom name="floor" type="plane" size="1 1 0.01" pos="0 0 -0.6" rgba="0.9 0.9 0.9 1"/>
-    <!-- The rig's frame: hinge axis along its local y. plant.rig turns it for gravity off. -->
+    <!-- The rig's frame: hinge axis along its local y. plant.robots.rig turns it for gravity off. -->
     <body name="rig" pos="0 0 0">
       <geom name="housing" type="cylinder" size="0.04 0.03" quat="0.7071068 0.7071068 0 0"
             rgba="0.2 0.2 0.25 1"/>

@@ -1,11 +1,13 @@
-"""The single-joint test rig's MuJoCo model, built from ``models/single_joint.xml`` and RigConfig.
+"""The single-joint test rig's MuJoCo model, built from ``rig.xml`` (beside this module) and
+:class:`plant.config.RigConfig`.
 
 MuJoCo simulates the link: one hinge ``joint`` (axis = the rig frame's y) carrying the ``link``
 body, a mass ``m`` whose CoM sits ``l`` from the axis (hanging along −z of the rig frame at
 ``q = 0``) with inertia ``I_com`` about the CoM; so ``I_link = I_com + m l²`` about the axis.
 The motor, gearbox and spring are not in MuJoCo (the plant's actuator array,
 :mod:`plant.actuator_array`): their torque enters as ``qfrc_applied`` on the hinge, as on every
-robot. The hinge takes the name of the robot's one joint (``joint`` in ``configs/robots``).
+robot. The hinge takes the name of the robot's one joint (``joint`` in
+``configs/robots/rig/buses.yaml``).
 
 Gravity on: the rig frame is upright, the axis horizontal, the link a pendulum (stable at
 ``q = 0``, torque ``-m g l sin q``). Gravity off: the rig frame is turned so the axis is vertical
@@ -21,7 +23,7 @@ import mujoco
 
 from plant.config import RigConfig
 
-MODEL_PATH = Path(__file__).resolve().parent / "models" / "single_joint.xml"
+MJCF = Path(__file__).resolve().parent / "rig.xml"
 JOINT = "joint"
 LINK = "link"
 RIG = "rig"
@@ -40,7 +42,7 @@ def link_inertia_about_axis(rig: RigConfig) -> float:
 def build_model(rig: RigConfig, physics_hz: float, joint: str = JOINT) -> mujoco.MjModel:
     """Compile the rig for ``rig`` with timestep ``1/physics_hz`` (Euler integrator), its
     hinge named ``joint``."""
-    spec = mujoco.MjSpec.from_file(str(MODEL_PATH))
+    spec = mujoco.MjSpec.from_file(str(MJCF))
     spec.option.timestep = 1.0 / physics_hz
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_EULER
     spec.body(RIG).quat = _AXIS_HORIZONTAL if rig.gravity else _AXIS_VERTICAL

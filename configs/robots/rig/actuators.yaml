@@ -40,4 +40,4 @@ groups:
       current_noise_std_a: 0.005            # chosen: current-sense noise, one standard deviation (5 mA)
 
 joints:
-  joint: rig                         # the rig's one joint (configs/robots/rig_buses.yaml)
+  joint: rig                         # the rig's one joint (configs/robots/rig/buses.yaml)

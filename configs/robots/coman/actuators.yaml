@@ -3,14 +3,14 @@
 # SI units; "output side" = after the harmonic drive. hil.config reads this file; the plant
 # only validates the data (PlantConfig.model_validate({"actuators": <this>, ...})).
 #
-# Provenance. Every group starts from configs/actuators.yaml (the single-joint rig, whose
+# Provenance. Every group starts from configs/robots/rig/actuators.yaml (the single-joint rig, whose
 # values are documented there: Kollmorgen RBE frameless motor class, HD CSD 100:1, series
 # elastic module; "typical" = order of data sheets of that class, "chosen" = picked for the
 # emulator). A key not given in a group takes that single-joint value (the defaults of
 # plant.config.ActuatorParams / SensorParams are those numbers). What differs per group is
 # listed and said where it comes from.
 #
-# Effort and velocity limits: configs/robots/coman_parameters.yaml does NOT carry them (its
+# Effort and velocity limits: configs/robots/coman/parameters.yaml does NOT carry them (its
 # source URDF has placeholders there, omitted on purpose), so they are chosen here: torque
 # limits just under the current-limited motor torque k_t N I_limit, velocity limits just under
 # the no-load speed V_supply / (k_e N) = 24 / 4 = 6 rad/s.
@@ -19,7 +19,7 @@
 # the exact per-joint numbers are not in our references, so they are chosen). Stability of
 # the explicit spring coupling at physics 2 kHz (dt = 0.5 ms), with the rotor J_m N² = 0.08
 # kg m² and the smallest effective link inertia 1/(M⁻¹)_jj of the standing pose (MuJoCo mass
-# matrix of plant/models/coman.xml; the plant checks ω dt <= 1 at reset, per joint and for the
+# matrix of plant/robots/coman/coman.xml; the plant checks ω dt <= 1 at reset, per joint and for the
 # coupled system, and refuses a config naming the joint):
 #   shoulder yaw 1.15e-3 kg m² (the lightest: upper arm about its long axis), elbow 3.1e-3,
 #   ankles 2.0e-3, hip yaw 5.5e-3, knee 1.4e-2, hips/waist 1.9e-2 .. 4.3e-2.
