@@ -12,7 +12,7 @@ export OPENBLAS_NUM_THREADS := 1
 export MKL_NUM_THREADS := 1
 
 .DEFAULT_GOAL := help
-.PHONY: help setup browser codecs demo test check lint format typecheck contracts unit bench profile experiments clean
+.PHONY: help setup browser screenshot codecs demo test check lint format typecheck contracts unit bench profile experiments clean
 
 help: ## List the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk 'BEGIN{FS=":.*## "}{printf "  %-12s %s\n", $$1, $$2}'
@@ -39,6 +39,12 @@ browser: ## Headless Chromium for the web-viewer test (Debian's chromium via apt
 	else \
 	  echo "browser: no chromium and not root with apt-get: tests/integration/test_rerun_browser.py skips"; \
 	fi
+
+screenshot: $(STAMP) $(NATIVE_STAMP) browser ## The README's picture docs/img/rerun-whole-body.png: the browser test's screenshot of a served whole-body run
+	rm -f out/test-artifacts/rerun_web_viewer.png
+	$(PY) -m pytest -q tests/integration/test_rerun_browser.py
+	@mkdir -p docs/img
+	cp out/test-artifacts/rerun_web_viewer.png docs/img/rerun-whole-body.png
 
 codecs: $(STAMP) ## Regenerate bus/can/codec_generated.py from the DBC (after editing bus/can/protocol/*.dbc)
 	$(PY) -m bus.can.codec_compile

@@ -4,7 +4,8 @@ driven over the DevTools protocol, and takes screenshots until the page shows th
 the viewer reports streaming from the run's gRPC server, and it has drawn the robot (its
 blue links) and the ghost (green) in the 3D view, the torques and the event log, none of
 which the empty viewer has. The screenshot is kept in
-``out/test-artifacts/rerun_web_viewer.png``."""
+``out/test-artifacts/rerun_web_viewer.png``; ``make screenshot`` copies it to the README's
+``docs/img/rerun-whole-body.png``."""
 
 from __future__ import annotations
 
