@@ -12,7 +12,7 @@ export OPENBLAS_NUM_THREADS := 1
 export MKL_NUM_THREADS := 1
 
 .DEFAULT_GOAL := help
-.PHONY: help setup browser codecs demo test check lint format typecheck contracts unit bench profile experiments clean
+.PHONY: help setup browser codecs demo test check lint format typecheck contracts unit bench profile experiments socketcan-vm clean
 
 help: ## List the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk 'BEGIN{FS=":.*## "}{printf "  %-12s %s\n", $$1, $$2}'
@@ -77,6 +77,9 @@ experiments: $(STAMP) $(NATIVE_STAMP) ## The paper's single-joint experiments (b
 	$(HIL) experiment bode --out out/bode
 	$(HIL) experiment holding --out out/holding
 	$(HIL) identify --out out/identify
+
+socketcan-vm: ## SocketCAN smoke-test VM in out/vm (qemu via apt-get as root, a Debian kernel unpacked, initramfs); tests/vm skip without it
+	@sh tests/vm/prepare.sh out/vm
 
 clean: ## Remove the venv and outputs
 	rm -rf $(VENV) out build native/target .mypy_cache .pytest_cache .ruff_cache
