@@ -5,7 +5,7 @@
 # Without apt-get or root it says what is missing and exits 0 (tests/vm then skip).
 set -eu
 VM_DIR=$1
-HERE=$(dirname "$0")
+HERE=${0%/*}
 export DEBIAN_FRONTEND=noninteractive
 
 if ! command -v apt-get >/dev/null 2>&1 || ! command -v apt-cache >/dev/null 2>&1; then
