@@ -71,7 +71,7 @@ check: lint typecheck contracts ## All static checks
 unit: $(STAMP) $(NATIVE_STAMP) ## The test suite only
 	$(PY) -m pytest -q
 
-test: browser check unit ## Set up, run static checks and the whole test suite (with the browser test)
+test: browser socketcan-vm check unit ## Set up, run static checks and the whole test suite (with the browser and SocketCAN VM tests)
 
 bench: $(STAMP) $(NATIVE_STAMP) ## Benchmarks (RTF, per-node cost, CAN, controller step) against the targets: prints and writes out/bench/bench.json
 	$(HIL) bench --out out/bench

@@ -138,7 +138,7 @@ def open_can_bus(
             "where the kernel has SocketCAN (modprobe vcan; ip link add vcan0 type vcan)"
         )
     try:
-        return can.Bus(
+        bus = can.Bus(
             interface="socketcan",
             channel=sc_channel,
             fd=cfg.fd,
@@ -149,3 +149,28 @@ def open_can_bus(
         raise TransportError(
             f"CAN bus '{cfg.name}': cannot open socketcan {sc_channel}: {e}"
         ) from e
+    enlarge_receive_buffer(bus)
+    return bus
+
+
+SOCKETCAN_RCVBUF = 4 << 20
+"""Receive buffer asked for on a SocketCAN socket, bytes: the kernel's default (~200 kB, each
+frame taking ~1 kB of it) overruns — and drops frames, counted only by the kernel — when a
+burst of a few hundred frames arrives between two reads."""
+
+
+def enlarge_receive_buffer(bus: can.BusABC, size: int = SOCKETCAN_RCVBUF) -> int:
+    """Ask for ``size`` bytes of receive buffer on a python-can SocketCAN bus's socket
+    (``SO_RCVBUFFORCE`` where permitted, else ``SO_RCVBUF``, which ``net.core.rmem_max``
+    caps); returns what the kernel granted (0 for a bus without a socket)."""
+    sock = getattr(bus, "socket", None)
+    if sock is None:
+        return 0
+    force = getattr(socket, "SO_RCVBUFFORCE", None)
+    try:
+        if force is None:
+            raise PermissionError
+        sock.setsockopt(socket.SOL_SOCKET, force, size)
+    except OSError:
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, size)
+    return int(sock.getsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF))

@@ -18,7 +18,7 @@ from typing import Any
 import can
 
 from bus.can.message import RawFrame
-from bus.can.transports import socketcan_status
+from bus.can.transports import enlarge_receive_buffer, socketcan_status
 from bus.config import CanBusConfig
 from bus.errors import ConfigError
 
@@ -69,7 +69,9 @@ def open_socketcan(cfg: CanBusConfig, channel: str) -> PythonCanOutside:
             f"Create it first (sudo ip link add dev {channel} type vcan && sudo ip link set up "
             f"{channel}), or remove the bus from pc.socketcan to reach it over hil_zenoh"
         )
-    return PythonCanOutside(can.Bus(interface="socketcan", channel=channel, fd=cfg.fd))
+    bus = can.Bus(interface="socketcan", channel=channel, fd=cfg.fd)
+    enlarge_receive_buffer(bus)
+    return PythonCanOutside(bus)
 
 
 __all__ = ["PythonCanOutside", "open_socketcan"]

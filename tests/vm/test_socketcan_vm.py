@@ -15,29 +15,44 @@ import socketcan_vm
 
 REPO = Path(__file__).resolve().parents[2]
 
-# one CAN FD frame (12 bytes, BRS) from one socketcan bus to another over vcan0
-EXCHANGE = """
-import can
-tx = can.Bus(interface="socketcan", channel="vcan0", fd=True)
-rx = can.Bus(interface="socketcan", channel="vcan0", fd=True)
-payload = bytes(range(1, 13))
-tx.send(can.Message(arbitration_id=0x123, data=payload, is_fd=True, bitrate_switch=True,
-                    is_extended_id=False))
-m = rx.recv(5)
-assert m is not None, "no frame within 5 s"
-print("GOT", hex(m.arbitration_id), m.is_fd, m.bitrate_switch, m.dlc, m.data.hex(), m.channel)
-tx.shutdown()
-rx.shutdown()
-"""
-
 
 @pytest.mark.slow
-def test_python_can_fd_frame_crosses_vcan0_in_a_real_kernel() -> None:
+def test_the_gateway_carries_a_bus_to_a_real_kernels_vcan0() -> None:
+    """``pc.socketcan`` for real: the gateway's outside bus on the VM kernel's ``vcan0``
+    (``gateway_check.py``): a program's command reaches the boards stamped with its tick, a
+    board's STATUS reaches the program, nothing rejected or failed; ``vcan9`` is refused."""
     ok, why = socketcan_vm.vm_status()
     if not ok:
         pytest.skip(why)
-    command = f"{shlex.quote(sys.executable)} -c {shlex.quote(EXCHANGE)}"
-    result = socketcan_vm.run_in_vm(command, cwd=str(REPO), timeout_s=600)
+    script = Path(__file__).with_name("gateway_check.py")
+    command = f"{shlex.quote(sys.executable)} {shlex.quote(str(script))}"
+    result = socketcan_vm.run_in_vm(command, cwd=str(REPO), timeout_s=900)
     assert result.returncode == 0, result.output
-    got = [line for line in result.output.splitlines() if line.startswith("GOT ")]
-    assert got == ["GOT 0x123 True True 12 0102030405060708090a0b0c vcan0"], result.output
+    lines = {ln.split(" ", 1)[0]: ln for ln in result.output.splitlines() if ln[:1].isupper()}
+    assert lines.get("BOARDS_GOT") == "BOARDS_GOT [('0x301', 0, '0001020304050607')]", result.output
+    want = "PROGRAM_GOT ('0x181', True, '000102030405060708090a0b0c0d0e0f10111213')"
+    assert lines.get("PROGRAM_GOT") == want, result.output
+    assert lines.get("COUNTS") == "COUNTS 1 1 0 0", result.output
+    assert lines.get("REFUSED") == "REFUSED True", result.output
+
+
+@pytest.mark.slow
+def test_the_transport_suite_passes_on_a_real_vcan0() -> None:
+    """``tests/bus/can/test_bus_transports.py``'s SocketCAN cases, which skip on a kernel
+    without AF_CAN, run in the VM against its ``vcan0``: round trip, ordering (300 frames in a
+    burst: the socket's enlarged receive buffer holds them) and a batch pass; the
+    lockstep-equality cases skip there, saying why."""
+    ok, why = socketcan_vm.vm_status()
+    if not ok:
+        pytest.skip(why)
+    command = (
+        f"{shlex.quote(sys.executable)} -m pytest -q -p no:cacheprovider -rs "
+        "tests/bus/can/test_bus_transports.py -k socketcan"
+    )
+    env = {"PYTHONDONTWRITEBYTECODE": "1"}
+    result = socketcan_vm.run_in_vm(command, cwd=str(REPO), timeout_s=900, env=env)
+    assert result.returncode == 0, result.output
+    summary = [ln for ln in result.output.splitlines() if " passed" in ln]
+    assert summary and "failed" not in summary[-1], result.output
+    assert summary[-1].startswith("3 passed"), result.output  # round trip, ordering, batch
+    assert "no simulated send time" in result.output

@@ -171,7 +171,11 @@ def test_can_bus_entry_point_gives_the_plugin() -> None:
 
 @pytest.mark.parametrize("cfg_name", sorted(script.CFGS))
 def test_endpoints_over_transport_match_the_reference(open_pair: OpenPair, cfg_name: str) -> None:
-    """The determinism property: same frames at the same ticks, same counters."""
+    """The determinism property: same frames at the same ticks, same counters. Not on
+    SocketCAN: a kernel frame carries no simulated send time (the kernel stamps it, and the
+    endpoint takes the previous tick), so a lockstep exchange cannot be bit-identical there."""
+    if open_pair.kind == "socketcan":  # type: ignore[attr-defined]
+        pytest.skip("SocketCAN carries no simulated send time: lockstep equality does not apply")
     ref = script.reference(cfg_name)
     cfg = script.CFGS[cfg_name]
     pc, boards = open_pair(cfg)
