@@ -190,7 +190,8 @@ def _realtime_loop(
     """:func:`_loop` paced to the wall clock by a :class:`~hil.runtime.realtime.Pacer`
     (its figures in ``extra["pacer"]``); the wall time is the pacer's."""
     trace = TraceRecorder([n.name for n in nodes], clock.period_ns)
-    sink = RerunSink(rerun, out_dir or Path("."), scenario=scenario)
+    pc_timings = getattr(getattr(nodes[-1], "pc", None), "timings", None)
+    sink = RerunSink(rerun, out_dir or Path("."), scenario=scenario, timings=pc_timings)
     n_ticks = clock.ticks_for(scenario.duration_s)
     ticks = [n.tick for n in nodes]
     add = trace.add_rows
@@ -211,6 +212,8 @@ def _realtime_loop(
     stats = pacer.stats()
     result = RunResult("inprocess", scenario.seed, trace, n_ticks * clock.period_s, stats["wall_s"])
     result.extra["pacer"] = stats
+    if rerun != "none":
+        result.extra["telemetry"] = sink.stats()
     return result
 
 

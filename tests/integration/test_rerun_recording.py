@@ -214,3 +214,22 @@ def test_the_command_line_sets_rates_and_the_ghost(tmp_path: Path) -> None:
     assert bad.exit_code == 2 and "above the control rate" in " ".join(bad.output.split())
     missing = runner.invoke(app, ["view", str(tmp_path / "none.rrd")])
     assert missing.exit_code == 2 and "no such recording" in " ".join(missing.output.split())
+
+
+@pytest.mark.parametrize("runtime", ["inprocess", "multiprocess"])
+def test_real_time_runs_record_the_robot_too(runtime: str, tmp_path: Path) -> None:
+    """``--rerun save`` in real-time mode (``clock: realtime``), both runtimes: the robot,
+    the ghost and the blueprint are in the file, one 3D frame per 60 Hz boundary of the
+    ticks the run made (the telemetry is off the control path: late ticks drop no frame)."""
+    from hil.runtime import run_scenario
+
+    s = load_scenario(STANCE, duration_s=0.2, clock="realtime").with_telemetry(rate_3d_hz=RATE_3D)
+    r = run_scenario(s, runtime=runtime, out_dir=tmp_path, rerun="save")
+    got = read_recording(tmp_path / "recording.rrd")
+    ticks = r.extra["realtime"]["ticks"]
+    frames = first_ticks_after_boundaries(ticks, RATE_3D)
+    assert r.extra["telemetry"]["frames_3d"] == len(frames)
+    for name in link_names(s):
+        assert len(got[f"/world/robot/{name}"].rows("Transform3D:translation")) == len(frames)
+    assert "/world/ghost/RForearm" in got
+    assert blueprint_views(tmp_path / "recording.rrd")["robot (ghost: estimate)"] == "3D"
