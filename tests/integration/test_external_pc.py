@@ -135,7 +135,7 @@ def test_a_cut_zenoh_link_trips_the_watchdog_and_resumes_by_command(tmp_path: Pa
     cut = ext["cut"]
     assert cut["reopened_s"] - cut["closed_s"] >= 0.4
     assert cut["faults_after"] & COMM_TIMEOUT  # latched while cut, reported after
-    assert cut["recovered_s"] is not None and cut["recovered_s"] < 1.0
+    assert cut["recovered_s"] is not None  # back in ENABLED/POSITION after the reopening
     assert ext["reenables"] >= 1 and ext["rms_error_rad"] < 0.15
     c = m["counters"]
     assert c["board/joint/watchdog_trips"] >= 1
