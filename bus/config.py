@@ -44,9 +44,10 @@ class CanBusConfig(Frozen):
 
 
 class ZenohConfig(Frozen):
-    """Zenoh session settings. Multicast scouting is always off; peers are explicit."""
+    """Zenoh session settings. Multicast scouting is always off; peers are explicit. A
+    ``router`` session (``hil router``) relays for the clients and peers connected to it."""
 
-    mode: Literal["peer", "client"] = "peer"
+    mode: Literal["peer", "client", "router"] = "peer"
     listen: tuple[str, ...] = ()
     connect: tuple[str, ...] = ()
     robot: str = Field("rig", pattern=r"^[a-z][a-z0-9_]*$")

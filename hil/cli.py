@@ -411,6 +411,9 @@ def node(
     listen: list[str] = typer.Option([], help="Zenoh endpoint(s) to listen on"),
     duration: float | None = typer.Option(None, help="simulated seconds (same for all nodes)"),
     seed: int | None = typer.Option(None, help="run seed (same for all nodes)"),
+    client: bool = typer.Option(
+        False, help="join as a Zenoh client (through the router --connect names), not a peer"
+    ),
 ) -> None:
     """Run one node of the multi-process lockstep (one container each in docker compose)."""
     from bus.clock import TickClock
@@ -420,7 +423,14 @@ def node(
     try:
         s = load_scenario(config, **_overrides(duration, seed))
         ticks = TickClock(s.rates.control_hz).ticks_for(s.duration_s)
-        code = run_node(role, s, ticks, listen=tuple(listen), connect=tuple(connect))
+        code = run_node(
+            role,
+            s,
+            ticks,
+            listen=tuple(listen),
+            connect=tuple(connect),
+            mode="client" if client else "peer",
+        )
     except HilError as e:
         _fail(e)
         return
@@ -436,6 +446,7 @@ def supervise(
     seed: int | None = typer.Option(None),
     out: Path = typer.Option(Path("out/run")),
     rerun: Rerun = typer.Option(Rerun.none),
+    client: bool = typer.Option(False, help="join as a Zenoh client (through a router)"),
 ) -> None:
     """Supervise nodes started with ``hil node``: release tick 0, hash, write metrics.json."""
     from hil.runtime import load_scenario, scenario_metrics
@@ -444,7 +455,12 @@ def supervise(
     try:
         s = load_scenario(config, **_overrides(duration, seed))
         r = supervise_external(
-            s, listen=tuple(listen), connect=tuple(connect), out_dir=out, rerun=rerun.value
+            s,
+            listen=tuple(listen),
+            connect=tuple(connect),
+            out_dir=out,
+            rerun=rerun.value,
+            mode="client" if client else "peer",
         )
         m = r.write(out, metrics=scenario_metrics(r, s))
     except HilError as e:
@@ -456,6 +472,75 @@ def supervise(
         )
     )
     _keep_serving(rerun)
+
+
+class BoardProcesses(str, Enum):
+    per_bus = "per_bus"
+    grouped = "grouped"
+
+
+@app.command()
+def up(
+    config: Path = typer.Argument(..., help="scenario YAML, e.g. configs/single_joint.yaml"),
+    clock: Clock | None = typer.Option(None, help="lockstep or realtime (default: the file's)"),
+    duration: float | None = typer.Option(None, help="simulated seconds (default: the file's)"),
+    seed: int | None = typer.Option(None, help="run seed (default: the file's)"),
+    out: Path = typer.Option(Path("out/up"), help="output folder"),
+    rerun: Rerun = typer.Option(Rerun.none, help="telemetry: none, save (.rrd), spawn, serve"),
+    router: str | None = typer.Option(
+        None, help="start a Zenoh router on this endpoint (default: the file's deploy.router)"
+    ),
+    boards: BoardProcesses | None = typer.Option(
+        None, help="board-host processes: per_bus or grouped (default: the file's deploy.boards)"
+    ),
+) -> None:
+    """The whole system as OS processes on this machine (docker-compose style): a Zenoh
+    router when the scenario names one, the plant, the board hosts, the PC, the supervisor
+    (trace, telemetry). Output prefixed by process, a health handshake before tick 0, a
+    live status line; Ctrl-C stops everything; exit 1 naming the node when one fails."""
+    from hil.runtime import load_scenario, scenario_metrics, with_clock
+    from hil.up import up as run_up
+
+    try:
+        s = with_clock(load_scenario(config, **_overrides(duration, seed)), _clock(clock))
+        changes = {k: v for k, v in (("router", router), ("boards", boards)) if v is not None}
+        if changes:
+            s = s.model_copy(update={"deploy": s.deploy.model_copy(update=changes)})
+        result = run_up(s, console, out_dir=out, rerun=rerun.value)
+        m = result.write(out, scenario_metrics(result, s))
+    except KeyboardInterrupt:
+        console.print("hil up: stopped (interrupted); every process stopped")
+        raise typer.Exit(130) from None
+    except HilError as e:
+        console.print(f"[bold red]hil up failed:[/] {e}", highlight=False, soft_wrap=True)
+        raise typer.Exit(1) from None
+    keys_: tuple[str, ...] = ("sim_time_s", "wall_time_s", "rtf", "trace_sha256")
+    rows: dict[str, Any] = {k: m[k] for k in keys_ if k in m}
+    rows.update(realtime_rows(m))
+    console.print(summary_table(f"hil up {config}", rows))
+    console.print(f"wrote {out / 'metrics.json'}")
+    _keep_serving(rerun)
+
+
+def _clock(clock: Clock | None) -> Any:
+    return None if clock is None else clock.value
+
+
+@app.command()
+def router(
+    listen: list[str] = typer.Option(
+        ["tcp/127.0.0.1:7447"], help="endpoint(s) to listen on, e.g. tcp/0.0.0.0:7447"
+    ),
+    connect: list[str] = typer.Option([], help="other routers to connect to"),
+) -> None:
+    """A Zenoh router (a session in router mode, multicast scouting off): the hub the nodes
+    of a deployment join as clients. Runs until Ctrl-C or SIGTERM."""
+    from hil.runtime.router import run_router
+
+    try:
+        run_router(listen, connect=connect)
+    except HilError as e:
+        _fail(e)
 
 
 def _overrides(duration: float | None, seed: int | None) -> dict[str, Any]:

@@ -31,6 +31,7 @@ from bus.config import CanBusConfig, Frozen, LinkConfig, ZenohConfig
 from bus.errors import ConfigError
 from hil.bus_layout import load_bus_layout
 from hil.config_io import format_validation_error, read_with_extends, read_yaml
+from hil.deploy_config import DeployConfig
 from hil.telemetry.config import TelemetryConfig
 from pc_controller.body_config import (
     BodyControllerConfig,
@@ -262,6 +263,7 @@ class Scenario(Frozen):
     can_log: CanLogSection | None = None
     telemetry: TelemetryConfig = Field(default_factory=TelemetryConfig)
     faults: FaultsSection | None = None
+    deploy: DeployConfig = Field(default_factory=DeployConfig)
 
     @model_validator(mode="after")
     def _consistent(self) -> Scenario:

@@ -84,6 +84,10 @@ def build_config(
             "zenoh.mode 'client' needs at least one zenoh.connect endpoint "
             "(e.g. tcp/127.0.0.1:7447 of a router or peer)"
         )
+    if cfg.mode == "router" and not cfg.listen:
+        raise ConfigError(
+            "zenoh.mode 'router' needs at least one zenoh.listen endpoint (e.g. tcp/127.0.0.1:7447)"
+        )
     for ep in (*cfg.listen, *cfg.connect):
         if "/" not in ep:
             raise ConfigError(f"zenoh endpoint {ep!r} must look like tcp/<host>:<port>")

@@ -29,15 +29,12 @@ from __future__ import annotations
 
 import json
 import os
-import re
-import signal
-import subprocess
 import sys
 import tempfile
 import time
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import zenoh
 
@@ -45,13 +42,13 @@ from bus import keys
 from bus.clock import TickClock
 from bus.errors import PeerTimeoutError, TransportError
 from bus.messages import Ack, encode
-from bus.zenoh.session import free_tcp_port, loopback_endpoint, open_session
+from bus.zenoh.session import loopback_endpoint, open_session
 from hil.config import Scenario
 from hil.runtime import realtime as rt
 from hil.runtime.interfaces import check_multiprocess
+from hil.runtime.launch import LineSink, ProcessGroup, wait_listening
 from hil.runtime.result import RunResult
 from hil.runtime.timing import (
-    EXIT_GRACE_S,
     SINK_FLUSH_TICKS,
     START_TIMEOUT_S,
     SUPERVISOR_TIMEOUT_S,
@@ -63,6 +60,7 @@ from hil.telemetry import RerunMode, RerunSink
 from hil.trace import TraceRecorder
 
 SUPERVISOR = "supervisor"
+ROUTER = "router"
 
 
 def node_names(scenario: Scenario) -> list[str]:
@@ -93,6 +91,7 @@ def supervise_external(
     connect: tuple[str, ...] = (),
     out_dir: Path | None = None,
     rerun: RerunMode = "none",
+    mode: Literal["peer", "client"] = "peer",
 ) -> RunResult:
     """Supervise nodes started elsewhere (``hil node``, e.g. one container each): wait for
     them, release tick 0, hash the trace. ``listen``/``connect``: this session's endpoints
@@ -100,12 +99,29 @@ def supervise_external(
     names = node_names(scenario)
     clock = TickClock(scenario.rates.control_hz)
     n_ticks = clock.ticks_for(scenario.duration_s)
-    zcfg = scenario.zenoh.model_copy(update={"listen": listen, "connect": connect})
+    zcfg = scenario.zenoh.model_copy(update={"mode": mode, "listen": listen, "connect": connect})
     session = open_session(zcfg)
     try:
-        return _supervise(scenario, session, names, n_ticks, clock, {}, {}, out_dir, rerun)
+        return _supervise(
+            scenario, session, names, n_ticks, clock, None, out_dir, rerun, RunMonitor()
+        )
     finally:
         session.close()
+
+
+class RunMonitor:
+    """What a multi-process run reports as it goes (``hil up`` shows it; the default shows
+    nothing): each process started, each node ready (the health handshake), the trace's
+    progress after every chunk the supervisor hashed."""
+
+    def started(self, name: str, pid: int) -> None:
+        """Process ``name`` runs with ``pid``."""
+
+    def ready(self, node: str) -> None:
+        """Trace node ``node`` reported ready (tick 0 waits for every node)."""
+
+    def progress(self, trace: TraceRecorder, ticks: int, n_ticks: int, wall_s: float) -> None:
+        """``ticks`` of ``n_ticks`` are hashed, ``wall_s`` after tick 0 was released."""
 
 
 def run_multiprocess(
@@ -114,17 +130,25 @@ def run_multiprocess(
     out_dir: Path | None = None,
     rerun: RerunMode = "none",
     roles: Sequence[str] | None = None,
+    router: str | None = None,
+    on_line: LineSink | None = None,
+    monitor: RunMonitor | None = None,
 ) -> RunResult:
     """Start one OS process per role (default :func:`process_roles`), supervise, hash.
 
     ``roles``: the ``node_main`` roles to start; together they must host every trace node of
     :func:`node_names` exactly once (a missing one fails at start: "nodes not ready").
+    ``router``: start a Zenoh router (``hil router``) listening on this endpoint first (its
+    port must accept connections before any node starts); every node and the supervisor then
+    join it as clients and talk only through it. None: a loopback full mesh.
+    ``on_line``: each line a process prints, with its name (always also in its log).
     """
     names = node_names(scenario)
     procs_roles = list(roles) if roles is not None else process_roles(scenario)
     graph = topology(scenario)
     graph.check_roles(procs_roles)
     check_multiprocess(graph.buses)
+    monitor = monitor or RunMonitor()
     if scenario.external_pc:  # the gateway's outside endpoint, chosen and announced here
         ext = scenario.external
         listen = ext.listen or (loopback_endpoint(),)
@@ -134,37 +158,46 @@ def run_multiprocess(
         announce(scenario.robot, listen, graph.buses, out_dir)
     clock = TickClock(scenario.rates.control_hz)
     n_ticks = clock.ticks_for(scenario.duration_s)
-    ports = {n: free_tcp_port() for n in [*procs_roles, SUPERVISOR]}
-    endpoints = {n: f"tcp/127.0.0.1:{p}" for n, p in ports.items()}
     with tempfile.TemporaryDirectory(prefix="hil-mp-") as tmp:
         spec = Path(tmp) / "scenario.json"
         spec.write_text(scenario.model_dump_json())
-        procs: dict[str, subprocess.Popen[bytes]] = {}
-        logs: dict[str, Path] = {}
-        zcfg = scenario.zenoh.model_copy(
-            update={
-                "listen": (endpoints[SUPERVISOR],),
-                "connect": tuple(endpoints[n] for n in procs_roles),
-            }
-        )
+        group = ProcessGroup(Path(tmp), node_env(), on_line)
         session = None
         try:
+            if router is not None:
+                monitor.started(ROUTER, group.start(ROUTER, router_command(router), service=True))
+                wait_listening(router, START_TIMEOUT_S, lambda: not group.any_exited())
+                if group.any_exited():
+                    raise TransportError(group.exit_report())
+                links = {n: ["--connect", router, "--mode", "client"] for n in procs_roles}
+                zcfg = scenario.zenoh.model_copy(
+                    update={"mode": "client", "listen": (), "connect": (router,)}
+                )
+            else:
+                endpoints = {n: loopback_endpoint() for n in [*procs_roles, SUPERVISOR]}
+                links = {
+                    n: [
+                        "--listen", endpoints[n],
+                        *[a for m, e in endpoints.items() if m != n for a in ("--connect", e)],
+                    ]
+                    for n in procs_roles
+                }  # fmt: skip
+                zcfg = scenario.zenoh.model_copy(
+                    update={
+                        "listen": (endpoints[SUPERVISOR],),
+                        "connect": tuple(endpoints[n] for n in procs_roles),
+                    }
+                )
             for n in procs_roles:
-                logs[n] = Path(tmp) / (n.replace("/", "_") + ".log")
-                others = [endpoints[m] for m in [*procs_roles, SUPERVISOR] if m != n]
                 cmd = [
                     sys.executable, "-m", "hil.runtime.node_main", n,
-                    "--scenario", str(spec), "--ticks", str(n_ticks),
-                    "--listen", endpoints[n], *[a for e in others for a in ("--connect", e)],
+                    "--scenario", str(spec), "--ticks", str(n_ticks), *links[n],
                     "--stats", str(_stats_path(tmp, n)),
                 ]  # fmt: skip
-                with logs[n].open("wb") as log:
-                    procs[n] = subprocess.Popen(
-                        cmd, stdout=log, stderr=subprocess.STDOUT, env=node_env()
-                    )
+                monitor.started(n, group.start(n, cmd))
             session = open_session(zcfg)
             result = _supervise(
-                scenario, session, names, n_ticks, clock, procs, logs, out_dir, rerun
+                scenario, session, names, n_ticks, clock, group, out_dir, rerun, monitor
             )
             stats = {n: _read_stats(_stats_path(tmp, n)) for n in procs_roles}
             realtime = {n: s.pop("realtime", None) for n, s in stats.items()}
@@ -174,18 +207,14 @@ def run_multiprocess(
                 result.wall_time_s = result.extra["realtime"].get("wall_s", result.wall_time_s)
             return result
         finally:
-            for p in procs.values():
-                if p.poll() is None:
-                    p.terminate()
-                    if hasattr(signal, "SIGCONT"):  # a stopped node takes SIGTERM only then
-                        p.send_signal(signal.SIGCONT)
-            for p in procs.values():
-                try:
-                    p.wait(timeout=10)
-                except subprocess.TimeoutExpired:
-                    p.kill()
+            group.stop()
             if session is not None:
                 session.close()
+
+
+def router_command(listen: str) -> list[str]:
+    """The command line of a router process (``hil router``) listening on ``listen``."""
+    return [sys.executable, "-m", "hil.runtime.router", "--listen", listen]
 
 
 def _stats_path(tmp: str, node: str) -> Path:
@@ -232,30 +261,6 @@ def _realtime_summary(stats: dict[str, dict[str, Any] | None]) -> dict[str, Any]
     return rt.summary(master, rt.late_frames(boards, pc), nodes)
 
 
-_EXC_LINE = re.compile(r"^[A-Za-z_][\w.]*(Error|Exception|Exit|Interrupt)\b.*$", re.M)
-
-
-def _exit_report(procs: dict[str, subprocess.Popen[bytes]], logs: dict[str, Path]) -> str:
-    """Why the run failed: the first node that exited (code and log tail) and, after a short
-    grace for its peers to fail too (they time out on it), every other exited node's error
-    and the nodes still running (a stalled node is the one its peers name)."""
-    first = next(n for n, p in procs.items() if p.poll() is not None)
-    deadline = time.monotonic() + EXIT_GRACE_S
-    while time.monotonic() < deadline and any(p.poll() is None for p in procs.values()):
-        time.sleep(0.05)
-    tail = logs[first].read_text(errors="replace")[-3000:]
-    lines = [f"node '{first}' exited with code {procs[first].returncode}:\n{tail}"]
-    for n, p in procs.items():
-        if n != first and p.returncode is not None:
-            found = list(_EXC_LINE.finditer(logs[n].read_text(errors="replace")))
-            why = found[-1].group(0) if found else "(no error in its log)"
-            lines.append(f"node '{n}' exited with code {p.returncode}: {why}")
-    running = [n for n, p in procs.items() if p.returncode is None]
-    if running:
-        lines.append(f"still running: {', '.join(running)}")
-    return "\n".join(lines)
-
-
 def _behind(col: ChunkCollector) -> str:
     """The nodes whose trace has arrived least far, and how far (call with ``col.cv`` held)."""
     ends = {n: st.end for n, st in col._streams.items()}
@@ -263,7 +268,9 @@ def _behind(col: ChunkCollector) -> str:
     return ", ".join(f"'{n}' tick {e}" for n, e in ends.items() if e == low)
 
 
-def _supervise(scenario, session, names, n_ticks, clock, procs, logs, out_dir, rerun) -> RunResult:  # type: ignore[no-untyped-def]
+def _supervise(
+    scenario, session, names, n_ticks, clock, group, out_dir, rerun, monitor
+) -> RunResult:  # type: ignore[no-untyped-def]
     robot = scenario.robot
     col = ChunkCollector(names)
     sub = session.declare_subscriber(keys.ack_all(robot), col.on_sample)
@@ -278,14 +285,18 @@ def _supervise(scenario, session, names, n_ticks, clock, procs, logs, out_dir, r
     def check() -> None:
         if col.errors:
             raise TransportError("; ".join(col.errors))
-        if any(p.poll() is not None for p in procs.values()):
-            raise TransportError(_exit_report(procs, logs))
+        if group is not None and group.any_exited():
+            raise TransportError(group.exit_report())
 
     wait = scenario.external.wait_for_controller_s if scenario.external_pc else 0.0
     deadline = time.monotonic() + START_TIMEOUT_S + wait  # the gateway waits for its PC
+    seen: set[str] = set()
     with col.cv:
         while not set(names) <= col.ready:
             col.cv.wait(timeout=0.2)
+            for n in sorted(col.ready - seen, key=names.index):
+                monitor.ready(n)
+            seen |= col.ready
             check()
             if time.monotonic() > deadline:
                 raise PeerTimeoutError(f"nodes not ready: {sorted(set(names) - col.ready)}")
@@ -311,6 +322,7 @@ def _supervise(scenario, session, names, n_ticks, clock, procs, logs, out_dir, r
         for k, rows in col.take(upto):
             trace.add_rows(k, rows)
         pub_ack.put(encode(Ack(SUPERVISOR, upto)))
+        monitor.progress(trace, upto, n_ticks, time.perf_counter() - t0)
         if upto // SINK_FLUSH_TICKS > done // SINK_FLUSH_TICKS:
             sink.flush(trace)
         done = upto
@@ -318,8 +330,8 @@ def _supervise(scenario, session, names, n_ticks, clock, procs, logs, out_dir, r
     wall = time.perf_counter() - t0
     sink.flush(trace)
     sink.close()
-    for p in procs.values():
-        p.wait(timeout=30)
+    if group is not None:
+        group.wait_nodes(30)
     sub.undeclare()
     result = RunResult("multiprocess", scenario.seed, trace, n_ticks * clock.period_s, wall)
     if rerun != "none":

@@ -33,7 +33,7 @@ import threading
 import time
 import traceback
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import msgspec
 import zenoh
@@ -50,6 +50,8 @@ from hil.runtime.node_parts import build_parts
 from hil.runtime.node_realtime import run_driven, run_master
 from hil.runtime.realtime import Pacer, tighten_timer_slack
 from hil.runtime.trace_link import ChunkWriter
+
+ZenohMode = Literal["peer", "client"]
 
 
 class NodeStats(msgspec.Struct, frozen=True):
@@ -72,9 +74,11 @@ def run_node(
     listen: tuple[str, ...] = (),
     connect: tuple[str, ...] = (),
     stats_path: str | None = None,
+    mode: ZenohMode = "peer",
 ) -> int:
-    """Run one node of the multi-process runtime until ``ticks`` are done (0 on success)."""
-    zcfg = ZenohConfig(listen=listen, connect=connect, robot=scenario.robot)
+    """Run one node of the multi-process runtime until ``ticks`` are done (0 on success).
+    ``mode``: ``peer`` (a mesh) or ``client`` (through a router: ``connect`` names it)."""
+    zcfg = ZenohConfig(mode=mode, listen=listen, connect=connect, robot=scenario.robot)
     session = open_session(zcfg)
     robot = scenario.robot
     go = threading.Event()
@@ -141,6 +145,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--ticks", type=int, required=True)
     ap.add_argument("--listen", action="append", default=[])
     ap.add_argument("--connect", action="append", default=[])
+    ap.add_argument("--mode", choices=["peer", "client"], default="peer")
     ap.add_argument("--stats", help="write this node's timing (JSON) to this file at the end")
     a = ap.parse_args(argv)
     with open(a.scenario) as f:
@@ -152,6 +157,7 @@ def main(argv: list[str] | None = None) -> int:
         listen=tuple(a.listen),
         connect=tuple(a.connect),
         stats_path=a.stats,
+        mode=a.mode,
     )
 
 

@@ -119,6 +119,13 @@ class Topology:
             f"unknown node role {role!r}; expected one of {[*self.processes, *self.node_names]}"
         )
 
+    def process_roles(self, boards: str = "grouped") -> list[str]:
+        """The OS processes of a run: ``plant``, the board hosts (``grouped``: one
+        ``boards`` process; ``per_bus``: one ``boards/<bus>`` each), ``pc`` or ``gateway``."""
+        if boards == "grouped":
+            return list(self.processes)
+        return [n.name for n in self.nodes]
+
     def check_roles(self, roles: Sequence[str]) -> None:
         """Refuse a set of process roles that does not host every node exactly once."""
         hosted = [n.name for r in roles for n in self.nodes_of(r)]

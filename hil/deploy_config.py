@@ -1,0 +1,28 @@
+"""A scenario's ``deploy`` section: how ``hil up`` (and the compose files) lay the node graph
+out in OS processes. It never changes what is computed, so never the trace."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import Field, field_validator
+
+from bus.config import Frozen
+
+BoardProcesses = Literal["per_bus", "grouped"]
+
+
+class DeployConfig(Frozen):
+    """``router``: the endpoint of a Zenoh router (``hil router``) that ``hil up`` starts and
+    every node joins as a client, talking only through it (None: the nodes form a loopback
+    mesh). ``boards``: one board-host process per CAN bus, or every board host in one."""
+
+    router: str | None = Field(None, description="e.g. tcp/127.0.0.1:7447")
+    boards: BoardProcesses = "per_bus"
+
+    @field_validator("router")
+    @classmethod
+    def _endpoint(cls, v: str | None) -> str | None:
+        if v is not None and not v.startswith("tcp/"):
+            raise ValueError(f"deploy.router {v!r} must look like tcp/<host>:<port>")
+        return v
