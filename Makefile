@@ -12,7 +12,7 @@ export OPENBLAS_NUM_THREADS := 1
 export MKL_NUM_THREADS := 1
 
 .DEFAULT_GOAL := help
-.PHONY: help setup browser codecs demo test check lint format typecheck contracts unit bench profile experiments clean
+.PHONY: help setup browser codecs demo test check lint format typecheck contracts unit bench profile experiments docker-image clean
 
 help: ## List the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk 'BEGIN{FS=":.*## "}{printf "  %-12s %s\n", $$1, $$2}'
@@ -77,6 +77,14 @@ experiments: $(STAMP) $(NATIVE_STAMP) ## The paper's single-joint experiments (b
 	$(HIL) experiment bode --out out/bode
 	$(HIL) experiment holding --out out/holding
 	$(HIL) identify --out out/identify
+
+# the image every node runs: BASE_IMAGE=python:3.11-slim (a registry's) or hil-base:bookworm
+# (built here from Debian's packages by docker/build_base.sh, the default: nothing is pulled)
+BASE_IMAGE ?= hil-base:bookworm
+docker-image: $(STAMP) $(NATIVE_STAMP) ## Docker image humanoid-hil:latest from a wheelhouse made here (base: BASE_IMAGE)
+	@if [ "$(BASE_IMAGE)" = hil-base:bookworm ]; then sh docker/build_base.sh; fi
+	PYTHON=$(PY) sh docker/wheelhouse.sh
+	docker build -q --build-arg BASE_IMAGE=$(BASE_IMAGE) -f docker/Dockerfile -t humanoid-hil:latest .
 
 clean: ## Remove the venv and outputs
 	rm -rf $(VENV) out build native/target .mypy_cache .pytest_cache .ruff_cache

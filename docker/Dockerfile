@@ -1,16 +1,26 @@
-# One image for every node of humanoid-hil (plant, board hosts, PC controller, supervisor).
-FROM python:3.11-slim
-ENV PYTHONDONTWRITEBYTECODE=1 PIP_NO_CACHE_DIR=1 \
-    OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1
-RUN apt-get update && apt-get install -y --no-install-recommends libgl1 libglib2.0-0 \
-    && rm -rf /var/lib/apt/lists/*
+# One image for every node of humanoid-hil: the router (`hil router`), the plant, the board
+# hosts, the PC controller and the supervisor (trace, Rerun telemetry).
+#
+# Built from a wheelhouse made on the host (`make docker-image`: docker/wheelhouse.sh), with no
+# network inside the build: nothing is fetched from a registry but the base image, and the
+# tests build that one themselves from Debian's packages (docker/build_base.sh):
+#   docker build --build-arg BASE_IMAGE=hil-base:bookworm -f docker/Dockerfile -t humanoid-hil .
+# The base needs python3 (3.11, the wheelhouse's) with venv, libgl1 and libglib2.0-0 (MuJoCo).
+ARG BASE_IMAGE=python:3.11-slim
+FROM ${BASE_IMAGE}
+ENV PYTHONDONTWRITEBYTECODE=1 PIP_NO_CACHE_DIR=1 PIP_DISABLE_PIP_VERSION_CHECK=1 \
+    OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1 \
+    PATH=/opt/hil/bin:$PATH
+# the dependencies and the native module: a layer that changes only with them
+COPY out/docker/wheels/deps /wheels/deps
+RUN python3 -m venv /opt/hil \
+    && /opt/hil/bin/pip install --no-index --find-links /wheels/deps /wheels/deps/*.whl \
+    && rm -rf /wheels/deps
+COPY out/docker/wheels/project /wheels/project
+RUN /opt/hil/bin/pip install --no-index --no-deps /wheels/project/*.whl && rm -rf /wheels
+# the scenarios; the installed package looks for configs/ next to its packages
 WORKDIR /opt/humanoid-hil
-COPY pyproject.toml README.md ./
-COPY bus bus
-COPY plant plant
-COPY boards boards
-COPY pc_controller pc_controller
-COPY hil hil
 COPY configs configs
-RUN pip install .
+RUN ln -s /opt/humanoid-hil/configs "$(/opt/hil/bin/python -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')/configs" \
+    && hil --help >/dev/null
 ENTRYPOINT ["hil"]

@@ -1,40 +1,49 @@
-# docker compose -f docker/compose.yaml up
-#
-# The multi-process lockstep runtime, one container per node, plus a Zenoh router.
-# Every node connects to the router in peer mode with multicast scouting off (the project's
-# Zenoh configs never scout). The supervisor waits for the nodes, releases tick 0, hashes
-# the trace, writes /out/metrics.json and serves the Rerun web viewer on :9090.
-# (Compose cannot run on the project's CI machines, which have no Docker engine;
-# tests/integration/test_docker_compose.py checks this file against the CLI instead.)
-name: humanoid-hil
-
+# The single joint, one container per node, talking only through a Zenoh router:
+#   make docker-image                                 # builds humanoid-hil:latest (no pulls)
+#   docker-compose -f docker/compose.yaml up          # or: docker compose -f ... up
+# Five hosts on the private network `hil` (internal: no way out): `router` (`hil router`, the
+# project's own image), `plant`, `boards` (the rig's board host), `pc` and `supervisor`
+# (releases tick 0, hashes the trace, writes ${HIL_OUT:-./out}/metrics.json, serves the Rerun
+# web viewer and keeps serving after the run: open the URL it prints; Ctrl-C stops).
+# Every node joins the router as a Zenoh client (multicast scouting off).
+# HIL_DURATION / HIL_SEED (optional): simulated seconds and seed, passed to every node.
 x-node: &node
-  build: {context: .., dockerfile: docker/Dockerfile}
   image: humanoid-hil:latest
-  depends_on: [zenohd]
-  volumes: ["./out:/out"]
+  depends_on: [router]
+  networks: [hil]
+  environment: [HIL_DURATION, HIL_SEED]
 
 services:
-  zenohd:
-    image: eclipse/zenoh:1.5.0
-    command: ["--no-multicast-scouting", "-l", "tcp/0.0.0.0:7447"]
-    ports: ["7447:7447"]
+  router:
+    build:
+      context: ..
+      dockerfile: docker/Dockerfile
+      args: {BASE_IMAGE: "${HIL_BASE_IMAGE:-python:3.11-slim}"}
+    image: humanoid-hil:latest
+    command: ["router", "--listen", "tcp/0.0.0.0:7447"]
+    networks: [hil]
 
   plant:
     <<: *node
-    command: ["node", "plant", "--config", "configs/single_joint.yaml", "--connect", "tcp/zenohd:7447"]
+    command: ["node", "plant", "--config", "configs/single_joint.yaml", "--connect", "tcp/router:7447", "--client"]
 
   boards:
     <<: *node
-    command: ["node", "boards", "--config", "configs/single_joint.yaml", "--connect", "tcp/zenohd:7447"]
+    command: ["node", "boards", "--config", "configs/single_joint.yaml", "--connect", "tcp/router:7447", "--client"]
 
   pc:
     <<: *node
-    command: ["node", "pc", "--config", "configs/single_joint.yaml", "--connect", "tcp/zenohd:7447"]
+    command: ["node", "pc", "--config", "configs/single_joint.yaml", "--connect", "tcp/router:7447", "--client"]
 
   supervisor:
     <<: *node
-    depends_on: [zenohd, plant, boards, pc]
-    command: ["supervise", "configs/single_joint.yaml", "--connect", "tcp/zenohd:7447",
+    depends_on: [router, plant, boards, pc]
+    command: ["supervise", "configs/single_joint.yaml", "--connect", "tcp/router:7447", "--client",
               "--out", "/out", "--rerun", "serve"]
-    ports: ["9090:9090"]
+    networks: [hil, viewer]
+    volumes: ["${HIL_OUT:-./out}:/out"]
+    ports: ["${HIL_WEB_PORT:-9090}:9090", "${HIL_GRPC_PORT:-9876}:9876"]
+
+networks:
+  hil: {internal: true}
+  viewer: {}

@@ -409,8 +409,10 @@ def node(
     config: Path = typer.Option(..., help="scenario YAML (the same file for every node)"),
     connect: list[str] = typer.Option([], help="Zenoh endpoint(s) to connect to"),
     listen: list[str] = typer.Option([], help="Zenoh endpoint(s) to listen on"),
-    duration: float | None = typer.Option(None, help="simulated seconds (same for all nodes)"),
-    seed: int | None = typer.Option(None, help="run seed (same for all nodes)"),
+    duration: float | None = typer.Option(
+        None, envvar="HIL_DURATION", help="simulated seconds (same for all nodes)"
+    ),
+    seed: int | None = typer.Option(None, envvar="HIL_SEED", help="run seed (same for all nodes)"),
     client: bool = typer.Option(
         False, help="join as a Zenoh client (through the router --connect names), not a peer"
     ),
@@ -442,8 +444,8 @@ def supervise(
     config: Path = typer.Argument(..., help="scenario YAML (the nodes' file)"),
     connect: list[str] = typer.Option([], help="Zenoh endpoint(s), e.g. the router"),
     listen: list[str] = typer.Option([], help="Zenoh endpoint(s) to listen on"),
-    duration: float | None = typer.Option(None),
-    seed: int | None = typer.Option(None),
+    duration: float | None = typer.Option(None, envvar="HIL_DURATION"),
+    seed: int | None = typer.Option(None, envvar="HIL_SEED"),
     out: Path = typer.Option(Path("out/run")),
     rerun: Rerun = typer.Option(Rerun.none),
     client: bool = typer.Option(False, help="join as a Zenoh client (through a router)"),

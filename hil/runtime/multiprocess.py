@@ -100,7 +100,7 @@ def supervise_external(
     clock = TickClock(scenario.rates.control_hz)
     n_ticks = clock.ticks_for(scenario.duration_s)
     zcfg = scenario.zenoh.model_copy(update={"mode": mode, "listen": listen, "connect": connect})
-    session = open_session(zcfg)
+    session = open_session(zcfg, connect_timeout_s=START_TIMEOUT_S if mode == "client" else None)
     try:
         return _supervise(
             scenario, session, names, n_ticks, clock, None, out_dir, rerun, RunMonitor()

@@ -49,6 +49,7 @@ from hil.runtime.heap import frozen_heap
 from hil.runtime.node_parts import build_parts
 from hil.runtime.node_realtime import run_driven, run_master
 from hil.runtime.realtime import Pacer, tighten_timer_slack
+from hil.runtime.timing import START_TIMEOUT_S
 from hil.runtime.trace_link import ChunkWriter
 
 ZenohMode = Literal["peer", "client"]
@@ -79,7 +80,8 @@ def run_node(
     """Run one node of the multi-process runtime until ``ticks`` are done (0 on success).
     ``mode``: ``peer`` (a mesh) or ``client`` (through a router: ``connect`` names it)."""
     zcfg = ZenohConfig(mode=mode, listen=listen, connect=connect, robot=scenario.robot)
-    session = open_session(zcfg)
+    # a client waits for its router (a container may start before the router's)
+    session = open_session(zcfg, connect_timeout_s=START_TIMEOUT_S if mode == "client" else None)
     robot = scenario.robot
     go = threading.Event()
     go_sub = session.declare_subscriber(keys.clock(robot), lambda s: go.set())

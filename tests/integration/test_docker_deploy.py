@@ -1,0 +1,195 @@
+"""Docker for real: the image built here (``make docker-image``: a Debian base made by
+debootstrap, the project from a wheelhouse made on the host; nothing pulled), the compose
+files run as they are, one container per node on a private network, talking only through
+the project's own Zenoh router; the trace equals the in-process one. Everything a test makes
+(containers, networks) is removed, also when it fails. Skips where no Docker engine answers.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import time
+import urllib.request
+import uuid
+from collections.abc import Callable, Iterator
+from pathlib import Path
+
+import pytest
+
+from bus.zenoh.session import free_tcp_port
+from hil.config import CONFIG_DIR
+from hil.runtime import load_scenario, run_scenario
+
+ROOT = Path(__file__).resolve().parents[2]
+RUN_TIMEOUT_S = 600.0
+"""Far above a healthy run (image start, imports, the run): a hang fails, never stalls."""
+# compose file, its scenario, simulated seconds, node services (each its own container)
+CASES = {
+    "single_joint": (
+        "compose.yaml",
+        CONFIG_DIR / "single_joint.yaml",
+        0.5,
+        ("plant", "boards", "pc"),
+    ),
+    "whole_body": (
+        "compose.whole_body.yaml",
+        CONFIG_DIR / "scenarios" / "stance.yaml",
+        3.0,
+        ("plant", "boards_left_arm", "boards_left_leg", "boards_right_arm", "boards_right_leg",
+         "boards_waist", "pc"),
+    ),
+}  # fmt: skip
+
+
+def _compose_command() -> list[str] | None:
+    for cmd in (["docker", "compose"], ["docker-compose"]):
+        if shutil.which(cmd[0]) is None:
+            continue
+        ok = subprocess.run([*cmd, "version"], capture_output=True, timeout=30)
+        if ok.returncode == 0:
+            return cmd
+    return None
+
+
+def _no_engine() -> str | None:
+    """Why Docker cannot run here (None: it can)."""
+    if shutil.which("docker") is None:
+        return "no docker client on PATH"
+    info = subprocess.run(["docker", "info"], capture_output=True, text=True, timeout=60)
+    if info.returncode != 0:
+        return f"no Docker engine answers (docker info: {info.stderr.strip()[:200]})"
+    if _compose_command() is None:
+        return "neither `docker compose` nor `docker-compose` runs"
+    return None
+
+
+@pytest.fixture(scope="module")
+def image() -> str:
+    """humanoid-hil:latest, built by ``make docker-image`` (cached base and wheelhouse)."""
+    reason = _no_engine()
+    if reason:
+        pytest.skip(f"Docker deployment test skipped: {reason}")
+    t0 = time.perf_counter()
+    build = subprocess.run(
+        ["make", "docker-image"], cwd=ROOT, capture_output=True, text=True, timeout=3600
+    )
+    assert build.returncode == 0, build.stdout[-3000:] + build.stderr[-3000:]
+    print(f"make docker-image: {time.perf_counter() - t0:.1f} s")
+    return "humanoid-hil:latest"
+
+
+class Deployment:
+    """One ``docker compose`` project of a compose file, with its own name and ports."""
+
+    def __init__(self, compose_file: str, out: Path, duration: float) -> None:
+        self.project = f"hiltest{uuid.uuid4().hex[:8]}"
+        cmd = _compose_command()
+        assert cmd is not None
+        self.base = [*cmd, "-p", self.project, "-f", str(ROOT / "docker" / compose_file)]
+        self.web_port = free_tcp_port()
+        self.env = dict(
+            os.environ,
+            HIL_OUT=str(out),
+            HIL_DURATION=str(duration),
+            HIL_WEB_PORT=str(self.web_port),
+            HIL_GRPC_PORT=str(free_tcp_port()),
+        )
+
+    def run(self, *args: str, check: bool = True) -> str:
+        r = subprocess.run(
+            [*self.base, *args], env=self.env, capture_output=True, text=True, timeout=600
+        )
+        if check:
+            assert r.returncode == 0, f"{' '.join(args)}: {r.stdout[-2000:]}{r.stderr[-2000:]}"
+        return r.stdout
+
+    def containers(self) -> dict[str, dict]:  # type: ignore[type-arg]
+        """The project's containers by service (``docker inspect``)."""
+        ids = subprocess.run(
+            ["docker", "ps", "-aq", "--filter", f"label=com.docker.compose.project={self.project}"],
+            capture_output=True, text=True, check=True,
+        ).stdout.split()  # fmt: skip
+        if not ids:
+            return {}
+        found = json.loads(
+            subprocess.run(
+                ["docker", "inspect", *ids], capture_output=True, text=True, check=True
+            ).stdout
+        )
+        return {c["Config"]["Labels"]["com.docker.compose.service"]: c for c in found}
+
+    def logs(self) -> str:
+        return self.run("logs", "--no-color", check=False)[-6000:]
+
+    def down(self) -> None:
+        self.run("down", "--volumes", "--remove-orphans", "--timeout", "5", check=False)
+
+
+@pytest.fixture
+def deploy(request: pytest.FixtureRequest, image: str) -> Iterator[Callable[..., Deployment]]:
+    """Makes a :class:`Deployment`; every one made is taken down at the end, also when the
+    test fails."""
+
+    def make(compose_file: str, out: Path, duration: float) -> Deployment:
+        d = Deployment(compose_file, out, duration)
+        request.addfinalizer(d.down)
+        return d
+
+    yield make
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("which", sorted(CASES))
+def test_compose_up_matches_inprocess(
+    which: str, deploy: Callable[..., Deployment], tmp_path: Path
+) -> None:
+    compose_file, config, duration, node_services = CASES[which]
+    deployment = deploy(compose_file, tmp_path, duration)
+    t0 = time.perf_counter()
+    deployment.run("up", "-d", "--no-build")
+    metrics_file = tmp_path / "metrics.json"
+    net = f"{deployment.project}_hil"
+    addresses: dict[str, str] = {}  # a container's address while it runs (gone once it exits)
+    deadline = time.monotonic() + RUN_TIMEOUT_S
+    while not metrics_file.exists():
+        containers = deployment.containers()
+        for s, c in containers.items():
+            ip = c["NetworkSettings"]["Networks"].get(net, {}).get("IPAddress")
+            if ip:
+                addresses[s] = ip
+        failed = {
+            s: c["State"]["ExitCode"]
+            for s, c in containers.items()
+            if c["State"]["Status"] == "exited" and c["State"]["ExitCode"] != 0
+        }
+        assert not failed, f"containers failed: {failed}\n{deployment.logs()}"
+        assert time.monotonic() < deadline, (
+            f"no metrics.json in {RUN_TIMEOUT_S} s\n{deployment.logs()}"
+        )
+        time.sleep(1.0)
+    print(f"docker compose up of {which}, {duration} s simulated: {time.perf_counter() - t0:.1f} s")
+    time.sleep(0.5)  # metrics.json is written in one go; let the write finish
+    metrics = json.loads(metrics_file.read_text())
+    ref = run_scenario(load_scenario(config, duration_s=duration))
+    assert metrics["trace_sha256"] == ref.trace.sha256
+
+    # several hosts: each node its own container and address on the internal network
+    containers = deployment.containers()
+    inspect = json.loads(
+        subprocess.run(["docker", "network", "inspect", net], capture_output=True, text=True,
+                       check=True).stdout
+    )[0]  # fmt: skip
+    assert inspect["Internal"] is True
+    hosts = (*node_services, "router", "supervisor")
+    assert set(hosts) <= set(addresses), addresses
+    assert len({addresses[s] for s in hosts}) == len(hosts), addresses
+    for s in (*node_services, "router"):
+        assert set(containers[s]["NetworkSettings"]["Networks"]) == {net}, s
+
+    # the web viewer is published and still served after the run
+    assert containers["supervisor"]["State"]["Status"] == "running"
+    with urllib.request.urlopen(f"http://127.0.0.1:{deployment.web_port}/", timeout=30) as r:
+        assert r.status == 200
