@@ -29,7 +29,7 @@ services:
 
   boards:
     <<: *node
-    command: ["node", "boards", "--config", "configs/single_joint.yaml", "--connect", "tcp/router:7447", "--client"]
+    command: ["node", "boards/rig", "--config", "configs/single_joint.yaml", "--connect", "tcp/router:7447", "--client"]
 
   pc:
     <<: *node
