@@ -18,9 +18,11 @@ RUN python3 -m venv /opt/hil \
     && rm -rf /wheels/deps
 COPY out/docker/wheels/project /wheels/project
 RUN /opt/hil/bin/pip install --no-index --no-deps /wheels/project/*.whl && rm -rf /wheels
-# the scenarios; the installed package looks for configs/ next to its packages
+# the scenarios, laid out as in the repository: the installed packages find configs/ next to
+# them, and the scenarios' relative files (../../plant/models/coman.xml) find the packages
 WORKDIR /opt/humanoid-hil
 COPY configs configs
-RUN ln -s /opt/humanoid-hil/configs "$(/opt/hil/bin/python -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')/configs" \
+RUN site="$(/opt/hil/bin/python -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')" \
+    && ln -s /opt/humanoid-hil/configs "$site/configs" && ln -s "$site/plant" plant \
     && hil --help >/dev/null
 ENTRYPOINT ["hil"]

@@ -11,7 +11,7 @@ x-node: &node
   image: humanoid-hil:latest
   depends_on: [router]
   networks: [hil]
-  environment: [HIL_DURATION, HIL_SEED]
+  environment: [HIL_DURATION, HIL_SEED, COLUMNS=160]  # COLUMNS: log lines unwrapped
 
 services:
   router:

@@ -30,5 +30,6 @@ fi
 rm -f "$PINS"
 rm -rf "$OUT" && mkdir -p "$OUT/project"
 cp -al "$DEPS" "$OUT/deps" 2>/dev/null || cp -r "$DEPS" "$OUT/deps"
-"$PYTHON" -m pip wheel --quiet --no-deps --wheel-dir "$OUT/project" .
+# fixed zip timestamps: the same sources give the same wheel, and Docker reuses its layer
+SOURCE_DATE_EPOCH=315532800 "$PYTHON" -m pip wheel --quiet --no-deps --wheel-dir "$OUT/project" .
 echo "wheelhouse: $OUT ($(ls "$OUT/deps" | wc -l) dependency wheels from $DEPS, $(ls "$OUT/project"))"

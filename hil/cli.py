@@ -453,6 +453,7 @@ def supervise(
     """Supervise nodes started with ``hil node``: release tick 0, hash, write metrics.json."""
     from hil.runtime import load_scenario, scenario_metrics
     from hil.runtime.multiprocess import supervise_external
+    from hil.up import StatusLines
 
     try:
         s = load_scenario(config, **_overrides(duration, seed))
@@ -463,6 +464,7 @@ def supervise(
             out_dir=out,
             rerun=rerun.value,
             mode="client" if client else "peer",
+            monitor=StatusLines(console, s),
         )
         m = r.write(out, metrics=scenario_metrics(r, s))
     except HilError as e:

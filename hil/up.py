@@ -31,10 +31,15 @@ from hil.trace import TraceRecorder
 
 STATUS_PERIOD_S = 0.25
 """Wall seconds between two updates of the status line."""
+STATUS_LINE_PERIOD_S = 2.0
+"""Wall seconds between two printed status lines (:class:`StatusLines`)."""
 
 
 class UpMonitor(RunMonitor):
     """Prints the processes, the handshake and the log lines; keeps the status line."""
+
+    status_period_s = STATUS_PERIOD_S
+    prefix = "hil up"
 
     def __init__(self, console: Console, scenario: Scenario) -> None:
         self.console = console
@@ -50,14 +55,16 @@ class UpMonitor(RunMonitor):
         self.console.print(f"{name:>12} | {text}", markup=False, highlight=False, soft_wrap=True)
 
     def started(self, name: str, pid: int) -> None:
-        self.console.print(f"hil up: started {name} pid {pid}", highlight=False, soft_wrap=True)
+        self.console.print(
+            f"{self.prefix}: started {name} pid {pid}", highlight=False, soft_wrap=True
+        )
 
     def ready(self, node: str) -> None:
-        self.console.print(f"hil up: {node} ready", highlight=False, soft_wrap=True)
+        self.console.print(f"{self.prefix}: {node} ready", highlight=False, soft_wrap=True)
 
     def progress(self, trace: TraceRecorder, ticks: int, n_ticks: int, wall_s: float) -> None:
         now = time.monotonic()
-        if ticks < n_ticks and now - self._shown < STATUS_PERIOD_S:
+        if ticks < n_ticks and now - self._shown < self.status_period_s:
             return
         self._shown = now
         sim = ticks * self.period_s
@@ -75,7 +82,21 @@ class UpMonitor(RunMonitor):
                 f"t {sim:7.3f} / {n_ticks * self.period_s:.3f} s  RTF {rtf:5.2f}  "
                 f"bus load {loads}  deadline misses {misses}  {fault_text}"
             )
-            self.live.refresh()
+            self.show()
+
+    def show(self) -> None:
+        self.live.refresh()
+
+
+class StatusLines(UpMonitor):
+    """The same figures as lines, every ``STATUS_LINE_PERIOD_S`` (``hil supervise`` in a
+    container: a log, not a terminal)."""
+
+    status_period_s = STATUS_LINE_PERIOD_S
+    prefix = "supervisor"
+
+    def show(self) -> None:
+        self.console.print(f"status: {self.status.plain}", highlight=False, soft_wrap=True)
 
 
 def up(

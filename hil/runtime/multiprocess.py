@@ -92,6 +92,7 @@ def supervise_external(
     out_dir: Path | None = None,
     rerun: RerunMode = "none",
     mode: Literal["peer", "client"] = "peer",
+    monitor: RunMonitor | None = None,
 ) -> RunResult:
     """Supervise nodes started elsewhere (``hil node``, e.g. one container each): wait for
     them, release tick 0, hash the trace. ``listen``/``connect``: this session's endpoints
@@ -103,7 +104,7 @@ def supervise_external(
     session = open_session(zcfg, connect_timeout_s=START_TIMEOUT_S if mode == "client" else None)
     try:
         return _supervise(
-            scenario, session, names, n_ticks, clock, None, out_dir, rerun, RunMonitor()
+            scenario, session, names, n_ticks, clock, None, out_dir, rerun, monitor or RunMonitor()
         )
     finally:
         session.close()

@@ -32,7 +32,12 @@ from hil.runtime.interfaces import check_multiprocess
 from hil.runtime.multiprocess import SUPERVISOR
 from hil.runtime.nodes import BoardsNode, PcNode, PlantNode, Signals
 from hil.runtime.ports import LatestPort, Port, SharedPort, ZenohPort
-from hil.runtime.timing import SUPERVISOR_LAG_TICKS, TICK_TIMEOUT_S, TRACE_CHUNK_TICKS
+from hil.runtime.timing import (
+    START_TIMEOUT_S,
+    SUPERVISOR_LAG_TICKS,
+    TICK_TIMEOUT_S,
+    TRACE_CHUNK_TICKS,
+)
 from hil.runtime.topology import PortSpec, Topology, topology
 
 
@@ -76,7 +81,10 @@ def _publisher(session: Any, spec: PortSpec) -> ZenohPort[Any]:
     # declarations travel asynchronously: a sample put before the reader's subscription
     # has reached this session is lost (the supervisor's go comes only after every ready)
     assert port._pub is not None
-    wait_until_matched(port._pub, timeout_s=TICK_TIMEOUT_S)
+    try:  # part of start-up: the readers may still be importing
+        wait_until_matched(port._pub, timeout_s=START_TIMEOUT_S)
+    except PeerTimeoutError as e:
+        raise PeerTimeoutError(f"{e} (its readers: {', '.join(spec.consumers)})") from e
     return port
 
 

@@ -90,6 +90,8 @@ def test_compose_commands_run_the_lockstep_bit_identically(which: str, tmp_path:
         for p in procs[2:]:
             assert p.wait(timeout=30) == 0, tails()
         assert procs[0].poll() is None, tails()  # the router serves until stopped
+        procs[0].terminate()
+        assert procs[0].wait(timeout=10) == 0, tails()  # SIGTERM: a clean stop
     finally:
         for p in procs:
             if p.poll() is None:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import shutil
 import subprocess
 import time
@@ -22,6 +23,7 @@ import pytest
 from bus.zenoh.session import free_tcp_port
 from hil.config import CONFIG_DIR
 from hil.runtime import load_scenario, run_scenario
+from hil.runtime.timing import SUPERVISOR_TIMEOUT_S, TICK_TIMEOUT_S
 
 ROOT = Path(__file__).resolve().parents[2]
 RUN_TIMEOUT_S = 600.0
@@ -193,3 +195,38 @@ def test_compose_up_matches_inprocess(
     assert containers["supervisor"]["State"]["Status"] == "running"
     with urllib.request.urlopen(f"http://127.0.0.1:{deployment.web_port}/", timeout=30) as r:
         assert r.status == 200
+
+
+@pytest.mark.slow
+def test_a_killed_board_host_is_named_by_its_peers(
+    deploy: Callable[..., Deployment], tmp_path: Path
+) -> None:
+    """``docker kill`` of the board host's container mid-run: the lockstep stops, the plant
+    and the PC fail naming the silent peer within the node timeout, the supervisor exits
+    non-zero naming it too; nothing hangs."""
+    deployment = deploy("compose.yaml", tmp_path, 600.0)
+    deployment.run("up", "-d", "--no-build")
+    deadline = time.monotonic() + RUN_TIMEOUT_S
+    nodes = ("plant", "boards", "pc", "supervisor")
+    while True:  # the run under way: the supervisor's status lines show hashed ticks
+        log = deployment.run("logs", "--no-color", "supervisor", check=False)
+        if re.search(r"status: t\s+[0-9.]*[1-9]", log):
+            break
+        c = deployment.containers()
+        assert all(c[s]["State"]["Status"] == "running" for s in nodes), deployment.logs()
+        assert time.monotonic() < deadline, deployment.logs()
+        time.sleep(1.0)
+    c = deployment.containers()
+    subprocess.run(["docker", "kill", c["boards"]["Id"]], check=True, capture_output=True)
+    deadline = time.monotonic() + TICK_TIMEOUT_S + SUPERVISOR_TIMEOUT_S + 60.0
+    while True:
+        c = deployment.containers()
+        if all(c[s]["State"]["Status"] == "exited" for s in ("plant", "pc", "supervisor")):
+            break
+        assert time.monotonic() < deadline, f"a peer hangs\n{deployment.logs()}"
+        time.sleep(1.0)
+    for s in ("plant", "pc", "supervisor"):
+        assert c[s]["State"]["ExitCode"] != 0, deployment.logs()
+    for s in ("plant", "pc", "supervisor"):
+        log = deployment.run("logs", "--no-color", s, check=False)
+        assert re.search(r"'boards[/.]rig'", log), log[-3000:]  # its node or CAN name
