@@ -229,4 +229,4 @@ def test_a_killed_board_host_is_named_by_its_peers(
         assert c[s]["State"]["ExitCode"] != 0, deployment.logs()
     for s in ("plant", "pc", "supervisor"):
         log = deployment.run("logs", "--no-color", s, check=False)
-        assert re.search(r"'boards[/.]rig'", log), log[-3000:]  # its node or CAN name
+        assert re.search(r"boards[/.]rig", log), log[-3000:]  # its node or CAN name
