@@ -79,6 +79,21 @@ def test_hil_up_through_a_router_matches_inprocess(tmp_path: Path) -> None:
     assert metrics["trace_sha256"] == ref.trace.sha256
 
 
+@pytest.mark.slow
+def test_hil_up_of_the_whole_body_one_process_per_bus_matches_inprocess(tmp_path: Path) -> None:
+    stance = CONFIG_DIR / "scenarios" / "stance.yaml"
+    proc = hil_up(
+        str(stance), "--duration", "0.3", "--out", str(tmp_path), "--router", loopback_endpoint()
+    )
+    out, _ = proc.communicate(timeout=UP_TIMEOUT_S * 2)
+    assert proc.returncode == 0, out
+    for bus in ("left_arm", "left_leg", "right_arm", "right_leg", "waist"):
+        assert f"hil up: started boards/{bus} pid" in out, out
+    metrics = json.loads((tmp_path / "metrics.json").read_text())
+    ref = run_scenario(load_scenario(stance, duration_s=0.3))
+    assert metrics["trace_sha256"] == ref.trace.sha256
+
+
 @pytest.mark.parametrize("victim", ["boards/rig", "router"])
 def test_hil_up_names_the_process_that_died(victim: str, tmp_path: Path) -> None:
     proc = hil_up(
