@@ -4,7 +4,10 @@ plant's process paces the run to the wall clock, the others tick on it and wait 
 peer's batch; :mod:`hil.runtime.node_realtime`).
 
 Topology: every node process listens on its own loopback TCP port and connects to every other
-one (a full mesh, multicast scouting off). Plant ↔ board host over Zenoh keys
+one (a full mesh, multicast scouting off); or, given a router endpoint, a Zenoh router
+process (``hil router``) comes first and every node joins it as a client, talking only
+through it (what ``hil up`` and the compose files do). The processes are started, logged
+and stopped by :class:`hil.runtime.launch.ProcessGroup`. Plant ↔ board host over Zenoh keys
 (``plant/sensors``, ``plant/voltages``), board host ↔ PC over CAN carried by the project's
 ``hil_zenoh`` python-can interface.
 
