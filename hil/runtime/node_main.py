@@ -33,7 +33,7 @@ import threading
 import time
 import traceback
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import msgspec
 import zenoh
@@ -49,7 +49,10 @@ from hil.runtime.heap import frozen_heap
 from hil.runtime.node_parts import build_parts
 from hil.runtime.node_realtime import run_driven, run_master
 from hil.runtime.realtime import Pacer, tighten_timer_slack
+from hil.runtime.timing import START_TIMEOUT_S
 from hil.runtime.trace_link import ChunkWriter
+
+ZenohMode = Literal["peer", "client"]
 
 
 class NodeStats(msgspec.Struct, frozen=True):
@@ -72,10 +75,13 @@ def run_node(
     listen: tuple[str, ...] = (),
     connect: tuple[str, ...] = (),
     stats_path: str | None = None,
+    mode: ZenohMode = "peer",
 ) -> int:
-    """Run one node of the multi-process runtime until ``ticks`` are done (0 on success)."""
-    zcfg = ZenohConfig(listen=listen, connect=connect, robot=scenario.robot)
-    session = open_session(zcfg)
+    """Run one node of the multi-process runtime until ``ticks`` are done (0 on success).
+    ``mode``: ``peer`` (a mesh) or ``client`` (through a router: ``connect`` names it)."""
+    zcfg = ZenohConfig(mode=mode, listen=listen, connect=connect, robot=scenario.robot)
+    # a client waits for its router (a container may start before the router's)
+    session = open_session(zcfg, connect_timeout_s=START_TIMEOUT_S if mode == "client" else None)
     robot = scenario.robot
     go = threading.Event()
     go_sub = session.declare_subscriber(keys.clock(robot), lambda s: go.set())
@@ -141,6 +147,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--ticks", type=int, required=True)
     ap.add_argument("--listen", action="append", default=[])
     ap.add_argument("--connect", action="append", default=[])
+    ap.add_argument("--mode", choices=["peer", "client"], default="peer")
     ap.add_argument("--stats", help="write this node's timing (JSON) to this file at the end")
     a = ap.parse_args(argv)
     with open(a.scenario) as f:
@@ -152,6 +159,7 @@ def main(argv: list[str] | None = None) -> int:
         listen=tuple(a.listen),
         connect=tuple(a.connect),
         stats_path=a.stats,
+        mode=a.mode,
     )
 
 
