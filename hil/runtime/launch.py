@@ -69,9 +69,16 @@ class ProcessGroup:
     def nodes(self) -> dict[str, subprocess.Popen[bytes]]:
         return {n: p for n, p in self.procs.items() if n not in self.services}
 
+    def _failed(self, name: str) -> bool:
+        """A service that exited at all, or a node that exited with an error (a node that
+        exits 0 has run all its ticks — in real time it may end before the supervisor has
+        read its last trace chunks, which a missing chunk's timeout still catches)."""
+        rc = self.procs[name].poll()
+        return rc is not None and (rc != 0 or name in self.services)
+
     def any_exited(self) -> bool:
-        """A node exited before the run ended, or a service exited at all."""
-        return any(p.poll() is not None for p in self.procs.values())
+        """A node exited with an error before the run ended, or a service exited at all."""
+        return any(self._failed(n) for n in self.procs)
 
     def wait_nodes(self, timeout_s: float) -> None:
         """Wait for every node (not the services) to finish its last tick and exit."""
@@ -82,7 +89,7 @@ class ProcessGroup:
         """Why the run failed: the first process that exited (code and log tail) and, after a
         short grace for its peers to fail too (they time out on it), every other exited
         process's error and those still running (a stalled node is the one its peers name)."""
-        first = next(n for n, p in self.procs.items() if p.poll() is not None)
+        first = next(n for n in self.procs if self._failed(n))
         deadline = time.monotonic() + EXIT_GRACE_S
         while time.monotonic() < deadline and any(p.poll() is None for p in self.nodes.values()):
             time.sleep(0.05)
