@@ -2,7 +2,8 @@
 # /init (PID 1, busybox sh) of the SocketCAN smoke-test VM, built into the initramfs by
 # tests/vm/initramfs.py. Loads the modules, mounts the host's root read-only at /host
 # (virtfs tag hostroot) and the run's output directory (tag vmout) at /out, creates vcan0,
-# runs /out/job.sh chrooted into /host with /dev, /proc, /sys and a tmpfs /tmp under it,
+# runs /out/job.sh chrooted into /host with /dev, /proc, /sys and a tmpfs /tmp under it (the
+# host's /tmp entries named in /out/tmp_binds bound into it),
 # leaves the job's output in /out/output and its exit status in /out/rc, and powers off.
 # Console lines starting HILVM- are read by tests/vm/socketcan_vm.py.
 /bin/busybox --install -s /bin
@@ -32,7 +33,17 @@ mount -t devtmpfs devtmpfs /host/dev || fail "mount /host/dev"
 mkdir -p /host/dev/pts /host/dev/shm
 mount -t devpts devpts /host/dev/pts
 mount -t tmpfs tmpfs /host/dev/shm
+# a writable tmpfs /tmp, through which the host's /tmp entries the job needs (its checkout,
+# when that lives under /tmp: /out/tmp_binds, one name a line) are bound back, read-only
+mkdir -p /hosttmp && mount -o bind /host/tmp /hosttmp || fail "bind of the host's /tmp"
 mount -t tmpfs tmpfs /host/tmp || fail "tmpfs on /host/tmp"
+if [ -f /out/tmp_binds ]; then
+    while read -r name; do
+        [ -n "$name" ] || continue
+        mkdir -p "/host/tmp/$name" && mount -o bind "/hosttmp/$name" "/host/tmp/$name" \
+            || fail "bind of the host's /tmp/$name"
+    done < /out/tmp_binds
+fi
 [ -d /host/run ] && mount -t tmpfs tmpfs /host/run
 mkdir /host/tmp/hilvm && mount -o bind /out /host/tmp/hilvm || fail "bind of /out"
 

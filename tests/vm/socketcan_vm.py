@@ -93,6 +93,18 @@ def vm_status(vm_dir: Path = VM_DIR) -> tuple[bool, str]:
     return True, f"{accel}: {why}"
 
 
+def _under_tmp(cwd: str) -> list[str]:
+    """The entries of the host's ``/tmp`` the job needs visible in the VM's own (tmpfs)
+    ``/tmp``: the top-level names holding ``cwd`` and this interpreter, where they are
+    under ``/tmp`` (a checkout cloned there, its ``.venv``)."""
+    names = []
+    for path in (Path(cwd).resolve(), Path(sys.executable).absolute()):
+        parts = path.parts
+        if len(parts) > 2 and parts[1] == "tmp" and parts[2] not in names:
+            names.append(parts[2])
+    return names
+
+
 def _job_script(command: str, cwd: str, env: dict[str, str] | None) -> str:
     """The shell script the VM runs chrooted into the host's root."""
     values = {"PATH": DEFAULT_PATH, "HOME": "/tmp", "LANG": "C.UTF-8"}
@@ -144,6 +156,7 @@ def run_in_vm(
     run_dir = Path(tempfile.mkdtemp(prefix="run-", dir=runs))
     try:
         (run_dir / "job.sh").write_text(_job_script(command, cwd, env))
+        (run_dir / "tmp_binds").write_text("".join(f"{n}\n" for n in _under_tmp(cwd)))
         return _boot(run_dir, accel, timeout_s, vm_dir)
     finally:
         shutil.rmtree(run_dir, ignore_errors=True)
