@@ -19,7 +19,7 @@ RUN python3 -m venv /opt/hil \
 COPY out/docker/wheels/project /wheels/project
 RUN /opt/hil/bin/pip install --no-index --no-deps /wheels/project/*.whl && rm -rf /wheels
 # the scenarios, laid out as in the repository: the installed packages find configs/ next to
-# them, and the scenarios' relative files (../../plant/models/coman.xml) find the packages
+# them, and the scenarios' relative files (../../plant/robots/coman/coman.xml) find the packages
 WORKDIR /opt/humanoid-hil
 COPY configs configs
 RUN site="$(/opt/hil/bin/python -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')" \
