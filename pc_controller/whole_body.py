@@ -146,6 +146,7 @@ class WholeBodyController(Component[BodyControllerConfig, PcInputs, PcOutputs]):
         self._start_ns = round(config.start_s * 1e9)
         self._lost_after_ns = round(config.board_lost_after_ms * 1e6)
         self.lost = np.zeros(self.n, dtype=bool)  # latched: boards lost (see the module doc)
+        self._lost_figures = (0, 0)  # (boards lost, bit per bus lost): pc/boards_lost, buses_lost
         self._bus_bit = np.array([1 << b for b, _ in self._joint_plan], dtype=np.int64)
         self._seq = np.zeros(self.n, dtype=np.int64)  # the next command seq of each board
         self._last_enable = np.full(self.n, -(1 << 62), dtype=np.int64)
@@ -287,7 +288,12 @@ class WholeBodyController(Component[BodyControllerConfig, PcInputs, PcOutputs]):
         silent = (sent >= 0) & (sent < t_ns - self._lost_after_ns)
         if silent.any():
             self.lost |= silent
-        return bool(self.lost.any())
+            lost = self.lost
+            self._lost_figures = (
+                int(np.count_nonzero(lost)),
+                int(np.bitwise_or.reduce(self._bus_bit[lost])),
+            )
+        return self._lost_figures[0] > 0
 
     def _damp_the_rest(self, t_ns: int) -> tuple[tuple[str, tuple[CanFrame, ...]], ...]:
         """A DAMPING command to every board not lost, on every bus."""
@@ -393,8 +399,7 @@ class WholeBodyController(Component[BodyControllerConfig, PcInputs, PcOutputs]):
         v[self._position_slot] = self.state.position_rad
         v[self._counter_slot] = self.state.counter_values()
         v[self._faults_index] = int(self.state.faults)
-        lost = self.lost
-        v[self._lost_slot] = (np.count_nonzero(lost), np.bitwise_or.reduce(self._bus_bit[lost]))
+        v[self._lost_slot] = self._lost_figures
         v[self._est_counter_slot] = [
             x
             for est in self.estimators.values()

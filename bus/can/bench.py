@@ -119,10 +119,11 @@ def endpoint_tick(
         pc_bus.shutdown()
         boards_bus.shutdown()
     warm = n_ticks // 10
-    return {role: _stats(s[warm:]) for role, s in samples.items()}
+    return {role: latency_stats(s[warm:]) for role, s in samples.items()}
 
 
-def _stats(samples_s: list[float]) -> dict[str, float]:
+def latency_stats(samples_s: list[float]) -> dict[str, float]:
+    """Median, p99 (µs) and count of latencies given in seconds."""
     us = sorted(s * 1e6 for s in samples_s)
     return {
         "median_us": statistics.median(us),

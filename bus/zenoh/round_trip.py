@@ -20,7 +20,6 @@ as ``python -m bus.zenoh.round_trip {frame-echo,can-echo,zenoh-echo} --connect E
 from __future__ import annotations
 
 import argparse
-import statistics
 import subprocess
 import sys
 import threading
@@ -30,6 +29,7 @@ from typing import Any
 
 import can
 
+from bus.can.bench import latency_stats
 from bus.can.wire import encode_batch, encode_frame
 from bus.config import ZenohConfig
 from bus.errors import PeerTimeoutError
@@ -41,15 +41,6 @@ _STOP = b"stop"
 _STOP_ID = 0x7FF  # the frame that ends a frame echo
 _SIM: dict[str, Any] = {"batch": True, "preserve_timestamps": True}  # the emulator nodes' settings
 _START_S = 20.0  # an echo process's time to start and answer
-
-
-def _stats(samples_s: list[float]) -> dict[str, float]:
-    us = sorted(s * 1e6 for s in samples_s)
-    return {
-        "median_us": statistics.median(us),
-        "p99_us": us[min(len(us) - 1, round(0.99 * (len(us) - 1)))],
-        "n": len(us),
-    }
 
 
 def _spawn(kind: str, ep: str, channel: str, polled: bool) -> subprocess.Popen[str]:
@@ -199,7 +190,7 @@ def frame_vs_bare(n: int = 1000, warmup: int = 50, block: int = 50) -> dict[str,
     finally:
         for p in pings.values():
             p.close()
-    out = {name: {**_stats(t), "payload_bytes": pings[name].payload_bytes}
+    out = {name: {**latency_stats(t), "payload_bytes": pings[name].payload_bytes}
            for name, t in times.items()}  # fmt: skip
     out["hil_zenoh_frame"]["ratio_to_bare"] = (
         out["hil_zenoh_frame"]["median_us"] / out["bare_zenoh_frame"]["median_us"]
@@ -216,7 +207,7 @@ def bare_zenoh_round_trip(
         times = _alternate({"bare": ping}, n, warmup, n)["bare"]
     finally:
         ping.close()
-    return {**_stats(times), "payload_bytes": payload}
+    return {**latency_stats(times), "payload_bytes": payload}
 
 
 def zenoh_can_round_trip(
@@ -242,7 +233,7 @@ def zenoh_can_round_trip(
                 assert bus.recv(timeout=0) is not None
             if i >= warmup:
                 times.append(time.perf_counter() - t0)
-        out = _stats(times)
+        out = latency_stats(times)
         out["frames_per_batch"] = frames_per_batch
         return out
     finally:

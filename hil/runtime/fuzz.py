@@ -129,8 +129,9 @@ class WireFuzzer:
         kinds: tuple[str, ...] = TO_BOARDS_KINDS if direction == "to_boards" else TO_PC_KINDS
         self.kinds = kinds if fd else tuple(k for k in kinds if k != "classic_status")
         self._rng = rng_for(seed, f"fuzz/{bus}/{direction}")
-        nodes = {n for _, n, _ in self.boards}
-        self._free_nodes = [n for n in range(1, 9) if n not in nodes]
+        self._joint_of_node = {n: j for j, n, _ in self.boards}
+        self._free_nodes = [n for n in range(1, 9) if n not in self._joint_of_node]
+        self._counters = self._receiver_counters()
         self.tally: dict[str, int] = {}
 
     def active(self, k: int) -> bool:
@@ -188,14 +189,12 @@ class WireFuzzer:
             data = _flip_length(bytes(CODECS[aid].length), rng, fd)
             return CanFrame(aid, data, t, fd), [f"board/{joint}/rejected_length"]
         if kind == "bit_flip":
-            mine = [
-                f for f in sent if split_id(f.arbitration_id)[1] in {n for _, n, _ in self.boards}
-            ]
+            of = self._joint_of_node
+            mine = [f for f in sent if split_id(f.arbitration_id)[1] in of]
             if not mine:
                 return None
             f = mine[int(rng.integers(len(mine)))]
-            node_of = {n: j for j, n, _ in self.boards}
-            target = node_of[split_id(f.arbitration_id)[1]]
+            target = of[split_id(f.arbitration_id)[1]]
             data = _flip_length(bytes(f.data), rng, fd)
             return CanFrame(f.arbitration_id, data, t, fd), [f"board/{target}/rejected_length"]
         fc = (FC_CMD_TORQUE, FC_CMD_POSITION, FC_CMD_VOLTAGE)[int(rng.integers(3))]
@@ -252,6 +251,9 @@ class WireFuzzer:
 
     def counters(self) -> tuple[str, ...]:
         """Every receiver counter this fuzzer can feed, in a fixed order."""
+        return self._counters
+
+    def _receiver_counters(self) -> tuple[str, ...]:
         if self.direction == "to_pc":
             return ("pc/malformed_frames", "pc/unknown_nodes")
         out = [f"boardhost/{self.bus}/unknown_frames"]

@@ -31,6 +31,7 @@ from hil.runtime.faults import scenario_faults, wire_fuzzer
 from hil.runtime.interfaces import check_multiprocess
 from hil.runtime.multiprocess import SUPERVISOR
 from hil.runtime.nodes import BoardsNode, PcNode, PlantNode, Signals
+from hil.runtime.outside_can import PythonCanOutside
 from hil.runtime.ports import LatestPort, Port, SharedPort, ZenohPort
 from hil.runtime.timing import (
     START_TIMEOUT_S,
@@ -227,7 +228,9 @@ def build_parts(role: str, scenario: Scenario, session: Any) -> NodeSet:
                 ext = scenario.external
                 out.outside_session = open_session(ZenohConfig(listen=ext.listen))
                 outside = gw.open_outside(out.outside_session, robot, graph.buses, ext.socketcan)
-                out.closers += [b.shutdown for b in outside.values() if hasattr(b, "send_failed")]
+                out.closers += [
+                    b.shutdown for b in outside.values() if isinstance(b, PythonCanOutside)
+                ]
                 gw.wait_for_controllers(outside, ext.wait_for_controller_s)
                 gate_node = gw.GatewayNode(period, eps, outside)
                 out.parts.append(Part(spec.name, waiter(eps, "pc"), gate_node.tick))

@@ -107,7 +107,7 @@ class BoardsNode:
         self.dies_at_tick = dies_at_tick
         self.fuzz = fuzz  # frames the PC must reject, after the host's (faults.fuzz)
         self._dead: tuple[float, ...] | None = None
-        self._zero_volts: tuple[float, ...] = ()
+        self._zero_volts = (0.0,) * host_config.n_joints  # a dead host's drivers: no PWM
         self.capture = capture  # the bus's traffic at this host (``can_log``), closed by close()
         self.host = BoardHost()
         self.host.reset(host_config)
@@ -121,7 +121,6 @@ class BoardsNode:
             return self._dead_tick(k, t)
         frames = self.can.receive(t)
         out = self.host.step(t, BoardHostInputs(self.sensors_in.get(k - 1), frames))
-        self._zero_volts = (0.0,) * len(out.voltages.voltage_v)
         self.voltages_out.put(k, out.voltages)
         sent = out.frames if self.fuzz is None else self.fuzz.frames(k, t, out.frames)
         self.can.send(sent, t)

@@ -17,7 +17,7 @@ from typing import Any
 
 import can
 
-from bus.can.message import RawFrame
+from bus.can.message import RawFrame, data_message
 from bus.can.transports import enlarge_receive_buffer, socketcan_status
 from bus.config import CanBusConfig
 from bus.errors import ConfigError
@@ -33,16 +33,9 @@ class PythonCanOutside:
     def send_frames(self, records: Sequence[RawFrame]) -> None:
         """Send ``(timestamp s, id, data, fd)`` records as 11-bit data frames (BRS = FD); the
         kernel stamps them."""
-        for _, aid, data, fd in records:
-            msg = can.Message(
-                arbitration_id=aid,
-                data=data,
-                is_extended_id=False,
-                is_fd=fd,
-                bitrate_switch=fd,
-            )
+        for ts, aid, data, fd in records:
             try:
-                self.bus.send(msg, timeout=0)
+                self.bus.send(data_message(aid, data, fd, ts), timeout=0)
             except can.CanError:
                 self.send_failed += 1
 
