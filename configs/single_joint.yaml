@@ -13,9 +13,13 @@ rates: {physics_hz: 2000, control_hz: 1000}
 files:
   buses: robots/rig/buses.yaml
   actuators: robots/rig/actuators.yaml
+  as_built: robots/rig/as_built.yaml
 pc_link: {latency_ns: 0}
 
 plant:
+  # the robot as built, within the tolerances of files.as_built (what each comes from is
+  # said there); the controllers know only the nominal robot. `as_built: off`: the nominal one
+  as_built: {seed: 1}
   rig:
     link_mass_kg: 1.0
     link_length_m: 0.3

@@ -66,6 +66,19 @@ def summary_table(title: str, rows: dict[str, Any]) -> Table:
     return t
 
 
+def _as_built(value: str | None) -> int | str | None:
+    """``--as-built``: a seed, or ``off`` (BadParameter for anything else)."""
+    if value is None or value == "off":
+        return value
+    try:
+        return int(value)
+    except ValueError:
+        raise typer.BadParameter(f"{value!r}: give an as-built seed (an integer) or off") from None
+
+
+AS_BUILT_HELP = "the robot as built: a seed of plant.as_built, or off (default: the file's)"
+
+
 @app.command()
 def run(
     config: Path = typer.Argument(..., help="scenario YAML, e.g. configs/single_joint.yaml"),
@@ -77,6 +90,7 @@ def run(
     ),
     duration: float | None = typer.Option(None, help="simulated seconds (default: the file's)"),
     seed: int | None = typer.Option(None, help="run seed (default: the file's)"),
+    as_built: str | None = typer.Option(None, help=AS_BUILT_HELP),
     out: Path = typer.Option(Path("out/run"), help="output folder"),
     rerun: Rerun = typer.Option(Rerun.none, help="telemetry: none, save (.rrd), spawn, serve"),
     can: InProcessCan | None = typer.Option(
@@ -105,7 +119,7 @@ def run(
     from hil.runtime import load_scenario, run_scenario, scenario_metrics
 
     try:
-        ov = _overrides(duration, seed)
+        ov = _overrides(duration, seed, as_built)
         if clock is not None:
             ov["clock"] = clock.value
         if can_log is not None:
@@ -352,6 +366,11 @@ def scenarios(
     jobs: int = typer.Option(2, min=1, help="scenarios run at once (spawned processes)"),
     only: list[str] = typer.Option([], help="scenario file stem(s) to run (default: all)"),
     folder: Path = typer.Option(SCENARIO_DIR, "--dir", help="scenario folder"),
+    as_built: list[str] = typer.Option(
+        [],
+        help="the robot as built: seed(s) of plant.as_built or off; several run every "
+        "scenario on each robot, named <scenario>@<value> (default: each file's)",
+    ),
 ) -> None:
     """Run every whole-body scenario of DIR (but defaults.yaml); OUT/<name>/metrics.json and
     OUT/summary.json (fell, passed, errors against bounds, the estimators side by side).
@@ -370,15 +389,28 @@ def scenarios(
     if not files:
         _fail(HilError(f"{folder}: no scenario files"))
         return
-    ov = _overrides(duration, seed)
-    jobs_ = [(str(p), str(out / p.stem), ov, "inprocess") for p in files]
+    robots: list[str | None] = list(as_built) or [None]
+    several = len(robots) > 1
+    runs = [(p, ab, f"{p.stem}@{ab}" if several else p.stem) for ab in robots for p in files]
+    jobs_ = [
+        (str(p), str(out / name), _overrides(duration, seed, ab), "inprocess")
+        for p, ab, name in runs
+    ]
     results = parallel_map(_sweep_one, jobs_, workers=jobs)
-    summary = {p.stem: sweep_row(m) for p, m in zip(files, results, strict=True)}
+    summary = {name: sweep_row(m) for (_, _, name), m in zip(runs, results, strict=True)}
     write_json(out / "summary.json", json_safe(summary))
     console.print(sweep_table(summary))
     n_pass = sum(bool(r["passed"]) for r in summary.values())
     console.print(f"{n_pass}/{len(summary)} passed; wrote {out / 'summary.json'}")
-    claims = paper_claims({p.stem: m for p, m in zip(files, results, strict=True)})
+    by_robot = {
+        ab: paper_claims({p.stem: m for (p, a, _), m in zip(runs, results, strict=True) if a == ab})
+        for ab in robots
+    }
+    all_claims = {f"as_built={ab}": c for ab, c in by_robot.items() if c}
+    claims = by_robot[robots[0]] if not several else {}
+    if several and all_claims:
+        write_json(out / "paper_claims.json", json_safe(all_claims))
+        console.print(f"wrote {out / 'paper_claims.json'} (one set of claims per robot)")
     if claims:
         write_json(out / "paper_claims.json", json_safe(claims))
         for key, c in claims.items():
@@ -547,8 +579,13 @@ def router(
         _fail(e)
 
 
-def _overrides(duration: float | None, seed: int | None) -> dict[str, Any]:
+def _overrides(
+    duration: float | None, seed: int | None, as_built: str | None = None
+) -> dict[str, Any]:
     o: dict[str, Any] = {}
+    ab = _as_built(as_built)
+    if ab is not None:
+        o["as_built"] = ab
     if duration is not None:
         o["duration_s"] = duration
     if seed is not None:
@@ -597,11 +634,30 @@ def push_cmd(
 
 
 @app.command()
-def identify(out: Path = typer.Option(Path("out/identify"))) -> None:
-    """Identify eq. 1 (k_t, R_m, J_m, τ_co, τ_v) by least squares (paper §II.A)."""
-    from hil.experiments.identify import run_identify
+def identify(
+    out: Path = typer.Option(Path("out/identify")),
+    robot: str = typer.Option("rig", help="rig (its one joint) or coman (all 23 joints)"),
+    joint: list[str] = typer.Option([], help="only these joint(s) (default: all)"),
+    quick: bool = typer.Option(False, help="4 s runs instead of 6 s"),
+) -> None:
+    """Identify eq. 1 (k_t, k_e, R_m, J_m, τ_co, τ_v) of every joint by least squares (paper
+    §II.A), each joint's as-built actuator on the rig; writes OUT/identification.json (true /
+    fitted / relative error), OUT/identified.yaml (for a scenario's `boards: {model: FILE}`)
+    and OUT/identification.md."""
+    from hil.experiments.identify import PARAMS, run_identify
 
-    _print_summary(run_identify(out), "identification", out)
+    try:
+        r = run_identify(out, robot, quick=quick, joints=tuple(joint))
+    except ValueError as e:
+        _fail(HilError(str(e)))
+        return
+    t = Table(title=f"identification of {robot}: relative error, %")
+    for c in ("joint", *PARAMS):
+        t.add_column(c)
+    for j, row in r["joints"].items():
+        t.add_row(j, *(f"{100 * row[k]['rel_error']:.2f}" for k in PARAMS))
+    console.print(t)
+    console.print(f"largest: {100 * r['max_rel_error']:.2f} %; wrote {out}")
 
 
 @app.command()

@@ -24,7 +24,7 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-from pydantic import Field, ValidationError, model_validator
+from pydantic import Field, ValidationError, field_validator, model_validator
 
 from boards.config import BoardConfig, BoardHostConfig, MotorModel, TorqueLawConfig
 from bus.config import CanBusConfig, Frozen, LinkConfig, ZenohConfig
@@ -50,6 +50,7 @@ from pc_controller.config import (
 )
 from pc_controller.estimation.config import EstimatorConfig
 from pc_controller.wbc.config import WbcConfig
+from plant.as_built import AsBuiltConfig, AsBuiltTolerances
 from plant.config import (
     ActuatorParams,
     ActuatorsConfig,
@@ -66,6 +67,8 @@ from plant.config import (
 )
 
 CONFIG_DIR = Path(__file__).resolve().parent.parent / "configs"
+STALE_MARGIN_MS = 5.0
+"""A STATUS older than the PC link's delay plus this is stale (``pc/stale_ticks``)."""
 
 
 class RatesConfig(Frozen):
@@ -76,11 +79,13 @@ class RatesConfig(Frozen):
 class RobotFiles(Frozen):
     """The robot's files, relative to the scenario file that names them (absolute once
     loaded): ``buses`` (joints per CAN bus), ``actuators`` (per-joint actuator and sensor
-    parameters) and ``mjcf`` (the model; none for the single-joint rig)."""
+    parameters), ``mjcf`` (the model; none for the single-joint rig) and ``as_built`` (the
+    tolerances within which the robot as built differs from these, for ``plant.as_built``)."""
 
     buses: str
     actuators: str
     mjcf: str | None = None
+    as_built: str | None = None
 
 
 class SupportBox(Frozen):
@@ -132,15 +137,26 @@ class PlantSection(Frozen):
     ft: FtParams = Field(default_factory=FtParams)
     initial: InitialState = Field(default_factory=InitialState)
     pushes: tuple[PushConfig, ...] = ()
+    as_built: AsBuiltConfig | None = Field(
+        None,
+        description="the plant runs a robot built within the robot file's tolerances "
+        "(files.as_built, merged under any given here); `off` or absent: the nominal robot",
+    )
+
+    @field_validator("as_built", mode="before")
+    @classmethod
+    def _off(cls, v: Any) -> Any:
+        return None if v is False or v == "off" else v
 
 
 class BoardsSection(Frozen):
     """Firmware settings shared by every board. The model each law inverts (eq. 1) is
-    ``model`` when given, else each joint's own data-sheet model from the actuator file;
-    ``torque_law.model`` is always replaced by it."""
+    ``model`` when given — one for every joint, or per joint (the file ``hil identify``
+    writes, named by its path relative to the scenario file) — else each joint's own
+    data-sheet model from the actuator file; ``torque_law.model`` is always replaced by it."""
 
     torque_law: TorqueLawConfig = Field(default_factory=TorqueLawConfig)
-    model: MotorModel | None = None
+    model: MotorModel | dict[str, MotorModel] | None = None
     watchdog_timeout_ms: float = Field(20.0, gt=0)
     position_kp_v_per_rad: float = Field(400.0, ge=0)
     position_kd_v_s_per_rad: float = Field(4.0, ge=0)
@@ -176,7 +192,10 @@ class WholeBodyPcSection(Frozen):
     estimators: EstimatorConfig = Field(default_factory=EstimatorConfig)
     wbc: WbcConfig = Field(default_factory=WbcConfig)
     board_lost_after_ms: float = Field(
-        20.0, gt=0, description="a board silent this long is lost: the PC damps the others"
+        20.0,
+        gt=0,
+        description="a board silent this long (beyond the PC link's delay) is lost: the PC "
+        "damps the others",
     )
 
 
@@ -379,6 +398,14 @@ class Scenario(Frozen):
         robot through its CAN buses only."""
         return self.files.mjcf is not None and not self.external_pc
 
+    @property
+    def link_delay_ms(self) -> float:
+        """The PC link's longest one-way delay, ms: latency, jitter and a reordered frame's
+        hold-back. The PC's STATUS ages and its lost-board timer start from it."""
+        link = self.pc_link
+        extra = link.reorder_delay_ns if link.reorder_probability > 0 else 0
+        return (link.latency_ns + link.jitter_ns + extra) * 1e-6
+
     def bus_configs(self) -> dict[str, CanBusConfig]:
         return {
             b: cfg.model_copy(update={"pc_link": self.pc_link})
@@ -394,8 +421,11 @@ class Scenario(Frozen):
 
     def motor_model(self, joint: str) -> MotorModel:
         """The model the boards (and the PC-side loop) invert for ``joint``."""
-        if self.boards.model is not None:
-            return self.boards.model
+        model = self.boards.model
+        if isinstance(model, dict):
+            return model[joint]  # the loader checked that every joint has one
+        if model is not None:
+            return model
         return model_from_actuator(self.actuator(joint))
 
     def plant_config(self) -> PlantConfig:
@@ -433,6 +463,7 @@ class Scenario(Frozen):
             actuators=self.actuators,
             initial=self.plant.initial,
             pushes=self.plant.pushes,
+            as_built=self.plant.as_built,
             **robot,
         )
 
@@ -502,6 +533,7 @@ class Scenario(Frozen):
             accel_feedforward=pc.accel_feedforward,
             pc_loop_velocity_prediction=pc.pc_loop_velocity_prediction,
             injections=pc.injections,
+            stale_after_ms=STALE_MARGIN_MS + self.link_delay_ms,
         )
 
     def _whole_body_pc_config(self, pc: WholeBodyPcSection) -> BodyControllerConfig:
@@ -538,7 +570,8 @@ class Scenario(Frozen):
             joint_velocity_filter_hz=pc.joint_velocity_filter_hz,
             kinematic_base_velocity_filter_hz=pc.kinematic_base_velocity_filter_hz,
             estimators=pc.estimators,
-            board_lost_after_ms=pc.board_lost_after_ms,
+            stale_after_ms=STALE_MARGIN_MS + self.link_delay_ms,
+            board_lost_after_ms=pc.board_lost_after_ms + self.link_delay_ms,
             wbc=pc.wbc.model_copy(
                 update={
                     "joint_torque_limits_nm": {
@@ -590,11 +623,15 @@ def model_from_actuator(a: ActuatorParams) -> MotorModel:
 
 def load_scenario(path: str | Path, **overrides: Any) -> Scenario:
     """Load a scenario file: resolve ``extends`` and the robot files. ``overrides`` (e.g.
-    ``duration_s``, ``seed``) replace top-level fields before validation. Every problem is a
+    ``duration_s``, ``seed``) replace top-level fields before validation; ``as_built`` (a
+    seed, or ``"off"``) sets ``plant.as_built``'s seed or turns it off. Every problem is a
     ConfigError naming the file and field."""
     p = Path(path)
     data = read_with_extends(p)
+    as_built = overrides.pop("as_built", None)
     data.update(overrides)
+    if as_built is not None:
+        _override_as_built(data, as_built)
     zenoh = data.get("zenoh")
     if zenoh is None or isinstance(zenoh, dict):  # the key space follows the robot's name
         data["zenoh"] = {"robot": data.get("robot"), **(zenoh or {})}
@@ -621,6 +658,8 @@ def load_scenario(path: str | Path, **overrides: Any) -> Scenario:
         actuators = ActuatorsConfig.model_validate(read_yaml(act_path))
     except ValidationError as e:
         raise ConfigError(format_validation_error(act_path, e)) from e
+    _merge_tolerances(p, data, resolved.get("as_built"))
+    _read_board_models(p, data, joint_order)
     law = ((data.get("boards") or {}).get("torque_law")) or {}
     if isinstance(law, dict) and "model" in law:
         raise ConfigError(
@@ -655,6 +694,69 @@ def load_scenario(path: str | Path, **overrides: Any) -> Scenario:
         except ValidationError as e:
             raise ConfigError(format_validation_error(f"{p} ({part})", e)) from e
     return sc
+
+
+def _read_board_models(path: Path, data: dict[str, Any], joints: tuple[str, ...]) -> None:
+    """Replace a ``boards.model`` file name by the per-joint models it holds (in place)."""
+    boards = data.get("boards")
+    name = boards.get("model") if isinstance(boards, dict) else None
+    if not isinstance(name, str):
+        return
+    f = (path.parent / name).resolve()
+    if not f.is_file():
+        raise ConfigError(f"{path}: boards.model: {f} does not exist (write one: hil identify)")
+    raw = read_yaml(f).get("joints")
+    if not isinstance(raw, dict):
+        raise ConfigError(f"{f}: joints: expected a mapping joint -> motor model")
+    try:
+        models = {j: MotorModel.model_validate(m) for j, m in raw.items()}
+    except ValidationError as e:
+        raise ConfigError(format_validation_error(f, e)) from e
+    missing, extra = sorted(set(joints) - set(models)), sorted(set(models) - set(joints))
+    if missing or extra:
+        raise ConfigError(
+            f"{f}: joints: a model for every joint of the robot and no other: missing "
+            f"{missing}, not joints of the robot {extra}"
+        )
+    assert isinstance(boards, dict)
+    boards["model"] = {j: m.model_dump() for j, m in models.items()}
+
+
+def _override_as_built(data: dict[str, Any], as_built: int | str) -> None:
+    """``plant.as_built`` of ``data`` off (``"off"``) or drawn from seed ``as_built``."""
+    plant = data.setdefault("plant", {})
+    if not isinstance(plant, dict):
+        return  # the validator names it
+    if as_built == "off":
+        plant["as_built"] = None
+        return
+    built = plant.get("as_built")
+    plant["as_built"] = {**(built if isinstance(built, dict) else {}), "seed": int(as_built)}
+
+
+def _merge_tolerances(path: Path, data: dict[str, Any], tolerances_file: str | None) -> None:
+    """Fill ``plant.as_built.tolerances`` from the robot's tolerance file, under the keys the
+    scenario gives itself (in place)."""
+    plant = data.get("plant")
+    built = plant.get("as_built") if isinstance(plant, dict) else None
+    if not isinstance(built, dict):
+        return  # off, absent, or malformed (the validator names it)
+    if tolerances_file is None:
+        raise ConfigError(
+            f"{path}: plant.as_built: the robot has no tolerance file; name one as "
+            "files.as_built (e.g. ../robots/coman/as_built.yaml) or set plant.as_built: off"
+        )
+    tf = Path(tolerances_file)
+    raw = read_yaml(tf)
+    try:
+        base = AsBuiltTolerances.model_validate(raw.get("tolerances"))
+    except ValidationError as e:
+        raise ConfigError(format_validation_error(tf, e)) from e
+    given = built.get("tolerances") or {}
+    if not isinstance(given, dict):
+        raise ConfigError(f"{path}: plant.as_built.tolerances: expected a mapping, got {given!r}")
+    assert isinstance(plant, dict)
+    plant["as_built"] = {**built, "tolerances": {**base.model_dump(), **given}}
 
 
 def _joint_order(mjcf: str) -> tuple[str, ...]:

@@ -119,7 +119,12 @@ class SingleJointController(Component[PcControllerConfig, PcInputs, PcOutputs]):
             j.tau_ref_nm = ref.torque_nm
         else:
             j.tau_ref_nm = j.pid.update(ref, q, qd) if st is not None else 0.0
-        if not enabled or self.injector.silenced(j.node_id, t_ns):
+        # commands stream to a board IDLE or ENABLED: one whose ENABLE is in flight gets its
+        # first command one link delay after it, not a round trip (its watchdog runs from it)
+        streaming = enabled or (st is not None and st.state == BoardState.IDLE)
+        if not streaming or self.injector.silenced(j.node_id, t_ns):
+            return out
+        if not enabled and out:  # this tick's frame to the IDLE board is its ENABLE
             return out
         mode = self._mode
         if mode == "onboard":

@@ -340,8 +340,9 @@ class WholeBodyController(Component[BodyControllerConfig, PcInputs, PcOutputs]):
     def _frames(self, t_ns: int) -> tuple[tuple[str, tuple[CanFrame, ...]], ...]:
         """This tick's frames per bus, in joint order: ENABLE (retried every
         ``ENABLE_RETRY_NS``) to a board in BOOT or IDLE (or not heard from yet); once
-        ``start_s`` is reached, to every ENABLED board a POSITION command (hold the initial
-        angle) or a TORQUE command (τ_ref, θ̈_ref)."""
+        ``start_s`` is reached, on every other tick to every IDLE or ENABLED board a POSITION
+        command (hold the initial angle) or a TORQUE command (τ_ref, θ̈_ref): an IDLE board
+        ignores it, and the first command after an ENABLE follows it by one tick."""
         st = self.state
         value = self._command_value
         np.copyto(value, self.tau_ref)
@@ -358,7 +359,10 @@ class WholeBodyController(Component[BodyControllerConfig, PcInputs, PcOutputs]):
         booting = (st.state == -1) | (st.state == int(BoardState.BOOT))
         booting |= st.state == int(BoardState.IDLE)
         enable = booting & (t_ns - self._last_enable >= ENABLE_RETRY_NS)
-        command = ~booting & st.enabled & (t_ns >= self._start_ns)
+        # commands stream to a board IDLE or ENABLED: one whose ENABLE is in flight gets its
+        # first command one link delay after it, not a round trip (its watchdog runs from it)
+        idle = st.state == int(BoardState.IDLE)
+        command = ~enable & (st.enabled | idle) & (t_ns >= self._start_ns)
         self._last_enable[enable] = t_ns
         payload = self._encoder.encode(self._seq, value, self.qdd_ref)
         self._seq[command] = (self._seq[command] + 1) & 0xFF

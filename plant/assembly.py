@@ -11,6 +11,7 @@ import numpy.typing as npt
 
 from bus.clock import TickClock, substeps
 from bus.errors import ConfigError
+from plant.as_built import AsBuilt, build
 from plant.config import ActuatorParams, PlantConfig
 from plant.initial_pose import set_initial_pose, settle_into_floor, static_torques
 from plant.model_setup import Joints, PlantIds, actuated_joints, find_ids, load_model
@@ -41,6 +42,8 @@ class Assembly:
     """Initial joint angles, rad."""
     tau_g: Array
     """Static joint torques the springs are preloaded with (zeros unless standing), N·m."""
+    as_built: AsBuilt
+    """The robot run: ``params`` and the model's bodies are its (the nominal ones when off)."""
 
 
 def assemble(config: PlantConfig) -> Assembly:
@@ -61,7 +64,8 @@ def assemble(config: PlantConfig) -> Assembly:
             f"plant.actuators.joints must map every actuated joint of the model to a group: "
             f"missing {missing}, not in the model {extra}"
         )
-    params = tuple(acts.actuator(j) for j in names)
+    as_built = build(model, names, tuple(acts.actuator(j) for j in names), config.as_built)
+    params = as_built.actuators
     hand_index, hand = None, None
     if config.hand is not None:
         if config.hand.joint not in names:
@@ -112,4 +116,5 @@ def assemble(config: PlantConfig) -> Assembly:
         locked=locked,
         q0=q0,
         tau_g=tau_g,
+        as_built=as_built,
     )

@@ -15,6 +15,7 @@ from pydantic import Field, model_validator
 
 from bus.config import Frozen
 from bus.messages import Push
+from plant.as_built import AsBuiltConfig
 
 
 class ActuatorParams(Frozen):
@@ -279,6 +280,8 @@ class PlantConfig(Frozen):
     :func:`plant.robots.rig.build_model`). Its hinges are the actuated joints, each with its
     actuator and sensors from ``actuators``; a free joint, if any, is the floating base. The
     IMU, the F/T sensors, the contact report, pushes and the hand are there when given here.
+    ``as_built``: the plant runs the robot drawn from it (:mod:`plant.as_built`) instead of
+    the model and actuators as given, which stay the controllers' nominal robot.
     ``detailed_signals``: also trace each joint's motor torque, friction torque and raw encoder
     and current readings (the rig's scenarios do; the whole body's trace is large enough).
     """
@@ -297,6 +300,9 @@ class PlantConfig(Frozen):
     pushes: tuple[PushConfig, ...] = ()
     hand: HandConfig | None = None
     detailed_signals: bool = False
+    as_built: AsBuiltConfig | None = Field(
+        None, description="run a robot built within tolerances (plant.as_built); None: nominal"
+    )
 
     @model_validator(mode="after")
     def _one_model(self) -> PlantConfig:

@@ -131,6 +131,9 @@ class Plant(TickedPlant, Component[PlantConfig, PlantInputs, PlantOutputs]):
         self.actuator = NativeActuatorArray(a.params, a.dt_s)
         self.actuator.reset(a.q0 + a.tau_g / self.actuator.k_s)
         self.gravity_torque_nm = a.tau_g
+        self.as_built = a.as_built
+        offsets = a.as_built.encoder_offsets_rad
+        self._encoder_zero_rad = offsets if offsets.any() else None  # both encoders read q + it
         acts = config.actuators
         self.sensors = NativeJointSensorArray(
             [acts.sensors(j) for j in names], [p.gear_ratio for p in a.params], config.seed, names
@@ -279,7 +282,11 @@ class Plant(TickedPlant, Component[PlantConfig, PlantInputs, PlantOutputs]):
         act = self.actuator
         theta, w, cur, tau = act.theta, act.theta_dot, act.current, self._tau
         # spring torques at t_ns: set by the last _prepare
-        m_pos, l_pos, m_tau, m_cur = self.sensors.read(theta, self._q, tau, cur)
+        zero = self._encoder_zero_rad
+        if zero is None:
+            m_pos, l_pos, m_tau, m_cur = self.sensors.read(theta, self._q, tau, cur)
+        else:
+            m_pos, l_pos, m_tau, m_cur = self.sensors.read(theta + zero, self._q + zero, tau, cur)
         # per-joint state at t_ns, one row per joint signal (also the trace's values), in the
         # order of plant.signals.joint_rows, copied in one call
         detail = self._detail

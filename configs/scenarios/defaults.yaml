@@ -14,6 +14,7 @@ files:
   mjcf: ../../plant/robots/coman/coman.xml
   buses: ../robots/coman/buses.yaml
   actuators: ../robots/coman/actuators.yaml
+  as_built: ../robots/coman/as_built.yaml
 pc_link: {latency_ns: 1000000}   # PC <-> bus one CAN cycle each way
 
 boards:
@@ -24,6 +25,9 @@ boards:
   watchdog_timeout_ms: 20
 
 plant:
+  # the robot as built, within the tolerances of files.as_built (what each comes from is
+  # said there); the controllers know only the nominal robot. `as_built: off`: the nominal one
+  as_built: {seed: 1}
   imu: {rate_hz: 200, yaw_drift_rad_s: 0.01, yaw_noise_std_rad: 0.005}
 
 # Rerun (--rerun save|spawn|serve): the robot in 3D at 60 frames per simulated second, the

@@ -13,6 +13,8 @@ from typing import Any, TypeVar
 import numpy as np
 
 from hil.config import CONFIG_DIR, Scenario, load_scenario
+from plant.as_built import built_actuator
+from plant.config import ActuatorParams
 
 T = TypeVar("T")
 R = TypeVar("R")
@@ -20,6 +22,14 @@ R = TypeVar("R")
 
 def base_scenario(name: str = "single_joint.yaml") -> Scenario:
     return load_scenario(CONFIG_DIR / name)
+
+
+def true_actuator(scenario: Scenario, joint: str) -> ActuatorParams:
+    """The actuator the plant runs for ``joint``: the as-built one (``plant.as_built``) or the
+    data sheet's when off. For scoring an experiment, never for a controller."""
+    nominal = scenario.actuator(joint)
+    built = scenario.plant.as_built
+    return nominal if built is None else built_actuator(nominal, joint, built)[0]
 
 
 def deep_update(model: Any, changes: dict[str, Any]) -> Any:

@@ -29,7 +29,7 @@ def _rig_copy(tmp_path: Path, text: str) -> Path:
     """``text`` as a scenario in ``tmp_path``, beside copies of the rig's robot files."""
     rig = tmp_path / "robots" / "rig"
     rig.mkdir(parents=True, exist_ok=True)
-    for f in ("buses.yaml", "actuators.yaml"):
+    for f in ("buses.yaml", "actuators.yaml", "as_built.yaml"):
         shutil.copy(CONFIG_DIR / "robots" / "rig" / f, rig / f)
     p = tmp_path / "bad.yaml"
     p.write_text(text)
@@ -119,3 +119,42 @@ def test_faults_window_and_external_pc_are_validated(tmp_path: Path) -> None:
         load_scenario(bad)
     s = load_scenario(CONFIG_DIR / "single_joint_pc_silent.yaml")
     assert s.faults is not None and s.faults.pc_silent_until_s == 0.8
+
+
+def test_as_built_takes_the_robot_files_tolerances_under_the_scenarios(tmp_path: Path) -> None:
+    text = (CONFIG_DIR / "single_joint.yaml").read_text()
+    s = load_scenario(_rig_copy(tmp_path, text))
+    assert s.plant.as_built is not None and s.plant.as_built.seed == 1
+    assert s.plant.as_built.tolerances.coulomb_friction_rel == 0.30  # the robot file's
+    own = text.replace(
+        "as_built: {seed: 1}", "as_built: {seed: 4, tolerances: {resistance_rel: 0.2}}"
+    )
+    t = load_scenario(_rig_copy(tmp_path, own)).plant.as_built
+    assert t is not None and t.seed == 4 and t.tolerances.resistance_rel == 0.2
+    assert t.tolerances.coulomb_friction_rel == 0.30
+    off = load_scenario(_rig_copy(tmp_path, text.replace("as_built: {seed: 1}", "as_built: off")))
+    assert off.plant.as_built is None and off.plant_config().as_built is None
+    assert load_scenario(_rig_copy(tmp_path, text), as_built="off").plant.as_built is None
+    assert load_scenario(_rig_copy(tmp_path, text), as_built=7).plant.as_built.seed == 7  # type: ignore[union-attr]
+
+
+def test_broken_as_built_configs_name_the_file_and_field(tmp_path: Path) -> None:
+    text = (CONFIG_DIR / "single_joint.yaml").read_text()
+    no_file = _rig_copy(tmp_path, text.replace("  as_built: robots/rig/as_built.yaml\n", ""))
+    with pytest.raises(
+        ConfigError, match=r"plant\.as_built: the robot has no tolerance file.*files\.as_built"
+    ):
+        load_scenario(no_file)
+    f = _rig_copy(tmp_path, text)
+    tol = tmp_path / "robots" / "rig" / "as_built.yaml"
+    tol.write_text(tol.read_text().replace("link_mass_rel: 0.02", "link_mass_rel: -0.02"))
+    with pytest.raises(ConfigError) as e:
+        load_scenario(f)
+    assert str(tol) in str(e.value) and "link_mass_rel" in str(e.value)
+    bad = _rig_copy(
+        tmp_path,
+        text.replace("as_built: {seed: 1}", "as_built: {seed: 1, tolerances: {mass: 0.1}}"),
+    )
+    shutil.copy(CONFIG_DIR / "robots" / "rig" / "as_built.yaml", tol)
+    with pytest.raises(ConfigError, match=r"plant\.as_built\.tolerances\.mass"):
+        load_scenario(bad)

@@ -86,7 +86,12 @@ def test_holding_compares_fairly_and_states_the_claim(tmp_path: Path) -> None:
 
 def test_identification_within_five_percent_with_noise(tmp_path: Path) -> None:
     r = run_identify(tmp_path)
-    for p in ("k_t", "R_m", "J_m", "tau_co", "tau_v"):
-        assert r[p]["rel_error"] < 0.05, (p, r[p])
-        assert r[p]["fitted"] != r[p]["true"]  # a real fit on noisy data, not a copy
-    assert json.loads((tmp_path / "identification.json").read_text())["k_t"]["true"] == 0.04
+    (joint,) = r["joints"]
+    row = r["joints"][joint]
+    for p in ("k_t", "k_e", "R_m", "J_m", "tau_co", "tau_v"):
+        assert row[p]["rel_error"] < 0.05, (p, row[p])
+        assert row[p]["fitted"] != row[p]["true"]  # a real fit on noisy data, not a copy
+    # the truth is the as-built actuator the plant ran, not the data sheet's 0.04 N·m/A
+    on_disk = json.loads((tmp_path / "identification.json").read_text())
+    assert on_disk["joints"][joint]["k_t"]["true"] != 0.04
+    assert on_disk["as_built"]["seed"] == 1
