@@ -536,15 +536,45 @@ def router(
         ["tcp/127.0.0.1:7447"], help="endpoint(s) to listen on, e.g. tcp/0.0.0.0:7447"
     ),
     connect: list[str] = typer.Option([], help="other routers to connect to"),
+    config: Path | None = typer.Option(
+        None, help="scenario YAML: enforce its zenoh.access_control, serve its zenoh.tls"
+    ),
 ) -> None:
     """A Zenoh router (a session in router mode, multicast scouting off): the hub the nodes
     of a deployment join as clients. Runs until Ctrl-C or SIGTERM."""
+    from hil.runtime import load_scenario
     from hil.runtime.router import run_router
 
     try:
-        run_router(listen, connect=connect)
+        zcfg = load_scenario(config).zenoh if config is not None else None
+        run_router(listen, connect=connect, zenoh=zcfg)
     except HilError as e:
         _fail(e)
+
+
+@app.command()
+def certs(
+    out: Path = typer.Option(..., help="folder for ca.pem, ca.key, <name>.pem, <name>.key"),
+    name: list[str] = typer.Option(
+        ["router", "node"], help="one certificate (and common name) per --name"
+    ),
+    host: list[str] = typer.Option(
+        ["localhost", "127.0.0.1", "router"],
+        help="host names / addresses the certificates are valid for (the router's, as the "
+        "nodes connect to it)",
+    ),
+    days: int = typer.Option(365, help="validity, days"),
+) -> None:
+    """Make a private CA and TLS certificates for zenoh.tls (with the openssl tool)."""
+    from hil.certs import make_certs
+
+    try:
+        files = make_certs(out, names=name, hosts=host, days=days)
+    except HilError as e:
+        _fail(e)
+        return
+    for k, v in files.items():
+        console.print(f"{k:>12}: {v}", highlight=False)
 
 
 def _overrides(duration: float | None, seed: int | None) -> dict[str, Any]:

@@ -301,6 +301,12 @@ class Scenario(Frozen):
 
     @model_validator(mode="after")
     def _consistent(self) -> Scenario:
+        router = self.deploy.router
+        if self.zenoh.tls is not None and router is not None and not router.startswith("tls/"):
+            raise ValueError(
+                f"deploy.router: {router} is a plain tcp/ endpoint but zenoh.tls is set: "
+                f"use tls/{router.split('/', 1)[1]}"
+            )
         if self.files.mjcf is None and self.plant.rig is None:
             raise ValueError("plant.rig: a robot without an MJCF is the single-joint rig: give it")
         if self.pc.controller == "whole_body" and self.bounds is None:
@@ -597,7 +603,7 @@ def load_scenario(path: str | Path, **overrides: Any) -> Scenario:
     data.update(overrides)
     zenoh = data.get("zenoh")
     if zenoh is None or isinstance(zenoh, dict):  # the key space follows the robot's name
-        data["zenoh"] = {"robot": data.get("robot"), **(zenoh or {})}
+        data["zenoh"] = _security_files(p, {"robot": data.get("robot"), **(zenoh or {})})
     files = data.get("files")
     if not isinstance(files, dict):
         raise ConfigError(f"{p}: files: expected a mapping with buses, actuators (and mjcf)")
@@ -655,6 +661,40 @@ def load_scenario(path: str | Path, **overrides: Any) -> Scenario:
         except ValidationError as e:
             raise ConfigError(format_validation_error(f"{p} ({part})", e)) from e
     return sc
+
+
+TLS_FILES = (
+    "root_ca_certificate",
+    "listen_certificate",
+    "listen_private_key",
+    "connect_certificate",
+    "connect_private_key",
+)
+
+
+def _security_files(p: Path, zenoh: dict[str, Any]) -> dict[str, Any]:
+    """``zenoh`` with the files of ``access_control.users_file`` and ``tls.*`` made absolute
+    (relative to the scenario file ``p``); ConfigError naming the field and the file when
+    one does not exist (a node would otherwise fail only when its session opens)."""
+    out = dict(zenoh)
+    for section, fields in (("access_control", ("users_file",)), ("tls", TLS_FILES)):
+        sub = out.get(section)
+        if not isinstance(sub, dict):
+            continue
+        sub = dict(sub)
+        for f in fields:
+            v = sub.get(f)
+            if not isinstance(v, str):
+                continue  # absent, or not a path: the model says what it expects
+            path = (p.parent / v).resolve()
+            if not path.is_file():
+                raise ConfigError(
+                    f"{p}: zenoh.{section}.{f}: {path} does not exist (paths are relative to "
+                    "the scenario file; `hil certs --out DIR` makes a CA and certificates)"
+                )
+            sub[f] = str(path)
+        out[section] = sub
+    return out
 
 
 def _joint_order(mjcf: str) -> tuple[str, ...]:

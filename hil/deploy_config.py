@@ -17,12 +17,15 @@ class DeployConfig(Frozen):
     every node joins as a client, talking only through it (None: the nodes form a loopback
     mesh). ``boards``: one board-host process per CAN bus, or every board host in one."""
 
-    router: str | None = Field(None, description="e.g. tcp/127.0.0.1:7447")
+    router: str | None = Field(None, description="e.g. tcp/127.0.0.1:7447, tls/router:7447")
     boards: BoardProcesses = "per_bus"
 
     @field_validator("router")
     @classmethod
     def _endpoint(cls, v: str | None) -> str | None:
-        if v is not None and not v.startswith("tcp/"):
-            raise ValueError(f"deploy.router {v!r} must look like tcp/<host>:<port>")
+        if v is not None and not v.startswith(("tcp/", "tls/")):
+            raise ValueError(
+                f"deploy.router {v!r} must look like tcp/<host>:<port> (or tls/<host>:<port> "
+                "with zenoh.tls)"
+            )
         return v

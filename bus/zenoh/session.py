@@ -30,6 +30,7 @@ import zenoh
 from bus import keys
 from bus.config import ZenohConfig
 from bus.errors import ConfigError, PeerTimeoutError, TransportError
+from bus.zenoh.security import apply_security
 
 LOOPBACK = "127.0.0.1"
 PRIVATE_LISTEN = f"tcp/{LOOPBACK}:0"
@@ -73,7 +74,8 @@ def loopback_endpoint(port: int | None = None) -> str:
 def build_config(
     cfg: ZenohConfig | None = None, *, connect_timeout_s: float | None = None
 ) -> zenoh.Config:
-    """The ``zenoh.Config`` for ``cfg`` (defaults: peer, loopback-private, nothing to connect).
+    """The ``zenoh.Config`` for ``cfg`` (defaults: peer, loopback-private, nothing to connect;
+    access control and TLS: :mod:`bus.zenoh.security`).
 
     ``connect_timeout_s``: opening fails unless a ``connect`` endpoint answers within it
     (by default a peer opens anyway and keeps trying in the background).
@@ -100,6 +102,7 @@ def build_config(
     _insert(z, "listen/endpoints", listen)
     _insert(z, "connect/endpoints", list(cfg.connect))
     _insert(z, "timestamping/enabled", False)
+    apply_security(cfg, lambda key, value: _insert(z, key, value))
     if connect_timeout_s is not None and cfg.connect:
         _insert(z, "connect/timeout_ms", round(connect_timeout_s * 1000))
         _insert(z, "connect/exit_on_failure", True)
@@ -110,7 +113,8 @@ def _insert(z: zenoh.Config, key: str, value: object) -> None:
     try:
         z.insert_json5(key, json.dumps(value))
     except Exception as e:  # zenoh raises ZError; keep the key in the message
-        raise ConfigError(f"zenoh config {key} = {value!r} rejected: {e}") from e
+        shown = "<hidden>" if "password" in key else repr(value)
+        raise ConfigError(f"zenoh config {key} = {shown} rejected: {e}") from e
 
 
 def open_session(

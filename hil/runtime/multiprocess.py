@@ -45,6 +45,7 @@ from bus import keys
 from bus.clock import TickClock
 from bus.errors import PeerTimeoutError, TransportError
 from bus.messages import Ack, encode
+from bus.zenoh.security import check_router_enforces
 from bus.zenoh.session import loopback_endpoint, open_session
 from hil.config import Scenario
 from hil.runtime import realtime as rt
@@ -103,7 +104,10 @@ def supervise_external(
     names = node_names(scenario)
     clock = TickClock(scenario.rates.control_hz)
     n_ticks = clock.ticks_for(scenario.duration_s)
-    zcfg = scenario.zenoh.model_copy(update={"mode": mode, "listen": listen, "connect": connect})
+    zcfg = scenario.zenoh.model_copy(
+        update={"mode": mode, "listen": listen, "connect": connect, "role": SUPERVISOR}
+    )
+    check_router_enforces(zcfg, "hil supervise")
     session = open_session(zcfg, connect_timeout_s=START_TIMEOUT_S if mode == "client" else None)
     try:
         return _supervise(
@@ -160,6 +164,8 @@ def run_multiprocess(
         from hil.runtime.gateway import announce
 
         announce(scenario.robot, listen, graph.buses, out_dir, scenario.external.socketcan)
+    if router is None and scenario.zenoh.access_control.enabled:
+        check_router_enforces(scenario.zenoh, "the multi-process runtime")
     clock = TickClock(scenario.rates.control_hz)
     n_ticks = clock.ticks_for(scenario.duration_s)
     with tempfile.TemporaryDirectory(prefix="hil-mp-") as tmp:
@@ -169,13 +175,20 @@ def run_multiprocess(
         session = None
         try:
             if router is not None:
-                monitor.started(ROUTER, group.start(ROUTER, router_command(router), service=True))
+                monitor.started(
+                    ROUTER, group.start(ROUTER, router_command(router, spec), service=True)
+                )
                 wait_listening(router, START_TIMEOUT_S, lambda: not group.any_exited())
                 if group.any_exited():
                     raise TransportError(group.exit_report())
                 links = {n: ["--connect", router, "--mode", "client"] for n in procs_roles}
                 zcfg = scenario.zenoh.model_copy(
-                    update={"mode": "client", "listen": (), "connect": (router,)}
+                    update={
+                        "mode": "client",
+                        "listen": (),
+                        "connect": (router,),
+                        "role": SUPERVISOR,
+                    }
                 )
             else:
                 endpoints = {n: loopback_endpoint() for n in [*procs_roles, SUPERVISOR]}
@@ -216,9 +229,10 @@ def run_multiprocess(
                 session.close()
 
 
-def router_command(listen: str) -> list[str]:
-    """The command line of a router process (``hil router``) listening on ``listen``."""
-    return [sys.executable, "-m", "hil.runtime.router", "--listen", listen]
+def router_command(listen: str, spec: Path) -> list[str]:
+    """The command line of a router process (``hil router``) listening on ``listen``, with
+    the zenoh section (access control, TLS) of the scenario JSON ``spec``."""
+    return [sys.executable, "-m", "hil.runtime.router", "--listen", listen, "--scenario", str(spec)]
 
 
 def _stats_path(tmp: str, node: str) -> Path:

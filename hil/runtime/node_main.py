@@ -40,9 +40,10 @@ import zenoh
 
 from bus import keys
 from bus.clock import TickClock
-from bus.config import ZenohConfig
+from bus.config import ACL_ROLES, AclRole
 from bus.messages import Ack, encode
 from bus.zenoh.can_bus import shutdown_open_buses
+from bus.zenoh.security import check_router_enforces
 from bus.zenoh.session import close_session, open_session
 from hil.config import Scenario
 from hil.runtime.heap import frozen_heap
@@ -79,7 +80,10 @@ def run_node(
 ) -> int:
     """Run one node of the multi-process runtime until ``ticks`` are done (0 on success).
     ``mode``: ``peer`` (a mesh) or ``client`` (through a router: ``connect`` names it)."""
-    zcfg = ZenohConfig(mode=mode, listen=listen, connect=connect, robot=scenario.robot)
+    zcfg = scenario.zenoh.model_copy(
+        update={"mode": mode, "listen": listen, "connect": connect, "role": acl_role(role)}
+    )
+    check_router_enforces(zcfg, f"node {role}")
     # a client waits for its router (a container may start before the router's)
     session = open_session(zcfg, connect_timeout_s=START_TIMEOUT_S if mode == "client" else None)
     robot = scenario.robot
@@ -133,6 +137,16 @@ def run_node(
     close_session(nodes.outside_session)
     session.close()
     return 0
+
+
+def acl_role(role: str) -> AclRole | None:
+    """The access-control role of a node process (``boards/<bus>`` is ``boards``; an external
+    PC's ``gateway`` holds the PC's CAN endpoints: ``pc``); None for a role that is none of
+    them (:func:`~hil.runtime.node_parts.build_parts` refuses it)."""
+    base = role.split("/", 1)[0]
+    if base == "gateway":
+        return "pc"
+    return base if base in ACL_ROLES else None  # type: ignore[return-value]
 
 
 def load_scenario_json(text: str) -> Scenario:
