@@ -688,9 +688,14 @@ def _security_files(p: Path, zenoh: dict[str, Any]) -> dict[str, Any]:
                 continue  # absent, or not a path: the model says what it expects
             path = (p.parent / v).resolve()
             if not path.is_file():
+                hint = (
+                    "`hil certs --out DIR` makes a CA and certificates"
+                    if section == "tls"
+                    else "one 'user:password' line per role"
+                )
                 raise ConfigError(
                     f"{p}: zenoh.{section}.{f}: {path} does not exist (paths are relative to "
-                    "the scenario file; `hil certs --out DIR` makes a CA and certificates)"
+                    f"the scenario file; {hint})"
                 )
             sub[f] = str(path)
         out[section] = sub
