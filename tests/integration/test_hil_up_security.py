@@ -18,11 +18,11 @@ from pathlib import Path
 import pytest
 import typer.main
 import yaml
+from test_hil_up import ENV, ROOT, SINGLE_JOINT, UP_TIMEOUT_S, hil_up, lines_of
 
 from bus.zenoh.session import loopback_endpoint
 from hil.certs import make_certs
 from hil.runtime import load_scenario, run_scenario
-from tests.integration.test_hil_up import ENV, ROOT, SINGLE_JOINT, UP_TIMEOUT_S, hil_up, lines_of
 
 _TCP_LISTEN = "0A"
 
