@@ -19,7 +19,13 @@ from bus.config import AccessControlConfig, TlsConfig, ZenohConfig
 from bus.errors import ConfigError, TransportError
 from bus.zenoh.can_bus import ZenohCanBus
 from bus.zenoh.security import acl_json
-from bus.zenoh.session import build_config, close_session, loopback_endpoint, open_session
+from bus.zenoh.session import (
+    build_config,
+    close_session,
+    loopback_endpoint,
+    open_session,
+    wait_until_matched,
+)
 from hil.certs import make_certs
 
 ROBOT = "rig"
@@ -98,8 +104,7 @@ def test_only_the_pc_commands_the_boards_and_only_the_plant_publishes_sensors(
         pub_foreign = foreign.declare_publisher(keys.plant_sensors(ROBOT))
         pub_marker = foreign.declare_publisher(keys.push(ROBOT))
         for p in (pub_plant, pub_foreign, pub_marker):
-            p_ok = p.matching_status.matching
-            assert p_ok or _wait_matching(p), f"{p.key_expr}: no subscriber seen"
+            wait_until_matched(p, 10.0)  # the boards' subscribers are known to every sender
         for i in range(N):  # COMMAND frames (function code 0x2, node 1) from both
             intruder.send(
                 can.Message(arbitration_id=0x201, data=b"\xee" + bytes([i]), is_extended_id=False)
@@ -135,13 +140,6 @@ def test_only_the_pc_commands_the_boards_and_only_the_plant_publishes_sensors(
     refused_sensors = N - sum(g.startswith(b"foreign") for g in sensors.got)
     assert refused_sensors == N
     assert markers.got == [b"done"]  # the foreign session itself is connected and heard
-
-
-def _wait_matching(pub: zenoh.Publisher) -> bool:
-    from bus.zenoh.session import wait_until_matched
-
-    wait_until_matched(pub, 10.0)
-    return True
 
 
 def test_the_router_refuses_sessions_without_a_valid_login(
@@ -234,7 +232,7 @@ def test_mtls_lets_in_the_sessions_with_the_cas_certificate_only(pki: tuple[Path
         inbox = Inbox()
         sub = a.declare_subscriber("hil/rig/plant/sensors", inbox.on)
         pub = b.declare_publisher("hil/rig/plant/sensors")
-        _wait_matching(pub)
+        wait_until_matched(pub, 10.0)
         pub.put(b"over tls")
         inbox.wait_for(b"over tls")
         sub.undeclare()
