@@ -263,3 +263,21 @@ def test_tls_config_errors(pki: tuple[Path, Path]) -> None:
         build_config(ZenohConfig(mode="router", listen=("tls/127.0.0.1:1",), tls=tls))
     with pytest.raises(ConfigError, match="connect_certificate"):
         build_config(ZenohConfig(mode="client", connect=("tls/127.0.0.1:1",), tls=tls))
+
+
+def test_each_node_process_logs_in_as_its_role() -> None:
+    from hil.runtime.node_main import acl_role
+
+    assert [acl_role(r) for r in ("plant", "boards", "boards/left_leg", "pc", "gateway")] == [
+        "plant",
+        "boards",
+        "boards",
+        "pc",
+        "pc",  # an external PC's gateway holds the PC's CAN endpoints
+    ]
+    assert acl_role("telemetry") is None  # no login: the router refuses it
+
+
+def test_hil_certs_refuses_a_name_that_is_not_a_file_name(tmp_path: Path) -> None:
+    with pytest.raises(ConfigError, match=r"--name '\.\./x'"):
+        make_certs(tmp_path, names=("../x",))
