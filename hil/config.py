@@ -197,6 +197,16 @@ class WholeBodyPcSection(Frozen):
         description="a board silent this long (beyond the PC link's delay) is lost: the PC "
         "damps the others",
     )
+    torque_loop: Literal["onboard", "pc"] = Field(
+        "onboard",
+        description="where the joint torque loops run: on the boards, or on the PC behind the "
+        "link (the paper's alternative; VOLTAGE commands)",
+    )
+    pc_torque_law: TorqueLawConfig | None = Field(
+        None,
+        description="torque_loop pc: the law the PC runs (default: the boards' torque_law), "
+        "inverting the boards' model of each joint",
+    )
 
 
 class Bounds(Frozen):
@@ -542,6 +552,18 @@ class Scenario(Frozen):
             stale_after_ms=STALE_MARGIN_MS + self.link_delay_ms,
         )
 
+    def _pc_torque_loop(self, pc: WholeBodyPcSection) -> dict[str, Any]:
+        """``pc_torque_laws`` and ``voltage_limits_v`` of ``torque_loop: pc`` (empty else)."""
+        if pc.torque_loop != "pc":
+            return {}
+        law = pc.pc_torque_law or self.boards.torque_law
+        return {
+            "pc_torque_laws": tuple(
+                law.model_copy(update={"model": self.motor_model(j)}) for j in self.joint_order
+            ),
+            "voltage_limits_v": tuple(self.actuator(j).supply_voltage_v for j in self.joint_order),
+        }
+
     def _whole_body_pc_config(self, pc: WholeBodyPcSection) -> BodyControllerConfig:
         if self.files.mjcf is None:
             raise ConfigError("pc.controller whole_body needs the robot's MJCF (files.mjcf)")
@@ -578,6 +600,8 @@ class Scenario(Frozen):
             estimators=pc.estimators,
             stale_after_ms=STALE_MARGIN_MS + self.link_delay_ms,
             board_lost_after_ms=pc.board_lost_after_ms + self.link_delay_ms,
+            torque_loop=pc.torque_loop,
+            **self._pc_torque_loop(pc),
             wbc=pc.wbc.model_copy(
                 update={
                     "joint_torque_limits_nm": {

@@ -10,6 +10,7 @@ from typing import Literal
 
 from pydantic import Field, model_validator
 
+from boards.config import TorqueLawConfig
 from bus.config import Frozen
 from pc_controller.estimation.config import EstimatorConfig
 from pc_controller.wbc.config import WbcConfig
@@ -122,6 +123,17 @@ class BodyControllerConfig(Frozen):
         0.0, ge=0, description="PC-side first-order low-pass on joint velocities (0: off)"
     )
     start_s: float = Field(0.005, ge=0, description="commands start once boards are enabled")
+    torque_loop: Literal["onboard", "pc"] = Field(
+        "onboard",
+        description="where the joint torque loops run: on the boards (TORQUE commands) or on "
+        "the PC behind the link (VOLTAGE commands; pc_controller.pc_torque_loop)",
+    )
+    pc_torque_laws: tuple[TorqueLawConfig, ...] = Field(
+        (), description="torque_loop pc: each joint's law and motor model (joint order)"
+    )
+    voltage_limits_v: tuple[float, ...] = Field(
+        (), description="torque_loop pc: each joint's supply voltage, V (joint order)"
+    )
 
     @model_validator(mode="after")
     def _consistent(self) -> BodyControllerConfig:
@@ -129,6 +141,12 @@ class BodyControllerConfig(Frozen):
             raise ValueError(
                 f"initial_joint_positions_rad has {len(self.initial_joint_positions_rad)} "
                 f"values for {len(self.joints)} joints"
+            )
+        if self.torque_loop == "pc" and not (
+            len(self.pc_torque_laws) == len(self.voltage_limits_v) == len(self.joints)
+        ):
+            raise ValueError(
+                "torque_loop pc: pc_torque_laws and voltage_limits_v need one entry per joint"
             )
         seen: set[tuple[str, int]] = set()
         for j in self.joints:

@@ -99,6 +99,8 @@ class BodyJointState:
         self.position_rad = self._held[c["LinkPosition"]]
         self.motor_position_rad = self._held[c["MotorPosition"]]
         self.torque_nm = self._held[c["Torque"]]
+        self.voltage_v = self._held[c["Voltage"]]  # what the board applied (the PC's loop)
+        self.cmd_seq = self._held[c["CmdSeq"]]  # the command it applied it for
         self.velocity_rad_s = np.zeros(n)
         self.valid = np.zeros(n, dtype=bool)
         self.enabled = np.zeros(n, dtype=bool)

@@ -20,7 +20,15 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from bus.can.codec import CODECS, FC_CMD_POSITION, FC_CMD_TORQUE, FC_STATUS, frame_id, split_id
+from bus.can.codec import (
+    CODECS,
+    FC_CMD_POSITION,
+    FC_CMD_TORQUE,
+    FC_CMD_VOLTAGE,
+    FC_STATUS,
+    frame_id,
+    split_id,
+)
 from bus.can.codec_compile import Sig
 
 # struct format character -> numpy scalar type
@@ -69,34 +77,48 @@ class StatusDecoder:
 
 
 # what fills each signal of a command frame: a column of the per-slot raw matrix in encode
-_ROLE = {"Seq": 0, "Flags": 1, "TorqueRef": 2, "PositionRef": 2, "AccelRef": 3, "Reserved": 4}
+_ROLE = {
+    "Seq": 0,
+    "Flags": 1,
+    "TorqueRef": 2,
+    "PositionRef": 2,
+    "VoltageRef": 2,
+    "AccelRef": 3,
+    "Reserved": 4,
+}
 
 
 class CommandEncoder:
-    """The TORQUE (τ_ref N·m, θ̈_ref rad/s²) or POSITION (rad) command of every board slot.
+    """The TORQUE (τ_ref N·m, θ̈_ref rad/s²), POSITION (rad) or VOLTAGE (V) command of every
+    board slot.
 
     ``node_ids[i]``: the board of slot i; ``position_mode[i]``: slot i sends POSITION
-    commands (stiff joints), else TORQUE. ``ids[i]`` is the arbitration id of slot i's
-    command and :meth:`encode` returns all slots' payloads end to end, ``length`` bytes each.
+    commands (stiff joints), else ``voltage_mode[i]``: VOLTAGE (the torque loop on the PC),
+    else TORQUE. ``ids[i]`` is the arbitration id of slot i's command and :meth:`encode`
+    returns all slots' payloads end to end, ``length`` bytes each.
 
     The two scaled signals of every slot (the reference, AccelRef) are converted as one
     (2 × slots) matrix in preallocated buffers: six numpy calls per tick for all frames.
     """
 
-    def __init__(self, node_ids: Sequence[int], position_mode: Sequence[bool]) -> None:
-        codecs = [
-            CODECS[frame_id(FC_CMD_POSITION if pos else FC_CMD_TORQUE, node)]
-            for node, pos in zip(node_ids, position_mode, strict=True)
+    def __init__(
+        self,
+        node_ids: Sequence[int],
+        position_mode: Sequence[bool],
+        voltage_mode: Sequence[bool] | None = None,
+    ) -> None:
+        volt = voltage_mode if voltage_mode is not None else [False] * len(node_ids)
+        fcs = [
+            FC_CMD_POSITION if p else FC_CMD_VOLTAGE if v else FC_CMD_TORQUE
+            for p, v in zip(position_mode, volt, strict=True)
         ]
+        codecs = [CODECS[frame_id(fc, node)] for fc, node in zip(fcs, node_ids, strict=True)]
         lengths = {c.length for c in codecs}
         if len(lengths) != 1:
             raise ValueError("TORQUE and POSITION commands must have the same length")
         self.length = lengths.pop()
         self.is_fd = codecs[0].is_fd if codecs else False
-        self.ids = [
-            frame_id(FC_CMD_POSITION if p else FC_CMD_TORQUE, n)
-            for n, p in zip(node_ids, position_mode, strict=True)
-        ]
+        self.ids = [frame_id(fc, n) for fc, n in zip(fcs, node_ids, strict=True)]
         self._packer = struct.Struct("<" + "".join(c.layout.format[1:] for c in codecs))
         # per slot, row 0: the reference signal (TorqueRef or PositionRef), row 1: AccelRef
         value = [next(s for s in c.signals if _ROLE[s.name] == 2) for c in codecs]
@@ -118,8 +140,8 @@ class CommandEncoder:
         self._raw = np.zeros((len(codecs), len(_ROLE)), dtype=np.int64)
 
     def encode(self, seq: np.ndarray, value: np.ndarray, accel_rad_s2: np.ndarray) -> bytes:
-        """``value[i]``: slot i's τ_ref (N·m) or position (rad); ``accel_rad_s2[i]``: θ̈_ref
-        (TORQUE slots only); ``seq`` the sequence numbers (0–255)."""
+        """``value[i]``: slot i's τ_ref (N·m), position (rad) or voltage (V);
+        ``accel_rad_s2[i]``: θ̈_ref (TORQUE slots only); ``seq`` the sequence numbers (0–255)."""
         phys, x = self._physical, self._scaled
         phys[0] = value
         phys[1] = accel_rad_s2

@@ -54,6 +54,7 @@ from pc_controller.estimation import (
     StagedEstimator,
 )
 from pc_controller.estimation.chains import BaseFrameKinematics
+from pc_controller.pc_torque_loop import PcTorqueLoop
 from pc_controller.robot import RobotModel
 from pc_controller.wbc import WholeBodyId
 
@@ -125,8 +126,21 @@ class WholeBodyController(Component[BodyControllerConfig, PcInputs, PcOutputs]):
         # (index of its bus in self._buses, node id, stiff position control?, hold angle)
         self._buses = tuple(sorted({j.bus for j in config.joints}))
         self._joint_plan = tuple((self._buses.index(j.bus), j.node_id) for j in config.joints)
+        on_pc = config.torque_loop == "pc"
+        self.torque_loop = (
+            PcTorqueLoop(
+                config.pc_torque_laws,
+                [not j.position_joint for j in config.joints],
+                config.voltage_limits_v,
+                self.dt_s,
+            )
+            if on_pc
+            else None
+        )
         self._encoder = CommandEncoder(
-            [j.node_id for j in config.joints], [j.position_joint for j in config.joints]
+            [j.node_id for j in config.joints],
+            [j.position_joint for j in config.joints],
+            [on_pc and not j.position_joint for j in config.joints],
         )
         # per bus, the command of each of its joints (in joint order): (id, payload slice)
         width = self._encoder.length
@@ -345,7 +359,16 @@ class WholeBodyController(Component[BodyControllerConfig, PcInputs, PcOutputs]):
         ignores it, and the first command after an ENABLE follows it by one tick."""
         st = self.state
         value = self._command_value
-        np.copyto(value, self.tau_ref)
+        if self.torque_loop is None:
+            np.copyto(value, self.tau_ref)
+        else:  # the joints' torque laws here: VOLTAGE commands
+            cmd = np.nan_to_num(st.cmd_seq, nan=-1.0).astype(np.int64)
+            age = np.where(cmd < 0, 1, np.maximum(1, (self._seq - cmd) & 0xFF))
+            v = self.torque_loop.step(
+                st.status_t_ns, st.motor_position_rad, st.torque_nm, st.voltage_v, age,
+                self.tau_ref, self.qdd_ref,
+            )  # fmt: skip
+            np.copyto(value, v)
         np.copyto(value, self.q0_j, where=self.position_joint)
         if t_ns >= self._start_ns and _all(st.enabled):  # running: a command to every board
             payload = self._encoder.encode(self._seq, value, self.qdd_ref)

@@ -54,8 +54,11 @@ def test_command_encoder_is_byte_identical_to_encode_command(seed: int) -> None:
     rng = np.random.default_rng(seed)
     n = 8
     nodes = list(range(1, n + 1))
-    position = [bool(x) for x in rng.integers(0, 2, n)]
-    enc = CommandEncoder(nodes, position)
+    kind = rng.integers(0, 3, n)  # torque, position, voltage
+    kind[:3] = (0, 1, 2)
+    position = [bool(k == 1) for k in kind]
+    voltage = [bool(k == 2) for k in kind]
+    enc = CommandEncoder(nodes, position, voltage)
     seq = rng.integers(0, 256, n)
     value = rng.uniform(-80.0, 80.0, n)  # beyond the torque range: saturates
     value[0] = 0.001  # exactly half a step: round half to even
@@ -63,7 +66,7 @@ def test_command_encoder_is_byte_identical_to_encode_command(seed: int) -> None:
     accel = rng.uniform(-4000.0, 4000.0, n)
     payload = enc.encode(seq, value, accel)
     for i in range(n):
-        mode = Mode.POSITION if position[i] else Mode.TORQUE
+        mode = Mode.POSITION if position[i] else Mode.VOLTAGE if voltage[i] else Mode.TORQUE
         ref = encode_command(Command(nodes[i], mode, int(seq[i]), float(value[i]), float(accel[i])))
         assert enc.ids[i] == ref.arbitration_id
         assert payload[i * enc.length : (i + 1) * enc.length] == ref.data
