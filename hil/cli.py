@@ -642,16 +642,48 @@ def holding_cmd(out: Path = typer.Option(Path("out/holding"))) -> None:
     _print_summary(run_holding(out), "holding", out)
 
 
+@experiment.command("delay-placement")
+def delay_placement_cmd(
+    out: Path = typer.Option(Path("out/delay_placement")),
+    quick: bool = typer.Option(False, help="shorter runs and fewer bisection steps"),
+    workers: int = typer.Option(2, min=1, help="cells run at once (spawned processes)"),
+    scheduler: str | None = typer.Option(
+        None, help="a Dask scheduler's address (tcp://host:8786): run the cells there"
+    ),
+    delay: list[float] = typer.Option([], help="one-way delay(s), ms (default: the sweep's)"),
+) -> None:
+    """The whole robot against the PC link's delay × torque-loop placement (on-board, PC):
+    stance, 1 Hz rotation, push recovery, the joint's 1 Hz lag; writes OUT/results.csv,
+    results.md, summary.json and plots. Cells are cached (OUT/cache): a rerun resumes."""
+    from dataclasses import replace
+
+    from hil.experiments.cells import SchedulerError
+    from hil.experiments.delay_placement import QUICK, Settings, run_delay_placement
+
+    st = QUICK if quick else Settings()
+    if delay:
+        st = replace(st, delays_ms=tuple(delay))
+    try:
+        s = run_delay_placement(out, quick, workers=workers, scheduler=scheduler, settings=st)
+    except SchedulerError as e:
+        _fail(e)
+        return
+    console.print((out / "results.md").read_text(), markup=False)
+    c = s["cells"]
+    console.print(f"{c['total']} cells ({c['cached']} cached, {c['ran']} run); wrote {out}")
+
+
 @experiment.command("push")
 def push_cmd(
     out: Path = typer.Option(Path("out/push")),
     quick: bool = typer.Option(False, help="fewer bisection steps and shorter runs"),
     workers: int = typer.Option(2, min=1, help="trials run at once (spawned processes)"),
+    as_built: str | None = typer.Option(None, help=AS_BUILT_HELP),
 ) -> None:
     """Largest survivable impulse at the waist, front/back/side, by bisection (paper §V.B)."""
     from hil.experiments.push import run_push
 
-    s = run_push(out, quick=quick, workers=workers)
+    s = run_push(out, quick=quick, workers=workers, as_built=_as_built(as_built))
     t = Table(title="largest survived push impulse at the waist")
     for c in ("direction", "survived (N·s)", "fell (N·s)", "trials"):
         t.add_column(c)

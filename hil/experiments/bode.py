@@ -42,6 +42,7 @@ from hil.experiments.common import (
     write_json,
 )
 from hil.runtime import run_scenario
+from hil.trace import TraceRecorder
 
 AMPLITUDE_NM = {"held": 3.0, "free": 1.0}
 HOLD_STIFFNESS, HOLD_DAMPING = 1000.0, 5.0
@@ -145,7 +146,15 @@ def scenario_for(
 
 def _measure(job: tuple[str, bool, float, float]) -> complex:
     scenario_json, pc_loop, freq, settle_s = job
-    s = Scenario.model_validate_json(scenario_json)
+    h, _ = measure(Scenario.model_validate_json(scenario_json), pc_loop, freq, settle_s)
+    return h
+
+
+def measure(
+    s: Scenario, pc_loop: bool, freq: float, settle_s: float
+) -> tuple[complex, TraceRecorder]:
+    """Run ``s`` and fit τ/τ_ref at ``freq`` over whole periods after ``settle_s``, where the
+    loop sees them (on the board, or on the PC for ``pc_loop``); the response and the trace."""
     tr = run_scenario(s).trace
     side = "pc" if pc_loop else "board"
     ref = tr.column(f"{side}/joint/tau_ref_nm")
@@ -156,7 +165,7 @@ def _measure(job: tuple[str, bool, float, float]) -> complex:
     sel = t >= t[-1] - n_per * period
     a_ref = fit_sinusoid(t[sel], ref[sel], freq)
     a_tau = fit_sinusoid(t[sel], tau[sel], freq)
-    return a_tau / a_ref
+    return a_tau / a_ref, tr
 
 
 def response(

@@ -57,6 +57,8 @@ class PushSettings:
     directions: tuple[str, ...] = tuple(DIRECTIONS)
     workers: int = 2
     baseline: bool = True  # False: the unpushed run is not tried (its survival assumed)
+    as_built: int | str | None = None  # the robot as built: a seed, "off" (None: the file's)
+    scenario_json: str | None = None  # the scenario itself (then ``scenario`` is not read)
 
     @property
     def duration_s(self) -> float:
@@ -70,7 +72,7 @@ def trial(job: tuple[PushSettings, str, float]) -> dict[str, Any]:
     """One run: ``impulse`` N·s along ``direction`` (a key of :data:`DIRECTIONS`; any for
     impulse 0); the trial's record (in a spawned process)."""
     from hil.body_metrics import body_metrics
-    from hil.config import load_scenario
+    from hil.config import Scenario, load_scenario
     from hil.runtime.inprocess import run_inprocess
     from plant.config import PushConfig
 
@@ -78,7 +80,12 @@ def trial(job: tuple[PushSettings, str, float]) -> dict[str, Any]:
     rec: dict[str, Any] = {"impulse_n_s": impulse, "force_n": impulse / s.push_duration_s}
     t0 = time.perf_counter()
     try:
-        sc = load_scenario(s.scenario)
+        if s.scenario_json is not None:
+            sc = Scenario.model_validate_json(s.scenario_json)
+        else:
+            sc = load_scenario(
+                s.scenario, **({} if s.as_built is None else {"as_built": s.as_built})
+            )
         pushes: tuple[PushConfig, ...] = ()
         if impulse > 0:
             push = PushConfig(

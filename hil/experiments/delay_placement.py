@@ -1,0 +1,247 @@
+"""``hil experiment delay-placement``: where should the torque loops run, and what does the
+PC link's delay cost? (paper §II and Fig. 4a: the on-board loop against the PC loop behind a
+~15 ms round trip).
+
+The whole robot (``configs/scenarios/``), the PC link's one-way delay swept over
+:data:`DELAYS_MS` × the torque-loop placement {on-board, PC} (``pc.torque_loop``; on the PC
+the boards' FF+P law with the Bode experiment's PC gains, :data:`PC_LAW`). Per cell:
+
+* ``stance`` (quiet stance) and ``yaw`` (the 1 Hz vertical rotation, ``yaw_1hz``): fell, CoM and
+  torso RMS error, torque-tracking RMS error (the plant's spring torque against the PC's τ_ref,
+  over the torque joints, after the start) and, in ``yaw``, the phase lag at 1 Hz of the
+  torque behind τ_ref on the joint with the largest 1 Hz τ_ref;
+* ``push_front``, ``push_side``: the largest survivable impulse at the waist, by bisection
+  (:mod:`hil.experiments.push`);
+* ``bode``: the single joint's torque loop at 1 Hz (:mod:`hil.experiments.bode`: on the board,
+  or on the PC behind the same link), gain and phase lag where the loop sees them.
+
+A cell whose run raised a board fault (or broke) reports it in its row instead of numbers.
+Cells are cached by their configuration's hash under ``OUT/cache`` and run in parallel
+(:mod:`hil.experiments.cells`): locally, or on a Dask cluster.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from hil.config import CONFIG_DIR, Scenario, load_scenario
+from hil.experiments import bode
+from hil.experiments.cells import run_cells
+from hil.experiments.common import base_scenario, deep_update, fit_sinusoid
+from hil.experiments.push import PushSettings, Search, _Inline, _search
+
+DELAYS_MS = (0.0, 1.0, 2.0, 5.0, 7.5, 10.0)
+PLACEMENTS = ("onboard", "pc")
+PC_LAW = {"law": "ffp", "kp_v_per_nm": bode.PC_FFP_KP, "coulomb_factor": bode.PC_COULOMB_FACTOR}
+SCENARIOS = CONFIG_DIR / "scenarios"
+SETTLE_S = 0.5  # the start the tracking errors leave out
+
+
+@dataclass(frozen=True)
+class Settings:
+    """Durations of one sweep (simulated seconds)."""
+
+    stance_s: float = 5.0
+    yaw_s: float = 5.0
+    push: PushSettings = field(
+        default_factory=lambda: PushSettings(baseline=False, directions=("front",), workers=1)
+    )
+    bode_settle_s: float = 2.0
+    bode_measure_s: float = 3.0
+    delays_ms: tuple[float, ...] = DELAYS_MS
+    placements: tuple[str, ...] = PLACEMENTS
+
+
+QUICK = Settings(
+    stance_s=1.5,
+    yaw_s=2.5,  # the rotation at full amplitude from 1.5 s: one whole period
+    push=PushSettings(
+        push_at_s=0.3, after_s=1.0, steps=3, baseline=False, directions=("front",), workers=1
+    ),
+    bode_settle_s=1.0,
+    bode_measure_s=2.0,
+)
+
+
+def body_scenario(name: str, delay_ms: float, placement: str, duration_s: float) -> Scenario:
+    """Scenario ``name`` of ``configs/scenarios/`` at this delay and placement."""
+    s = load_scenario(SCENARIOS / f"{name}.yaml", duration_s=duration_s)
+    change: dict[str, Any] = {
+        "pc_link.latency_ns": round(delay_ms * 1e6),
+        "pc.torque_loop": placement,
+    }
+    if placement == "pc":
+        change["pc.pc_torque_law"] = PC_LAW
+    return deep_update(s, change)
+
+
+def bode_scenario(delay_ms: float, placement: str, settle_s: float, measure_s: float) -> Scenario:
+    """The rig's torque loop driven by a 1 Hz τ_ref sine, on the board or on the PC."""
+    base = base_scenario()
+    if placement == "pc":
+        c = bode.Controller("ffp_pc", PC_LAW, pc_loop=True)
+    else:  # the boards' FF+P gain, the same feed-forward (c) as the PC's: only the place differs
+        kp = base.boards.torque_law.kp_v_per_nm
+        c = bode.Controller("ffp_onboard", {**PC_LAW, "kp_v_per_nm": kp})
+    s = bode.scenario_for(base, c, 1.0, quick=True)
+    return deep_update(
+        s,
+        {"duration_s": settle_s + measure_s, "pc_link.latency_ns": round(delay_ms * 1e6)},
+    )
+
+
+def cells(settings: Settings) -> list[dict[str, Any]]:
+    """Every cell of the sweep, JSON-ready (the scenario in it: its hash is the cache key)."""
+    out = []
+    for d in settings.delays_ms:
+        for p in settings.placements:
+            at = {"delay_ms": d, "placement": p}
+            for kind, name, dur in (
+                ("stance", "stance", settings.stance_s),
+                ("yaw", "yaw_1hz", settings.yaw_s),
+            ):
+                s = body_scenario(name, d, p, dur)
+                out.append({**at, "kind": kind, "scenario": s.model_dump_json()})
+            for direction in ("front", "side"):
+                s = body_scenario("stance", d, p, settings.push.duration_s)
+                push = replace(settings.push, directions=(direction,))
+                out.append(
+                    {**at, "kind": f"push_{direction}", "scenario": s.model_dump_json(),
+                     "push": {k: v for k, v in asdict(push).items() if k != "scenario_json"}}
+                )  # fmt: skip
+            s = bode_scenario(d, p, settings.bode_settle_s, settings.bode_measure_s)
+            out.append(
+                {**at, "kind": "bode", "scenario": s.model_dump_json(),
+                 "settle_s": settings.bode_settle_s}
+            )  # fmt: skip
+    return out
+
+
+def run_cell(cell: dict[str, Any]) -> dict[str, Any]:
+    """One cell's record (in a worker process)."""
+    kind = cell["kind"]
+    if kind in ("stance", "yaw"):
+        return _body_cell(Scenario.model_validate_json(cell["scenario"]), kind == "yaw")
+    if kind.startswith("push_"):
+        return _push_cell(cell)
+    if kind == "bode":
+        return _bode_cell(Scenario.model_validate_json(cell["scenario"]), cell["settle_s"])
+    raise ValueError(f"unknown cell kind {kind!r}")
+
+
+def _body_cell(s: Scenario, yaw: bool) -> dict[str, Any]:
+    from hil.body_metrics import body_run_metrics
+    from hil.runtime import run_scenario
+
+    r = run_scenario(s)
+    m = body_run_metrics(r, s)
+    rec: dict[str, Any] = {
+        "fell": m["fell"],
+        "fell_at_s": m["fell_at_s"],
+        "com_rms_error_m": m["com_rms_error_m"],
+        "torso_rms_error_rad": m["torso_rms_error_rad"],
+        "faults_raised": m["faults_raised"],
+        "trace_sha256": m["trace_sha256"],
+    }
+    tr = r.trace
+    t = tr.time_s()
+    arms = set(s.whole_body_pc.position_joints)
+    joints = [j for j in s.joint_order if j not in arms]
+    end = len(t) if m["fell_at_s"] is None else int(np.searchsorted(t, m["fell_at_s"]))
+    keep = slice(int(np.searchsorted(t, SETTLE_S)), end)
+    ref = np.stack([tr.column(f"pc/{j}/tau_ref_nm") for j in joints])
+    tau = np.stack([tr.column(f"plant/{j}/spring_torque_nm") for j in joints])
+    err = (tau - ref)[:, keep]
+    rec["torque_rms_error_nm"] = float(np.sqrt(np.mean(err * err))) if err.size else math.nan
+    if yaw:
+        rec.update(_torque_lag_at_1hz(t, joints, ref, tau, s, m["fell"]))
+    return rec
+
+
+def _torque_lag_at_1hz(
+    t: np.ndarray, joints: list[str], ref: np.ndarray, tau: np.ndarray, s: Scenario, fell: bool
+) -> dict[str, Any]:
+    """Phase lag (ms) at 1 Hz of τ behind τ_ref, whole periods once the motion's fade-in is
+    over, on the joint whose τ_ref has the largest 1 Hz amplitude."""
+    motion = s.whole_body_pc.motions[0].trajectories[0]
+    start = motion.start_s + motion.fade_s
+    periods = math.floor(t[-1] + (t[1] - t[0]) - start + 1e-9)  # t[-1]: the last tick's start
+    if fell or periods < 1:
+        why = "fell" if fell else f"no whole 1 Hz period after {start:g} s"
+        return {"torque_lag_ms": None, "torque_lag_note": why}
+    sel = t >= t[-1] - periods
+    a_ref = [fit_sinusoid(t[sel], r[sel], 1.0) for r in ref]
+    i = int(np.argmax(np.abs(a_ref)))
+    a_tau = fit_sinusoid(t[sel], tau[i][sel], 1.0)
+    lag = -float(np.angle(a_tau / a_ref[i])) / (2 * math.pi) * 1e3
+    return {"torque_lag_ms": lag, "torque_lag_joint": joints[i], "torque_lag_periods": periods}
+
+
+def _push_cell(cell: dict[str, Any]) -> dict[str, Any]:
+    push = dict(cell["push"])
+    push["directions"] = tuple(push["directions"])
+    settings = PushSettings(**push, scenario_json=cell["scenario"])
+    searches, _ = _search(settings, _Inline().submit)
+    (search,) = searches.values()
+    return _push_record(search)
+
+
+def _push_record(search: Search) -> dict[str, Any]:
+    errors = [t["error"] for t in search.trials if "error" in t]
+    return {
+        "survived_n_s": search.survived,
+        "fell_n_s": search.fell,
+        "trials": [
+            {k: t.get(k) for k in ("impulse_n_s", "survived", "fell_at_s")} for t in search.trials
+        ],
+        **({"error": "; ".join(errors)} if errors else {}),
+    }
+
+
+def _bode_cell(s: Scenario, settle_s: float) -> dict[str, Any]:
+    from hil.runtime.result import fault_report
+
+    pc = s.joint_pc.mode == "pc_loop"
+    h, tr = bode.measure(s, pc, 1.0, settle_s)
+    faults = {j: f["ever"] for j, f in fault_report(tr).items() if f["ever"] or f["final"]}
+    return {
+        "gain_db_at_1hz": float(20 * np.log10(abs(h))),
+        "phase_lag_ms_at_1hz": -float(np.angle(h)) / (2 * math.pi) * 1e3,
+        "faults_raised": faults,
+    }
+
+
+def run_delay_placement(
+    out: Path,
+    quick: bool = False,
+    *,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    settings: Settings | None = None,
+    progress: bool = True,
+) -> dict[str, Any]:
+    """Run (or resume) the sweep; write ``results.csv``, ``results.md``, ``summary.json`` and
+    the plots to ``out``; return the summary."""
+    from hil.experiments.delay_report import summarise, write_outputs
+
+    st = settings or (QUICK if quick else Settings())
+    cs = cells(st)
+    run = run_cells(
+        run_cell,
+        cs,
+        out / "cache",
+        workers=workers,
+        scheduler=scheduler,
+        label="delay-placement",
+        progress=progress,
+    )
+    summary = summarise(cs, run.records, st)
+    summary["cells"] = {"total": len(cs), "cached": run.cached, "ran": run.ran}
+    summary["quick"] = quick
+    write_outputs(out, summary)
+    return summary
