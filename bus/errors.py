@@ -53,3 +53,8 @@ class NativeModuleError(HilError, ImportError):
     """The native hardware module ``hw_native`` (``native/``, Rust) is missing or was built
     from other sources than this tree's (:mod:`bus.native`): the message says to run
     ``make setup``."""
+
+
+class MeasurementError(HilError, ValueError):
+    """An experiment asked for a measurement its signals cannot give (lengths differ, too few
+    samples for the window, uneven sampling): the message says which and what to pass."""

@@ -635,11 +635,14 @@ def bode_cmd(
 
 
 @experiment.command("holding")
-def holding_cmd(out: Path = typer.Option(Path("out/holding"))) -> None:
+def holding_cmd(
+    out: Path = typer.Option(Path("out/holding")),
+    quick: bool = typer.Option(False, help="the Le Tien gain sweep over 4 gains, not 7"),
+) -> None:
     """1 Hz tracking while a hand holds the link and lets go (paper Fig. 4b–c)."""
     from hil.experiments.holding import run_holding
 
-    _print_summary(run_holding(out), "holding", out)
+    _print_summary(run_holding(out, quick=quick), "holding", out)
 
 
 @experiment.command("push")

@@ -54,6 +54,7 @@ class _Joint:
         self.last_enable_ns = -(1 << 62)
         self.ref = Reference()
         self.tau_ref_nm = 0.0
+        self.accel_ref_rad_s2 = 0.0  # θ̈_ref handed to the torque law (0 without accel_feedforward)
         self.voltage_cmd_v = 0.0
         self.commands_sent = 0
 
@@ -110,7 +111,7 @@ class SingleJointController(Component[PcControllerConfig, PcInputs, PcOutputs]):
             out.append(encode_enable(Enable(j.node_id, True), t_ns))
             j.last_enable_ns = t_ns
         j.ref = ref = self.trajectory.at(t_s)
-        accel_ref = ref.accel_rad_s2 if self._accel_ff else 0.0
+        j.accel_ref_rad_s2 = accel_ref = ref.accel_rad_s2 if self._accel_ff else 0.0
         q = st.motor_position_rad if st is not None else math.nan
         if st is not None:
             j.filter.update(st.motor_position_rad, js.t_ns)
@@ -178,7 +179,7 @@ class SingleJointController(Component[PcControllerConfig, PcInputs, PcOutputs]):
             values += (
                 ref.position_rad,
                 j.tau_ref_nm,
-                ref.accel_rad_s2,
+                j.accel_ref_rad_s2,
                 j.voltage_cmd_v,
             )
             if st:

@@ -13,8 +13,21 @@ from typing import Any, TypeVar
 import numpy as np
 
 from hil.config import CONFIG_DIR, Scenario, load_scenario
+from hil.experiments.lag import Lag, lag_by_xcorr
 from plant.as_built import built_actuator
 from plant.config import ActuatorParams
+
+__all__ = [
+    "Lag",
+    "base_scenario",
+    "chunks",
+    "deep_update",
+    "fit_sinusoid",
+    "lag_by_xcorr",
+    "parallel_map",
+    "true_actuator",
+    "write_json",
+]
 
 T = TypeVar("T")
 R = TypeVar("R")
@@ -62,26 +75,6 @@ def fit_sinusoid(t_s: np.ndarray, x: np.ndarray, freq_hz: float) -> complex:
     M = np.column_stack([np.cos(w * t_s[sel]), -np.sin(w * t_s[sel]), np.ones(sel.sum())])
     (a, b, _), *_ = np.linalg.lstsq(M, x[sel], rcond=None)
     return complex(a, b)
-
-
-def lag_by_xcorr(t_s: np.ndarray, ref: np.ndarray, y: np.ndarray, max_lag_s: float = 0.2) -> float:
-    """Delay of ``y`` behind ``ref`` (s) from the peak of their cross-correlation."""
-    dt = float(t_s[1] - t_s[0])
-    r = np.nan_to_num(ref - np.nanmean(ref))
-    z = np.nan_to_num(y - np.nanmean(y))
-    n = int(max_lag_s / dt)
-    lags = list(range(-n, n + 1))
-    m = len(r)
-    cc = [float(np.dot(r[max(0, -L) : m - max(0, L)], z[max(0, L) : m - max(0, -L)])) for L in lags]
-    i = int(np.argmax(cc))
-    # parabolic refinement of the peak
-    if 0 < i < len(cc) - 1:
-        y0, y1, y2 = cc[i - 1], cc[i], cc[i + 1]
-        den = y0 - 2 * y1 + y2
-        frac = 0.5 * (y0 - y2) / den if den != 0 else 0.0
-    else:
-        frac = 0.0
-    return float((lags[i] + frac) * dt)
 
 
 def write_json(path: Path, data: Any) -> None:
