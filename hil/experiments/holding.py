@@ -124,14 +124,32 @@ def _evaluate(job: tuple[str, float]) -> dict[str, Any]:
             "note": "J_m N² (data sheet) × (θ̈_ref sent − θ̈ of the rotor) while held; the "
             "correlation is of τ − τ_ref with it",
         },
+        "motor_side": _motor_side(t[held], ref[held], tau[held], rotor_inertia * accel_ref[held],
+                                  rotor_inertia * accel[held]),
         "series": {"t": t.tolist(), "tau_ref": ref.tolist(), "tau": tau.tolist(),
                    "hand": tr.column("plant/joint/hand_active").tolist()},
     }  # fmt: skip
 
 
+def _motor_side(
+    t: np.ndarray, ref: np.ndarray, tau: np.ndarray, j_acc_ref: np.ndarray, j_acc: np.ndarray
+) -> dict[str, Any]:
+    """The held errors before the rotor's inertia: τ + J_m θ̈ against τ_ref + J_m θ̈_ref, the
+    torque eq. 4 drives to its reference (one reading of Fig. 4c's "desired torque (before
+    the spring)"). The verdict stays on τ, what the torque sensor measures."""
+    ref_m, tau_m = ref + j_acc_ref, tau + j_acc
+    return {
+        "rms_torque_error_held_nm": _rms(ref_m - tau_m),
+        **lag_by_xcorr(t, ref_m, tau_m, MAX_LAG_S).as_dict("lag"),
+        "note": "τ + J_m θ̈ against τ_ref + J_m θ̈_ref while held (J_m N² of the data sheet, θ̈"
+        " of the plant's rotor)",
+    }
+
+
 def _verdict(paper: dict[str, Any], le_tien: dict[str, Any]) -> dict[str, Any]:
     """Fig. 4b–c's claim on the measured numbers: while held the paper's law follows τ_ref
-    (its lag is a lag: measurable), with less delay and less error than the Le Tien observer."""
+    (its lag is a lag: measurable), with less delay and less error than the Le Tien observer.
+    A Le Tien lag that is not measurable counts as larger than a measured one."""
     p_lag, l_lag = paper["lag_ms"], le_tien["lag_ms"]
     p_rms, l_rms = paper["rms_torque_error_held_nm"], le_tien["rms_torque_error_held_nm"]
     checks = {
@@ -204,6 +222,7 @@ def run_holding(out: Path, quick: bool = False) -> dict[str, Any]:
         "rms_error_held_ratio_paper_over_le_tien": paper["rms_torque_error_held_nm"]
         / le_tien["rms_torque_error_held_nm"],
         "without_accel_ref": _verdict(paper_no_acc, le_tien),
+        "motor_side_reading": _verdict(paper["motor_side"], le_tien["motor_side"]),
     }
     summary["setup"] = {
         "hand": f"{HOLD_STIFFNESS} N·m/rad, {HOLD_DAMPING} N·m·s/rad "

@@ -150,6 +150,19 @@ def test_holding_without_accel_ref_tracks_the_held_link_and_pays_when_free(holdi
     assert no_acc["rms_torque_error_free_nm"] > 3.0 * paper["rms_torque_error_free_nm"]
 
 
+def test_holding_before_the_rotor_inertia_the_order_flips(holding) -> None:
+    """On τ + J_m θ̈ against τ_ref + J_m θ̈_ref (what eq. 4 drives to its reference; one
+    reading of Fig. 4c's "before the spring") the paper's law beats the observer, whose
+    delay leaves the ±100 ms window; the verdict on τ itself (above) does not change."""
+    _, s = holding
+    paper, le_tien = s["paper"]["motor_side"], s["le_tien"]["motor_side"]
+    assert paper["rms_torque_error_held_nm"] < 0.6 * le_tien["rms_torque_error_held_nm"]
+    assert paper["lag_ms"] is not None and paper["lag_correlation"] > 0.9
+    assert le_tien["lag_ms"] is None and "+100 ms" in le_tien["lag_error"]
+    assert s["claim"]["motor_side_reading"]["holds"] is True
+    assert s["claim"]["holds"] is False
+
+
 def test_identification_within_five_percent_with_noise(tmp_path: Path) -> None:
     r = run_identify(tmp_path)
     (joint,) = r["joints"]
