@@ -79,10 +79,11 @@ bench: $(STAMP) $(NATIVE_STAMP) ## Benchmarks (RTF, per-node cost, CAN, controll
 profile: $(STAMP) $(NATIVE_STAMP) ## Callgrind instructions per tick per node, single joint and whole body: writes out/profile/profile.json
 	$(HIL) profile --out out/profile
 
-experiments: $(STAMP) $(NATIVE_STAMP) ## The paper's single-joint experiments (bode, holding, identification)
+experiments: $(STAMP) $(NATIVE_STAMP) ## The paper's experiments (bode, holding, identification of every joint, delay × placement)
 	$(HIL) experiment bode --out out/bode
 	$(HIL) experiment holding --out out/holding
-	$(HIL) identify --out out/identify
+	$(HIL) identify --robot coman --out out/identify
+	$(HIL) experiment delay-placement --out out/delay_placement
 
 socketcan-vm: ## SocketCAN smoke-test VM in out/vm (qemu via apt-get as root, a Debian kernel unpacked, initramfs); tests/vm skip without it
 	@sh tests/vm/prepare.sh out/vm

@@ -1,6 +1,6 @@
 """``hil experiment delay-placement --quick`` on four delays: every cell present with values
 in physical ranges; at 0 ms the placements close, at 7.5 ms one way the PC loop measurably
-worse; the PC loop's lag follows the configured delay (checked at 2 and 5 ms); a rerun reads
+worse; the PC loop's lag follows the configured delay (checked at 0, 2 and 5 ms); a rerun reads
 every cell from the cache, and one lost cell is all that runs again."""
 
 from __future__ import annotations
@@ -83,9 +83,11 @@ def test_the_pc_loops_lag_follows_the_delay(sweep: Path) -> None:
     rows = _rows(sweep)
     lag = {d: float(rows[(d, "pc")]["joint_phase_lag_ms_at_1hz"]) for d in (0.0, 2.0, 5.0)}
     board = {d: float(rows[(d, "onboard")]["joint_phase_lag_ms_at_1hz"]) for d in (2.0, 5.0)}
-    # each ms one way adds 2 ms of round trip to the PC loop's lag, and nothing on the board
-    assert lag[5.0] - lag[2.0] == pytest.approx(6.0, abs=2.0), lag
-    assert lag[2.0] - lag[0.0] == pytest.approx(4.0, abs=2.0), lag
+    # each ms one way adds 2 ms to the PC loop's round trip; its closed loop (the P term and
+    # the θ̇ prediction behind the delay) shows 1–2.5 ms of it, and the board's loop nothing
+    for lo, hi in ((0.0, 2.0), (2.0, 5.0)):
+        slope = (lag[hi] - lag[lo]) / (hi - lo)
+        assert 1.0 <= slope <= 2.5, (lo, hi, lag)
     assert abs(board[5.0] - board[2.0]) < 0.5, board
 
 

@@ -259,7 +259,9 @@ def test_a_dead_board_host_is_noticed_and_every_other_board_damped() -> None:
         state = tr.column(f"board/{j}/state")
         assert np.all(np.isfinite(state[:k_die])) and np.all(np.isnan(state[k_die:])), j
     # the last STATUS of the dead host was sent at k_die - 1: lost once older than the limit
-    lost_ms = s.whole_body_pc.board_lost_after_ms
+    # (the scenario's board_lost_after_ms beyond the PC link's delay)
+    lost_ms = s.pc_config().board_lost_after_ms
+    assert lost_ms == s.whole_body_pc.board_lost_after_ms + s.link_delay_ms
     k_lost = k_die - 1 + round(lost_ms * 1e-3 * hz) + 1
     boards_lost = tr.column("pc/boards_lost")
     assert _first(boards_lost > 0) == k_lost

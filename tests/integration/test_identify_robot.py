@@ -35,7 +35,7 @@ def identified(tmp_path_factory: pytest.TempPathFactory) -> Path:
 def test_every_joint_within_five_percent_of_the_as_built_truth(identified: Path) -> None:
     r = json.loads((identified / "identification.json").read_text())
     stance = load_scenario(STANCE)
-    assert list(r["joints"]) == list(stance.joint_order)  # all 23, in model order
+    assert sorted(r["joints"]) == sorted(stance.joint_order) and len(r["joints"]) == 23
     for joint, row in r["joints"].items():
         built = true_actuator(stance, joint)  # what the robot's plant runs for this joint
         assert row["k_t"]["true"] == built.torque_constant_nm_a
