@@ -264,6 +264,16 @@ class Ack(msgspec.Struct, frozen=True, tag=True):
     tick: int
 
 
+class NodeFailed(msgspec.Struct, frozen=True, tag=True):
+    """``node`` stopped at ``tick`` with ``error`` (e.g. a peer it waited for went silent),
+    sent on its ``ack`` key as its last word, so that a supervisor on another host can say
+    which node failed and why."""
+
+    node: str
+    tick: int
+    error: str
+
+
 T = TypeVar("T")
 _encoder = msgspec.msgpack.Encoder()
 

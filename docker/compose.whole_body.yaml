@@ -7,11 +7,14 @@
 # deploy.boards per_bus), `pc` (estimators + QP inverse dynamics) and `supervisor` (trace,
 # ${HIL_OUT:-./out}/metrics.json, the Rerun web viewer, kept serving after the run).
 # HIL_DURATION / HIL_SEED (optional): simulated seconds and seed (default: the file's 10 s).
+# HIL_CLOCK (lockstep | realtime), HIL_PEER_TIMEOUT_S (s a node waits for a silent peer,
+# default 20), HIL_SAVE_TRACE=1 (the supervisor also writes trace.npz): the same for all.
 x-node: &node
   image: humanoid-hil:latest
   depends_on: [router]
   networks: [hil]
-  environment: [HIL_DURATION, HIL_SEED, COLUMNS=160]  # COLUMNS: log lines unwrapped
+  environment:  # COLUMNS: log lines unwrapped
+    [HIL_DURATION, HIL_SEED, HIL_CLOCK, HIL_PEER_TIMEOUT_S, HIL_SAVE_TRACE, COLUMNS=160]
 
 services:
   router:

@@ -7,11 +7,14 @@
 # web viewer and keeps serving after the run: open the URL it prints; Ctrl-C stops).
 # Every node joins the router as a Zenoh client (multicast scouting off).
 # HIL_DURATION / HIL_SEED (optional): simulated seconds and seed, passed to every node.
+# HIL_CLOCK (lockstep | realtime), HIL_PEER_TIMEOUT_S (s a node waits for a silent peer,
+# default 20), HIL_SAVE_TRACE=1 (the supervisor also writes trace.npz): the same for all.
 x-node: &node
   image: humanoid-hil:latest
   depends_on: [router]
   networks: [hil]
-  environment: [HIL_DURATION, HIL_SEED, COLUMNS=160]  # COLUMNS: log lines unwrapped
+  environment:  # COLUMNS: log lines unwrapped
+    [HIL_DURATION, HIL_SEED, HIL_CLOCK, HIL_PEER_TIMEOUT_S, HIL_SAVE_TRACE, COLUMNS=160]
 
 services:
   router:

@@ -401,6 +401,9 @@ def scenarios(
         raise typer.Exit(1)
 
 
+PEER_TIMEOUT_HELP = "s a node waits for a peer before failing (default: deploy.peer_timeout_s)"
+
+
 @app.command()
 def node(
     role: str = typer.Argument(
@@ -416,14 +419,19 @@ def node(
     client: bool = typer.Option(
         False, help="join as a Zenoh client (through the router --connect names), not a peer"
     ),
+    clock: Clock | None = typer.Option(
+        None, envvar="HIL_CLOCK", help="lockstep or realtime (default: the file's; same for all)"
+    ),
+    peer_timeout: float | None = typer.Option(
+        None, envvar="HIL_PEER_TIMEOUT_S", help=PEER_TIMEOUT_HELP
+    ),
 ) -> None:
-    """Run one node of the multi-process lockstep (one container each in docker compose)."""
+    """Run one node of the multi-process runtime (one container each in docker compose)."""
     from bus.clock import TickClock
-    from hil.runtime import load_scenario
     from hil.runtime.node_main import run_node
 
     try:
-        s = load_scenario(config, **_overrides(duration, seed))
+        s = _deployed(config, duration, seed, clock, peer_timeout)
         ticks = TickClock(s.rates.control_hz).ticks_for(s.duration_s)
         code = run_node(
             role,
@@ -449,14 +457,21 @@ def supervise(
     out: Path = typer.Option(Path("out/run")),
     rerun: Rerun = typer.Option(Rerun.none),
     client: bool = typer.Option(False, help="join as a Zenoh client (through a router)"),
+    clock: Clock | None = typer.Option(None, envvar="HIL_CLOCK", help="as the nodes'"),
+    peer_timeout: float | None = typer.Option(
+        None, envvar="HIL_PEER_TIMEOUT_S", help=PEER_TIMEOUT_HELP
+    ),
+    save_trace: bool = typer.Option(
+        False, envvar="HIL_SAVE_TRACE", help="also write the trace's columns to OUT/trace.npz"
+    ),
 ) -> None:
     """Supervise nodes started with ``hil node``: release tick 0, hash, write metrics.json."""
-    from hil.runtime import load_scenario, scenario_metrics
+    from hil.runtime import scenario_metrics
     from hil.runtime.multiprocess import supervise_external
     from hil.up import StatusLines
 
     try:
-        s = load_scenario(config, **_overrides(duration, seed))
+        s = _deployed(config, duration, seed, clock, peer_timeout)
         r = supervise_external(
             s,
             listen=tuple(listen),
@@ -467,6 +482,8 @@ def supervise(
             monitor=StatusLines(console, s),
         )
         m = r.write(out, metrics=scenario_metrics(r, s))
+        if save_trace:
+            r.save_trace(out)
     except HilError as e:
         _fail(e)
         return
@@ -497,6 +514,7 @@ def up(
     boards: BoardProcesses | None = typer.Option(
         None, help="board-host processes: per_bus or grouped (default: the file's deploy.boards)"
     ),
+    peer_timeout: float | None = typer.Option(None, help=PEER_TIMEOUT_HELP),
 ) -> None:
     """The whole system as OS processes on this machine (docker-compose style): a Zenoh
     router when the scenario names one, the plant, the board hosts, the PC, the supervisor
@@ -507,9 +525,7 @@ def up(
 
     try:
         s = with_clock(load_scenario(config, **_overrides(duration, seed)), _clock(clock))
-        changes = {k: v for k, v in (("router", router), ("boards", boards)) if v is not None}
-        if changes:
-            s = s.model_copy(update={"deploy": s.deploy.model_copy(update=changes)})
+        s = _with_deploy(s, router=router, boards=boards, peer_timeout_s=peer_timeout)
         result = run_up(s, console, out_dir=out, rerun=rerun.value)
         m = result.write(out, scenario_metrics(result, s))
     except KeyboardInterrupt:
@@ -545,6 +561,37 @@ def router(
         run_router(listen, connect=connect)
     except HilError as e:
         _fail(e)
+
+
+def _with_deploy(s: Any, **changes: Any) -> Any:
+    """``s`` with the ``deploy`` fields given (not None) replaced, validated (ConfigError)."""
+    from pydantic import ValidationError
+
+    from hil.deploy_config import DeployConfig
+
+    changes = {k: getattr(v, "value", v) for k, v in changes.items() if v is not None}
+    if not changes:
+        return s
+    try:
+        deploy = DeployConfig.model_validate({**s.deploy.model_dump(), **changes})
+    except ValidationError as e:
+        raise ConfigError(f"deploy: {e}") from e
+    return s.model_copy(update={"deploy": deploy})
+
+
+def _deployed(
+    config: Path,
+    duration: float | None,
+    seed: int | None,
+    clock: Clock | None,
+    peer_timeout: float | None,
+) -> Any:
+    """The scenario a node or the supervisor runs: the file with the overrides every process
+    of a deployment must share (duration, seed, clock, peer timeout)."""
+    from hil.runtime import load_scenario, with_clock
+
+    s = with_clock(load_scenario(config, **_overrides(duration, seed)), _clock(clock))
+    return _with_deploy(s, peer_timeout_s=peer_timeout)
 
 
 def _overrides(duration: float | None, seed: int | None) -> dict[str, Any]:

@@ -84,6 +84,15 @@ class UpMonitor(RunMonitor):
             )
             self.show()
 
+    def trace_gap(self, node: str, first: int, ticks: int) -> None:
+        t = first * self.period_s
+        self.console.print(
+            f"{self.prefix}: trace of {node} lost {ticks} ticks from t {t:.3f} s on the way "
+            "(NaN rows, counted in trace_ticks_lost)",
+            highlight=False,
+            soft_wrap=True,
+        )
+
     def show(self) -> None:
         self.live.refresh()
 

@@ -48,6 +48,12 @@ __all__ = [
     "wait_until_matched",
 ]
 
+RECONNECT_INIT_MS = 250
+RECONNECT_MAX_MS = 1000
+"""A session that lost a ``connect`` endpoint (a router restarted, a link cut and restored)
+retries it after 250 ms, doubling up to every 1 s (Zenoh's default backs off to 4 s); its
+declarations (subscribers, publishers, liveliness) are redeclared when it is back."""
+
 _open_sessions: list[Any] = []  # Session objects are not weak-referenceable
 _lock = threading.Lock()
 
@@ -103,6 +109,9 @@ def build_config(
     if connect_timeout_s is not None and cfg.connect:
         _insert(z, "connect/timeout_ms", round(connect_timeout_s * 1000))
         _insert(z, "connect/exit_on_failure", True)
+    if cfg.connect:  # a lost router or peer is tried again soon, and at least every second
+        retry = {"period_init_ms": RECONNECT_INIT_MS, "period_max_ms": RECONNECT_MAX_MS}
+        _insert(z, "connect/retry", {**retry, "period_increase_factor": 2})
     return z
 
 

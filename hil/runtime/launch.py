@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import IO
 
 from bus.errors import PeerTimeoutError
+from hil.runtime.fault_log import FAULT_LINE
 from hil.runtime.timing import EXIT_GRACE_S
 
 LineSink = Callable[[str, str], None]
@@ -88,7 +89,8 @@ class ProcessGroup:
     def exit_report(self) -> str:
         """Why the run failed: the first process that exited (code and log tail) and, after a
         short grace for its peers to fail too (they time out on it), every other exited
-        process's error and those still running (a stalled node is the one its peers name)."""
+        process's error, the fault lines every process printed (:mod:`hil.runtime.fault_log`)
+        and those still running (a stalled node is the one its peers name)."""
         first = next(n for n in self.procs if self._failed(n))
         deadline = time.monotonic() + EXIT_GRACE_S
         while time.monotonic() < deadline and any(p.poll() is None for p in self.nodes.values()):
@@ -101,6 +103,10 @@ class ProcessGroup:
                 found = list(_EXC_LINE.finditer(self.logs[n].read_text(errors="replace")))
                 why = found[-1].group(0) if found else "(no error in its log)"
                 lines.append(f"node '{n}' exited with code {p.returncode}: {why}")
+        for n in self.procs:
+            faults = FAULT_LINE.findall(self.logs[n].read_text(errors="replace"))
+            if faults:
+                lines.append(f"node '{n}' reported: " + "; ".join(faults[-4:]))
         running = [n for n, p in self.procs.items() if p.returncode is None]
         if running:
             lines.append(f"still running: {', '.join(running)}")

@@ -52,10 +52,11 @@ from hil.runtime.interfaces import check_multiprocess
 from hil.runtime.launch import LineSink, ProcessGroup, wait_listening
 from hil.runtime.result import RunResult
 from hil.runtime.timing import (
+    EXIT_GRACE_S,
     SINK_FLUSH_TICKS,
     START_TIMEOUT_S,
-    SUPERVISOR_TIMEOUT_S,
     TRACE_CHUNK_TICKS,
+    supervisor_timeout_s,
 )
 from hil.runtime.topology import topology
 from hil.runtime.trace_link import ChunkCollector
@@ -126,6 +127,10 @@ class RunMonitor:
 
     def progress(self, trace: TraceRecorder, ticks: int, n_ticks: int, wall_s: float) -> None:
         """``ticks`` of ``n_ticks`` are hashed, ``wall_s`` after tick 0 was released."""
+
+    def trace_gap(self, node: str, first: int, ticks: int) -> None:
+        """Real time: ``ticks`` of ``node``'s trace from tick ``first`` were lost on the way
+        (a cut link, a router restarted); they are NaN rows. Called in a Zenoh callback."""
 
 
 def run_multiprocess(
@@ -276,7 +281,8 @@ def _supervise(
     scenario, session, names, n_ticks, clock, group, out_dir, rerun, monitor
 ) -> RunResult:  # type: ignore[no-untyped-def]
     robot = scenario.robot
-    col = ChunkCollector(names)
+    realtime = scenario.clock == "realtime"
+    col = ChunkCollector(names, fill_gaps=realtime, on_gap=monitor.trace_gap)
     sub = session.declare_subscriber(keys.ack_all(robot), col.on_sample)
     block = zenoh.CongestionControl.BLOCK  # never drop the start or an ack
     pub_ack = session.declare_publisher(
@@ -286,11 +292,29 @@ def _supervise(
     trace = TraceRecorder(names, clock.period_ns)
     sink = RerunSink(rerun, out_dir or Path("."), scenario=scenario)
 
+    peer_timeout = scenario.deploy.peer_timeout_s
+    failed_at: list[float] = []
+    started: list[float] = []
+
     def check() -> None:
         if col.errors:
             raise TransportError("; ".join(col.errors))
         if group is not None and group.any_exited():
             raise TransportError(group.exit_report())
+        with col.cv:
+            if col.failed:  # a node said it failed (its last word): wait for its peers'
+                failed_at[:1] = failed_at[:1] or [time.monotonic()]
+                if time.monotonic() - failed_at[0] >= EXIT_GRACE_S:
+                    raise PeerTimeoutError(
+                        f"{col.failure_report()}\nthe traces stop at {_behind(col)}"
+                    )
+            silent = col.silent(started[0], peer_timeout) if started and realtime else []
+            if silent:
+                raise PeerTimeoutError(
+                    f"no trace from {', '.join(repr(n) for n in silent)} for "
+                    f"{peer_timeout:g} s (deploy.peer_timeout_s) while the others went on: is "
+                    f"that node running and connected? The traces stop at {_behind(col)}"
+                )
 
     wait = scenario.external.wait_for_controller_s if scenario.external_pc else 0.0
     deadline = time.monotonic() + START_TIMEOUT_S + wait  # the gateway waits for its PC
@@ -306,17 +330,19 @@ def _supervise(
                 raise PeerTimeoutError(f"nodes not ready: {sorted(set(names) - col.ready)}")
     time.sleep(0.2)  # let late subscription declarations settle across the mesh
     pub_go.put(encode(Ack(SUPERVISOR, -1)))
+    started.append(time.monotonic())
     t0 = time.perf_counter()
     done = 0
+    patience = supervisor_timeout_s(peer_timeout)
     while done < n_ticks:
         with col.cv:
             last = time.monotonic()
             while col.available() <= done and not col.errors:
                 col.cv.wait(timeout=0.5)
-                if time.monotonic() - last > SUPERVISOR_TIMEOUT_S:
+                if time.monotonic() - last > patience:
                     check()
                     raise PeerTimeoutError(
-                        f"no trace of tick {done} within {SUPERVISOR_TIMEOUT_S:g} s; the traces "
+                        f"no trace of tick {done} within {patience:g} s; the traces "
                         f"stop at {_behind(col)} (in chunks of {TRACE_CHUNK_TICKS} ticks)"
                     )
                 if time.monotonic() - last > 1.0:
@@ -338,6 +364,8 @@ def _supervise(
         group.wait_nodes(30)
     sub.undeclare()
     result = RunResult("multiprocess", scenario.seed, trace, n_ticks * clock.period_s, wall)
+    if realtime:  # trace ticks lost on the way, per node (NaN rows)
+        result.extra["trace_ticks_lost"] = {n: col.lost.get(n, 0) for n in names}
     if rerun != "none":
         result.extra["telemetry"] = sink.stats()
     return result

@@ -21,7 +21,9 @@ with its own wait, tick and trace stream, wired to Zenoh ports and ``hil_zenoh``
 Lockstep: tick k of a node waits for its peers' tick k−1 (the ports wait for their
 message; the CAN endpoints for the peer's batch k−1). Real time: the plant's process is
 the clock master, paced to the wall clock; the others tick on it and wait for nobody else
-(:mod:`hil.runtime.node_realtime`).
+(:mod:`hil.runtime.node_realtime`). Either way a peer silent for ``deploy.peer_timeout_s``
+fails the node naming it, and every change of a fault signal is printed as it happens
+(:mod:`hil.runtime.fault_log`).
 """
 
 from __future__ import annotations
@@ -41,12 +43,13 @@ import zenoh
 from bus import keys
 from bus.clock import TickClock
 from bus.config import ZenohConfig
-from bus.messages import Ack, encode
+from bus.messages import Ack, NodeFailed, encode
 from bus.zenoh.can_bus import shutdown_open_buses
 from bus.zenoh.session import close_session, open_session
 from hil.config import Scenario
+from hil.runtime.fault_log import FaultLog, watched
 from hil.runtime.heap import frozen_heap
-from hil.runtime.node_parts import build_parts
+from hil.runtime.node_parts import NodeSet, build_parts
 from hil.runtime.node_realtime import run_driven, run_master
 from hil.runtime.realtime import Pacer, tighten_timer_slack
 from hil.runtime.timing import START_TIMEOUT_S
@@ -88,31 +91,17 @@ def run_node(
     ack = session.declare_publisher(  # trace chunks: never dropped
         keys.ack(robot, role.replace("/", ".")), congestion_control=zenoh.CongestionControl.BLOCK
     )
-    nodes = build_parts(role, scenario, session)
-    parts = nodes.parts
-    while not go.wait(0.1):
-        for p in parts:
-            ack.put(encode(Ack(p.name, -1)))
-    writers = [ChunkWriter(ack.put, p.name) for p in parts]
-    steps = [(p.wait, p.tick, w.add) for p, w in zip(parts, writers, strict=True)]
-    realtime: dict[str, Any] | None = None
-    with frozen_heap():
-        t0, cpu0, main0 = time.perf_counter(), time.process_time(), time.thread_time()
-        if scenario.clock == "lockstep":
-            for k in range(ticks):
-                for wait, tick, add in steps:
-                    wait(k)
-                    names, values = tick(k)
-                    add(k, names, values)
-        elif nodes.newest is None:  # the clock master
-            tighten_timer_slack()
-            pacer = Pacer(TickClock(scenario.rates.control_hz).period_ns, ticks)
-            run_master(steps, ticks, pacer)
-            realtime = pacer.stats()
-        else:
-            realtime = run_driven(steps, ticks, nodes.newest)
-        for w in writers:
-            w.flush()
+    logs: list[FaultLog] = []
+    try:
+        nodes = build_parts(role, scenario, session)
+        parts = nodes.parts
+        while not go.wait(0.1):
+            for p in parts:
+                ack.put(encode(Ack(p.name, -1)))
+        realtime, t0, cpu0, main0 = _tick_loop(scenario, nodes, ack, ticks, logs)
+    except Exception as e:  # the last word, for a supervisor on another host; then fail
+        _last_word(ack, [(lg.node, lg.tick + 1) for lg in logs] or [(role, 0)], e)
+        raise
     for close in nodes.closers:
         close()
     if realtime is not None:
@@ -133,6 +122,52 @@ def run_node(
     close_session(nodes.outside_session)
     session.close()
     return 0
+
+
+def _last_word(ack: Any, where: list[tuple[str, int]], error: Exception) -> None:
+    """Publish :class:`NodeFailed` for each ``(trace node, tick)``, at most 1 s: a put can
+    block on a cut link, and a failing node must never hang."""
+
+    def send() -> None:
+        for name, k in where:
+            ack.put(encode(NodeFailed(name, k, f"{type(error).__name__}: {error}")))
+        time.sleep(0.2)  # let it leave before the process does
+
+    t = threading.Thread(target=send, daemon=True)
+    t.start()
+    t.join(1.0)
+
+
+def _tick_loop(scenario: Scenario, nodes: NodeSet, ack: Any, ticks: int, logs: list[FaultLog]):  # type: ignore[no-untyped-def]
+    """Every tick of the node's parts (lockstep, the real-time clock master, or driven);
+    ``logs`` gets each part's :class:`FaultLog`. Returns the real-time figures (None in
+    lockstep) and the wall, process and main-thread clocks at the loop's start."""
+    writers = [ChunkWriter(ack.put, p.name) for p in nodes.parts]
+    period = TickClock(scenario.rates.control_hz).period_ns
+    logs += [FaultLog(p.name, period, tuple(scenario.buses)) for p in nodes.parts]
+    steps = [
+        (p.wait, p.tick, watched(w.add, lg))
+        for p, w, lg in zip(nodes.parts, writers, logs, strict=True)
+    ]
+    realtime: dict[str, Any] | None = None
+    with frozen_heap():
+        t0, cpu0, main0 = time.perf_counter(), time.process_time(), time.thread_time()
+        if scenario.clock == "lockstep":
+            for k in range(ticks):
+                for wait, tick, add in steps:
+                    wait(k)
+                    names, values = tick(k)
+                    add(k, names, values)
+        elif nodes.newest is None:  # the clock master
+            tighten_timer_slack()
+            pacer = Pacer(period, ticks)
+            run_master(steps, ticks, pacer)
+            realtime = pacer.stats()
+        else:
+            realtime = run_driven(steps, ticks, nodes.newest, nodes.timeout_s)
+        for w in writers:
+            w.flush()
+    return realtime, t0, cpu0, main0
 
 
 def load_scenario_json(text: str) -> Scenario:

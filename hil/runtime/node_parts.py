@@ -45,10 +45,13 @@ from hil.runtime.topology import PortSpec, Topology, topology
 class SupervisorGate:
     """The plant's pacing: it may run at most ``lag`` ticks ahead of the hashed trace."""
 
-    def __init__(self, session, robot: str, lag: int) -> None:  # type: ignore[no-untyped-def]
+    def __init__(  # type: ignore[no-untyped-def]
+        self, session, robot: str, lag: int, timeout_s: float = TICK_TIMEOUT_S
+    ) -> None:
         self.cv = threading.Condition()
         self.done = 0
         self.lag = lag
+        self.timeout_s = timeout_s
         self.sub = session.declare_subscriber(keys.ack(robot, SUPERVISOR), self._on)
 
     def _on(self, sample) -> None:  # type: ignore[no-untyped-def]
@@ -59,9 +62,10 @@ class SupervisorGate:
 
     def wait(self, k: int) -> None:
         with self.cv:
-            if not self.cv.wait_for(lambda: self.done >= k - self.lag, timeout=TICK_TIMEOUT_S):
+            if not self.cv.wait_for(lambda: self.done >= k - self.lag, timeout=self.timeout_s):
                 raise PeerTimeoutError(
-                    f"plant at tick {k}: the supervisor has hashed only {self.done} ticks"
+                    f"plant at tick {k}: the supervisor has hashed only {self.done} ticks "
+                    f"after {self.timeout_s:g} s: it waits for a node's trace, or is gone"
                 )
 
 
@@ -89,7 +93,9 @@ def _publisher(session: Any, spec: PortSpec) -> ZenohPort[Any]:
     return port
 
 
-def _subscriber(session: Any, spec: PortSpec, period_ns: int | None = None) -> ZenohPort[Any]:
+def _subscriber(
+    session: Any, spec: PortSpec, period_ns: int | None = None, timeout_s: float = TICK_TIMEOUT_S
+) -> ZenohPort[Any]:
     """A subscribed port. Its messages' tick: ``seq`` (lockstep: one message per tick), or
     with ``period_ns`` (real time, where a node may skip ticks) ``t_ns // period_ns``; the
     clock master's announcements carry their tick."""
@@ -106,7 +112,7 @@ def _subscriber(session: Any, spec: PortSpec, period_ns: int | None = None) -> Z
         publish=False,
         subscribe=True,
         peer=spec.producer,
-        timeout_s=TICK_TIMEOUT_S,
+        timeout_s=timeout_s,
         tick_of=tick_of,
     )
 
@@ -128,6 +134,7 @@ class NodeSet:
 
     parts: list[Part]
     newest: Callable[[int, float], int] | None = None
+    timeout_s: float = TICK_TIMEOUT_S
     endpoints: dict[str, dict[str, CanEndpoint]] = field(default_factory=dict)
     ports: dict[str, ZenohPort[Any]] = field(default_factory=dict)
     outside_session: Any = None
@@ -154,7 +161,8 @@ def build_parts(role: str, scenario: Scenario, session: Any) -> NodeSet:
     period = TickClock(scenario.rates.control_hz).period_ns
     check_multiprocess(graph.buses)
     cfgs = {b: c.model_copy(update={"interface": "hil_zenoh"}) for b, c in graph.buses.items()}
-    out = NodeSet([])
+    timeout = scenario.deploy.peer_timeout_s
+    out = NodeSet([], timeout_s=timeout)
 
     def endpoint(bus: str, side: Role) -> CanEndpoint:
         can = open_can_bus(
@@ -174,13 +182,13 @@ def build_parts(role: str, scenario: Scenario, session: Any) -> NodeSet:
         def wait_can(k: int) -> None:
             if k > 0 and not realtime:
                 for ep, peer in peers:
-                    ep.wait_for(peer, k - 1, TICK_TIMEOUT_S)
+                    ep.wait_for(peer, k - 1, timeout)
 
         return wait_can
 
     def reader(name: str) -> Port[Any]:
         """A subscribed port: waited for (lockstep) or read as it is (real time)."""
-        port = _subscriber(session, graph.ports[name], period if realtime else None)
+        port = _subscriber(session, graph.ports[name], period if realtime else None, timeout)
         out.ports[name] = port
         return LatestPort(port) if realtime else port
 
@@ -193,7 +201,7 @@ def build_parts(role: str, scenario: Scenario, session: Any) -> NodeSet:
             volts = {b: reader(f"voltages/{b}") for b in graph.buses}
             indices = {b: graph.joint_indices(b) for b in graph.buses}
             plant = PlantNode(make_plant(scenario), period, sensors, volts, indices, imu_ft)
-            gate = SupervisorGate(session, robot, SUPERVISOR_LAG_TICKS)
+            gate = SupervisorGate(session, robot, SUPERVISOR_LAG_TICKS, timeout)
 
             def pace(k: int, gate: SupervisorGate = gate) -> None:
                 if k % TRACE_CHUNK_TICKS == 0:

@@ -40,9 +40,11 @@ def run_driven(
     steps: Sequence[Step],
     ticks: int,
     newest: Callable[[int, float], int],
+    timeout_s: float = TICK_TIMEOUT_S,
 ) -> dict[str, int]:
     """Tick 0 at once, then tick ``min(j + 1, ticks − 1)`` for the master's newest finished
-    tick ``j`` (``newest(after, timeout_s)`` blocks until one ``> after`` arrived), until
+    tick ``j`` (``newest(after, timeout_s)`` blocks until one ``> after`` arrived, at most
+    ``timeout_s``: the peer timeout), until
     tick ``ticks − 1``. Returns ``ticks_run`` and ``ticks_skipped``."""
     last: list[tuple[str, ...]] = [() for _ in steps]
     run = skipped = 0
@@ -56,7 +58,7 @@ def run_driven(
         run += 1
         if k >= ticks - 1:
             break
-        j = newest(k - 1, TICK_TIMEOUT_S)
+        j = newest(k - 1, timeout_s)
         nxt = min(j + 1, ticks - 1)
         for gap in range(k + 1, nxt):  # fell behind: to the newest tick, rows of NaN
             for i, (_, _, add) in enumerate(steps):

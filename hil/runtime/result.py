@@ -67,6 +67,19 @@ class RunResult:
         m.update(self.extra)
         return m
 
+    def save_trace(self, out_dir: Path, name: str = "trace.npz") -> Path:
+        """The trace's columns in ``out_dir/name`` (numpy ``.npz``): ``names`` (signals),
+        ``ticks`` and ``values`` (signals × ticks, float64; NaN where a node logged nothing,
+        skipped the tick, or its trace was lost on the way)."""
+        tr = self.trace
+        names = tr.names()
+        out_dir.mkdir(parents=True, exist_ok=True)
+        path = out_dir / name
+        np.savez_compressed(
+            path, names=np.array(names), ticks=np.asarray(tr.ticks), values=tr.columns(names)
+        )
+        return path
+
     def write(self, out_dir: Path, metrics: dict[str, Any] | None = None) -> dict[str, Any]:
         """Write ``out_dir/metrics.json``: ``metrics`` if given, else :meth:`metrics`."""
         m = self.metrics() if metrics is None else metrics

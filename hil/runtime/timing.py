@@ -6,6 +6,8 @@ these are properties of the runtimes themselves.
 
 from __future__ import annotations
 
+from hil.deploy_config import PEER_TIMEOUT_S
+
 TRACE_CHUNK_TICKS = 100
 """Ticks of signals a node process sends in one trace chunk (``ack/<node>``)."""
 
@@ -18,12 +20,22 @@ SUPERVISOR_LAG_TICKS = 1000
 START_TIMEOUT_S = 60.0
 """Every node must report ready within this (imports, model loading, Zenoh discovery)."""
 
-TICK_TIMEOUT_S = 20.0
-"""A node waiting this long for a peer's tick fails, naming the peer."""
+TICK_TIMEOUT_S = PEER_TIMEOUT_S
+"""A node waiting this long for a peer's tick fails, naming the peer: the default of the
+scenario's ``deploy.peer_timeout_s`` (:class:`hil.deploy_config.DeployConfig`)."""
 
-SUPERVISOR_TIMEOUT_S = TICK_TIMEOUT_S + 10.0
-"""The supervisor's patience for the next trace chunk: longer than a node's, so that a
-stalled node's peers report it first."""
+SUPERVISOR_MARGIN_S = 10.0
+"""The supervisor waits the peer timeout plus this for the next trace chunk: longer than a
+node's, so that a stalled node's peers report it first."""
+
+SUPERVISOR_TIMEOUT_S = TICK_TIMEOUT_S + SUPERVISOR_MARGIN_S
+"""The supervisor's patience with the default peer timeout."""
+
+
+def supervisor_timeout_s(peer_timeout_s: float) -> float:
+    """The supervisor's patience for the next trace chunk with this peer timeout."""
+    return peer_timeout_s + SUPERVISOR_MARGIN_S
+
 
 EXIT_GRACE_S = 1.0
 """After a node exits, how long the supervisor waits for its peers' errors before reporting."""

@@ -6,22 +6,29 @@ names change), values packed as little-endian float64 — bit for bit what the t
 The supervisor's :class:`ChunkCollector` stores the chunks of every node (in a Zenoh
 callback, never blocking the session) and hands back complete ticks, in tick order, as the
 rows of :meth:`hil.trace.TraceRecorder.add_rows`.
+
+A chunk lost on the way (a Zenoh session that lost its router or its link drops what is
+published meanwhile) is an error in lockstep (the trace must be complete). In real time the
+collector is made with ``fill_gaps``: the ticks of the missing chunks become rows of NaN
+(as a tick a node skipped), counted per node in ``lost`` and announced to ``on_gap``.
 """
 
 from __future__ import annotations
 
 import threading
+import time
 from collections import deque
 from collections.abc import Callable, Sequence
 from typing import Any
 
 import msgspec
+import numpy as np
 
-from bus.messages import Ack, TraceChunk, encode
+from bus.messages import Ack, NodeFailed, TraceChunk, encode
 from hil.runtime.timing import TRACE_CHUNK_TICKS
 from hil.trace import Row, pack_rows
 
-_decoder = msgspec.msgpack.Decoder(TraceChunk | Ack)
+_decoder = msgspec.msgpack.Decoder(TraceChunk | Ack | NodeFailed)
 
 
 class ChunkWriter:
@@ -61,6 +68,17 @@ class ChunkWriter:
         self._rows = []
 
 
+def _names(error: str, node: str) -> bool:
+    """Whether an error message names trace node ``node`` (``boards/rig`` or its CAN
+    sender name ``boards.rig``, quoted or not)."""
+    alt = node.replace("/", ".")
+    return any(
+        f"{q}{n}{q}" in error or f"from {n} " in error or f"from {n}:" in error
+        for n in (node, alt)
+        for q in ("'",)
+    )
+
+
 class _NodeStream:
     def __init__(self) -> None:
         self.chunks: deque[tuple[int, int, int, bytes]] = deque()  # tick, count, width, values
@@ -72,13 +90,26 @@ class _NodeStream:
 class ChunkCollector:
     """Supervisor side: the callback ``on_sample`` and the reader ``take``."""
 
-    def __init__(self, node_order: Sequence[str]) -> None:
+    def __init__(
+        self,
+        node_order: Sequence[str],
+        *,
+        fill_gaps: bool = False,
+        on_gap: Callable[[str, int, int], None] | None = None,
+    ) -> None:
+        """``fill_gaps``: ticks of lost chunks become NaN rows (real time; see the module
+        doc); ``on_gap(node, first tick, ticks)`` is told of each, in the Zenoh callback."""
         self.node_order = tuple(node_order)
         self.cv = threading.Condition()
         self.ready: set[str] = set()
         self._streams = {n: _NodeStream() for n in self.node_order}
         self.errors: list[str] = []
         self._next = 0
+        self.fill_gaps = fill_gaps
+        self.on_gap = on_gap
+        self.lost: dict[str, int] = {}  # node -> trace ticks lost on the way (NaN rows)
+        self.failed: dict[str, NodeFailed] = {}  # node -> its last word (NodeFailed)
+        self.heard: dict[str, float] = {}  # node -> monotonic time of its last chunk
 
     def on_sample(self, sample: Any) -> None:
         """Zenoh callback of ``ack/*``: a node's readiness (Ack) or a chunk of its rows."""
@@ -87,6 +118,8 @@ class ChunkCollector:
                 msg = _decoder.decode(sample.payload.to_bytes())
                 if isinstance(msg, TraceChunk):
                     self._store(msg)
+                elif isinstance(msg, NodeFailed):
+                    self.failed.setdefault(msg.node, msg)
                 elif msg.node in self._streams:  # (the supervisor's own acks: ignored)
                     self.ready.add(msg.node)
             except Exception as e:  # a broken chunk fails the run (the supervisor checks)
@@ -103,13 +136,46 @@ class ChunkCollector:
         names = st.schemas.get(c.schema)
         if names is None:
             raise ValueError(f"{c.node}: chunk at tick {c.tick} of unannounced schema {c.schema}")
-        if c.tick != st.end:
-            raise ValueError(f"{c.node}: chunk at tick {c.tick}, expected {st.end}")
         if len(c.values) != 8 * c.count * len(names):
             raise ValueError(f"{c.node}: chunk at tick {c.tick} has {len(c.values)} bytes")
+        if c.tick > st.end and self.fill_gaps:
+            gap = c.tick - st.end
+            nan = np.full(gap * len(names), np.nan, dtype="<f8").tobytes()
+            st.chunks.append((st.end, gap, len(names), nan))
+            st.names[st.end] = names
+            self.lost[c.node] = self.lost.get(c.node, 0) + gap
+            if self.on_gap is not None:
+                self.on_gap(c.node, st.end, gap)
+            st.end = c.tick
+        if c.tick != st.end:
+            raise ValueError(f"{c.node}: chunk at tick {c.tick}, expected {st.end}")
         st.chunks.append((c.tick, c.count, len(names), c.values))
         st.names[c.tick] = names
         st.end = c.tick + c.count
+        self.heard[c.node] = time.monotonic()
+
+    def silent(self, since: float, timeout_s: float) -> list[str]:
+        """The nodes whose last chunk (or ``since``, the start, before the first) is older
+        than ``timeout_s`` while another node's is not (call with ``cv`` held): in real time
+        the others go on without them."""
+        now = time.monotonic()
+        age = {n: now - self.heard.get(n, since) for n in self.node_order}
+        if all(a > timeout_s for a in age.values()):
+            return []
+        return [n for n, a in age.items() if a > timeout_s]
+
+    def failure_report(self) -> str:
+        """The nodes that said they failed (:class:`~bus.messages.NodeFailed`), and the silent
+        ones: those that neither failed nor finished, which the failed ones waited for
+        (empty: none said so)."""
+        if not self.failed:
+            return ""
+        lines = [f"node '{n}' failed at tick {f.tick}: {f.error}" for n, f in self.failed.items()]
+        silent = [n for n in self.node_order if n not in self.failed]
+        named = [n for n in silent if any(_names(f.error, n) for f in self.failed.values())]
+        if named:
+            lines.insert(0, f"silent: {', '.join(named)} (named by the nodes that waited for it)")
+        return "\n".join(lines)
 
     def available(self) -> int:
         """Ticks ``< available()`` have arrived from every node (call with ``cv`` held)."""

@@ -3,31 +3,30 @@ debootstrap, the project from a wheelhouse made on the host; nothing pulled), th
 files run as they are, one container per node on a private network, talking only through
 the project's own Zenoh router; the trace equals the in-process one. Everything a test makes
 (containers, networks) is removed, also when it fails. Skips where no Docker engine answers.
+The image and the deployments are the fixtures of ``conftest.py``; the faults across hosts
+are ``test_docker_faults.py``.
 """
 
 from __future__ import annotations
 
 import json
-import os
 import re
-import shutil
 import subprocess
 import time
 import urllib.request
-import uuid
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import pytest
 
-from bus.zenoh.session import free_tcp_port
 from hil.config import CONFIG_DIR
 from hil.runtime import load_scenario, run_scenario
 from hil.runtime.timing import SUPERVISOR_TIMEOUT_S, TICK_TIMEOUT_S
 
-ROOT = Path(__file__).resolve().parents[2]
 RUN_TIMEOUT_S = 600.0
 """Far above a healthy run (image start, imports, the run): a hang fails, never stalls."""
+Deployment = Any  # tests/integration/conftest.py's (the ``deploy`` fixture makes them)
 # compose file, its scenario, simulated seconds, node services (each its own container)
 CASES = {
     "single_joint": (
@@ -44,103 +43,6 @@ CASES = {
          "boards_waist", "pc"),
     ),
 }  # fmt: skip
-
-
-def _compose_command() -> list[str] | None:
-    for cmd in (["docker", "compose"], ["docker-compose"]):
-        if shutil.which(cmd[0]) is None:
-            continue
-        ok = subprocess.run([*cmd, "version"], capture_output=True, timeout=30)
-        if ok.returncode == 0:
-            return cmd
-    return None
-
-
-def _no_engine() -> str | None:
-    """Why Docker cannot run here (None: it can)."""
-    if shutil.which("docker") is None:
-        return "no docker client on PATH"
-    info = subprocess.run(["docker", "info"], capture_output=True, text=True, timeout=60)
-    if info.returncode != 0:
-        return f"no Docker engine answers (docker info: {info.stderr.strip()[:200]})"
-    if _compose_command() is None:
-        return "neither `docker compose` nor `docker-compose` runs"
-    return None
-
-
-@pytest.fixture(scope="module")
-def image() -> str:
-    """humanoid-hil:latest, built by ``make docker-image`` (cached base and wheelhouse)."""
-    reason = _no_engine()
-    if reason:
-        pytest.skip(f"Docker deployment test skipped: {reason}")
-    t0 = time.perf_counter()
-    build = subprocess.run(
-        ["make", "docker-image"], cwd=ROOT, capture_output=True, text=True, timeout=3600
-    )
-    assert build.returncode == 0, build.stdout[-3000:] + build.stderr[-3000:]
-    print(f"make docker-image: {time.perf_counter() - t0:.1f} s")
-    return "humanoid-hil:latest"
-
-
-class Deployment:
-    """One ``docker compose`` project of a compose file, with its own name and ports."""
-
-    def __init__(self, compose_file: str, out: Path, duration: float) -> None:
-        self.project = f"hiltest{uuid.uuid4().hex[:8]}"
-        cmd = _compose_command()
-        assert cmd is not None
-        self.base = [*cmd, "-p", self.project, "-f", str(ROOT / "docker" / compose_file)]
-        self.web_port = free_tcp_port()
-        self.env = dict(
-            os.environ,
-            HIL_OUT=str(out),
-            HIL_DURATION=str(duration),
-            HIL_WEB_PORT=str(self.web_port),
-            HIL_GRPC_PORT=str(free_tcp_port()),
-        )
-
-    def run(self, *args: str, check: bool = True) -> str:
-        r = subprocess.run(
-            [*self.base, *args], env=self.env, capture_output=True, text=True, timeout=600
-        )
-        if check:
-            assert r.returncode == 0, f"{' '.join(args)}: {r.stdout[-2000:]}{r.stderr[-2000:]}"
-        return r.stdout
-
-    def containers(self) -> dict[str, dict]:  # type: ignore[type-arg]
-        """The project's containers by service (``docker inspect``)."""
-        ids = subprocess.run(
-            ["docker", "ps", "-aq", "--filter", f"label=com.docker.compose.project={self.project}"],
-            capture_output=True, text=True, check=True,
-        ).stdout.split()  # fmt: skip
-        if not ids:
-            return {}
-        found = json.loads(
-            subprocess.run(
-                ["docker", "inspect", *ids], capture_output=True, text=True, check=True
-            ).stdout
-        )
-        return {c["Config"]["Labels"]["com.docker.compose.service"]: c for c in found}
-
-    def logs(self) -> str:
-        return self.run("logs", "--no-color", check=False)[-6000:]
-
-    def down(self) -> None:
-        self.run("down", "--volumes", "--remove-orphans", "--timeout", "5", check=False)
-
-
-@pytest.fixture
-def deploy(request: pytest.FixtureRequest, image: str) -> Iterator[Callable[..., Deployment]]:
-    """Makes a :class:`Deployment`; every one made is taken down at the end, also when the
-    test fails."""
-
-    def make(compose_file: str, out: Path, duration: float) -> Deployment:
-        d = Deployment(compose_file, out, duration)
-        request.addfinalizer(d.down)
-        return d
-
-    yield make
 
 
 @pytest.mark.slow
