@@ -175,6 +175,12 @@ class ChunkCollector:
         named = [n for n in silent if any(_names(f.error, n) for f in self.failed.values())]
         if named:
             lines.insert(0, f"silent: {', '.join(named)} (named by the nodes that waited for it)")
+        elif not silent:
+            lines.insert(
+                0,
+                "every node timed out waiting for another: a message was lost on the way "
+                "(the router restarted, or a link was cut, for longer than Zenoh could hide)",
+            )
         return "\n".join(lines)
 
     def available(self) -> int:

@@ -127,3 +127,44 @@ def test_hil_up_names_the_process_that_died(victim: str, tmp_path: Path) -> None
     assert f"hil up failed: node '{victim}' exited with code -9" in out, out
     for name, pid in pids.items():
         assert not alive(pid), f"{name} (pid {pid}) still runs after hil up exited"
+
+
+def test_hil_up_in_real_time_reports_the_boards_watchdog_when_the_pc_dies(
+    tmp_path: Path,
+) -> None:
+    """The PC killed in real time: the boards go on on the plant's clock, latch COMM_TIMEOUT
+    and print it as it happens; hil up exits 1 naming the PC and quotes the boards' fault."""
+    proc = hil_up(
+        str(SINGLE_JOINT),
+        *("--clock", "realtime", "--duration", "600", "--out", str(tmp_path)),
+        *("--router", loopback_endpoint(), "--peer-timeout", "5"),
+    )
+    q = lines_of(proc)
+    pids: dict[str, int] = {}
+    seen: list[str] = []
+    try:
+        deadline = time.monotonic() + UP_TIMEOUT_S
+        while True:
+            line = q.get(timeout=max(deadline - time.monotonic(), 0.1))
+            assert line is not None, "\n".join(seen)
+            seen.append(line)
+            m = re.match(r"hil up: started (\S+) pid (\d+)", line)
+            if m:
+                pids[m.group(1)] = int(m.group(2))
+            if line == "hil up: pc ready":
+                break
+        time.sleep(1.0)  # under way
+        os.kill(pids["pc"], signal.SIGKILL)
+        code = proc.wait(timeout=UP_TIMEOUT_S)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    while (line := q.get(timeout=10)) is not None:
+        seen.append(line)
+    out = "\n".join(seen)
+    assert code == 1, out
+    assert "hil up failed: node 'pc' exited with code -9" in out, out
+    fault = "fault: boards/rig: board joint faults COMM_TIMEOUT at t"
+    assert re.search(r"boards/rig \| " + fault, out), out  # as it happened
+    assert f"node 'boards/rig' reported: {fault}" in out, out  # and in the report

@@ -120,3 +120,52 @@ def test_a_node_shuts_down_every_open_zenoh_can_bus_before_its_session() -> None
     assert shutdown_open_buses() == 1
     assert a._is_shutdown and b._is_shutdown
     assert shutdown_open_buses() == 0
+
+
+def test_a_client_reconnects_to_a_restarted_router_and_traffic_resumes() -> None:
+    """The router closed and opened again on the same endpoint: both clients find it again
+    (retried every 250 ms..1 s, ``connect/retry``), their subscriber is redeclared, samples
+    flow again; what was put while it was down is gone (nothing queues it)."""
+    import threading
+    import time
+
+    ep = loopback_endpoint()
+    retry = _get(build_config(ZenohConfig(mode="client", connect=(ep,))), "connect/retry")
+    assert retry == {"period_init_ms": 250, "period_max_ms": 1000, "period_increase_factor": 2}
+    router = open_session(ZenohConfig(mode="router", listen=(ep,)))
+    a = open_session(ZenohConfig(mode="client", connect=(ep,)), connect_timeout_s=10)
+    b = open_session(ZenohConfig(mode="client", connect=(ep,)), connect_timeout_s=10)
+    got: list[bytes] = []
+    lock = threading.Lock()
+
+    def on(sample) -> None:  # type: ignore[no-untyped-def]
+        with lock:
+            got.append(sample.payload.to_bytes())
+
+    sub = b.declare_subscriber("hil/test/reconnect", on)
+    pub = a.declare_publisher("hil/test/reconnect")
+    try:
+
+        def until(cond, timeout_s: float) -> bool:  # type: ignore[no-untyped-def]
+            deadline = time.monotonic() + timeout_s
+            while time.monotonic() < deadline:
+                pub.put(b"x")
+                time.sleep(0.02)
+                with lock:
+                    if cond():
+                        return True
+            return False
+
+        assert until(lambda: len(got) > 3, 10.0)
+        close_session(router)
+        time.sleep(1.0)
+        assert a.info.routers_zid() == [] and b.info.routers_zid() == []
+        with lock:
+            got.clear()
+        router = open_session(ZenohConfig(mode="router", listen=(ep,)))
+        assert until(lambda: len(got) > 3, 10.0), "no traffic after the router came back"
+        assert len(a.info.routers_zid()) == len(b.info.routers_zid()) == 1
+    finally:
+        sub.undeclare()
+        for s in (a, b, router):
+            close_session(s)

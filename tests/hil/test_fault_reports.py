@@ -1,0 +1,108 @@
+"""What a node and the supervisor say when something fails across hosts: a node's fault lines
+(:mod:`hil.runtime.fault_log`), the supervisor's view of lost trace chunks, last words and
+silent nodes (:class:`hil.runtime.trace_link.ChunkCollector`), the peer timeout's config."""
+
+from __future__ import annotations
+
+import math
+import struct
+import time
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from bus.errors import ConfigError
+from bus.messages import NodeFailed, TraceChunk, encode
+from hil.config import CONFIG_DIR
+from hil.deploy_config import DeployConfig
+from hil.runtime.fault_log import FaultLog, fault_names
+from hil.runtime.trace_link import ChunkCollector, ChunkWriter
+
+NAMES = ("board/joint/faults", "board/joint/state", "pc/boards_lost", "pc/buses_lost")
+
+
+def test_a_fault_line_per_change_of_a_fault_signal_none_for_nan() -> None:
+    got: list[str] = []
+    log = FaultLog("boards/rig", 1_000_000, ("waist", "left_leg"), out=got.append)
+    log.add(0, NAMES, (0.0, 2.0, 0.0, 0.0))
+    log.add(1, NAMES, (1.0, 3.0, 0.0, 0.0))  # COMM_TIMEOUT latched
+    log.add(2, NAMES, (1.0, 3.0, 0.0, 0.0))
+    log.add(3, NAMES, (math.nan,) * 4)  # a dead host's row: no change
+    packed = struct.pack("<4d", 5.0, 3.0, 6.0, 1.0)  # native rows come packed
+    log.add(1500, NAMES, packed)
+    assert got == [
+        "fault: boards/rig: board joint faults COMM_TIMEOUT at t 0.001 s",
+        "fault: boards/rig: board joint faults COMM_TIMEOUT|CMD_RANGE at t 1.500 s",
+        "fault: boards/rig: boards lost 6 at t 1.500 s",
+        "fault: boards/rig: buses lost left_leg at t 1.500 s",  # bit 0: sorted first
+    ]
+    assert log.tick == 1500 and fault_names(0) == "none"
+
+
+def _chunk(node: str, tick: int, count: int, value: float, names: bool) -> SimpleNamespace:
+    vals = np.full(count, value, dtype="<f8").tobytes()
+    c = TraceChunk(node, tick, count, 0, ("x",) if names else None, vals)
+    return SimpleNamespace(payload=SimpleNamespace(to_bytes=lambda: encode(c)), key_expr="k")
+
+
+def test_real_time_lost_chunks_become_counted_nan_rows_lockstep_fails() -> None:
+    gaps: list[tuple[str, int, int]] = []
+    col = ChunkCollector(["a"], fill_gaps=True, on_gap=lambda *g: gaps.append(g))
+    col.on_sample(_chunk("a", 0, 2, 1.0, True))
+    col.on_sample(_chunk("a", 5, 2, 2.0, False))  # ticks 2..4 lost on the way
+    assert not col.errors and col.available() == 7
+    rows = [np.frombuffer(r[0][1], "<f8")[0] for _, r in col.take(7)]
+    assert (
+        rows[:2] == [1.0, 1.0] and all(math.isnan(v) for v in rows[2:5]) and rows[5:] == [2.0, 2.0]
+    )
+    assert col.lost == {"a": 3} and gaps == [("a", 2, 3)]
+    strict = ChunkCollector(["a"])
+    strict.on_sample(_chunk("a", 0, 2, 1.0, True))
+    strict.on_sample(_chunk("a", 5, 2, 2.0, False))
+    assert strict.errors and "expected 2" in strict.errors[0]
+
+
+def _failed(node: str, error: str) -> SimpleNamespace:
+    m = NodeFailed(node, 7, error)
+    return SimpleNamespace(payload=SimpleNamespace(to_bytes=lambda: encode(m)), key_expr="k")
+
+
+def test_the_last_words_name_the_silent_node_or_the_loss() -> None:
+    col = ChunkCollector(["plant", "boards/rig", "pc"])
+    col.on_sample(_failed("boards/rig", "PeerTimeoutError: no batch 7 within 4 s from 'pc'"))
+    col.on_sample(_failed("plant", "PeerTimeoutError: ... from boards/rig within 4.0 s"))
+    report = col.failure_report()
+    assert report.splitlines()[0] == "silent: pc (named by the nodes that waited for it)"
+    assert "node 'boards/rig' failed at tick 7: PeerTimeoutError: no batch 7" in report
+    col.on_sample(_failed("pc", "PeerTimeoutError: no batch 7 within 4 s from 'boards.rig'"))
+    assert col.failure_report().startswith("every node timed out waiting for another")
+
+
+def test_in_real_time_a_node_whose_trace_stopped_is_silent() -> None:
+    col = ChunkCollector(["plant", "pc"])
+    start = time.monotonic() - 10.0
+    w = ChunkWriter(
+        lambda b: col.on_sample(
+            SimpleNamespace(payload=SimpleNamespace(to_bytes=lambda: b), key_expr="k")
+        ),
+        "plant",
+        1,
+    )
+    w.add(0, ("x",), (1.0,))
+    assert col.silent(start, 5.0) == ["pc"]  # the plant went on, the PC never spoke
+    assert col.silent(start, 20.0) == []
+    assert ChunkCollector(["plant", "pc"]).silent(start, 5.0) == []  # all quiet: no one named
+
+
+def test_the_peer_timeout_is_configured_and_checked() -> None:
+    assert DeployConfig().peer_timeout_s == 20.0
+    assert DeployConfig(peer_timeout_s=3).peer_timeout_s == 3.0
+    with pytest.raises(ValueError):
+        DeployConfig(peer_timeout_s=0)
+    from hil.cli import Clock, _deployed
+
+    s = _deployed(CONFIG_DIR / "single_joint.yaml", 0.5, None, Clock("realtime"), 4.0)
+    assert s.deploy.peer_timeout_s == 4.0 and s.clock == "realtime" and s.duration_s == 0.5
+    with pytest.raises(ConfigError, match="peer_timeout_s"):
+        _deployed(CONFIG_DIR / "single_joint.yaml", None, None, None, -1.0)
