@@ -11,6 +11,7 @@ names the node that failed.
 
 from __future__ import annotations
 
+import math
 import signal
 import threading
 import time
@@ -69,11 +70,9 @@ class UpMonitor(RunMonitor):
         self._shown = now
         sim = ticks * self.period_s
         rtf = sim / wall_s if wall_s > 0 else float("nan")
-        loads = " ".join(
-            f"{b} {100 * trace.last(f'can/{b}/bus_load', 0.0):.0f}%" for b in self.buses
-        )
-        misses = sum(int(trace.last(f"can/{b}/deadline_misses", 0.0)) for b in self.buses)
-        faulted = [f.split("/")[1] for f in self.faults if trace.last(f, 0.0) != 0.0]
+        loads = " ".join(f"{b} {100 * _last(trace, f'can/{b}/bus_load'):.0f}%" for b in self.buses)
+        misses = sum(int(_last(trace, f"can/{b}/deadline_misses")) for b in self.buses)
+        faulted = [f.split("/")[1] for f in self.faults if _last(trace, f) != 0.0]
         fault_text = (
             f"faults {len(faulted)}: {', '.join(faulted[:4])}" if faulted else "faults none"
         )
@@ -95,6 +94,13 @@ class UpMonitor(RunMonitor):
 
     def show(self) -> None:
         self.live.refresh()
+
+
+def _last(trace: TraceRecorder, name: str) -> float:
+    """The signal's value at the last hashed tick; 0 where it has none or it is NaN (in real
+    time a tick a node skipped, or whose trace was lost on the way)."""
+    v = trace.last(name, 0.0)
+    return v if math.isfinite(v) else 0.0
 
 
 class StatusLines(UpMonitor):

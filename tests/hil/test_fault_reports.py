@@ -106,3 +106,24 @@ def test_the_peer_timeout_is_configured_and_checked() -> None:
     assert s.deploy.peer_timeout_s == 4.0 and s.clock == "realtime" and s.duration_s == 0.5
     with pytest.raises(ConfigError, match="peer_timeout_s"):
         _deployed(CONFIG_DIR / "single_joint.yaml", None, None, None, -1.0)
+
+
+def test_the_status_line_takes_a_real_time_nan_row_as_nothing() -> None:
+    """In real time a skipped tick's (or a lost chunk's) row is NaN: the supervisor's
+    status line shows no load, misses or fault for it, and never fails on it."""
+    import io
+
+    from rich.console import Console
+
+    from hil.runtime import load_scenario
+    from hil.trace import TraceRecorder
+    from hil.up import StatusLines
+
+    s = load_scenario(CONFIG_DIR / "single_joint.yaml")
+    names = ("can/rig/bus_load", "can/rig/deadline_misses", "board/joint/faults")
+    tr = TraceRecorder(["boards/rig"], 1_000_000)
+    tr.add_tick(0, {"boards/rig": (names, (0.25, 2.0, 1.0))})
+    tr.add_tick(1, {"boards/rig": (names, (math.nan,) * 3)})
+    buf = io.StringIO()
+    StatusLines(Console(file=buf, width=200), s).progress(tr, 2, 10, 1.0)
+    assert "bus load rig 0%  deadline misses 0  faults none" in buf.getvalue()

@@ -22,7 +22,7 @@ import pytest
 
 from hil.config import CONFIG_DIR
 from hil.runtime import load_scenario, run_scenario
-from hil.runtime.timing import SUPERVISOR_TIMEOUT_S, TICK_TIMEOUT_S
+from hil.runtime.timing import SUPERVISOR_MARGIN_S
 
 RUN_TIMEOUT_S = 600.0
 """Far above a healthy run (image start, imports, the run): a hang fails, never stalls."""
@@ -104,31 +104,18 @@ def test_a_killed_board_host_is_named_by_its_peers(
     deploy: Callable[..., Deployment], tmp_path: Path
 ) -> None:
     """``docker kill`` of the board host's container mid-run: the lockstep stops, the plant
-    and the PC fail naming the silent peer within the node timeout, the supervisor exits
-    non-zero naming it too; nothing hangs."""
-    deployment = deploy("compose.yaml", tmp_path, 600.0)
+    and the PC fail naming the silent peer within the peer timeout (4 s here), the
+    supervisor exits non-zero naming it too; nothing hangs."""
+    timeout_s = 4.0
+    deployment = deploy("compose.yaml", tmp_path, 600.0, {"HIL_PEER_TIMEOUT_S": f"{timeout_s:g}"})
     deployment.run("up", "-d", "--no-build")
-    deadline = time.monotonic() + RUN_TIMEOUT_S
-    nodes = ("plant", "boards", "pc", "supervisor")
-    while True:  # the run under way: the supervisor's status lines show hashed ticks
-        log = deployment.run("logs", "--no-color", "supervisor", check=False)
-        if re.search(r"status: t\s+[0-9.]*[1-9]", log):
-            break
-        c = deployment.containers()
-        assert all(c[s]["State"]["Status"] == "running" for s in nodes), deployment.logs()
-        assert time.monotonic() < deadline, deployment.logs()
-        time.sleep(1.0)
-    c = deployment.containers()
-    subprocess.run(["docker", "kill", c["boards"]["Id"]], check=True, capture_output=True)
-    deadline = time.monotonic() + TICK_TIMEOUT_S + SUPERVISOR_TIMEOUT_S + 60.0
-    while True:
-        c = deployment.containers()
-        if all(c[s]["State"]["Status"] == "exited" for s in ("plant", "pc", "supervisor")):
-            break
-        assert time.monotonic() < deadline, f"a peer hangs\n{deployment.logs()}"
-        time.sleep(1.0)
+    deployment.wait_ticking(("plant", "boards", "pc", "supervisor"))
+    deployment.docker("kill", deployment.containers()["boards"]["Id"])
+    codes = deployment.wait_exited(
+        ("plant", "pc", "supervisor"), 2 * timeout_s + SUPERVISOR_MARGIN_S + 60.0
+    )
+    assert all(c != 0 for c in codes.values()), deployment.logs()
     for s in ("plant", "pc", "supervisor"):
-        assert c[s]["State"]["ExitCode"] != 0, deployment.logs()
-    for s in ("plant", "pc", "supervisor"):
-        log = deployment.run("logs", "--no-color", s, check=False)
+        log = deployment.log(s)
         assert re.search(r"boards[/.]rig", log), log[-3000:]  # its node or CAN name
+    assert "silent: boards/rig" in deployment.log("supervisor")
