@@ -10,6 +10,7 @@ LatestPort`), the CAN endpoints wait for no batch, the plant announces each fini
 from __future__ import annotations
 
 import threading
+import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, NamedTuple
@@ -43,30 +44,53 @@ from hil.runtime.topology import PortSpec, Topology, topology
 
 
 class SupervisorGate:
-    """The plant's pacing: it may run at most ``lag`` ticks ahead of the hashed trace."""
+    """The plant's pacing: it may run at most ``lag`` ticks ahead of the hashed trace.
+
+    Lockstep: it waits for the supervisor (at most ``timeout_s``). Real time (``realtime``):
+    the clock master never waits for the trace (a robot's clock does not wait for its
+    logger, and a chunk lost on the way, as in a router restart, is only filled in by the
+    supervisor once a later one arrives); it fails only when it is more than ``lag`` ahead
+    and has heard no ack for ``timeout_s`` (the supervisor is gone or stuck)."""
 
     def __init__(  # type: ignore[no-untyped-def]
-        self, session, robot: str, lag: int, timeout_s: float = TICK_TIMEOUT_S
+        self,
+        session,
+        robot: str,
+        lag: int,
+        timeout_s: float = TICK_TIMEOUT_S,
+        realtime: bool = False,
     ) -> None:
         self.cv = threading.Condition()
         self.done = 0
         self.lag = lag
         self.timeout_s = timeout_s
+        self.realtime = realtime
+        self.heard: float | None = None  # monotonic time of the last ack (or first wait)
         self.sub = session.declare_subscriber(keys.ack(robot, SUPERVISOR), self._on)
 
     def _on(self, sample) -> None:  # type: ignore[no-untyped-def]
         ack = decode(sample.payload.to_bytes(), Ack)
         with self.cv:
             self.done = max(self.done, ack.tick)
+            self.heard = time.monotonic()
             self.cv.notify_all()
+
+    def _error(self, k: int) -> PeerTimeoutError:
+        return PeerTimeoutError(
+            f"plant at tick {k}: the supervisor has hashed only {self.done} ticks, no ack "
+            f"for {self.timeout_s:g} s: it waits for a node's trace, or is gone"
+        )
 
     def wait(self, k: int) -> None:
         with self.cv:
+            if self.realtime:
+                now = time.monotonic()
+                self.heard = self.heard or now
+                if self.done < k - self.lag and now - self.heard > self.timeout_s:
+                    raise self._error(k)
+                return
             if not self.cv.wait_for(lambda: self.done >= k - self.lag, timeout=self.timeout_s):
-                raise PeerTimeoutError(
-                    f"plant at tick {k}: the supervisor has hashed only {self.done} ticks "
-                    f"after {self.timeout_s:g} s: it waits for a node's trace, or is gone"
-                )
+                raise self._error(k)
 
 
 Node = Callable[[int], Signals]
@@ -201,7 +225,7 @@ def build_parts(role: str, scenario: Scenario, session: Any) -> NodeSet:
             volts = {b: reader(f"voltages/{b}") for b in graph.buses}
             indices = {b: graph.joint_indices(b) for b in graph.buses}
             plant = PlantNode(make_plant(scenario), period, sensors, volts, indices, imu_ft)
-            gate = SupervisorGate(session, robot, SUPERVISOR_LAG_TICKS, timeout)
+            gate = SupervisorGate(session, robot, SUPERVISOR_LAG_TICKS, timeout, realtime)
 
             def pace(k: int, gate: SupervisorGate = gate) -> None:
                 if k % TRACE_CHUNK_TICKS == 0:

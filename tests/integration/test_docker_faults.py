@@ -171,20 +171,22 @@ def test_a_restarted_router_in_real_time_resumes_and_reports_the_interruption(
     deploy: Callable[..., Deployment], tmp_path: Path
 ) -> None:
     """``docker restart`` of the router in real time: every client reconnects to the new
-    router within a second of it listening, traffic resumes and the run ends with every node
-    exiting 0; the interruption is reported: the boards, ticking on the plant's clock, jump
-    over the outage without commands and latch COMM_TIMEOUT (latched to the end), the
-    ticks no node ran are NaN (skipped or lost on the way, counted)."""
+    router, traffic resumes (commands reach the board again) and the run ends with every
+    node exiting 0. The interruption is reported: the ticks no node could run or send are
+    NaN rows, the trace chunks lost on the way counted in ``trace_ticks_lost`` (and said
+    by the supervisor); a fault a board raised meanwhile is still latched at the end."""
     d = _start(deploy, tmp_path, 10.0, HIL_CLOCK="realtime", HIL_SAVE_TRACE="1")
     time.sleep(1.0)
     d.docker("restart", "--time", "1", d.containers()["router"]["Id"])
     m, tr = _finished(d, tmp_path, 120.0)
-    faults = _column(tr, f"{J}/faults")
-    k_fault = _first(np.isfinite(faults) & (np.nan_to_num(faults).astype(int) & COMM_TIMEOUT != 0))
-    assert m["faults"]["joint"]["final"] == ["COMM_TIMEOUT"], m["faults"]
+    lost = m["trace_ticks_lost"]
+    assert sum(lost.values()) > 0, lost
+    assert "lost on the way (NaN rows, counted in trace_ticks_lost)" in d.log("supervisor")
+    state = _column(tr, f"{J}/state")
+    gap = np.isnan(state)
+    assert gap.any() and np.isfinite(state[-100:]).all()  # a hole, then ticking again
     cmds = _column(tr, f"{J}/commands_ok")
-    assert np.nanmax(cmds[k_fault:]) > cmds[k_fault]  # commands flow again after it
-    rt = m["realtime"]
-    skipped = sum(n.get("ticks_skipped", 0) for n in rt["nodes"].values())
-    assert skipped + sum(m["trace_ticks_lost"].values()) > 0, (rt, m["trace_ticks_lost"])
-    assert "fault: boards/rig: board joint faults COMM_TIMEOUT at t" in d.log("boards")
+    k_back = int(np.nonzero(gap)[0][-1]) + 1
+    assert cmds[-1] > cmds[k_back]  # commands flow again after the outage
+    joint = m["faults"]["joint"]
+    assert set(joint["final"]) == set(joint["ever"]), joint  # whatever rose stays latched
