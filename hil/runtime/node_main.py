@@ -99,6 +99,8 @@ def run_node(
             for p in parts:
                 ack.put(encode(Ack(p.name, -1)))
         realtime, t0, cpu0, main0 = _tick_loop(scenario, nodes, ack, ticks, logs)
+        if nodes.gate is not None:  # the plant: until its last ticks have reached everyone
+            nodes.gate.drain(ticks)
     except Exception as e:  # the last word, for a supervisor on another host; then fail
         _last_word(ack, [(lg.node, lg.tick + 1) for lg in logs] or [(role, 0)], e)
         raise

@@ -92,6 +92,19 @@ class SupervisorGate:
             if not self.cv.wait_for(lambda: self.done >= k - self.lag, timeout=self.timeout_s):
                 raise self._error(k)
 
+    def drain(self, ticks: int) -> None:
+        """After the last tick: wait until the supervisor has hashed all ``ticks`` (in real
+        time the plant may be ahead of what has reached the others: closing the session
+        at once would drop its last ticks on the way), failing when no ack came for
+        ``timeout_s``."""
+        with self.cv:
+            while self.done < ticks:
+                if not self.cv.wait_for(self._moved(self.done), timeout=self.timeout_s):
+                    raise self._error(ticks)
+
+    def _moved(self, seen: int) -> Callable[[], bool]:
+        return lambda: self.done > seen
+
 
 Node = Callable[[int], Signals]
 
@@ -163,6 +176,7 @@ class NodeSet:
     ports: dict[str, ZenohPort[Any]] = field(default_factory=dict)
     outside_session: Any = None
     closers: list[Callable[[], None]] = field(default_factory=list)  # at the end of the run
+    gate: SupervisorGate | None = None  # the plant's: drained after the last tick
 
     def realtime_stats(self) -> dict[str, Any]:
         """Late frames per side and bus, and the ports' stale/late counts."""
@@ -226,6 +240,7 @@ def build_parts(role: str, scenario: Scenario, session: Any) -> NodeSet:
             indices = {b: graph.joint_indices(b) for b in graph.buses}
             plant = PlantNode(make_plant(scenario), period, sensors, volts, indices, imu_ft)
             gate = SupervisorGate(session, robot, SUPERVISOR_LAG_TICKS, timeout, realtime)
+            out.gate = gate
 
             def pace(k: int, gate: SupervisorGate = gate) -> None:
                 if k % TRACE_CHUNK_TICKS == 0:

@@ -127,3 +127,24 @@ def test_the_status_line_takes_a_real_time_nan_row_as_nothing() -> None:
     buf = io.StringIO()
     StatusLines(Console(file=buf, width=200), s).progress(tr, 2, 10, 1.0)
     assert "bus load rig 0%  deadline misses 0  faults none" in buf.getvalue()
+
+
+def test_in_real_time_the_plant_never_waits_for_the_trace_but_notices_a_gone_supervisor() -> None:
+    from bus.errors import PeerTimeoutError
+    from bus.zenoh.session import close_session, open_session
+    from hil.runtime.node_parts import SupervisorGate
+
+    session = open_session()
+    try:
+        gate = SupervisorGate(session, "rig", lag=100, timeout_s=0.2, realtime=True)
+        gate.wait(0)
+        gate.wait(500)  # far ahead of the hashed trace (0): goes on (lockstep would fail)
+        time.sleep(0.3)  # no ack for longer than the timeout
+        gate.wait(50)  # within the lag: fine
+        with pytest.raises(PeerTimeoutError, match=r"no ack for 0\.2 s"):
+            gate.wait(500)
+        lockstep = SupervisorGate(session, "rig", lag=100, timeout_s=0.2)
+        with pytest.raises(PeerTimeoutError, match="hashed only 0 ticks"):
+            lockstep.wait(500)  # waits, then fails
+    finally:
+        close_session(session)
