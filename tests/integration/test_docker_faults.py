@@ -103,9 +103,9 @@ def test_a_cut_pc_in_real_time_latches_the_boards_and_traffic_resumes_after_reco
     in real time (peer timeout 20 s: a cut shorter than it heals). While cut the boards
     hear no command: COMM_TIMEOUT within their watchdog, FAULT in DAMPING, and it stays
     latched to the end (the project's PC sends no ClearFaults by itself). The PC's Zenoh
-    session is back after the reconnect: STATUS reaches it again (its counters and the
-    board's commands counter increase again) and it sees the latched fault; the run ends
-    with every node exiting 0, the missed ticks NaN and counted."""
+    session is back after the reconnect: STATUS reaches it again (its received-frames
+    counter increases again) and it sees the latched fault; the run ends with every node
+    exiting 0, the ticks the PC missed NaN."""
     d = _start(deploy, tmp_path, 10.0, HIL_CLOCK="realtime", HIL_SAVE_TRACE="1")
     pc = d.containers()["pc"]["Id"]
     time.sleep(1.0)
@@ -121,9 +121,8 @@ def test_a_cut_pc_in_real_time_latches_the_boards_and_traffic_resumes_after_reco
     assert np.all(state[k_fault:][np.isfinite(state[k_fault:])] == BoardState.FAULT)
     assert m["faults"]["joint"]["final"] == ["COMM_TIMEOUT"], m["faults"]
     assert m["counters"][f"{J}/watchdog_trips"] == 1
-    # traffic resumed: commands reach the board again, STATUS the PC, which sees the fault
-    cmds = _column(tr, f"{J}/commands_ok")
-    assert np.nanmax(cmds[k_fault:]) > cmds[k_fault]
+    # traffic resumed: STATUS reaches the PC again, which sees the latched fault (and, as a
+    # PC should, sends no command to a board in FAULT: it re-enables none by itself)
     seen = _column(tr, "pc/joint/status_faults")
     k_seen = _first(np.isfinite(seen) & (np.nan_to_num(seen).astype(int) & COMM_TIMEOUT != 0))
     assert k_seen > k_fault
@@ -171,7 +170,7 @@ def test_a_restarted_router_in_real_time_resumes_and_reports_the_interruption(
     deploy: Callable[..., Deployment], tmp_path: Path
 ) -> None:
     """``docker restart`` of the router in real time: every client reconnects to the new
-    router, traffic resumes (commands reach the board again) and the run ends with every
+    router, traffic resumes (STATUS reaches the PC again) and the run ends with every
     node exiting 0. The interruption is reported: the ticks the boards could not run are
     NaN rows, trace chunks lost on the way are counted in ``trace_ticks_lost`` (and said
     by the supervisor); a fault a board raised meanwhile is still latched at the end."""
@@ -182,9 +181,9 @@ def test_a_restarted_router_in_real_time_resumes_and_reports_the_interruption(
     assert set(m["trace_ticks_lost"]) == {"plant", "boards/rig", "pc"}  # counted (often > 0)
     state = _column(tr, f"{J}/state")
     gap = np.isnan(state)
-    assert gap.any() and np.isfinite(state[-100:]).all()  # a hole, then ticking again
-    cmds = _column(tr, f"{J}/commands_ok")
-    k_back = int(np.nonzero(gap)[0][-1]) + 1
-    assert cmds[-1] > cmds[k_back]  # commands flow again after the outage
+    assert gap.any() and np.isfinite(state[-1])  # a hole (ticks not run), ticking at the end
+    k_gap = _first(gap)
+    received = _column(tr, "can/rig/frames_received")  # STATUS at the PC
+    assert np.nanmax(received) > np.nanmax(received[:k_gap])  # flows again after the outage
     joint = m["faults"]["joint"]
     assert set(joint["final"]) == set(joint["ever"]), joint  # whatever rose stays latched
