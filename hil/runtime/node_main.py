@@ -151,6 +151,20 @@ def _tick_loop(scenario: Scenario, nodes: NodeSet, ack: Any, ticks: int, logs: l
         (p.wait, p.tick, watched(w.add, lg))
         for p, w, lg in zip(nodes.parts, writers, logs, strict=True)
     ]
+
+    replays = nodes.replays if scenario.clock == "realtime" else []
+
+    def mark() -> None:
+        """While waiting: the rows so far, a progress mark after them on the same key, and
+        (the real-time clock master) its last tick again (:class:`ReplayPort`)."""
+        for w in writers:
+            w.flush()
+            ack.put(encode(Ack(w.node, w.sent)))
+        for replay in replays:
+            replay()
+
+    if nodes.gate is not None:
+        nodes.gate.mark = mark
     realtime: dict[str, Any] | None = None
     with frozen_heap():
         t0, cpu0, main0 = time.perf_counter(), time.process_time(), time.thread_time()
@@ -166,7 +180,7 @@ def _tick_loop(scenario: Scenario, nodes: NodeSet, ack: Any, ticks: int, logs: l
             run_master(steps, ticks, pacer)
             realtime = pacer.stats()
         else:
-            realtime = run_driven(steps, ticks, nodes.newest, nodes.timeout_s)
+            realtime = run_driven(steps, ticks, nodes.newest, nodes.timeout_s, mark)
         for w in writers:
             w.flush()
     return realtime, t0, cpu0, main0

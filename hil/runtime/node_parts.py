@@ -33,8 +33,9 @@ from hil.runtime.interfaces import check_multiprocess
 from hil.runtime.multiprocess import SUPERVISOR
 from hil.runtime.nodes import BoardsNode, PcNode, PlantNode, Signals
 from hil.runtime.outside_can import PythonCanOutside
-from hil.runtime.ports import LatestPort, Port, SharedPort, ZenohPort
+from hil.runtime.ports import LatestPort, Port, ReplayPort, SharedPort, ZenohPort
 from hil.runtime.timing import (
+    MARK_PERIOD_S,
     START_TIMEOUT_S,
     SUPERVISOR_LAG_TICKS,
     TICK_TIMEOUT_S,
@@ -44,35 +45,27 @@ from hil.runtime.topology import PortSpec, Topology, topology
 
 
 class SupervisorGate:
-    """The plant's pacing: it may run at most ``lag`` ticks ahead of the hashed trace.
+    """The plant's pacing: it may run at most ``lag`` ticks ahead of the hashed trace, and
+    waits at most ``timeout_s`` for the supervisor to catch up (then fails naming it).
 
-    Lockstep: it waits for the supervisor (at most ``timeout_s``). Real time (``realtime``):
-    the clock master never waits for the trace (a robot's clock does not wait for its
-    logger, and a chunk lost on the way, as in a router restart, is only filled in by the
-    supervisor once a later one arrives); it fails only when it is more than ``lag`` ahead
-    and has heard no ack for ``timeout_s`` (the supervisor is gone or stuck)."""
+    While it waits it calls ``mark()`` every ``MARK_PERIOD_S`` (the node process sends a
+    progress mark after its chunks: in real time the supervisor fills in the chunks lost
+    on the way, e.g. in a router restart, instead of waiting for them forever)."""
 
     def __init__(  # type: ignore[no-untyped-def]
-        self,
-        session,
-        robot: str,
-        lag: int,
-        timeout_s: float = TICK_TIMEOUT_S,
-        realtime: bool = False,
+        self, session, robot: str, lag: int, timeout_s: float = TICK_TIMEOUT_S
     ) -> None:
         self.cv = threading.Condition()
         self.done = 0
         self.lag = lag
         self.timeout_s = timeout_s
-        self.realtime = realtime
-        self.heard: float | None = None  # monotonic time of the last ack (or first wait)
+        self.mark: Callable[[], None] = lambda: None
         self.sub = session.declare_subscriber(keys.ack(robot, SUPERVISOR), self._on)
 
     def _on(self, sample) -> None:  # type: ignore[no-untyped-def]
         ack = decode(sample.payload.to_bytes(), Ack)
         with self.cv:
             self.done = max(self.done, ack.tick)
-            self.heard = time.monotonic()
             self.cv.notify_all()
 
     def _error(self, k: int) -> PeerTimeoutError:
@@ -81,26 +74,25 @@ class SupervisorGate:
             f"for {self.timeout_s:g} s: it waits for a node's trace, or is gone"
         )
 
-    def wait(self, k: int) -> None:
+    def _wait_for(self, cond: Callable[[], bool], k: int) -> None:
+        deadline = time.monotonic() + self.timeout_s
         with self.cv:
-            if self.realtime:
-                now = time.monotonic()
-                self.heard = self.heard or now
-                if self.done < k - self.lag and now - self.heard > self.timeout_s:
+            while not self.cv.wait_for(cond, timeout=MARK_PERIOD_S):
+                if time.monotonic() > deadline:
                     raise self._error(k)
-                return
-            if not self.cv.wait_for(lambda: self.done >= k - self.lag, timeout=self.timeout_s):
-                raise self._error(k)
+                self.mark()
+
+    def wait(self, k: int) -> None:
+        self._wait_for(lambda: self.done >= k - self.lag, k)
 
     def drain(self, ticks: int) -> None:
         """After the last tick: wait until the supervisor has hashed all ``ticks`` (in real
         time the plant may be ahead of what has reached the others: closing the session
         at once would drop its last ticks on the way), failing when no ack came for
         ``timeout_s``."""
-        with self.cv:
-            while self.done < ticks:
-                if not self.cv.wait_for(self._moved(self.done), timeout=self.timeout_s):
-                    raise self._error(ticks)
+        self.mark()
+        while self.done < ticks:
+            self._wait_for(self._moved(self.done), ticks)
 
     def _moved(self, seen: int) -> Callable[[], bool]:
         return lambda: self.done > seen
@@ -177,6 +169,7 @@ class NodeSet:
     outside_session: Any = None
     closers: list[Callable[[], None]] = field(default_factory=list)  # at the end of the run
     gate: SupervisorGate | None = None  # the plant's: drained after the last tick
+    replays: list[Callable[[], None]] = field(default_factory=list)  # real time, while gated
 
     def realtime_stats(self) -> dict[str, Any]:
         """Late frames per side and bus, and the ports' stale/late counts."""
@@ -234,12 +227,13 @@ def build_parts(role: str, scenario: Scenario, session: Any) -> NodeSet:
     sensors_in: Port[PlantSensors] | None = None
     for spec in specs:
         if spec.kind == "plant":
-            sensors = _publisher(session, graph.ports["sensors"])
-            imu_ft = _publisher(session, imu) if imu is not None else None
+            sensors = ReplayPort(_publisher(session, graph.ports["sensors"]))
+            imu_ft = ReplayPort(_publisher(session, imu)) if imu is not None else None
+            out.replays += [p.replay for p in (sensors, imu_ft) if p is not None]
             volts = {b: reader(f"voltages/{b}") for b in graph.buses}
             indices = {b: graph.joint_indices(b) for b in graph.buses}
             plant = PlantNode(make_plant(scenario), period, sensors, volts, indices, imu_ft)
-            gate = SupervisorGate(session, robot, SUPERVISOR_LAG_TICKS, timeout, realtime)
+            gate = SupervisorGate(session, robot, SUPERVISOR_LAG_TICKS, timeout)
             out.gate = gate
 
             def pace(k: int, gate: SupervisorGate = gate) -> None:
@@ -248,7 +242,9 @@ def build_parts(role: str, scenario: Scenario, session: Any) -> NodeSet:
 
             tick: Node = plant.tick
             if "tick" in graph.ports:  # real time: announce every finished tick
-                tick = _announcing(plant.tick, _publisher(session, graph.ports["tick"]))
+                announce = ReplayPort(_publisher(session, graph.ports["tick"]))
+                out.replays.append(announce.replay)
+                tick = _announcing(plant.tick, announce)
             out.parts.append(Part(spec.name, pace, tick))
         elif spec.kind == "boards":
             assert spec.bus is not None
@@ -288,7 +284,7 @@ def build_parts(role: str, scenario: Scenario, session: Any) -> NodeSet:
     return out
 
 
-def _announcing(tick: Node, port: ZenohPort[Any]) -> Node:
+def _announcing(tick: Node, port: Port[Any]) -> Node:
     """``tick``, then the tick's number on ``port`` (the clock master in real time)."""
 
     def announced(k: int) -> Signals:

@@ -14,11 +14,13 @@
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Callable, Sequence
 from typing import Any
 
+from bus.errors import PeerTimeoutError
 from hil.runtime.realtime import Pacer
-from hil.runtime.timing import TICK_TIMEOUT_S
+from hil.runtime.timing import MARK_PERIOD_S, TICK_TIMEOUT_S
 
 Step = tuple[Callable[[int], None], Callable[[int], Any], Callable[..., None]]
 """``(wait, tick, add)`` of one trace node: before tick k ``wait(k)``, ``tick(k)`` gives
@@ -41,6 +43,7 @@ def run_driven(
     ticks: int,
     newest: Callable[[int, float], int],
     timeout_s: float = TICK_TIMEOUT_S,
+    mark: Callable[[], None] = lambda: None,
 ) -> dict[str, int]:
     """Tick 0 at once, then tick ``min(j + 1, ticks − 1)`` for the master's newest finished
     tick ``j`` (``newest(after, timeout_s)`` blocks until one ``> after`` arrived, at most
@@ -58,7 +61,7 @@ def run_driven(
         run += 1
         if k >= ticks - 1:
             break
-        j = newest(k - 1, timeout_s)
+        j = _newest(newest, k - 1, timeout_s, mark)
         nxt = min(j + 1, ticks - 1)
         for gap in range(k + 1, nxt):  # fell behind: to the newest tick, rows of NaN
             for i, (_, _, add) in enumerate(steps):
@@ -66,6 +69,26 @@ def run_driven(
         skipped += max(nxt - k - 1, 0)
         k = nxt
     return {"ticks_run": run, "ticks_skipped": skipped}
+
+
+def _newest(
+    newest: Callable[[int, float], int], after: int, timeout_s: float, mark: Callable[[], None]
+) -> int:
+    """``newest(after, timeout_s)``, in slices of ``MARK_PERIOD_S`` with a ``mark()`` after
+    each empty one (the supervisor learns that the chunks sent before it are all there
+    are: it fills in the ones lost on the way)."""
+    deadline = time.monotonic() + timeout_s
+    while True:
+        left = deadline - time.monotonic()
+        try:
+            return newest(after, min(MARK_PERIOD_S, max(left, 0.0)))
+        except PeerTimeoutError as e:
+            if left <= MARK_PERIOD_S:  # the port's words ("… from <peer>"), the whole wait
+                what = str(e).split(" within ")[0]
+                raise PeerTimeoutError(
+                    f"{what} within {timeout_s:g} s: is that node running?"
+                ) from None
+            mark()
 
 
 __all__ = ["Step", "run_driven", "run_master"]

@@ -207,3 +207,29 @@ class LatestPort(Port[M]):
 
     def close(self) -> None:
         self.inner.close()
+
+
+class ReplayPort(Port[M]):
+    """A publishing port that keeps its last message: :meth:`replay` sends it again. The
+    real-time clock master replays its last tick while it waits for the supervisor, so that
+    the nodes it drives, whose copies were lost on the way (a router restarted), go on to
+    it instead of waiting for a tick that never comes (a reader counts a copy it has in
+    ``late``)."""
+
+    def __init__(self, inner: Port[M]) -> None:
+        self.inner = inner
+        self._last: tuple[int, M] | None = None
+
+    def put(self, tick: int, msg: M) -> None:
+        self._last = (tick, msg)
+        self.inner.put(tick, msg)
+
+    def get(self, tick: int) -> M | None:
+        raise TypeError("a ReplayPort only publishes")
+
+    def replay(self) -> None:
+        if self._last is not None:
+            self.inner.put(*self._last)
+
+    def close(self) -> None:
+        self.inner.close()

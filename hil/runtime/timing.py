@@ -39,3 +39,8 @@ def supervisor_timeout_s(peer_timeout_s: float) -> float:
 
 EXIT_GRACE_S = 1.0
 """After a node exits, how long the supervisor waits for its peers' errors before reporting."""
+
+MARK_PERIOD_S = 0.5
+"""While a node waits for a peer, how often it sends a progress mark (``Ack(node, tick)``:
+every chunk of the ticks before it has been sent), so that in real time the supervisor fills
+in the chunks lost on the way (:mod:`hil.runtime.trace_link`)."""

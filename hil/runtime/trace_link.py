@@ -65,7 +65,13 @@ class ChunkWriter:
         chunk = TraceChunk(self.node, self._first, len(self._rows), self._schema, names, values)
         self._put(encode(chunk))
         self._sent_names = True
+        self._first += len(self._rows)
         self._rows = []
+
+    @property
+    def sent(self) -> int:
+        """Every tick ``< sent`` has left in a chunk (what a progress mark may claim)."""
+        return self._first
 
 
 def _names(error: str, node: str) -> bool:
@@ -121,7 +127,10 @@ class ChunkCollector:
                 elif isinstance(msg, NodeFailed):
                     self.failed.setdefault(msg.node, msg)
                 elif msg.node in self._streams:  # (the supervisor's own acks: ignored)
-                    self.ready.add(msg.node)
+                    if msg.tick < 0:
+                        self.ready.add(msg.node)
+                    else:
+                        self._mark(msg.node, msg.tick)
             except Exception as e:  # a broken chunk fails the run (the supervisor checks)
                 self.errors.append(f"bad trace chunk on {sample.key_expr}: {e}")
             finally:
@@ -153,6 +162,23 @@ class ChunkCollector:
         st.names[c.tick] = names
         st.end = c.tick + c.count
         self.heard[c.node] = time.monotonic()
+
+    def _mark(self, node: str, tick: int) -> None:
+        """``node`` has sent every chunk of the ticks ``< tick`` (a progress mark, sent on
+        the same key after them: what has not arrived by then was lost on the way). Real
+        time: the missing ticks become NaN rows, counted; lockstep: marks are ignored."""
+        st = self._streams[node]
+        if not self.fill_gaps or tick <= st.end or not st.schemas:
+            return
+        names = st.schemas[max(st.schemas)]
+        gap = tick - st.end
+        st.chunks.append((st.end, gap, len(names), np.full(gap * len(names), np.nan).tobytes()))
+        st.names[st.end] = names
+        self.lost[node] = self.lost.get(node, 0) + gap
+        if self.on_gap is not None:
+            self.on_gap(node, st.end, gap)
+        st.end = tick
+        self.heard[node] = time.monotonic()
 
     def silent(self, since: float, timeout_s: float) -> list[str]:
         """The nodes whose last chunk (or ``since``, the start, before the first) is older

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from bus.errors import ConfigError
-from bus.messages import NodeFailed, TraceChunk, encode
+from bus.messages import Ack, NodeFailed, TraceChunk, encode
 from hil.config import CONFIG_DIR
 from hil.deploy_config import DeployConfig
 from hil.runtime.fault_log import FaultLog, fault_names
@@ -129,22 +129,34 @@ def test_the_status_line_takes_a_real_time_nan_row_as_nothing() -> None:
     assert "bus load rig 0%  deadline misses 0  faults none" in buf.getvalue()
 
 
-def test_in_real_time_the_plant_never_waits_for_the_trace_but_notices_a_gone_supervisor() -> None:
+def test_a_waiting_plant_sends_progress_marks_and_fails_naming_a_gone_supervisor() -> None:
     from bus.errors import PeerTimeoutError
     from bus.zenoh.session import close_session, open_session
     from hil.runtime.node_parts import SupervisorGate
 
     session = open_session()
     try:
-        gate = SupervisorGate(session, "rig", lag=100, timeout_s=0.2, realtime=True)
-        gate.wait(0)
-        gate.wait(500)  # far ahead of the hashed trace (0): goes on (lockstep would fail)
-        time.sleep(0.3)  # no ack for longer than the timeout
-        gate.wait(50)  # within the lag: fine
-        with pytest.raises(PeerTimeoutError, match=r"no ack for 0\.2 s"):
+        gate = SupervisorGate(session, "rig", lag=100, timeout_s=1.2)
+        marks: list[int] = []
+        gate.mark = lambda: marks.append(1)
+        gate.wait(50)  # within the lag: no wait
+        assert marks == []
+        with pytest.raises(PeerTimeoutError, match=r"hashed only 0 ticks, no ack for 1\.2 s"):
             gate.wait(500)
-        lockstep = SupervisorGate(session, "rig", lag=100, timeout_s=0.2)
-        with pytest.raises(PeerTimeoutError, match="hashed only 0 ticks"):
-            lockstep.wait(500)  # waits, then fails
+        assert len(marks) >= 1  # marked while it waited
     finally:
         close_session(session)
+
+
+def test_a_progress_mark_fills_in_the_lost_chunks_in_real_time_only() -> None:
+    col = ChunkCollector(["a"], fill_gaps=True)
+    col.on_sample(_chunk("a", 0, 2, 1.0, True))
+    mark = SimpleNamespace(payload=SimpleNamespace(to_bytes=lambda: encode(Ack("a", 6))))
+    col.on_sample(mark)  # every chunk < 6 was sent: 2..5 lost on the way
+    assert col.available() == 6 and col.lost == {"a": 4} and not col.errors
+    col.on_sample(_chunk("a", 6, 1, 3.0, False))
+    assert col.available() == 7
+    strict = ChunkCollector(["a"])
+    strict.on_sample(_chunk("a", 0, 2, 1.0, True))
+    strict.on_sample(mark)
+    assert strict.available() == 2 and not strict.lost

@@ -64,6 +64,15 @@ def _column(trace: Any, name: str) -> np.ndarray:
     return np.asarray(trace["values"][names.index(name)])
 
 
+def _longest_hole(mask: np.ndarray) -> tuple[int, int]:
+    """``[lo, hi)`` of the longest run of True in ``mask``."""
+    edges = np.diff(np.concatenate(([0], mask.astype(np.int8), [0])))
+    starts, ends = np.nonzero(edges == 1)[0], np.nonzero(edges == -1)[0]
+    assert starts.size, "no hole"
+    i = int(np.argmax(ends - starts))
+    return int(starts[i]), int(ends[i])
+
+
 def _first(mask: np.ndarray) -> int:
     (idx,) = np.nonzero(mask)
     assert idx.size, "never"
@@ -180,10 +189,9 @@ def test_a_restarted_router_in_real_time_resumes_and_reports_the_interruption(
     m, tr = _finished(d, tmp_path, 120.0)
     assert set(m["trace_ticks_lost"]) == {"plant", "boards/rig", "pc"}  # counted (often > 0)
     state = _column(tr, f"{J}/state")
-    gap = np.isnan(state)
-    assert gap.any() and np.isfinite(state[-1])  # a hole (ticks not run), ticking at the end
-    k_gap = _first(gap)
+    lo, hi = _longest_hole(np.isnan(state))  # the outage: ticks the boards did not run
+    assert hi - lo > 100 and np.isfinite(state[-1]), (lo, hi)  # ~1 s and more; then ticking
     received = _column(tr, "can/rig/frames_received")  # STATUS at the PC
-    assert np.nanmax(received) > np.nanmax(received[:k_gap])  # flows again after the outage
+    assert np.nanmax(received[hi:]) > np.nanmax(received[:lo])  # flows again after it
     joint = m["faults"]["joint"]
     assert set(joint["final"]) == set(joint["ever"]), joint  # whatever rose stays latched
