@@ -25,7 +25,7 @@ class DeployConfig(Frozen):
     ``SUPERVISOR_MARGIN_S`` for the next trace chunk, so that the nodes name the silent peer
     first. A cut shorter than this can heal (real time); one longer fails the run."""
 
-    router: str | None = Field(None, description="e.g. tcp/127.0.0.1:7447")
+    router: str | None = Field(None, description="e.g. tcp/127.0.0.1:7447, tls/router:7447")
     boards: BoardProcesses = "per_bus"
     peer_timeout_s: float = Field(
         PEER_TIMEOUT_S, gt=0, le=3600, description="a node silent this long fails the run"
@@ -34,6 +34,9 @@ class DeployConfig(Frozen):
     @field_validator("router")
     @classmethod
     def _endpoint(cls, v: str | None) -> str | None:
-        if v is not None and not v.startswith("tcp/"):
-            raise ValueError(f"deploy.router {v!r} must look like tcp/<host>:<port>")
+        if v is not None and not v.startswith(("tcp/", "tls/")):
+            raise ValueError(
+                f"deploy.router {v!r} must look like tcp/<host>:<port> (or tls/<host>:<port> "
+                "with zenoh.tls)"
+            )
         return v

@@ -54,6 +54,7 @@ from pc_controller.estimation import (
     StagedEstimator,
 )
 from pc_controller.estimation.chains import BaseFrameKinematics
+from pc_controller.pc_torque_loop import PcTorqueLoop
 from pc_controller.robot import RobotModel
 from pc_controller.wbc import WholeBodyId
 
@@ -125,8 +126,21 @@ class WholeBodyController(Component[BodyControllerConfig, PcInputs, PcOutputs]):
         # (index of its bus in self._buses, node id, stiff position control?, hold angle)
         self._buses = tuple(sorted({j.bus for j in config.joints}))
         self._joint_plan = tuple((self._buses.index(j.bus), j.node_id) for j in config.joints)
+        on_pc = config.torque_loop == "pc"
+        self.torque_loop = (
+            PcTorqueLoop(
+                config.pc_torque_laws,
+                [not j.position_joint for j in config.joints],
+                config.voltage_limits_v,
+                self.dt_s,
+            )
+            if on_pc
+            else None
+        )
         self._encoder = CommandEncoder(
-            [j.node_id for j in config.joints], [j.position_joint for j in config.joints]
+            [j.node_id for j in config.joints],
+            [j.position_joint for j in config.joints],
+            [on_pc and not j.position_joint for j in config.joints],
         )
         # per bus, the command of each of its joints (in joint order): (id, payload slice)
         width = self._encoder.length
@@ -340,11 +354,21 @@ class WholeBodyController(Component[BodyControllerConfig, PcInputs, PcOutputs]):
     def _frames(self, t_ns: int) -> tuple[tuple[str, tuple[CanFrame, ...]], ...]:
         """This tick's frames per bus, in joint order: ENABLE (retried every
         ``ENABLE_RETRY_NS``) to a board in BOOT or IDLE (or not heard from yet); once
-        ``start_s`` is reached, to every ENABLED board a POSITION command (hold the initial
-        angle) or a TORQUE command (τ_ref, θ̈_ref)."""
+        ``start_s`` is reached, on every other tick to every IDLE or ENABLED board a POSITION
+        command (hold the initial angle) or a TORQUE command (τ_ref, θ̈_ref): an IDLE board
+        ignores it, and the first command after an ENABLE follows it by one tick."""
         st = self.state
         value = self._command_value
-        np.copyto(value, self.tau_ref)
+        if self.torque_loop is None:
+            np.copyto(value, self.tau_ref)
+        else:  # the joints' torque laws here: VOLTAGE commands
+            cmd = np.nan_to_num(st.cmd_seq, nan=-1.0).astype(np.int64)
+            age = np.where(cmd < 0, 1, np.maximum(1, (self._seq - cmd) & 0xFF))
+            v = self.torque_loop.step(
+                st.status_t_ns, st.motor_position_rad, st.torque_nm, st.voltage_v, age,
+                self.tau_ref, self.qdd_ref,
+            )  # fmt: skip
+            np.copyto(value, v)
         np.copyto(value, self.q0_j, where=self.position_joint)
         if t_ns >= self._start_ns and _all(st.enabled):  # running: a command to every board
             payload = self._encoder.encode(self._seq, value, self.qdd_ref)
@@ -358,7 +382,10 @@ class WholeBodyController(Component[BodyControllerConfig, PcInputs, PcOutputs]):
         booting = (st.state == -1) | (st.state == int(BoardState.BOOT))
         booting |= st.state == int(BoardState.IDLE)
         enable = booting & (t_ns - self._last_enable >= ENABLE_RETRY_NS)
-        command = ~booting & st.enabled & (t_ns >= self._start_ns)
+        # commands stream to a board IDLE or ENABLED: one whose ENABLE is in flight gets its
+        # first command one link delay after it, not a round trip (its watchdog runs from it)
+        idle = st.state == int(BoardState.IDLE)
+        command = ~enable & (st.enabled | idle) & (t_ns >= self._start_ns)
         self._last_enable[enable] = t_ns
         payload = self._encoder.encode(self._seq, value, self.qdd_ref)
         self._seq[command] = (self._seq[command] + 1) & 0xFF
