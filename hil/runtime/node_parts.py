@@ -10,6 +10,7 @@ LatestPort`), the CAN endpoints wait for no batch, the plant announces each fini
 from __future__ import annotations
 
 import threading
+import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, NamedTuple
@@ -32,8 +33,9 @@ from hil.runtime.interfaces import check_multiprocess
 from hil.runtime.multiprocess import SUPERVISOR
 from hil.runtime.nodes import BoardsNode, PcNode, PlantNode, Signals
 from hil.runtime.outside_can import PythonCanOutside
-from hil.runtime.ports import LatestPort, Port, SharedPort, ZenohPort
+from hil.runtime.ports import LatestPort, Port, ReplayPort, SharedPort, ZenohPort
 from hil.runtime.timing import (
+    MARK_PERIOD_S,
     START_TIMEOUT_S,
     SUPERVISOR_LAG_TICKS,
     TICK_TIMEOUT_S,
@@ -43,12 +45,21 @@ from hil.runtime.topology import PortSpec, Topology, topology
 
 
 class SupervisorGate:
-    """The plant's pacing: it may run at most ``lag`` ticks ahead of the hashed trace."""
+    """The plant's pacing: it may run at most ``lag`` ticks ahead of the hashed trace, and
+    waits at most ``timeout_s`` for the supervisor to catch up (then fails naming it).
 
-    def __init__(self, session, robot: str, lag: int) -> None:  # type: ignore[no-untyped-def]
+    While it waits it calls ``mark()`` every ``MARK_PERIOD_S`` (the node process sends a
+    progress mark after its chunks: in real time the supervisor fills in the chunks lost
+    on the way, e.g. in a router restart, instead of waiting for them forever)."""
+
+    def __init__(  # type: ignore[no-untyped-def]
+        self, session, robot: str, lag: int, timeout_s: float = TICK_TIMEOUT_S
+    ) -> None:
         self.cv = threading.Condition()
         self.done = 0
         self.lag = lag
+        self.timeout_s = timeout_s
+        self.mark: Callable[[], None] = lambda: None
         self.sub = session.declare_subscriber(keys.ack(robot, SUPERVISOR), self._on)
 
     def _on(self, sample) -> None:  # type: ignore[no-untyped-def]
@@ -57,12 +68,34 @@ class SupervisorGate:
             self.done = max(self.done, ack.tick)
             self.cv.notify_all()
 
-    def wait(self, k: int) -> None:
+    def _error(self, k: int) -> PeerTimeoutError:
+        return PeerTimeoutError(
+            f"plant at tick {k}: the supervisor has hashed only {self.done} ticks, no ack "
+            f"for {self.timeout_s:g} s: it waits for a node's trace, or is gone"
+        )
+
+    def _wait_for(self, cond: Callable[[], bool], k: int) -> None:
+        deadline = time.monotonic() + self.timeout_s
         with self.cv:
-            if not self.cv.wait_for(lambda: self.done >= k - self.lag, timeout=TICK_TIMEOUT_S):
-                raise PeerTimeoutError(
-                    f"plant at tick {k}: the supervisor has hashed only {self.done} ticks"
-                )
+            while not self.cv.wait_for(cond, timeout=MARK_PERIOD_S):
+                if time.monotonic() > deadline:
+                    raise self._error(k)
+                self.mark()
+
+    def wait(self, k: int) -> None:
+        self._wait_for(lambda: self.done >= k - self.lag, k)
+
+    def drain(self, ticks: int) -> None:
+        """After the last tick: wait until the supervisor has hashed all ``ticks`` (in real
+        time the plant may be ahead of what has reached the others: closing the session
+        at once would drop its last ticks on the way), failing when no ack came for
+        ``timeout_s``."""
+        self.mark()
+        while self.done < ticks:
+            self._wait_for(self._moved(self.done), ticks)
+
+    def _moved(self, seen: int) -> Callable[[], bool]:
+        return lambda: self.done > seen
 
 
 Node = Callable[[int], Signals]
@@ -89,7 +122,9 @@ def _publisher(session: Any, spec: PortSpec) -> ZenohPort[Any]:
     return port
 
 
-def _subscriber(session: Any, spec: PortSpec, period_ns: int | None = None) -> ZenohPort[Any]:
+def _subscriber(
+    session: Any, spec: PortSpec, period_ns: int | None = None, timeout_s: float = TICK_TIMEOUT_S
+) -> ZenohPort[Any]:
     """A subscribed port. Its messages' tick: ``seq`` (lockstep: one message per tick), or
     with ``period_ns`` (real time, where a node may skip ticks) ``t_ns // period_ns``; the
     clock master's announcements carry their tick."""
@@ -106,7 +141,7 @@ def _subscriber(session: Any, spec: PortSpec, period_ns: int | None = None) -> Z
         publish=False,
         subscribe=True,
         peer=spec.producer,
-        timeout_s=TICK_TIMEOUT_S,
+        timeout_s=timeout_s,
         tick_of=tick_of,
     )
 
@@ -128,10 +163,13 @@ class NodeSet:
 
     parts: list[Part]
     newest: Callable[[int, float], int] | None = None
+    timeout_s: float = TICK_TIMEOUT_S
     endpoints: dict[str, dict[str, CanEndpoint]] = field(default_factory=dict)
     ports: dict[str, ZenohPort[Any]] = field(default_factory=dict)
     outside_session: Any = None
     closers: list[Callable[[], None]] = field(default_factory=list)  # at the end of the run
+    gate: SupervisorGate | None = None  # the plant's: drained after the last tick
+    replays: list[Callable[[], None]] = field(default_factory=list)  # real time, while gated
 
     def realtime_stats(self) -> dict[str, Any]:
         """Late frames per side and bus, and the ports' stale/late counts."""
@@ -154,7 +192,8 @@ def build_parts(role: str, scenario: Scenario, session: Any) -> NodeSet:
     period = TickClock(scenario.rates.control_hz).period_ns
     check_multiprocess(graph.buses)
     cfgs = {b: c.model_copy(update={"interface": "hil_zenoh"}) for b, c in graph.buses.items()}
-    out = NodeSet([])
+    timeout = scenario.deploy.peer_timeout_s
+    out = NodeSet([], timeout_s=timeout)
 
     def endpoint(bus: str, side: Role) -> CanEndpoint:
         can = open_can_bus(
@@ -174,13 +213,13 @@ def build_parts(role: str, scenario: Scenario, session: Any) -> NodeSet:
         def wait_can(k: int) -> None:
             if k > 0 and not realtime:
                 for ep, peer in peers:
-                    ep.wait_for(peer, k - 1, TICK_TIMEOUT_S)
+                    ep.wait_for(peer, k - 1, timeout)
 
         return wait_can
 
     def reader(name: str) -> Port[Any]:
         """A subscribed port: waited for (lockstep) or read as it is (real time)."""
-        port = _subscriber(session, graph.ports[name], period if realtime else None)
+        port = _subscriber(session, graph.ports[name], period if realtime else None, timeout)
         out.ports[name] = port
         return LatestPort(port) if realtime else port
 
@@ -188,12 +227,14 @@ def build_parts(role: str, scenario: Scenario, session: Any) -> NodeSet:
     sensors_in: Port[PlantSensors] | None = None
     for spec in specs:
         if spec.kind == "plant":
-            sensors = _publisher(session, graph.ports["sensors"])
-            imu_ft = _publisher(session, imu) if imu is not None else None
+            sensors = ReplayPort(_publisher(session, graph.ports["sensors"]))
+            imu_ft = ReplayPort(_publisher(session, imu)) if imu is not None else None
+            out.replays += [p.replay for p in (sensors, imu_ft) if p is not None]
             volts = {b: reader(f"voltages/{b}") for b in graph.buses}
             indices = {b: graph.joint_indices(b) for b in graph.buses}
             plant = PlantNode(make_plant(scenario), period, sensors, volts, indices, imu_ft)
-            gate = SupervisorGate(session, robot, SUPERVISOR_LAG_TICKS)
+            gate = SupervisorGate(session, robot, SUPERVISOR_LAG_TICKS, timeout)
+            out.gate = gate
 
             def pace(k: int, gate: SupervisorGate = gate) -> None:
                 if k % TRACE_CHUNK_TICKS == 0:
@@ -201,7 +242,9 @@ def build_parts(role: str, scenario: Scenario, session: Any) -> NodeSet:
 
             tick: Node = plant.tick
             if "tick" in graph.ports:  # real time: announce every finished tick
-                tick = _announcing(plant.tick, _publisher(session, graph.ports["tick"]))
+                announce = ReplayPort(_publisher(session, graph.ports["tick"]))
+                out.replays.append(announce.replay)
+                tick = _announcing(plant.tick, announce)
             out.parts.append(Part(spec.name, pace, tick))
         elif spec.kind == "boards":
             assert spec.bus is not None
@@ -241,7 +284,7 @@ def build_parts(role: str, scenario: Scenario, session: Any) -> NodeSet:
     return out
 
 
-def _announcing(tick: Node, port: ZenohPort[Any]) -> Node:
+def _announcing(tick: Node, port: Port[Any]) -> Node:
     """``tick``, then the tick's number on ``port`` (the clock master in real time)."""
 
     def announced(k: int) -> Signals:
