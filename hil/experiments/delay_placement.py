@@ -33,6 +33,7 @@ from hil.config import CONFIG_DIR, Scenario, load_scenario
 from hil.experiments import bode
 from hil.experiments.cells import run_cells
 from hil.experiments.common import base_scenario, deep_update, fit_sinusoid
+from hil.experiments.delay_report import summarise, write_outputs
 from hil.experiments.push import PushSettings, Search, _Inline, _search
 
 DELAYS_MS = (0.0, 1.0, 2.0, 5.0, 7.5, 10.0)
@@ -227,8 +228,6 @@ def run_delay_placement(
 ) -> dict[str, Any]:
     """Run (or resume) the sweep; write ``results.csv``, ``results.md``, ``summary.json`` and
     the plots to ``out``; return the summary."""
-    from hil.experiments.delay_report import summarise, write_outputs
-
     st = settings or (QUICK if quick else Settings())
     cs = cells(st)
     run = run_cells(
@@ -240,7 +239,16 @@ def run_delay_placement(
         label="delay-placement",
         progress=progress,
     )
-    summary = summarise(cs, run.records, st)
+    described = {
+        "delays_ms": list(st.delays_ms),
+        "placements": list(st.placements),
+        "stance_s": st.stance_s,
+        "yaw_s": st.yaw_s,
+        "push_duration_s": st.push.duration_s,
+        "push_steps": st.push.steps,
+        "bode_measure_s": st.bode_measure_s,
+    }
+    summary = summarise(cs, run.records, st.delays_ms, st.placements, described)
     summary["cells"] = {"total": len(cs), "cached": run.cached, "ran": run.ran}
     summary["quick"] = quick
     write_outputs(out, summary)

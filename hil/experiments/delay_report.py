@@ -7,14 +7,12 @@ from __future__ import annotations
 import csv
 import itertools
 import math
+from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 from hil.experiments.common import write_json
 from hil.runtime.result import json_safe
-
-if TYPE_CHECKING:
-    from hil.experiments.delay_placement import Settings
 
 COLUMNS = (
     "delay_ms", "placement",
@@ -136,28 +134,24 @@ def claims(rows: list[dict[str, Any]]) -> dict[str, Any]:
 
 
 def summarise(
-    cells: list[dict[str, Any]], records: list[dict[str, Any]], settings: Settings
+    cells: list[dict[str, Any]],
+    records: list[dict[str, Any]],
+    delays_ms: Sequence[float],
+    placements: Sequence[str],
+    settings: dict[str, Any],
 ) -> dict[str, Any]:
+    """The summary of a sweep: its rows (delay-major), claims, every cell's record."""
     by: dict[tuple[float, str], dict[str, dict[str, Any]]] = {}
     for c, r in zip(cells, records, strict=True):
         by.setdefault((c["delay_ms"], c["placement"]), {})[c["kind"]] = r
-    rows = [row_of(by[(d, p)], d, p) for d in settings.delays_ms for p in settings.placements]
+    keys = [(d, p) for d in delays_ms for p in placements]
+    rows = [row_of(by[k], *k) for k in keys]
     return json_safe(
         {
             "rows": rows,
             "claims": claims(rows),
-            "records": {
-                f"{d:g}ms/{p}": by[(d, p)] for d in settings.delays_ms for p in settings.placements
-            },
-            "settings": {
-                "delays_ms": list(settings.delays_ms),
-                "placements": list(settings.placements),
-                "stance_s": settings.stance_s,
-                "yaw_s": settings.yaw_s,
-                "push_duration_s": settings.push.duration_s,
-                "push_steps": settings.push.steps,
-                "bode_measure_s": settings.bode_measure_s,
-            },
+            "records": {f"{d:g}ms/{p}": by[(d, p)] for d, p in keys},
+            "settings": settings,
         }
     )
 

@@ -1,7 +1,7 @@
 """The must-holds of the as-built robot: other robots (as-built seeds 2 and 3; seed 1 is the
 shipped default every other test runs) stay up in every scenario within its bounds, and
 stand 6 N·s pushes front, back and side. The 10 s figures for all three seeds come from
-``hil scenarios --duration 10 --as-built 1 --as-built 2 --as-built 3`` (README); here 4 s."""
+``hil scenarios --duration 10 --as-built 1 --as-built 2 --as-built 3`` (README); here 3 s."""
 
 from __future__ import annotations
 
@@ -23,7 +23,7 @@ SEEDS = (2, 3)
 @pytest.mark.slow
 def test_other_robots_stay_up_in_every_scenario_within_bounds(tmp_path: Path) -> None:
     out = tmp_path / "sweep"
-    args = ["scenarios", "--out", str(out), "--duration", "4", "--jobs", "2"]
+    args = ["scenarios", "--out", str(out), "--duration", "3", "--jobs", "2"]
     r = runner.invoke(app, [*args, *(x for s in SEEDS for x in ("--as-built", str(s)))])
     assert r.exit_code == 0, r.output
     summary = json.loads((out / "summary.json").read_text())

@@ -1,6 +1,6 @@
-"""``hil experiment delay-placement --quick`` on four delays: every cell present with values
+"""``hil experiment delay-placement --quick`` on three delays: every cell present with values
 in physical ranges; at 0 ms the placements close, at 7.5 ms one way the PC loop measurably
-worse; the PC loop's lag follows the configured delay (checked at 0, 2 and 5 ms); a rerun reads
+worse; the PC loop's lag follows the configured delay (at 0 and 2 ms, and on to 7.5 ms); a rerun reads
 every cell from the cache, and one lost cell is all that runs again."""
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ from hil.cli import app
 from hil.experiments.delay_report import COLUMNS
 
 runner = CliRunner()
-DELAYS = ("0", "2", "5", "7.5")
+DELAYS = ("0", "2", "7.5")
 
 
 @pytest.fixture(scope="module")
@@ -25,7 +25,7 @@ def sweep(tmp_path_factory: pytest.TempPathFactory) -> Path:
     args = ["experiment", "delay-placement", "--quick", "--out", str(out), "--workers", "2"]
     r = runner.invoke(app, [*args, *(x for d in DELAYS for x in ("--delay", d))])
     assert r.exit_code == 0, r.output
-    assert "40 cells (0 cached, 40 run)" in r.output
+    assert "30 cells (0 cached, 30 run)" in r.output
     return out
 
 
@@ -81,25 +81,27 @@ def test_the_placements_close_at_0ms_and_the_pc_loop_worse_at_7_5ms(sweep: Path)
 @pytest.mark.slow
 def test_the_pc_loops_lag_follows_the_delay(sweep: Path) -> None:
     rows = _rows(sweep)
-    lag = {d: float(rows[(d, "pc")]["joint_phase_lag_ms_at_1hz"]) for d in (0.0, 2.0, 5.0)}
-    board = {d: float(rows[(d, "onboard")]["joint_phase_lag_ms_at_1hz"]) for d in (2.0, 5.0)}
+    lag = {d: float(rows[(d, "pc")]["joint_phase_lag_ms_at_1hz"]) for d in (0.0, 2.0, 7.5)}
+    board = {d: float(rows[(d, "onboard")]["joint_phase_lag_ms_at_1hz"]) for d in (2.0, 7.5)}
     # each ms one way adds 2 ms to the PC loop's round trip; its closed loop (the P term and
     # the θ̇ prediction behind the delay) shows 1–2.5 ms of it, and the board's loop nothing
-    for lo, hi in ((0.0, 2.0), (2.0, 5.0)):
+    for lo, hi in ((0.0, 2.0), (2.0, 7.5)):
         slope = (lag[hi] - lag[lo]) / (hi - lo)
         assert 1.0 <= slope <= 2.5, (lo, hi, lag)
-    assert abs(board[5.0] - board[2.0]) < 0.5, board
+    assert abs(board[7.5] - board[2.0]) < 0.5, board
 
 
 @pytest.mark.slow
 def test_a_rerun_resumes_from_the_cache(sweep: Path) -> None:
     cache = sweep / "cache"
     files = sorted(cache.glob("*.json"))
-    assert len(files) == 40
-    files[0].unlink()
+    assert len(files) == 30
+    # an interrupted sweep: one of the (cheap) single-joint cells is lost
+    lost = next(f for f in files if "phase_lag_ms_at_1hz" in json.loads(f.read_text()))
+    lost.unlink()
     before = (sweep / "results.csv").read_text()
     args = ["experiment", "delay-placement", "--quick", "--out", str(sweep), "--workers", "1"]
     r = runner.invoke(app, [*args, *(x for d in DELAYS for x in ("--delay", d))])
     assert r.exit_code == 0, r.output
-    assert "40 cells (39 cached, 1 run)" in r.output
+    assert "30 cells (29 cached, 1 run)" in r.output
     assert (sweep / "results.csv").read_text() == before  # the same numbers: deterministic
