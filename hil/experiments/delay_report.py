@@ -88,17 +88,19 @@ def claims(rows: list[dict[str, Any]]) -> dict[str, Any]:
     at = {(r["delay_ms"], r["placement"]): r for r in rows}
     out: dict[str, Any] = {}
 
-    def pair(d: float) -> tuple[dict[str, Any], dict[str, Any]] | None:
+    def figures(d: float) -> tuple[list[Any], list[Any]] | None:
+        """([lag on board, lag on PC], [impulse on board, on PC]) at delay ``d``."""
         a, b = at.get((d, "onboard")), at.get((d, "pc"))
-        return None if a is None or b is None else (a, b)
+        if a is None or b is None:
+            return None
+        lags = [a["joint_phase_lag_ms_at_1hz"], b["joint_phase_lag_ms_at_1hz"]]
+        return lags, [_impulse(a), _impulse(b)]
 
-    zero = pair(0.0)
+    zero = figures(0.0)
     if zero is not None:
-        a, b = zero
-        la, lb = a["joint_phase_lag_ms_at_1hz"], b["joint_phase_lag_ms_at_1hz"]
-        ia, ib = _impulse(a), _impulse(b)
+        (la, lb), (ia, ib) = zero
         holds = None
-        if la is not None and lb is not None and ia is not None and ib is not None:
+        if None not in (la, lb, ia, ib):
             holds = abs(lb - la) <= CLOSE_LAG_MS and abs(ib - ia) <= CLOSE_IMPULSE_REL * max(ia, ib)
         out["close_at_0ms"] = {
             "holds": holds,
@@ -106,14 +108,10 @@ def claims(rows: list[dict[str, Any]]) -> dict[str, Any]:
             "impulse_n_s": [ia, ib],
             "within": {"lag_ms": CLOSE_LAG_MS, "impulse_rel": CLOSE_IMPULSE_REL},
         }
-    paper = pair(7.5)
+    paper = figures(7.5)
     if paper is not None:
-        a, b = paper
-        la, lb = a["joint_phase_lag_ms_at_1hz"], b["joint_phase_lag_ms_at_1hz"]
-        ia, ib = _impulse(a), _impulse(b)
-        worse = None
-        if la is not None and lb is not None and ia is not None and ib is not None:
-            worse = lb - la >= WORSE_LAG_MS and ib < ia
+        (la, lb), (ia, ib) = paper
+        worse = None if None in (la, lb, ia, ib) else lb - la >= WORSE_LAG_MS and ib < ia
         out["pc_worse_at_7_5ms"] = {
             "holds": worse,
             "lag_ms": [la, lb],

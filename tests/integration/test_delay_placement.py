@@ -1,7 +1,7 @@
 """``hil experiment delay-placement --quick`` on three delays: every cell present with values
 in physical ranges; at 0 ms the placements close, at 7.5 ms one way the PC loop measurably
-worse; the PC loop's lag follows the configured delay (at 0 and 2 ms, and on to 7.5 ms); a rerun reads
-every cell from the cache, and one lost cell is all that runs again."""
+worse; the PC loop's lag follows the configured delay (0 → 2 ms and 2 → 7.5 ms); a rerun
+reads every cell from the cache, and one lost cell is all that runs again."""
 
 from __future__ import annotations
 
