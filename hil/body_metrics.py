@@ -112,7 +112,7 @@ def fall(trace: TraceRecorder, fell_base_height_m: float) -> tuple[bool, int | N
     return True, int(np.argmax(mask))
 
 
-def _columns(trace: TraceRecorder, names: tuple[str, ...] | list[str]) -> np.ndarray:
+def trace_columns(trace: TraceRecorder, names: tuple[str, ...] | list[str]) -> np.ndarray:
     known = set(trace.names())
     missing = [n for n in names if n not in known]
     if missing:
@@ -136,9 +136,9 @@ def true_frames(
 
     robot = _robot(mjcf)
     joints = [f"plant/{j}/link_position_rad" for j in robot.joint_names]
-    qj = _columns(trace, joints)
-    pos = _columns(trace, BASE_POS)
-    quat = _columns(trace, BASE_QUAT)  # w, x, y, z
+    qj = trace_columns(trace, joints)
+    pos = trace_columns(trace, BASE_POS)
+    quat = trace_columns(trace, BASE_QUAT)  # w, x, y, z
     n = len(trace.ticks)
     q = np.empty((n, robot.nq))
     q[:, 0:3] = pos
@@ -199,7 +199,7 @@ def _window(t: np.ndarray, fall_row: int | None, skip_s: float) -> tuple[int, in
     return i0, i1
 
 
-def _task_name(scenario: Scenario, kind: str, frame: str | None = None) -> str | None:
+def task_name(scenario: Scenario, kind: str, frame: str | None = None) -> str | None:
     for t in scenario.whole_body_pc.wbc.tasks:
         if t.kind == kind and (frame is None or t.frame == frame):
             return t.name
@@ -227,8 +227,8 @@ def estimator_errors(
 ) -> dict[str, float | None]:
     """RMS errors of estimator ``name`` against ``truth`` over trace rows ``[i0, i1)``."""
     p = f"pc/est/{name}/"
-    pos = _columns(trace, [p + f"base_{a}_m" for a in "xyz"])[i0:i1]
-    vel = _columns(trace, [p + f"base_v{a}_m_s" for a in "xyz"])[i0:i1]
+    pos = trace_columns(trace, [p + f"base_{a}_m" for a in "xyz"])[i0:i1]
+    vel = trace_columns(trace, [p + f"base_v{a}_m_s" for a in "xyz"])[i0:i1]
     yaw = trace.column(p + "yaw_rad")[i0:i1]
     com_z = trace.column(p + "com_z_m")[i0:i1]
     return {
@@ -252,17 +252,17 @@ def body_metrics(
     i0, i1 = _window(t, fall_row, skip_s)
     w = slice(i0, i1)
 
-    com_true = _columns(tr, COM)
-    com_task = _task_name(scenario, "com") or "com"
-    com_ref = _columns(tr, [f"pc/ref/{com_task}/{a}_m" for a in "xyz"])
+    com_true = trace_columns(tr, COM)
+    com_task = task_name(scenario, "com") or "com"
+    com_ref = trace_columns(tr, [f"pc/ref/{com_task}/{a}_m" for a in "xyz"])
     com_err = rms((com_true - com_ref)[w])
 
     feet = scenario.plant_config().contacts
     assert feet is not None  # a whole-body robot has an MJCF, and the plant reports its feet
-    torso_task = _task_name(scenario, "orientation", "torso") or "torso"
+    torso_task = task_name(scenario, "orientation", "torso") or "torso"
     frames = ("torso", *feet.sole_sites)
     fk = true_frames(tr, scenario.mjcf, frames)
-    q_ref = _columns(tr, [f"pc/ref/{torso_task}/q{a}" for a in "wxyz"])
+    q_ref = trace_columns(tr, [f"pc/ref/{torso_task}/q{a}" for a in "wxyz"])
     ok = np.all(np.isfinite(q_ref), axis=1) & np.all(np.isfinite(fk["torso"][1]), axis=(1, 2))
     ang = np.full(n, np.nan)
     if ok.any():
@@ -272,21 +272,21 @@ def body_metrics(
     slips: dict[str, float] = {}
     feet_figures: dict[str, Any] = {}
     for foot, sole in zip(feet.foot_bodies, feet.sole_sites, strict=True):
-        contact = _columns(tr, [f"plant/contact/{foot}"])[:, 0]
+        contact = trace_columns(tr, [f"plant/contact/{foot}"])[:, 0]
         slips[foot] = foot_slip(fk[sole][0][w, :2], contact[w])
-        cop = _columns(tr, [f"plant/contact/{foot}/cop_{a}_m" for a in "xyz"])
+        cop = trace_columns(tr, [f"plant/contact/{foot}/cop_{a}_m" for a in "xyz"])
         feet_figures[foot] = foot_figures(
             fk[sole][0][w], fk[sole][1][w], cop[w], contact[w], _sole_rectangle(scenario, sole)
         )
     max_slip = max(slips.values()) if slips else 0.0
 
-    pos = _columns(tr, BASE_POS)
+    pos = trace_columns(tr, BASE_POS)
     dt = tr.period_ns * 1e-9
     vel = np.gradient(pos, dt, axis=0) if n > 1 else np.zeros_like(pos)
     truth = {
         "pos": pos,
         "vel": vel,
-        "yaw": yaw_from_wxyz(_columns(tr, BASE_QUAT)),
+        "yaw": yaw_from_wxyz(trace_columns(tr, BASE_QUAT)),
         "com": com_true,
     }
     estimators: dict[str, Any] = {"in_loop": scenario.whole_body_pc.estimator_in_loop}

@@ -773,6 +773,33 @@ def identify(
 
 
 @app.command()
+def report(
+    out: Path = typer.Option(Path("out/report"), help="output folder"),
+    quick: bool = typer.Option(
+        False, help="the experiments' quick settings, 5 s scenarios, one joint per limb identified"
+    ),
+    workers: int | None = typer.Option(None, min=1, help="runs at once (default: every core)"),
+) -> None:
+    """The paper reproduced: Fig. 4a-f, Fig. 5, Fig. 6's scenarios, the identification and the
+    timings, each with the paper's claim, what the emulator measured and whether they agree;
+    writes OUT/report.md, report.html, report.json and the figures (runs cached in OUT/cache:
+    a rerun resumes). Exit status 0 whether or not the paper's claims hold (the report says)."""
+    from dataclasses import replace
+
+    from hil.experiments.report import QUICK, ReportSettings, run_report
+
+    st = replace(QUICK if quick else ReportSettings(), workers=workers)
+    r = run_report(out, quick, settings=st)
+    t = Table(title="the paper on the emulator")
+    for c in ("figure", "agree", "measured"):
+        t.add_column(c)
+    for sec in r["sections"]:
+        t.add_row(sec["title"], "yes" if sec["agree"] else "no", sec["measured"])
+    console.print(t)
+    console.print(f"report: wrote {out / 'report.md'} and {out / 'report.html'}")
+
+
+@app.command()
 def bench(
     out: Path = typer.Option(Path("out/bench")),
     repeats: int = typer.Option(5, min=1, help="repeated runs per figure (medians)"),

@@ -197,6 +197,13 @@ class WholeBodyPcSection(Frozen):
         description="a board silent this long (beyond the PC link's delay) is lost: the PC "
         "damps the others",
     )
+    joint_damping_nm_s_per_rad: float = Field(
+        0.0,
+        ge=0,
+        description="joint damping added at the torque-tracking level, tau_ref -= d qdot (paper "
+        "§V.B scenario 4, Fig. 4f: 'unwanted damping improves stability but spoils tracking'); "
+        "0: none, the paper's pure torque control",
+    )
     torque_loop: Literal["onboard", "pc"] = Field(
         "onboard",
         description="where the joint torque loops run: on the boards, or on the PC behind the "
@@ -600,6 +607,7 @@ class Scenario(Frozen):
             estimators=pc.estimators,
             stale_after_ms=STALE_MARGIN_MS + self.link_delay_ms,
             board_lost_after_ms=pc.board_lost_after_ms + self.link_delay_ms,
+            joint_damping_nm_s_per_rad=pc.joint_damping_nm_s_per_rad,
             torque_loop=pc.torque_loop,
             **self._pc_torque_loop(pc),
             wbc=pc.wbc.model_copy(

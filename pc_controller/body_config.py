@@ -123,6 +123,9 @@ class BodyControllerConfig(Frozen):
         0.0, ge=0, description="PC-side first-order low-pass on joint velocities (0: off)"
     )
     start_s: float = Field(0.005, ge=0, description="commands start once boards are enabled")
+    joint_damping_nm_s_per_rad: float = Field(
+        0.0, ge=0, description="tau_ref -= d qdot on the torque-controlled joints (Fig. 4f)"
+    )
     torque_loop: Literal["onboard", "pc"] = Field(
         "onboard",
         description="where the joint torque loops run: on the boards (TORQUE commands) or on "

@@ -174,6 +174,9 @@ class WholeBodyController(Component[BodyControllerConfig, PcInputs, PcOutputs]):
         self._neg_torque_limit = -self._torque_limit
         self._accel_limit = float(config.accel_ref_limit_rad_s2)
         self._in_loop = config.estimator_in_loop
+        # Fig. 4f's added joint damping, N·m·s/rad, on the torque-controlled joints only
+        self._damping = float(config.joint_damping_nm_s_per_rad) * ~self.position_joint
+        self._damps = bool(self._damping.any())
         self._posture_kp = float(config.posture.kp)
         self._posture_kd = float(config.posture.kd)
         self.wbc_ok = 0.0
@@ -285,6 +288,8 @@ class WholeBodyController(Component[BodyControllerConfig, PcInputs, PcOutputs]):
             )
         # (np.minimum(np.maximum(…)) is np.clip without its Python-level wrapper)
         tau = out.torque_joint_nm  # zero for the joints not commanded
+        if self._damps:
+            tau = tau - self._damping * v[6:]
         self.tau_ref = np.minimum(np.maximum(tau, self._neg_torque_limit), self._torque_limit)
         if out.ok and out.joint_acceleration is not None:
             qdd = out.joint_acceleration[6:]  # zero for the stiff joints (q̈ = 0 in the QP)

@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from hil.experiments.common import write_json
+from hil.experiments.plots import Line, Panel, save_panels
 from hil.runtime.result import json_safe
 
 COLUMNS = (
@@ -210,42 +211,35 @@ def write_outputs(out: Path, summary: dict[str, Any]) -> None:
 
 
 def _plots(out: Path, rows: list[dict[str, Any]]) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     placements = sorted({r["placement"] for r in rows})
 
-    def series(p: str, key: str) -> tuple[list[float], list[float]]:
+    def line(p: str, key: str, style: str, label: str) -> Line:
         pts = [(r["delay_ms"], r[key]) for r in rows if r["placement"] == p and r[key] is not None]
-        return [d for d, _ in pts], [v for _, v in pts]
+        return Line([d for d, _ in pts], [v for _, v in pts], style, label)
 
-    fig, ax = plt.subplots(figsize=(7, 4))
-    for p in placements:
-        for d, style in (("front", "-o"), ("side", "--s")):
-            x, y = series(p, f"push_{d}_n_s")
-            ax.plot(x, y, style, label=f"{p} loop, {d}")
-    ax.set_xlabel("PC link delay, one way (ms)")
-    ax.set_ylabel("largest survived impulse (N·s)")
-    ax.set_title("Push recovery against the PC link's delay")
-    ax.grid(alpha=0.3)
-    ax.legend()
-    fig.tight_layout()
-    fig.savefig(out / "impulse_vs_delay.png", dpi=110)
-    plt.close(fig)
-
-    fig, ax = plt.subplots(figsize=(7, 4))
-    for p in placements:
-        x, y = series(p, "joint_phase_lag_ms_at_1hz")
-        ax.plot(x, y, "-o", label=f"{p} loop: single joint τ/τ_ref")
-        x, y = series(p, "yaw_torque_lag_ms_at_1hz")
-        ax.plot(x, y, "--s", label=f"{p} loop: whole body, 1 Hz rotation")
-    ax.set_xlabel("PC link delay, one way (ms)")
-    ax.set_ylabel("torque phase lag at 1 Hz (ms)")
-    ax.set_title("Torque tracking lag against the PC link's delay")
-    ax.grid(alpha=0.3)
-    ax.legend()
-    fig.tight_layout()
-    fig.savefig(out / "phase_lag_vs_delay.png", dpi=110)
-    plt.close(fig)
+    delay = "PC link delay, one way (ms)"
+    impulses = [
+        line(p, f"push_{d}_n_s", style, f"{p} loop, {d}")
+        for p in placements
+        for d, style in (("front", "-o"), ("side", "--s"))
+    ]
+    save_panels(
+        out / "impulse_vs_delay.png",
+        [Panel(impulses, "largest survived impulse (N·s)")],
+        xlabel=delay,
+        title="Push recovery against the PC link's delay",
+    )
+    lags = [
+        ln
+        for p in placements
+        for ln in (
+            line(p, "joint_phase_lag_ms_at_1hz", "-o", f"{p} loop: single joint τ/τ_ref"),
+            line(p, "yaw_torque_lag_ms_at_1hz", "--s", f"{p} loop: whole body, 1 Hz rotation"),
+        )
+    ]
+    save_panels(
+        out / "phase_lag_vs_delay.png",
+        [Panel(lags, "torque phase lag at 1 Hz (ms)")],
+        xlabel=delay,
+        title="Torque tracking lag against the PC link's delay",
+    )

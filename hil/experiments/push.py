@@ -30,10 +30,13 @@ from collections.abc import Callable
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from hil.experiments.common import write_json
 from hil.runtime.result import json_safe
+
+if TYPE_CHECKING:
+    from hil.config import Scenario
 
 SCENARIO = Path(__file__).resolve().parents[2] / "configs" / "scenarios" / "stance.yaml"
 DIRECTIONS: dict[str, tuple[float, float, float]] = {
@@ -68,13 +71,36 @@ class PushSettings:
 QUICK = PushSettings(push_at_s=0.3, after_s=1.5, steps=3)
 
 
+def pushed(sc: Scenario, s: PushSettings, direction: str, impulse: float) -> Scenario:
+    """``sc`` lasting ``s.duration_s`` with one push of ``impulse`` N·s along ``direction``
+    (a key of :data:`DIRECTIONS`) on ``s.body`` at ``s.push_at_s`` (none for impulse 0)."""
+    from plant.config import PushConfig
+
+    pushes: tuple[PushConfig, ...] = ()
+    if impulse > 0:
+        push = PushConfig(
+            at_s=s.push_at_s,
+            duration_s=s.push_duration_s,
+            force_n=impulse / s.push_duration_s,
+            direction=DIRECTIONS[direction],
+            body=s.body,
+        )
+        pushes = (push,)
+    return sc.model_copy(
+        update={
+            "duration_s": s.duration_s,
+            "name": f"push_{direction}_{impulse:g}",
+            "plant": sc.plant.model_copy(update={"pushes": pushes}),
+        }
+    )
+
+
 def trial(job: tuple[PushSettings, str, float]) -> dict[str, Any]:
     """One run: ``impulse`` N·s along ``direction`` (a key of :data:`DIRECTIONS`; any for
     impulse 0); the trial's record (in a spawned process)."""
     from hil.body_metrics import body_metrics
     from hil.config import Scenario, load_scenario
     from hil.runtime.inprocess import run_inprocess
-    from plant.config import PushConfig
 
     s, direction, impulse = job
     rec: dict[str, Any] = {"impulse_n_s": impulse, "force_n": impulse / s.push_duration_s}
@@ -86,23 +112,7 @@ def trial(job: tuple[PushSettings, str, float]) -> dict[str, Any]:
             sc = load_scenario(
                 s.scenario, **({} if s.as_built is None else {"as_built": s.as_built})
             )
-        pushes: tuple[PushConfig, ...] = ()
-        if impulse > 0:
-            push = PushConfig(
-                at_s=s.push_at_s,
-                duration_s=s.push_duration_s,
-                force_n=impulse / s.push_duration_s,
-                direction=DIRECTIONS[direction],
-                body=s.body,
-            )
-            pushes = (push,)
-        sc = sc.model_copy(
-            update={
-                "duration_s": s.duration_s,
-                "name": f"push_{direction}_{impulse:g}",
-                "plant": sc.plant.model_copy(update={"pushes": pushes}),
-            }
-        )
+        sc = pushed(sc, s, direction, impulse)
         result = run_inprocess(sc)
         m = body_metrics(result, sc)
         rec.update(

@@ -10,6 +10,7 @@ import pytest
 from bus.errors import ConfigError
 from hil.config import CONFIG_DIR, load_scenario
 from hil.config_io import read_with_extends
+from hil.experiments.common import deep_update
 
 SCENARIOS = sorted(p for p in (CONFIG_DIR / "scenarios").glob("*.yaml") if p.stem != "defaults")
 EXPECTED = {
@@ -116,3 +117,14 @@ def test_robot_files_are_relative_to_the_file_that_names_them(tmp_path: Path) ->
     )
     s = load_scenario(p)
     assert Path(s.files.mjcf).is_file() and Path(s.files.mjcf).name == "coman.xml"
+
+
+def test_joint_damping_reaches_the_controller_and_is_checked(tmp_path: Path) -> None:
+    s = load_scenario(CONFIG_DIR / "scenarios" / "yaw_0p5hz.yaml")
+    assert s.pc_config().joint_damping_nm_s_per_rad == 0.0  # the paper's pure torque control
+    damped = deep_update(s, {"pc.joint_damping_nm_s_per_rad": 1.5})
+    assert damped.pc_config().joint_damping_nm_s_per_rad == 1.5
+    bad = _write(tmp_path, "bad.yaml", f"extends: {CONFIG_DIR}/scenarios/stance.yaml\n"
+                 "pc: {joint_damping_nm_s_per_rad: -1}\n")  # fmt: skip
+    with pytest.raises(ConfigError, match="joint_damping_nm_s_per_rad"):
+        load_scenario(bad)

@@ -23,6 +23,24 @@ import pytest
 from bus.zenoh.session import free_tcp_port
 
 ROOT = Path(__file__).resolve().parents[2]
+QUICK_REPORT_TIMEOUT_S = 1200.0
+
+
+@pytest.fixture(scope="session")
+def quick_report(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """``hil report --quick``'s folder, run once per test session through the CLI: the report
+    tests read it, and so do the Bode and holding tests (its ``fig4a/`` and ``fig4bc/`` are
+    those experiments' own output folders)."""
+    from typer.testing import CliRunner
+
+    from hil.cli import app
+
+    out = tmp_path_factory.mktemp("report")
+    r = CliRunner().invoke(app, ["report", "--quick", "--out", str(out)])
+    assert r.exit_code == 0, r.output + repr(r.exception)
+    return out
+
+
 RUN_TIMEOUT_S = 600.0
 """Far above a healthy run (image start, imports, the run): a hang fails, never stalls."""
 

@@ -9,17 +9,16 @@ from pathlib import Path
 
 import pytest
 
-from hil.experiments.bode import run_bode
-from hil.experiments.holding import run_holding
 from hil.experiments.identify import run_identify
 
 CONTROLLERS = ("pi_onboard", "ff_onboard", "ffp_onboard", "ffp_pc_15ms")
 
 
 @pytest.fixture(scope="module")
-def bode(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict]:
-    out = tmp_path_factory.mktemp("bode")
-    return out, run_bode(out, quick=True)
+def bode(quick_report: Path) -> tuple[Path, dict]:
+    """``run_bode(out, quick=True)``'s folder and summary, as ``hil report --quick`` ran it."""
+    out = quick_report / "fig4a"
+    return out, json.loads((out / "summary.json").read_text())
 
 
 def test_bode_writes_its_files(bode) -> None:
@@ -71,9 +70,10 @@ def test_bode_fig4a_claim_holds_on_the_moving_link(bode) -> None:
 
 
 @pytest.fixture(scope="module")
-def holding(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict]:
-    out = tmp_path_factory.mktemp("holding")
-    return out, run_holding(out, quick=True)
+def holding(quick_report: Path) -> tuple[Path, dict]:
+    """``run_holding(out, quick=True)``'s folder and summary, as ``hil report --quick`` ran it."""
+    out = quick_report / "fig4bc"
+    return out, json.loads((out / "summary.json").read_text())
 
 
 # the data sheet (configs/robots/rig/actuators.yaml), what the controllers know
