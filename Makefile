@@ -12,7 +12,7 @@ export OPENBLAS_NUM_THREADS := 1
 export MKL_NUM_THREADS := 1
 
 .DEFAULT_GOAL := help
-.PHONY: help setup browser screenshot codecs demo test check lint format typecheck contracts unit bench profile experiments socketcan-vm docker-image clean
+.PHONY: help setup browser screenshot codecs demo test check lint format typecheck contracts unit bench profile experiments report socketcan-vm docker-image clean
 
 help: ## List the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk 'BEGIN{FS=":.*## "}{printf "  %-12s %s\n", $$1, $$2}'
@@ -84,6 +84,14 @@ experiments: $(STAMP) $(NATIVE_STAMP) ## The paper's experiments (bode, holding,
 	$(HIL) experiment holding --out out/holding
 	$(HIL) identify --robot coman --out out/identify
 	$(HIL) experiment delay-placement --out out/delay_placement
+
+REPORT_FIGURES := fig4a/bode.png fig4bc/holding.png fig4d.png fig4e.png fig4f.png fig5.png
+
+report: $(STAMP) $(NATIVE_STAMP) ## The paper reproduced (hil report: out/report/report.md, .html) and the README's plots in docs/img/report
+	$(HIL) report --out out/report
+	@mkdir -p docs/img/report
+	@for f in $(REPORT_FIGURES); do cp out/report/$$f docs/img/report/$$(basename $$f); done
+	@echo "report: copied $(REPORT_FIGURES) to docs/img/report"
 
 socketcan-vm: ## SocketCAN smoke-test VM in out/vm (qemu via apt-get as root, a Debian kernel unpacked, initramfs); tests/vm skip without it
 	@sh tests/vm/prepare.sh out/vm

@@ -4,7 +4,8 @@ PC link's delay cost? (paper §II and Fig. 4a: the on-board loop against the PC 
 
 The whole robot (``configs/scenarios/``), the PC link's one-way delay swept over
 :data:`DELAYS_MS` × the torque-loop placement {on-board, PC} (``pc.torque_loop``; on the PC
-the boards' FF+P law with the Bode experiment's PC gains, :data:`PC_LAW`). Per cell:
+the boards' FF+P law, :data:`PC_LAW`, with the P gain tuned for each delay: of
+:data:`PC_GAINS`, the one whose quiet stance tracks torque best, ``tune`` cells). Per cell:
 
 * ``stance`` (quiet stance) and ``yaw`` (the 1 Hz vertical rotation, ``yaw_1hz``): fell, CoM and
   torso RMS error, torque-tracking RMS error (the plant's spring torque against the PC's τ_ref,
@@ -39,6 +40,11 @@ from hil.experiments.push import PushSettings, Search, _Inline, _search
 DELAYS_MS = (0.0, 1.0, 2.0, 5.0, 7.5, 10.0)
 PLACEMENTS = ("onboard", "pc")
 PC_LAW = {"law": "ffp", "kp_v_per_nm": bode.PC_FFP_KP, "coulomb_factor": bode.PC_COULOMB_FACTOR}
+PC_GAINS = (0.05, 0.25, 1.0, 4.0)
+"""The PC loop's P gains (V/N·m) tried at each delay: 0.05 is the Bode experiment's for the
+paper's ~15 ms round trip, 4.0 the boards' own. At each delay the PC runs the gain whose quiet
+stance tracks torque best (:func:`chosen_gains`), as a team tunes its loop for the link it has:
+one gain for every delay compares a loop tuned for 15 ms with one tuned for none."""
 SCENARIOS = CONFIG_DIR / "scenarios"
 SETTLE_S = 0.5  # the start the tracking errors leave out
 
@@ -56,6 +62,8 @@ class Settings:
     bode_measure_s: float = 3.0
     delays_ms: tuple[float, ...] = DELAYS_MS
     placements: tuple[str, ...] = PLACEMENTS
+    tune_s: float = 3.0
+    pc_gains: tuple[float, ...] = PC_GAINS
 
 
 QUICK = Settings(
@@ -66,26 +74,42 @@ QUICK = Settings(
     ),
     bode_settle_s=1.0,
     bode_measure_s=2.0,
+    tune_s=1.5,
 )
 
 
-def body_scenario(name: str, delay_ms: float, placement: str, duration_s: float) -> Scenario:
-    """Scenario ``name`` of ``configs/scenarios/`` at this delay and placement."""
+def pc_law(kp_v_per_nm: float) -> dict[str, Any]:
+    """The PC's torque law with P gain ``kp_v_per_nm``."""
+    return {**PC_LAW, "kp_v_per_nm": kp_v_per_nm}
+
+
+def body_scenario(
+    name: str, delay_ms: float, placement: str, duration_s: float, pc_kp: float = bode.PC_FFP_KP
+) -> Scenario:
+    """Scenario ``name`` of ``configs/scenarios/`` at this delay and placement (on the PC,
+    with P gain ``pc_kp``)."""
     s = load_scenario(SCENARIOS / f"{name}.yaml", duration_s=duration_s)
     change: dict[str, Any] = {
         "pc_link.latency_ns": round(delay_ms * 1e6),
         "pc.torque_loop": placement,
     }
     if placement == "pc":
-        change["pc.pc_torque_law"] = PC_LAW
+        change["pc.pc_torque_law"] = pc_law(pc_kp)
     return deep_update(s, change)
 
 
-def bode_scenario(delay_ms: float, placement: str, settle_s: float, measure_s: float) -> Scenario:
-    """The rig's torque loop driven by a 1 Hz τ_ref sine, on the board or on the PC."""
+def bode_scenario(
+    delay_ms: float,
+    placement: str,
+    settle_s: float,
+    measure_s: float,
+    pc_kp: float = bode.PC_FFP_KP,
+) -> Scenario:
+    """The rig's torque loop driven by a 1 Hz τ_ref sine, on the board or on the PC (with P
+    gain ``pc_kp``)."""
     base = base_scenario()
     if placement == "pc":
-        c = bode.Controller("ffp_pc", PC_LAW, pc_loop=True)
+        c = bode.Controller("ffp_pc", pc_law(pc_kp), pc_loop=True)
     else:  # the boards' FF+P gain, the same feed-forward (c) as the PC's: only the place differs
         kp = base.boards.torque_law.kp_v_per_nm
         c = bode.Controller("ffp_onboard", {**PC_LAW, "kp_v_per_nm": kp})
@@ -96,26 +120,70 @@ def bode_scenario(delay_ms: float, placement: str, settle_s: float, measure_s: f
     )
 
 
-def cells(settings: Settings) -> list[dict[str, Any]]:
-    """Every cell of the sweep, JSON-ready (the scenario in it: its hash is the cache key)."""
+def tuning_cells(settings: Settings) -> list[dict[str, Any]]:
+    """Quiet stance on the PC loop at every delay and gain of ``settings.pc_gains``."""
+    return [
+        {"delay_ms": d, "placement": "pc", "kind": "tune", "kp_v_per_nm": g,
+         "scenario": body_scenario("stance", d, "pc", settings.tune_s, g).model_dump_json()}
+        for d in settings.delays_ms
+        for g in settings.pc_gains
+    ]  # fmt: skip
+
+
+def chosen_gains(
+    cells: list[dict[str, Any]], records: list[dict[str, Any]]
+) -> dict[float, dict[str, Any]]:
+    """Per delay: ``kp_v_per_nm``, the gain of the tuning run with the lowest torque-tracking
+    RMS error among those that stood without a fault (the smallest gain if none did, with a
+    ``note``), and ``tried``: every gain's figures."""
+    by: dict[float, list[dict[str, Any]]] = {}
+    for c, r in zip(cells, records, strict=True):
+        by.setdefault(c["delay_ms"], []).append(
+            {"kp_v_per_nm": c["kp_v_per_nm"], "fell": r.get("fell"),
+             "torque_rms_error_nm": r.get("torque_rms_error_nm"),
+             "fault": _fault_of(r)}
+        )  # fmt: skip
+    out: dict[float, dict[str, Any]] = {}
+    for d, tried in by.items():
+        ok = [t for t in tried if t["fell"] is False and t["fault"] is None]
+        if ok:
+            best = min(ok, key=lambda t: t["torque_rms_error_nm"])
+            out[d] = {"kp_v_per_nm": best["kp_v_per_nm"], "tried": tried}
+        else:
+            low = min(t["kp_v_per_nm"] for t in tried)
+            out[d] = {"kp_v_per_nm": low, "tried": tried, "note": "no gain stood: the smallest"}
+    return out
+
+
+def _fault_of(rec: dict[str, Any]) -> str | None:
+    if "error" in rec:
+        return str(rec["error"])
+    raised = rec.get("faults_raised") or {}
+    return ", ".join(f"{j} {sorted(f)}" for j, f in sorted(raised.items())) or None
+
+
+def cells(settings: Settings, pc_kp: dict[float, float] | None = None) -> list[dict[str, Any]]:
+    """Every cell of the sweep, JSON-ready (the scenario in it: its hash is the cache key);
+    the PC loop at delay d with P gain ``pc_kp[d]`` (default: the Bode experiment's)."""
     out = []
     for d in settings.delays_ms:
+        kp = (pc_kp or {}).get(d, bode.PC_FFP_KP)
         for p in settings.placements:
             at = {"delay_ms": d, "placement": p}
             for kind, name, dur in (
                 ("stance", "stance", settings.stance_s),
                 ("yaw", "yaw_1hz", settings.yaw_s),
             ):
-                s = body_scenario(name, d, p, dur)
+                s = body_scenario(name, d, p, dur, kp)
                 out.append({**at, "kind": kind, "scenario": s.model_dump_json()})
             for direction in ("front", "side"):
-                s = body_scenario("stance", d, p, settings.push.duration_s)
+                s = body_scenario("stance", d, p, settings.push.duration_s, kp)
                 push = replace(settings.push, directions=(direction,))
                 out.append(
                     {**at, "kind": f"push_{direction}", "scenario": s.model_dump_json(),
                      "push": {k: v for k, v in asdict(push).items() if k != "scenario_json"}}
                 )  # fmt: skip
-            s = bode_scenario(d, p, settings.bode_settle_s, settings.bode_measure_s)
+            s = bode_scenario(d, p, settings.bode_settle_s, settings.bode_measure_s, kp)
             out.append(
                 {**at, "kind": "bode", "scenario": s.model_dump_json(),
                  "settle_s": settings.bode_settle_s}
@@ -126,7 +194,7 @@ def cells(settings: Settings) -> list[dict[str, Any]]:
 def run_cell(cell: dict[str, Any]) -> dict[str, Any]:
     """One cell's record (in a worker process)."""
     kind = cell["kind"]
-    if kind in ("stance", "yaw"):
+    if kind in ("stance", "yaw", "tune"):
         return _body_cell(Scenario.model_validate_json(cell["scenario"]), kind == "yaw")
     if kind.startswith("push_"):
         return _push_cell(cell)
@@ -229,7 +297,18 @@ def run_delay_placement(
     """Run (or resume) the sweep; write ``results.csv``, ``results.md``, ``summary.json`` and
     the plots to ``out``; return the summary."""
     st = settings or (QUICK if quick else Settings())
-    cs = cells(st)
+    tune = tuning_cells(st) if "pc" in st.placements else []
+    tuned = run_cells(
+        run_cell,
+        tune,
+        out / "cache",
+        workers=workers,
+        scheduler=scheduler,
+        label="PC gain per delay",
+        progress=progress,
+    )
+    gains = chosen_gains(tune, tuned.records)
+    cs = cells(st, {d: g["kp_v_per_nm"] for d, g in gains.items()})
     run = run_cells(
         run_cell,
         cs,
@@ -247,9 +326,15 @@ def run_delay_placement(
         "push_duration_s": st.push.duration_s,
         "push_steps": st.push.steps,
         "bode_measure_s": st.bode_measure_s,
+        "tune_s": st.tune_s,
+        "pc_gains_v_per_nm": list(st.pc_gains),
     }
-    summary = summarise(cs, run.records, st.delays_ms, st.placements, described)
-    summary["cells"] = {"total": len(cs), "cached": run.cached, "ran": run.ran}
+    summary = summarise(cs, run.records, st.delays_ms, st.placements, described, gains)
+    summary["cells"] = {
+        "total": len(cs) + len(tune),
+        "cached": run.cached + tuned.cached,
+        "ran": run.ran + tuned.ran,
+    }
     summary["quick"] = quick
     write_outputs(out, summary)
     return summary

@@ -16,7 +16,7 @@ from hil.experiments.plots import Line, Panel, save_panels
 from hil.runtime.result import json_safe
 
 COLUMNS = (
-    "delay_ms", "placement",
+    "delay_ms", "placement", "pc_kp_v_per_nm",
     "stance_fell", "stance_com_rms_error_m", "stance_torso_rms_error_rad",
     "stance_torque_rms_error_nm",
     "yaw_fell", "yaw_com_rms_error_m", "yaw_torso_rms_error_rad", "yaw_torque_rms_error_nm",
@@ -44,10 +44,19 @@ def _fault_text(kind: str, rec: dict[str, Any]) -> str | None:
     return None
 
 
-def row_of(records: dict[str, dict[str, Any]], delay_ms: float, placement: str) -> dict[str, Any]:
+def row_of(
+    records: dict[str, dict[str, Any]],
+    delay_ms: float,
+    placement: str,
+    pc_kp: float | None = None,
+) -> dict[str, Any]:
     """One (delay, placement) row; a cell that raised a fault or broke has None for its
-    numbers and says why in ``faults``."""
-    row: dict[str, Any] = {"delay_ms": delay_ms, "placement": placement}
+    numbers and says why in ``faults``. ``pc_kp``: the PC loop's P gain (PC rows)."""
+    row: dict[str, Any] = {
+        "delay_ms": delay_ms,
+        "placement": placement,
+        "pc_kp_v_per_nm": pc_kp if placement == "pc" else None,
+    }
     faults = []
     for kind in ("stance", "yaw"):
         rec = records[kind]
@@ -138,19 +147,23 @@ def summarise(
     delays_ms: Sequence[float],
     placements: Sequence[str],
     settings: dict[str, Any],
+    pc_gains: dict[float, dict[str, Any]] | None = None,
 ) -> dict[str, Any]:
-    """The summary of a sweep: its rows (delay-major), claims, every cell's record."""
+    """The summary of a sweep: its rows (delay-major), claims, every cell's record and, in
+    ``pc_gain_tuning``, how each delay's PC gain was chosen (``pc_gains``)."""
     by: dict[tuple[float, str], dict[str, dict[str, Any]]] = {}
     for c, r in zip(cells, records, strict=True):
         by.setdefault((c["delay_ms"], c["placement"]), {})[c["kind"]] = r
     keys = [(d, p) for d in delays_ms for p in placements]
-    rows = [row_of(by[k], *k) for k in keys]
+    gains = pc_gains or {}
+    rows = [row_of(by[k], *k, gains.get(k[0], {}).get("kp_v_per_nm")) for k in keys]
     return json_safe(
         {
             "rows": rows,
             "claims": claims(rows),
             "records": {f"{d:g}ms/{p}": by[(d, p)] for d, p in keys},
             "settings": settings,
+            "pc_gain_tuning": {f"{d:g}ms": g for d, g in gains.items()},
         }
     )
 
@@ -167,7 +180,7 @@ def _cell(v: Any) -> str:
 
 def markdown(summary: dict[str, Any]) -> str:
     titles = (
-        "delay (ms, one way)", "loop", "stance fell", "stance CoM RMS (mm)",
+        "delay (ms, one way)", "loop", "PC P gain (V/N·m)", "stance fell", "stance CoM RMS (mm)",
         "stance torso RMS (mrad)", "stance τ RMS (N·m)", "yaw fell", "yaw CoM RMS (mm)",
         "yaw torso RMS (mrad)", "yaw τ RMS (N·m)", "yaw τ lag @1 Hz (ms)", "push front (N·s)",
         "push side (N·s)", "joint lag @1 Hz (ms)", "joint gain @1 Hz (dB)", "faults",
