@@ -85,9 +85,10 @@ ACL_ROLES: tuple[AclRole, ...] = ("plant", "boards", "pc", "supervisor")
 class AccessControlConfig(Frozen):
     """``zenoh.access_control``: the router admits only sessions that log in as a user of
     ``users_file`` and lets each role publish only its own keys (:data:`bus.zenoh.security.
-    GRANTS`: the CAN buses — board commands — only ``pc`` and ``boards``; sensor data only
-    ``plant``; voltages only ``boards``; the clock only ``supervisor``). Enforced by the
-    router: the nodes must join one (``deploy.router`` or ``hil router --config``)."""
+    GRANTS`: board commands, the PC's side of each CAN bus, only ``pc``; STATUS, the boards'
+    side, only ``boards``; sensor data only ``plant``; voltages only ``boards``; the clock
+    only ``supervisor``). Enforced by the router: the nodes must join one
+    (``deploy.router`` or ``hil router --config``)."""
 
     enabled: bool = False
     users_file: str | None = Field(

@@ -31,9 +31,23 @@ def root(robot: str) -> str:
     return f"{PREFIX}/{_seg('robot', robot)}"
 
 
+CAN_SIDES = ("pc", "boards")
+"""The sides of a CAN bus, each publishing on a key of its own: the controller (the PC, or
+an outside program) and the board hosts; the access control grants each key to one role."""
+
+
 def can(robot: str, bus: str) -> str:
-    """``hil/<robot>/can/<bus>``: the Zenoh CAN transport of one bus."""
+    """``hil/<robot>/can/<bus>``: the Zenoh CAN transport of one bus (its sides' keys and its
+    nodes' liveliness tokens are under it)."""
     return f"{root(robot)}/can/{_seg('bus', bus)}"
+
+
+def can_side(robot: str, bus: str, side: str) -> str:
+    """``hil/<robot>/can/<bus>/<side>``: the frames one side of a bus publishes (``side`` one
+    of :data:`CAN_SIDES`, or ``*``: every side, what each bus of the channel subscribes to)."""
+    if side not in (*CAN_SIDES, "*"):
+        raise ConfigError(f"CAN bus side {side!r}: use one of {', '.join(CAN_SIDES)}")
+    return f"{can(robot, bus)}/{side}"
 
 
 def can_node(robot: str, bus: str, node: str) -> str:
@@ -42,8 +56,9 @@ def can_node(robot: str, bus: str, node: str) -> str:
 
 
 def can_all(robot: str) -> str:
-    """``hil/<robot>/can/*``: every CAN bus of the robot (for a capture or a bridge)."""
-    return f"{root(robot)}/can/*"
+    """``hil/<robot>/can/*/*``: every side of every CAN bus of the robot (for a capture or a
+    bridge)."""
+    return f"{root(robot)}/can/*/*"
 
 
 def plant_sensors(robot: str) -> str:

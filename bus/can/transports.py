@@ -16,7 +16,8 @@
     is plenty) or a ZenohConfig to give the bus a session of its own. The emulator's buses
     are batched (one Zenoh sample per tick: ``flush_batch``) and carry simulated time
     (``preserve_timestamps``), both asked for explicitly here: the interface's defaults are
-    python-can's (every ``send`` delivers, frames stamped with their reception time).
+    python-can's (every ``send`` delivers, frames stamped with their reception time). The
+    bus's ``side`` (``pc`` or ``boards``: the Zenoh key it publishes on) is the caller's.
 ``socketcan``
     a kernel CAN interface (``vcan0`` or hardware). Raises TransportError where the kernel
     has no SocketCAN (no ``AF_CAN``, as on these machines). SocketCAN stamps received frames
@@ -30,7 +31,7 @@ the only source of configuration.
 from __future__ import annotations
 
 import socket
-from typing import Any
+from typing import Any, Literal
 
 import can
 
@@ -80,6 +81,7 @@ def open_can_bus(
     *,
     namespace: str = "",
     polled: bool = False,
+    side: Literal["pc", "boards"] = "pc",
 ) -> can.BusABC:
     """A python-can bus for ``cfg`` as seen by ``node`` (its sender name on ``hil_zenoh``).
 
@@ -90,6 +92,8 @@ def open_can_bus(
     ``namespace``: prefixes the channel of ``virtual`` and ``memory`` buses so that concurrent
     runs in one process do not share wires. ``polled`` (``hil_zenoh`` only): decode received batches
     in the thread that reads the bus, with no receive thread (see :mod:`bus.zenoh.can_rx`).
+    ``side`` (``hil_zenoh`` only): ``boards`` for a board host's bus, ``pc`` for the
+    controller's (:mod:`bus.zenoh.can_bus`).
     """
     channel = cfg.channel or cfg.name
     if cfg.interface in ("virtual", None):
@@ -111,6 +115,7 @@ def open_can_bus(
     if cfg.interface == "hil_zenoh":
         kwargs: dict[str, Any] = {
             "node": node,
+            "side": side,
             "fd": cfg.fd,
             "polled": polled,
             "batch": True,  # one sample per tick, flushed by the CanEndpoint

@@ -8,7 +8,13 @@ in one program or in two programs on one machine, gives two buses that hear each
 Settings (keyword arguments, or python-can's config file and ``CAN_CONFIG``; parsed and
 checked by :mod:`bus.zenoh.can_config`, which also says how environment variables apply):
 
-* ``channel``: the bus name; the Zenoh key is ``hil/<robot>/can/<channel>``;
+* ``channel``: the bus name; a bus publishes on ``hil/<robot>/can/<channel>/<side>`` and
+  hears every side of its channel (``hil/<robot>/can/<channel>/*``);
+* ``side`` (``HIL_ZENOH_SIDE``, default ``pc``): who sends on this bus, ``pc`` (a
+  controller: the project's PC, or any program of the user's) or ``boards`` (a board host:
+  the emulator's own, which set it). Buses of either side hear each other alike; the keys
+  differ so that Zenoh's access control can let only the PC command the boards and only
+  the boards send STATUS (:mod:`bus.zenoh.security`);
 * ``endpoint`` (``HIL_ZENOH_ENDPOINT``, default ``tcp/127.0.0.1:7447``): where buses meet —
   the first bus of the machine listens there, later ones connect (:mod:`bus.zenoh.rendezvous`).
   Across hosts set it to ``tcp/<address of one host>:7447`` on every host; ``none``: a
@@ -42,7 +48,8 @@ frame sent at once reaches them. A frame sent before a later peer's subscription
 arrived is lost for that peer, as on a real bus for a node not yet connected: the project's
 nodes call :meth:`ZenohCanBus.wait_for_nodes` (liveliness tokens, one per node and bus) with
 their peers' names before the first flush. The emulator's own nodes pass ``batch=True,
-preserve_timestamps=True`` (:func:`bus.can.transports.open_can_bus`).
+preserve_timestamps=True`` and their side (:func:`bus.can.transports.open_can_bus`); the
+external PC's gateway is the ``boards`` side of the buses outside programs join.
 
 Besides python-can's API, the raw path of :class:`bus.can.endpoint.CanEndpoint` (as on the
 ``memory`` bus): :meth:`ZenohCanBus.send_frames` adds ``(timestamp s, id, data, fd)``
@@ -133,8 +140,11 @@ class ZenohCanBus(can.BusABC):
         self.robot = s.robot
         self.node = s.node or f"{socket.gethostname()}-{os.getpid()}-{next(_counter)}"
         self._name = self.node.encode()
+        self.side = s.side
         try:
             self.key = keys.can(s.robot, self.channel)
+            self.tx_key = keys.can_side(s.robot, self.channel, s.side)
+            rx_key = keys.can_side(s.robot, self.channel, "*")
             token_key = keys.can_node(s.robot, self.channel, self.node)  # validates the name
         except ConfigError as e:
             raise HilZenohConfigError(f"hil_zenoh: {e}") from e
@@ -143,7 +153,7 @@ class ZenohCanBus(can.BusABC):
         self._batch = s.batch
         self.receive_own_messages = s.receive_own_messages
         self.preserve_timestamps = s.preserve_timestamps
-        self.channel_info = f"hil_zenoh {self.key} as {self.node}"
+        self.channel_info = f"hil_zenoh {self.tx_key} as {self.node}"
         self._shared = session is None
         if session is None:
             try:
@@ -161,13 +171,13 @@ class ZenohCanBus(can.BusABC):
         self.frames_sent = 0
         try:
             self._pub = session.declare_publisher(
-                self.key,
+                self.tx_key,
                 congestion_control=zenoh.CongestionControl.BLOCK,
                 express=s.express,
                 allowed_destination=zenoh.Locality.REMOTE,  # this session's: BatchReceiver.fan_out
             )
             self._in = BatchReceiver(
-                session, self.key, self.node, self.channel, polled=s.polled,
+                session, rx_key, self.node, self.channel, polled=s.polled,
                 max_queue=s.max_queue, stamp_rx=not s.preserve_timestamps,
             )  # fmt: skip
             # declared after the data subscriber: a peer that sees this token has seen it

@@ -12,9 +12,9 @@ and a :class:`can.CanInitializationError`) naming the key; an unknown key is ign
 warning (python-can adds keys of other interfaces from a shared config file, e.g.
 ``bitrate``, which are ignored silently).
 
-Where none of those sets ``endpoint``, ``listen``, ``connect`` or ``mode``, the environment
-variables ``HIL_ZENOH_ENDPOINT``, ``HIL_ZENOH_LISTEN``, ``HIL_ZENOH_CONNECT`` and
-``HIL_ZENOH_MODE`` do (only for a bus that opens its own session).
+Where none of those sets ``endpoint``, ``listen``, ``connect``, ``mode`` or ``side``, the
+environment variables ``HIL_ZENOH_ENDPOINT``, ``HIL_ZENOH_LISTEN``, ``HIL_ZENOH_CONNECT``,
+``HIL_ZENOH_MODE`` and ``HIL_ZENOH_SIDE`` do (only for a bus that opens its own session).
 """
 
 from __future__ import annotations
@@ -29,12 +29,13 @@ from typing import Any
 import can
 
 from bus.errors import ConfigError, TransportError
+from bus.keys import CAN_SIDES
 
 DEFAULT_PORT = 7447
 """Zenoh's standard port: a local ``zenohd`` (or the docker compose router) there is used."""
 DEFAULT_ENDPOINT = f"tcp/127.0.0.1:{DEFAULT_PORT}"
 """Where buses with no endpoint settings meet (see :mod:`bus.zenoh.rendezvous`)."""
-ENV = {k: f"HIL_ZENOH_{k.upper()}" for k in ("endpoint", "listen", "connect", "mode")}
+ENV = {k: f"HIL_ZENOH_{k.upper()}" for k in ("endpoint", "listen", "connect", "mode", "side")}
 
 _TRUE, _FALSE = {"true", "1", "yes", "on"}, {"false", "0", "no", "off"}
 _NONE = {"", "none", "off", "false", "no"}
@@ -64,6 +65,7 @@ class BusSettings:
 
     robot: str = "rig"
     node: str | None = None
+    side: str = "pc"
     mode: str = "peer"
     endpoint: str | None = DEFAULT_ENDPOINT
     listen: tuple[str, ...] = ()
@@ -133,6 +135,15 @@ def _mode(key: str, v: Any) -> str:
     raise HilZenohConfigError(f"hil_zenoh: {key}={v!r} is not 'peer' or 'client'")
 
 
+def _side(key: str, v: Any) -> str:
+    if isinstance(v, str) and v.strip().lower() in CAN_SIDES:
+        return v.strip().lower()
+    raise HilZenohConfigError(
+        f"hil_zenoh: {key}={v!r} is not a side of the bus: 'pc' (a controller, the default) "
+        "or 'boards' (a board host)"
+    )
+
+
 def _name(key: str, v: Any) -> str | None:
     if v is None:
         return None
@@ -144,6 +155,7 @@ def _name(key: str, v: Any) -> str | None:
 _PARSE: dict[str, Any] = {
     "robot": _name,
     "node": _name,
+    "side": _side,
     "mode": _mode,
     "endpoint": _rendezvous,
     "listen": _endpoints,
@@ -163,8 +175,8 @@ def parse_settings(
     kwargs: Mapping[str, Any], environ: Mapping[str, str] | None = None
 ) -> BusSettings:
     """The settings of ``kwargs`` (as python-can passes them), parsed and checked;
-    ``environ`` (``os.environ`` if None) fills the session keys ``kwargs`` leaves unset
-    (pass ``{}`` for a bus given a session or a ``ZenohConfig``)."""
+    ``environ`` (``os.environ`` if None) fills the session keys and ``side`` where ``kwargs``
+    leaves them unset (pass ``{}`` for a bus given a session or a ``ZenohConfig``)."""
     env = os.environ if environ is None else environ
     unknown = sorted(set(kwargs) - KEYS - _GENERIC)
     if unknown:
@@ -181,8 +193,9 @@ def parse_settings(
         for key in ("endpoint", "listen", "connect"):
             if env.get(ENV[key]) is not None:
                 values[key] = _PARSE[key](ENV[key], env[ENV[key]])
-    if "mode" not in kwargs and env.get(ENV["mode"]) is not None:
-        values["mode"] = _mode(ENV["mode"], env[ENV["mode"]])
+    for key in ("mode", "side"):
+        if key not in kwargs and env.get(ENV[key]) is not None:
+            values[key] = _PARSE[key](ENV[key], env[ENV[key]])
     if values.get("listen") or values.get("connect"):
         values["endpoint"] = None  # explicit endpoints: no rendezvous
     if values.get("mode") == "client" and values.get("listen"):

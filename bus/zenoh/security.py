@@ -8,9 +8,13 @@ from each session (``ingress``):
 
 * the router admits only sessions that log in with a user and password of ``users_file``
   (Zenoh refuses the others when they open: "Unable to connect");
-* every key is open to every admitted session except the keys of :data:`GRANTS`: there only
-  the roles named may ``put`` (or ``delete``, or declare liveliness tokens); a put of anyone
-  else is dropped at the router and reaches no subscriber.
+* every key is open to every admitted session except the keys of :data:`GRANTS` and every
+  other key of the CAN buses (:data:`CLOSED`): there only the roles a grant names may
+  ``put`` (or ``delete``, or declare liveliness tokens); a put of anyone else, a session of
+  another role included, is dropped at the router and reaches no subscriber.
+
+Each side of a CAN bus publishes on its own key (:func:`bus.keys.can_side`), so the boards
+cannot send what only the PC may: COMMAND frames reach the boards from the ``pc`` user only.
 
 Zenoh keeps no count of the messages its access control drops (the ``stats`` feature is
 not in the Python wheel): a denied put is not an error for its sender. The project counts
@@ -30,8 +34,9 @@ from bus.errors import ConfigError
 Insert = Callable[[str, object], None]
 
 GRANTS: tuple[tuple[str, tuple[str, ...], tuple[AclRole, ...]], ...] = (
-    # the CAN buses: the PC's commands (and the boards' STATUS: one shared wire per bus)
-    ("commands", ("can/**",), ("pc", "boards")),
+    ("commands", ("can/*/pc",), ("pc",)),  # the controller's side of every CAN bus
+    ("status", ("can/*/boards",), ("boards",)),  # the board hosts' side
+    ("can_nodes", ("can/*/nodes/*",), ("pc", "boards")),  # who is on a bus (liveliness)
     ("sensors", ("plant/sensors", "imu", "ft/**", "truth/**", "clock/tick"), ("plant",)),
     ("voltages", ("plant/voltages/**",), ("boards",)),
     ("clock", ("clock",), ("supervisor",)),
@@ -39,37 +44,59 @@ GRANTS: tuple[tuple[str, tuple[str, ...], tuple[AclRole, ...]], ...] = (
 )
 """(name, keys under ``hil/<robot>/``, the roles that alone may publish there)."""
 
+CLOSED = ("can/**",)
+"""Keys under ``hil/<robot>/`` where no one may publish but as a grant says (a bus hears
+every key ``can/<bus>/*``: none but its sides' may carry frames)."""
+
 GUARDED_MESSAGES = ("put", "delete", "liveliness_token")
 """What only the granted roles may send on a guarded key (declaring a subscriber stays open)."""
 
+ALL_MESSAGES = (
+    *GUARDED_MESSAGES, "declare_subscriber", "query", "declare_queryable", "reply",
+    "declare_liveliness_subscriber", "liveliness_query",
+)  # fmt: skip
+"""Every kind of message Zenoh's access control filters."""
+
 
 def acl_json(robot: str, ac: AccessControlConfig) -> dict[str, Any]:
-    """The router's ``access_control`` section: default allow; for each grant, a deny rule
-    for every session and an allow rule for the granted roles' users. Zenoh decides per
-    session subject: a deny of one subject is overruled by an allow of another subject the
-    session also matches (authorization.rs, ``policy_decision_point`` and ``action``)."""
+    """The router's ``access_control`` section. Zenoh decides per session subject and lets a
+    message through when one subject of the session allows it (authorization.rs,
+    ``policy_decision_point`` and ``action``); by default it denies. Every session (subject
+    ``anyone``) may send everything everywhere but the guarded messages on the guarded keys;
+    a role's user may also send those on the keys granted to the role (and on no other
+    role's: with default allow a role's own subject would let them through)."""
     prefix = keys.root(robot)
-    rules: list[dict[str, Any]] = []
-    policies: list[dict[str, Any]] = []
+
+    def rule(rid: str, permission: str, suffixes: tuple[str, ...]) -> dict[str, Any]:
+        """Guarded messages arriving on ``hil/<robot>/<suffix>``."""
+        return {
+            "id": rid,
+            "messages": list(GUARDED_MESSAGES),
+            "flows": ["ingress"],
+            "permission": permission,
+            "key_exprs": [f"{prefix}/{s}" for s in suffixes],
+        }
+
+    guarded = tuple(k for _, suffixes, _ in GRANTS for k in suffixes) + CLOSED
+    open_allow = {
+        "id": "open_allow",
+        "messages": list(ALL_MESSAGES),
+        "flows": ["ingress", "egress"],
+        "permission": "allow",
+        "key_exprs": ["**"],
+    }
+    rules = [open_allow, rule("guarded_deny", "deny", guarded)]
     subjects: list[dict[str, Any]] = [{"id": "anyone"}]  # no property: every session
     subjects += [{"id": f"role_{r}", "usernames": [ac.users[r]]} for r in ACL_ROLES]
+    policies: list[dict[str, Any]] = [
+        {"rules": ["open_allow", "guarded_deny"], "subjects": ["anyone"]}
+    ]
     for name, suffixes, roles in GRANTS:
-        key_exprs = [f"{prefix}/{s}" for s in suffixes]
-        for permission in ("deny", "allow"):
-            rules.append(
-                {
-                    "id": f"{name}_{permission}",
-                    "messages": list(GUARDED_MESSAGES),
-                    "flows": ["ingress"],
-                    "permission": permission,
-                    "key_exprs": key_exprs,
-                }
-            )
-        policies.append({"rules": [f"{name}_deny"], "subjects": ["anyone"]})
+        rules.append(rule(f"{name}_allow", "allow", suffixes))
         policies.append({"rules": [f"{name}_allow"], "subjects": [f"role_{r}" for r in roles]})
     return {
         "enabled": True,
-        "default_permission": "allow",
+        "default_permission": "deny",
         "rules": rules,
         "subjects": subjects,
         "policies": policies,

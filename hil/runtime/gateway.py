@@ -59,9 +59,9 @@ def open_outside(
 ) -> dict[str, Any]:
     """One outside bus per emulator bus: on the SocketCAN interface ``socketcan[bus]`` where
     one is named (:func:`hil.runtime.outside_can.open_socketcan`), else a ``hil_zenoh`` bus on
-    ``session`` (channel = bus name; batched, polled by the gateway's tick, sender
-    timestamps kept: every keyword is explicit, so the interface's defaults do not matter
-    here). ConfigError for a SocketCAN interface the kernel does not have."""
+    ``session`` (channel = bus name; the ``boards`` side; batched, polled by the gateway's
+    tick, sender timestamps kept: every keyword is explicit, so the interface's defaults do
+    not matter here). ConfigError for a SocketCAN interface the kernel does not have."""
     kernel = dict(socketcan or {})
     unknown = sorted(set(kernel) - set(buses))
     if unknown:
@@ -76,6 +76,7 @@ def open_outside(
                     b,
                     robot=robot,
                     node=GATEWAY_NODE,
+                    side="boards",  # the robot's end: outside programs are the controllers
                     session=session,
                     fd=cfg.fd,
                     batch=True,

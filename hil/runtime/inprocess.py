@@ -81,7 +81,7 @@ def run_inprocess(
         board_eps: dict[str, CanEndpoint] = {}
         for b, cfg in graph.buses.items():
             cfg = cfg.model_copy(update={"interface": interface})
-            bus_b = open_can_bus(cfg, node=f"boards/{b}", namespace=ns)
+            bus_b = open_can_bus(cfg, node=f"boards/{b}", namespace=ns, side="boards")
             bus_p = open_can_bus(cfg, node="pc", namespace=ns)
             opened += [bus_b, bus_p]
             board_eps[b] = CanEndpoint(bus_b, cfg, "boards", scenario.seed, period)

@@ -196,9 +196,7 @@ def build_parts(role: str, scenario: Scenario, session: Any) -> NodeSet:
     out = NodeSet([], timeout_s=timeout)
 
     def endpoint(bus: str, side: Role) -> CanEndpoint:
-        can = open_can_bus(
-            cfgs[bus], node=_can_node(side, bus), zenoh=session, robot=robot, polled=True
-        )
+        can = open_can_bus(cfgs[bus], _can_node(side, bus), session, robot, polled=True, side=side)
         assert isinstance(can, ZenohCanBus)
         # no batch may leave before its reader's subscription has arrived
         can.wait_for_nodes([_can_node(_other(side), bus)], timeout_s=TICK_TIMEOUT_S)

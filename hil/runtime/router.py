@@ -14,7 +14,7 @@ from collections.abc import Sequence
 from types import FrameType
 
 from bus.config import ZenohConfig
-from bus.zenoh.security import GRANTS
+from bus.zenoh.security import CLOSED, GRANTS
 from bus.zenoh.session import close_session, open_session
 
 DEFAULT_ROUTER = "tcp/127.0.0.1:7447"
@@ -62,6 +62,7 @@ def security_summary(cfg: ZenohConfig) -> list[str]:
         for name, suffixes, roles in GRANTS:
             users = ", ".join(ac.users[r] for r in roles)
             lines.append(f"router:   {name} ({', '.join(suffixes)}): only {users}")
+        lines.append(f"router:   every other key of {', '.join(CLOSED)}: no one")
     if cfg.tls is not None:
         mtls = "mutual TLS" if cfg.tls.enable_mtls else "TLS"
         lines.append(f"router: {mtls} on tls/ endpoints, CA {cfg.tls.root_ca_certificate}")

@@ -153,7 +153,8 @@ def test_hil_up_with_access_control_and_mtls_matches_inprocess(tmp_path: Path) -
     assert proc.returncode == 0, text
     assert re.search(r"router \| router \S+ listening on " + re.escape(router), text), text
     assert "router: access control on" in text, text
-    assert re.search(r"commands \(can/\*\*\): only pc, boards", text), text
+    assert re.search(r"commands \(can/\*/pc\): only pc\n", text), text
+    assert re.search(r"status \(can/\*/boards\): only boards\n", text), text
     assert "router: mutual TLS on tls/ endpoints" in text, text
     metrics = json.loads((out / "metrics.json").read_text())
     ref = run_scenario(load_scenario(SINGLE_JOINT, duration_s=0.3))

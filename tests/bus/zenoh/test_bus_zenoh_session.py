@@ -82,9 +82,14 @@ def test_key_space() -> None:
     assert keys.push("rig") == "hil/rig/push"
     assert keys.ft("rig", "l_ankle") == "hil/rig/ft/l_ankle"
     assert keys.can_node("rig", "b", "pc") == "hil/rig/can/b/nodes/pc"
+    assert keys.can_side("rig", "b", "boards") == "hil/rig/can/b/boards"
+    assert keys.can_side("rig", "b", "*") == "hil/rig/can/b/*"
+    assert keys.can_all("rig") == "hil/rig/can/*/*"
     for bad in ("a/b", "", "x*", "$x", "a b"):
         with pytest.raises(ConfigError):
             keys.can("rig", bad)
+    with pytest.raises(ConfigError, match="side 'nodes'"):
+        keys.can_side("rig", "b", "nodes")
 
 
 def test_batch_format_round_trip_and_malformed() -> None:
