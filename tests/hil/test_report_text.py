@@ -6,7 +6,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from hil.experiments import report_text
+from hil.experiments import report_body
 
 
 def _run(
@@ -37,7 +37,7 @@ def _yaw() -> dict[str, Any]:
 
 
 def _fig5(tmp_path: Path, **pushes: dict[str, Any]) -> dict[str, Any]:
-    return report_text.fig5({"fig6": {"yaw_1hz": _yaw()}, "fig5": pushes}, tmp_path)
+    return report_body.fig5({"fig6": {"yaw_1hz": _yaw()}, "fig5": pushes}, tmp_path)
 
 
 def test_fig5_agrees_only_when_the_staged_estimator_wins_every_roll(tmp_path: Path) -> None:
@@ -59,8 +59,8 @@ def test_fig6_counts_a_scenario_that_raised_as_failed(tmp_path: Path) -> None:
     ok = {"fell": False, "fell_at_s": None, "passed": True, "within_bounds": {
         k: {"value": 0.01, "bound": 0.02, "ok": True}
         for k in ("com_rms_error_m", "torso_rms_error_rad", "max_foot_slip_m")}}  # fmt: skip
-    s = report_text.fig6(
+    s = report_body.fig6(
         {"fig6": {"stance": {"metrics": ok}, "squat": {"error": "boom"}}}, tmp_path
     )
     assert not s["agree"] and "error: boom" in s["table"]
-    assert report_text.fig6({"fig6": {"stance": {"metrics": ok}}}, tmp_path)["agree"]
+    assert report_body.fig6({"fig6": {"stance": {"metrics": ok}}}, tmp_path)["agree"]
