@@ -22,6 +22,7 @@ The verdicts are decided in :mod:`hil.experiments.report_text` from these measur
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -120,6 +121,7 @@ def run_report(
     from hil.experiments import report_text
     from hil.machine import cpu_model
 
+    t0 = time.perf_counter()
     st = settings or (QUICK if quick else ReportSettings())
     out.mkdir(parents=True, exist_ok=True)
     parts: dict[str, Any] = {
@@ -147,6 +149,7 @@ def run_report(
         "fig4f_damping_nm_s_per_rad": DAMPING_NM_S_PER_RAD,
         "cpu": cpu_model(),
         "runs": {"total": len(cells), "cached": run.cached, "ran": run.ran},
+        "wall_s": time.perf_counter() - t0,
     }
     write_json(out / "report.json", json_safe(report))
     (out / "report.md").write_text(report_text.markdown(report))

@@ -133,6 +133,11 @@ def build(parts: dict[str, Any], out: Path) -> dict[str, Any]:
     return {"sections": [s(parts, out) for s in SECTIONS]}
 
 
+def _table_cell(text: str) -> str:
+    """``text`` inside a Markdown table cell (its pipes escaped)."""
+    return text.replace("|", r"\|")
+
+
 def markdown(report: dict[str, Any]) -> str:
     st = report["settings"]
     head = [
@@ -140,14 +145,14 @@ def markdown(report: dict[str, Any]) -> str:
         "",
         f"`hil report{' --quick' if st['quick'] else ''}`: COMAN as built (seed 1 of each "
         "scenario's tolerances; the controllers know the nominal robot), "
-        f"CPU {st['cpu']}. Scenario runs of {st['scenario_s'] or 'each file'}'s duration"
-        f"{' s' if st['scenario_s'] else ''}.",
+        f"CPU {st['cpu']}, {st['wall_s'] / 60:.1f} min in all. Scenario runs: "
+        + (f"{st['scenario_s']:g} s each." if st["scenario_s"] else "each file's duration."),
         "",
         "| | the paper | agree |",
         "|---|---|---|",
     ]
     head += [
-        f"| {s['title']} | {s['claim']} | {'yes' if s['agree'] else '**no**'} |"
+        f"| {s['title']} | {_table_cell(s['claim'])} | {'yes' if s['agree'] else '**no**'} |"
         for s in report["sections"]
     ]
     body = []
