@@ -67,3 +67,23 @@ def test_a_dask_cluster_of_two_workers_runs_the_same_cells(tmp_path: Path) -> No
         }  # deterministic: the same numbers wherever they ran
     with pytest.raises(SchedulerError, match="no Dask scheduler answers"):
         run_cells(run_cell, cells, tmp_path / "x", scheduler="tcp://127.0.0.1:9", progress=False)
+
+
+def test_the_pc_gain_of_each_delay_is_the_best_tracking_one_that_stood() -> None:
+    from hil.experiments.delay_placement import chosen_gains
+
+    cells = [{"delay_ms": d, "kp_v_per_nm": g} for d in (0.0, 7.5) for g in (0.05, 1.0, 4.0)]
+    records = [
+        {"fell": False, "torque_rms_error_nm": 0.9},
+        {"fell": False, "torque_rms_error_nm": 0.2},
+        {"fell": False, "torque_rms_error_nm": 0.1, "faults_raised": {"LKneeSag": ["OVERCURRENT"]}},
+        {"fell": False, "torque_rms_error_nm": 4.0},
+        {"fell": True, "torque_rms_error_nm": 1.0},
+        {"error": "RuntimeError: diverged"},
+    ]
+    got = chosen_gains(cells, records)
+    assert got[0.0]["kp_v_per_nm"] == 1.0  # 4.0 tracked better but raised a board fault
+    assert got[7.5]["kp_v_per_nm"] == 0.05  # the only one that stood
+    assert [t["fault"] for t in got[0.0]["tried"]] == [None, None, "LKneeSag ['OVERCURRENT']"]
+    none = chosen_gains(cells[3:], [{"fell": True, "torque_rms_error_nm": 1.0}] * 3)
+    assert none[7.5] == {**none[7.5], "kp_v_per_nm": 0.05, "note": "no gain stood: the smallest"}
