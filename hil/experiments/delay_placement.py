@@ -74,7 +74,9 @@ QUICK = Settings(
     ),
     bode_settle_s=1.0,
     bode_measure_s=2.0,
-    tune_s=1.5,
+    tune_s=1.0,
+    # 4.0, the boards' own gain, tracked worse than 1.0 even at 0 ms in the full sweep
+    pc_gains=PC_GAINS[:3],
 )
 
 

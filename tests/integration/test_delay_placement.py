@@ -25,7 +25,7 @@ def sweep(tmp_path_factory: pytest.TempPathFactory) -> Path:
     args = ["experiment", "delay-placement", "--quick", "--out", str(out), "--workers", "2"]
     r = runner.invoke(app, [*args, *(x for d in DELAYS for x in ("--delay", d))])
     assert r.exit_code == 0, r.output
-    assert "42 cells (0 cached, 42 run)" in r.output
+    assert "39 cells (0 cached, 39 run)" in r.output
     return out
 
 
@@ -95,7 +95,7 @@ def test_the_pc_loops_lag_follows_the_delay(sweep: Path) -> None:
 def test_a_rerun_resumes_from_the_cache(sweep: Path) -> None:
     cache = sweep / "cache"
     files = sorted(cache.glob("*.json"))
-    assert len(files) == 42  # 30 cells and 3 delays × 4 PC gains tuned
+    assert len(files) == 39  # 30 cells and 3 delays × 3 PC gains tuned
     # an interrupted sweep: one of the (cheap) single-joint cells is lost
     lost = next(f for f in files if "phase_lag_ms_at_1hz" in json.loads(f.read_text()))
     lost.unlink()
@@ -103,5 +103,5 @@ def test_a_rerun_resumes_from_the_cache(sweep: Path) -> None:
     args = ["experiment", "delay-placement", "--quick", "--out", str(sweep), "--workers", "1"]
     r = runner.invoke(app, [*args, *(x for d in DELAYS for x in ("--delay", d))])
     assert r.exit_code == 0, r.output
-    assert "42 cells (41 cached, 1 run)" in r.output
+    assert "39 cells (38 cached, 1 run)" in r.output
     assert (sweep / "results.csv").read_text() == before  # the same numbers: deterministic
