@@ -96,13 +96,14 @@ CASES: dict[str, tuple[str, int, int]] = {
     "whole_body": ("configs/scenarios/stance.yaml", 50, 200),
 }
 TELEMETRY_CASES: dict[str, tuple[str, int, int]] = {
-    "whole_body_1000": ("configs/scenarios/stance.yaml", 500, 1000),
-    "whole_body_1000_telemetry": ("configs/scenarios/stance.yaml", 500, 1000),
+    "whole_body_1000": ("configs/scenarios/stance.yaml", 999, 1000),
+    "whole_body_1000_telemetry": ("configs/scenarios/stance.yaml", 999, 1000),
 }
 """``hil profile --telemetry``: the whole body without and with ``--rerun save`` (a case
-named ``*_telemetry``) over the same ticks, two sink flushes (every 500 ticks) among them;
-the difference of their totals is the telemetry's instructions per tick, its threads
-included (callgrind counts every thread)."""
+named ``*_telemetry``) over the same ticks, ``999 … 1998``: the loop's sink flushes after
+ticks 999 and 1499 fall among them (the one after the last measured tick does not), so the
+telemetry of 1000 ticks is counted in the 1000 ticks; the difference of the totals is the
+telemetry's instructions per tick, its threads included (callgrind counts every thread)."""
 N_SLOTS = 16  # trampolines in the shim: nodes of one run, the trace and the calibration
 CALIBRATION_CALLS = 2000
 SLOT_FN = "hil_profile_slot_{:02d}"

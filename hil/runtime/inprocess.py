@@ -169,7 +169,7 @@ def _loop(
             add(k, [tick(k) for tick in ticks])
             if (k + 1) % SINK_FLUSH_TICKS == 0:
                 sink.flush(trace)
-        sink.flush(trace)
+        sink.flush(trace, final=True)
         trace.sha256  # noqa: B018 - the last chunk is hashed inside the timed run
         wall = time.perf_counter() - t0
     sink.close()
@@ -207,7 +207,7 @@ def _realtime_loop(
             if (k + 1) % SINK_FLUSH_TICKS == 0:
                 sink.flush(trace)
         pacer.end()
-    sink.flush(trace)
+    sink.flush(trace, final=True)
     sink.close()
     stats = pacer.stats()
     result = RunResult("inprocess", scenario.seed, trace, n_ticks * clock.period_s, stats["wall_s"])

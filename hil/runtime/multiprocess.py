@@ -372,7 +372,7 @@ def _supervise(
         done = upto
     trace.sha256  # noqa: B018 - the last chunk is hashed inside the timed run
     wall = time.perf_counter() - t0
-    sink.flush(trace)
+    sink.flush(trace, final=True)
     sink.close()
     if group is not None:
         group.wait_nodes(30)

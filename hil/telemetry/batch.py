@@ -5,6 +5,9 @@ archetype's ``.columns(...)`` as much again; a flush of the whole body touches ~
 (the series, every link's transform, the overlays), so the sink gathers each flush's columns
 per time index here, as plain Arrow arrays in the layout of Rerun's component types, and
 sends them with one ``rr.send_record_batch`` (Rerun splits it into one chunk per entity).
+Each column's Arrow field (its ``rerun:*`` metadata) is made once per entity, component and
+type and reused by every later flush. :class:`Columns` without times is static: one row per
+entity (styles, names), sent as static chunks.
 """
 
 from __future__ import annotations
@@ -36,6 +39,24 @@ Arrow types its component batches make, or the viewer refuses them."""
 STRIP = pa.list_(pa.field("item", VEC[3], nullable=False))
 
 
+_FIELDS: dict[tuple[str, str, pa.DataType], pa.Field] = {}
+"""Every column's field so far, by entity, component and Arrow type."""
+
+
+def _field(entity: str, d: Any, kind: pa.DataType) -> pa.Field:
+    key = (entity, d.component, kind)
+    f = _FIELDS.get(key)
+    if f is None:
+        meta = {b"rerun:kind": b"data", b"rerun:entity_path": entity.encode(),
+                b"rerun:component": d.component.encode()}  # fmt: skip
+        if d.archetype:
+            meta[b"rerun:archetype"] = d.archetype.encode()
+        if d.component_type:
+            meta[b"rerun:component_type"] = d.component_type.encode()
+        f = _FIELDS[key] = pa.field(f"{entity}:{d.component}", kind, metadata=meta)
+    return f
+
+
 def _fixed(values: np.ndarray, width: int) -> pa.FixedSizeListArray:
     """``(n, width)`` floats as Rerun's vector components (float32 lists of ``width``)."""
     flat = pa.array(np.ascontiguousarray(values, dtype=np.float32).reshape(-1), pa.float32())
@@ -47,23 +68,19 @@ def _offsets(lengths: Sequence[int] | np.ndarray) -> pa.Array:
 
 
 class Columns:
-    """Component columns of any entities at the times ``t_s`` (s), one row per time."""
+    """Component columns of any entities at the times ``t_s`` (s), one row per time; with
+    ``t_s`` None, static columns of one row each."""
 
-    def __init__(self, t_s: np.ndarray) -> None:
-        self.t_s = np.asarray(t_s, dtype=np.float64)
+    def __init__(self, t_s: np.ndarray | None) -> None:
+        self.static = t_s is None
+        self.t_s = np.zeros(1) if t_s is None else np.asarray(t_s, dtype=np.float64)
         self.fields: list[pa.Field] = []
         self.arrays: list[pa.Array] = []
 
     def _put(self, entity: str, d: Any, arr: pa.Array) -> None:
         if len(arr) != self.t_s.size:
             raise ValueError(f"{entity} {d.component}: {len(arr)} rows for {self.t_s.size}")
-        meta = {b"rerun:kind": b"data", b"rerun:entity_path": entity.encode(),
-                b"rerun:component": d.component.encode()}  # fmt: skip
-        if d.archetype:
-            meta[b"rerun:archetype"] = d.archetype.encode()
-        if d.component_type:
-            meta[b"rerun:component_type"] = d.component_type.encode()
-        self.fields.append(pa.field(f"{entity}:{d.component}", arr.type, metadata=meta))
+        self.fields.append(_field(entity, d, arr.type))
         self.arrays.append(arr)
 
     def add(self, entity: str, columns: Iterable[Any]) -> None:
@@ -72,9 +89,36 @@ class Columns:
         for col in columns:
             self._put(entity, col.component_descriptor(), col.as_arrow_array())
 
+    def archetype(self, entity: str, archetype: Any) -> None:
+        """A static archetype's components (e.g. ``rr.SeriesLines(names=...)``), one row."""
+        for batch in archetype.as_component_batches():
+            arr = batch.as_arrow_array()
+            one = pa.ListArray.from_arrays(pa.array([0, len(arr)], pa.int32()), arr)
+            self._put(entity, batch.component_descriptor(), one)
+
+    def texts(self, entity: str, d: Any, texts: Sequence[str]) -> None:
+        """One string component per row (a series' name, a text log's text)."""
+        self._put(entity, d, pa.array(texts, pa.utf8()))
+
     def scalars(self, entity: str, values: np.ndarray) -> None:
         """One scalar per row (a time series; NaN: a gap)."""
         self._put(entity, SCALARS, pa.array(np.asarray(values, dtype=np.float64)))
+
+    def many_scalars(self, entities: Sequence[str], values: np.ndarray) -> None:
+        """:meth:`scalars` of many entities, ``values`` ``(len(entities), rows)``: one Arrow
+        array, sliced per entity."""
+        rows = values.shape[1]
+        flat = pa.array(np.ascontiguousarray(values, dtype=np.float64).reshape(-1))
+        for i, entity in enumerate(entities):
+            self._put(entity, SCALARS, flat.slice(i * rows, rows))
+
+    def many_vectors(self, entities: Sequence[str], d: Any, values: np.ndarray) -> None:
+        """:meth:`vectors` (every row present) of many entities, ``values`` ``(rows,
+        len(entities), width)``: one Arrow array, sliced per entity."""
+        rows, _, width = values.shape
+        all_rows = _fixed(np.swapaxes(values, 0, 1).reshape(-1, width), width)
+        for i, entity in enumerate(entities):
+            self._put(entity, d, all_rows.slice(i * rows, rows))
 
     def vectors(
         self, entity: str, d: Any, values: np.ndarray, present: np.ndarray | None = None
@@ -106,6 +150,10 @@ class Columns:
 
     def send(self, rec: rr.RecordingStream) -> None:
         if not self.arrays or self.t_s.size == 0:
+            return
+        if self.static:
+            batch = pa.RecordBatch.from_arrays(self.arrays, schema=pa.schema(self.fields))
+            rr.send_record_batch(batch, recording=rec, index=None)
             return
         ns = np.round(self.t_s * 1e9).astype(np.int64)
         index = pa.array(ns, type=pa.duration("ns"))

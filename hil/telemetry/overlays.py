@@ -142,9 +142,10 @@ class Overlays:
             (p, mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, p.body)) for p in pushes
         ]
 
-    @property
-    def signals(self) -> tuple[str, ...]:
-        """The trace signals :meth:`log` reads."""
+        self.signals = self._signals()
+        """The trace signals :meth:`add` reads."""
+
+    def _signals(self) -> tuple[str, ...]:
         out = [s for v in COM_SIGNALS.values() for s in v]
         for f in self.feet:
             out += [f"plant/contact/{f.name}", f"plant/contact/{f.name}/normal_force_n"]
@@ -160,27 +161,25 @@ class Overlays:
         return tuple(dict.fromkeys(out))
 
     def log_styles(self, rec: rr.RecordingStream) -> None:
-        """Static colours, sizes and labels of every overlay entity."""
+        """Static colours and sizes of every overlay entity (one static batch)."""
+        out = Columns(None)
+
+        def style(path: str, kind: Any, radius: float, color: str) -> None:
+            out.archetype(path, kind.from_fields(radii=[radius], colors=[COLORS[color]]))
+
         for k in ("true", "estimated", "reference"):
-            rec.log(f"world/com/{k}", rr.Points3D.from_fields(
-                radii=[0.018], colors=[COLORS[k]]), static=True)  # fmt: skip
-        rec.log("world/com/true/ground", rr.Points3D.from_fields(
-            radii=[0.012], colors=[COLORS["true"]]), static=True)  # fmt: skip
+            style(f"world/com/{k}", rr.Points3D, 0.018, k)
+        style("world/com/true/ground", rr.Points3D, 0.012, "true")
         for f in self.feet:
             pre = f"world/feet/{f.name}"
-            rec.log(f"{pre}/cop", rr.Points3D.from_fields(radii=[0.012], colors=[COLORS["cop"]]),
-                    static=True)  # fmt: skip
-            rec.log(f"{pre}/sole", rr.LineStrips3D.from_fields(
-                radii=[0.002], colors=[COLORS["sole"]]), static=True)  # fmt: skip
-            rec.log(f"{pre}/force", rr.Arrows3D.from_fields(
-                radii=[0.006], colors=[COLORS["force"]]), static=True)  # fmt: skip
+            style(f"{pre}/cop", rr.Points3D, 0.012, "cop")
+            style(f"{pre}/sole", rr.LineStrips3D, 0.002, "sole")
+            style(f"{pre}/force", rr.Arrows3D, 0.006, "force")
         for c in self.contacts:
-            rec.log(f"world/contacts/{c.name}/planned", rr.Arrows3D.from_fields(
-                radii=[0.005], colors=[COLORS["planned"]]), static=True)  # fmt: skip
-        rec.log("world/pushes", rr.Arrows3D.from_fields(radii=[0.01], colors=[COLORS["push"]]),
-                static=True)  # fmt: skip
-        rec.log("world/support_polygon", rr.LineStrips3D.from_fields(
-            radii=[0.003], colors=[COLORS["support"]]), static=True)  # fmt: skip
+            style(f"world/contacts/{c.name}/planned", rr.Arrows3D, 0.005, "planned")
+        style("world/pushes", rr.Arrows3D, 0.01, "push")
+        style("world/support_polygon", rr.LineStrips3D, 0.003, "support")
+        out.send(rec)
 
     def add(
         self,

@@ -91,8 +91,8 @@ class RobotScene:
         if not ok.any():
             return
         into = out if ok.all() else Columns(out.t_s[ok])
-        for b, path in paths.items():
-            into.vectors(path, TRANSLATION, f.body_pos[ok, b])
-            into.vectors(path, QUATERNION, f.body_quat_xyzw[ok, b])
+        bodies, names = list(paths), list(paths.values())
+        into.many_vectors(names, TRANSLATION, f.body_pos[ok][:, bodies])
+        into.many_vectors(names, QUATERNION, f.body_quat_xyzw[ok][:, bodies])
         if into is not out:
             into.send(rec)

@@ -5,7 +5,8 @@ Derived, per estimator with its base pose in the trace: ``estimator/<name>/error
 z_m}`` (estimate − truth, base position, m), ``error/yaw_rad`` (wrapped), ``error/tilt_rad``
 (the angle between estimated and true base orientation) and ``error/com_z_m`` (CoM height).
 In-process, the PC's wall time per tick: ``timing/pc/{estimators_ms, wbc_ms}`` (``wbc_ms``:
-model update, eq. 13 build and solve). Each entity gets a static ``SeriesLines`` name.
+model update, eq. 13 build and solve). Each entity gets a static ``SeriesLines`` name (all in
+one static batch).
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ from hil.telemetry.poses import TRUE_BASE, estimated_base
 
 ESTIMATORS = ("staged", "kinematic")
 TIMINGS = ("estimators_ms", "wbc_ms")
+NAMES = rr.SeriesLines.descriptor_names()
 
 
 def error_signals(estimator: str) -> tuple[str, ...]:
@@ -58,19 +60,21 @@ class SeriesLogger:
         self.paths = [layout.path(s) for s in self.chosen]
         self.estimators = [e for e in ESTIMATORS if set(error_signals(e)) <= names]
 
-    @property
-    def derived_signals(self) -> tuple[str, ...]:
-        return tuple(dict.fromkeys(s for e in self.estimators for s in error_signals(e)))
+        self.derived_signals = tuple(
+            dict.fromkeys(s for e in self.estimators for s in error_signals(e))
+        )
 
     def log_styles(self, rec: rr.RecordingStream, timings: bool) -> None:
+        out = Columns(None)
         for signal, path in zip(self.chosen, self.paths, strict=True):
-            rec.log(path, rr.SeriesLines(names=series_name(signal)), static=True)
+            out.texts(path, NAMES, [series_name(signal)])
         for e in self.estimators:
             for k in ("x_m", "y_m", "z_m", "yaw_rad", "tilt_rad", "com_z_m"):
-                rec.log(f"estimator/{e}/error/{k}", rr.SeriesLines(names=f"{e} {k}"), static=True)
+                out.texts(f"estimator/{e}/error/{k}", NAMES, [f"{e} {k}"])
         if timings:
             for k in TIMINGS:
-                rec.log(f"timing/pc/{k}", rr.SeriesLines(names=f"pc {k}"), static=True)
+                out.texts(f"timing/pc/{k}", NAMES, [f"pc {k}"])
+        out.send(rec)
 
     def add(
         self,
@@ -82,8 +86,7 @@ class SeriesLogger:
         """One chunk into ``out`` (its rows are the plotted ticks): ``chosen``
         (``(len(self.chosen), rows)``), ``derived`` (each of :attr:`derived_signals`) and
         ``timings`` (the PC's wall times, ms)."""
-        for path, vals in zip(self.paths, chosen, strict=True):
-            out.scalars(path, vals)
+        out.many_scalars(self.paths, chosen)
         for e in self.estimators:
             for k, vals in estimator_errors(e, derived).items():
                 out.scalars(f"estimator/{e}/error/{k}", vals)

@@ -8,6 +8,11 @@ series (:mod:`hil.telemetry.series`, every tick or at ``telemetry.plot_hz``) and
 (:mod:`hil.telemetry.events`), with the blueprint of :mod:`hil.telemetry.blueprint`. No
 component knows about it; the link poses come from forward kinematics on the sink's own model.
 
+What a send costs is mostly Rerun's, per chunk (one per entity and send, ~45 µs of CPU
+whatever its rows: ~340 entities for the whole body), so a ``save`` sink sends only when
+:data:`SAVE_SEND_TICKS` ticks are pending, and at the last flush (``final``) or
+:meth:`RerunSink.close`; the live modes send at every flush.
+
 Modes: ``none``; ``save`` (``OUT/recording.rrd``); ``spawn`` (a native viewer); ``serve``
 (gRPC server + web viewer: the URL to open is printed and kept in :attr:`RerunSink.url`; the
 server outlives the run until :func:`stop_serving`, which :func:`serve_until_interrupted`
@@ -31,6 +36,9 @@ from bus.zenoh.session import free_tcp_port
 from hil.telemetry.config import TIMELINE, RerunMode, TelemetryConfig
 from hil.telemetry.layout import ScalarLayout, entity_path, limbs_of, telemetry_selection
 from hil.trace import TraceRecorder
+
+SAVE_SEND_TICKS = 1000
+"""``save``: ticks a send holds at least (the runtimes flush every 500), the last excepted."""
 
 _SERVING: list[tuple[Any, str]] = []
 """The recording streams of ``serve`` sinks and their web viewers' URLs, kept alive after
@@ -85,6 +93,7 @@ class RerunSink:
         """Wall time spent in :meth:`flush` and :meth:`close`, s."""
         self.frames_3d = 0
         self._sent = 0
+        self._held: tuple[TraceRecorder, Sequence[str] | None] | None = None
         self._rec: Any = None
         self._parts: Any = None
         if mode == "none":
@@ -128,11 +137,18 @@ class RerunSink:
 
     # ------------------------------------------------------------------ per chunk
 
-    def flush(self, trace: TraceRecorder, signals: Sequence[str] | None = None) -> None:
-        """Send every tick recorded since the last flush (``signals``: plot these instead of
-        the selection)."""
+    def flush(
+        self, trace: TraceRecorder, signals: Sequence[str] | None = None, *, final: bool = False
+    ) -> None:
+        """Send every tick recorded since the last send (``signals``: plot these instead of
+        the selection); ``save`` holds them until :data:`SAVE_SEND_TICKS` are pending, or
+        ``final`` (the run's last flush)."""
         if self._rec is None or len(trace.ticks) == self._sent:
             return
+        if self.mode == "save" and not final and len(trace.ticks) - self._sent < SAVE_SEND_TICKS:
+            self._held = (trace, signals)
+            return
+        self._held = None
         t0 = time.perf_counter()
         lo, hi = self._sent, len(trace.ticks)
         if signals is None:
@@ -171,9 +187,12 @@ class RerunSink:
         return out
 
     def close(self) -> None:
-        """Flush the stream; ``save`` closes the file, ``serve`` keeps serving."""
+        """Send what is held, flush the stream; ``save`` closes the file, ``serve`` keeps
+        serving."""
         if self._rec is None:
             return
+        if self._held is not None:
+            self.flush(*self._held, final=True)
         t0 = time.perf_counter()
         self._rec.flush()
         if self.mode == "save":
@@ -214,6 +233,8 @@ class _Parts:
             self.overlays.log_styles(rec)
         self.series: Any = None
         self.events: Any = None
+        self.per_frame: tuple[str, ...] = ()
+        self.extra: list[str] = []
 
     def flush(
         self,
@@ -237,9 +258,12 @@ class _Parts:
             self.series = SeriesLogger(self.layout, chosen, names)
             self.series.log_styles(rec, self.timings is not None)
             self.events = EventLog(names, self.scenario.joint_order, self.feet)
+            overlays = self.overlays
+            self.per_frame = (*self.scene.signals, *(overlays.signals if overlays else ()))
+            self.extra = list(dict.fromkeys([*self.series.derived_signals, *self.per_frame,
+                                             *self.events.signals]))  # fmt: skip
         series, events, overlays = self.series, self.events, self.overlays
-        per_frame_signals = (*self.scene.signals, *(overlays.signals if overlays else ()))
-        extra = list(dict.fromkeys([*series.derived_signals, *per_frame_signals, *events.signals]))
+        per_frame_signals, extra = self.per_frame, self.extra
         block = trace.columns([*series.chosen, *extra], lo, hi)
         chosen_vals, extra_vals = block[: len(series.chosen)], block[len(series.chosen) :]
         row = dict(zip(extra, extra_vals, strict=True))

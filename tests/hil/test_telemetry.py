@@ -254,3 +254,33 @@ def test_batched_columns_have_the_arrow_types_of_rerun_s_own_components() -> Non
         got = arr.type.value_type if entity in "polr" else arr.type  # partitioned rows
         assert got == want, (entity, got, want)
         assert f.metadata[b"rerun:entity_path"] == entity.encode()
+
+
+def test_a_saved_recording_holds_every_tick_once_whatever_the_flushes(tmp_path: Path) -> None:
+    """``save`` holds flushes until :data:`SAVE_SEND_TICKS` ticks are pending; the final flush
+    (or ``close``) sends the rest: every tick is in the file once, in order."""
+    from hil.telemetry.reader import read_scalar_series
+    from hil.telemetry.sink import SAVE_SEND_TICKS, RerunSink
+    from hil.trace import TraceRecorder
+
+    def run(out: Path, n: int, final: bool) -> tuple[list[int], dict[str, np.ndarray]]:
+        trace = TraceRecorder(["a"], 1_000_000)
+        sink = RerunSink("save", out)
+        sent = []
+        for k in range(n):
+            trace.add_rows(k, [(("a/x",), (float(k),))])
+            if (k + 1) % 500 == 0:
+                sink.flush(trace)
+                sent.append(sink.stats()["ticks"])
+        if final:
+            sink.flush(trace, final=True)
+        sink.close()
+        assert sink.stats()["ticks"] == n
+        return sent, read_scalar_series(out / "recording.rrd")
+
+    assert SAVE_SEND_TICKS == 1000
+    sent, series = run(tmp_path / "final", 2700, final=True)
+    assert sent == [0, 1000, 1000, 2000, 2000]  # held, then 1000 ticks a send
+    np.testing.assert_array_equal(series["/signals/a/x"], np.arange(2700.0))
+    _, series = run(tmp_path / "close", 700, final=False)  # close sends what is held
+    np.testing.assert_array_equal(series["/signals/a/x"], np.arange(700.0))

@@ -154,6 +154,17 @@ def test_series_follow_the_layout_at_the_plot_rate(saved) -> None:  # type: igno
         assert len(rec[f"/estimator/kinematic/error/{k}"].rows("Scalars:scalars")) == 125
     # in process, the PC's wall times
     assert len(rec["/timing/pc/wbc_ms"].rows("Scalars:scalars")) == 125
+    # every series' legend name and every overlay's style, static
+    assert rec["/" + layout.path("pc/RKneeSag/tau_ref_nm")].static["SeriesLines:names"] == [
+        "RKneeSag/tau_ref_nm"
+    ]
+    assert rec["/estimator/staged/error/tilt_rad"].static["SeriesLines:names"] == [
+        "staged tilt_rad"
+    ]
+    assert rec["/timing/pc/wbc_ms"].static["SeriesLines:names"] == ["pc wbc_ms"]
+    sole = rec["/world/feet/LFoot/sole"].static
+    assert sole["LineStrips3D:radii"] == [pytest.approx(0.002)]
+    assert len(sole["LineStrips3D:colors"]) == 1
 
 
 def test_board_states_are_events(saved) -> None:  # type: ignore[no-untyped-def]
