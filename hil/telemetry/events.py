@@ -13,8 +13,10 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
+import pyarrow as pa
 import rerun as rr
 
 from bus.messages import BoardState, Fault, Mode
@@ -151,11 +153,34 @@ class EventLog:
             events.sort(key=lambda e: e[0])
             rec.send_columns(
                 entity,
-                indexes=[rr.TimeColumn(TIMELINE, duration=[e[0] for e in events])],
-                columns=rr.TextLog.columns(
-                    text=[e[1] for e in events], level=[e[2] for e in events]
-                ),
+                indexes=[rr.TimeColumn(TIMELINE, duration=np.array([e[0] for e in events]))],
+                columns=[
+                    _Strings(TEXT, [e[1] for e in events]),
+                    _Strings(LEVEL, [e[2] for e in events]),
+                ],
             )
+
+
+TEXT = rr.TextLog.descriptor_text()
+LEVEL = rr.TextLog.descriptor_level()
+
+
+class _Strings:
+    """A text log's string component, one per row, as ``rr.TextLog.columns`` makes it
+    (``list<string>``) without its per-call validation."""
+
+    def __init__(self, descriptor: Any, texts: Sequence[str]) -> None:
+        self.descriptor = descriptor
+        values = pa.array(texts, pa.utf8())
+        self.array = pa.ListArray.from_arrays(
+            pa.array(np.arange(len(texts) + 1, dtype=np.int32)), values
+        )
+
+    def component_descriptor(self) -> Any:
+        return self.descriptor
+
+    def as_arrow_array(self) -> pa.Array:
+        return self.array
 
 
 def _changed(rows: np.ndarray, last: np.ndarray) -> np.ndarray:
