@@ -98,11 +98,14 @@ CASES: dict[str, tuple[str, int, int]] = {
 TELEMETRY_CASES: dict[str, tuple[str, int, int]] = {
     "whole_body_1000": ("configs/scenarios/stance.yaml", 999, 1000),
     "whole_body_1000_telemetry": ("configs/scenarios/stance.yaml", 999, 1000),
+    "whole_body_steady_telemetry": ("configs/scenarios/stance.yaml", 1999, 1000),
 }
 """``hil profile --telemetry``: the whole body without and with ``--rerun save`` (a case
 named ``*_telemetry``) over the same ticks, ``999 … 1998``: the loop's sink flushes after
 ticks 999 and 1499 fall among them (the one after the last measured tick does not), so the
-telemetry of 1000 ticks is counted in the 1000 ticks; the difference of the totals is the
+telemetry of 1000 ticks is counted in the 1000 ticks, the sink's first send (after tick
+999) included; ``whole_body_steady_telemetry`` counts ticks ``1999 … 2998``, a send after
+the first. The difference of a telemetry case's total and ``whole_body_1000``'s is the
 telemetry's instructions per tick, its threads included (callgrind counts every thread)."""
 N_SLOTS = 16  # trampolines in the shim: nodes of one run, the trace and the calibration
 CALIBRATION_CALLS = 2000

@@ -155,8 +155,8 @@ class EventLog:
                 entity,
                 indexes=[rr.TimeColumn(TIMELINE, duration=np.array([e[0] for e in events]))],
                 columns=[
-                    _Strings(TEXT, [e[1] for e in events]),
-                    _Strings(LEVEL, [e[2] for e in events]),
+                    rr.ComponentColumn(TEXT, _Strings(TEXT, [e[1] for e in events])),
+                    rr.ComponentColumn(LEVEL, _Strings(LEVEL, [e[2] for e in events])),
                 ],
             )
 
@@ -166,15 +166,12 @@ LEVEL = rr.TextLog.descriptor_level()
 
 
 class _Strings:
-    """A text log's string component, one per row, as ``rr.TextLog.columns`` makes it
-    (``list<string>``) without its per-call validation."""
+    """Strings as a component batch (``TextLog``'s text or level), without the archetype's
+    per-call validation."""
 
     def __init__(self, descriptor: Any, texts: Sequence[str]) -> None:
         self.descriptor = descriptor
-        values = pa.array(texts, pa.utf8())
-        self.array = pa.ListArray.from_arrays(
-            pa.array(np.arange(len(texts) + 1, dtype=np.int32)), values
-        )
+        self.array = pa.array(texts, pa.utf8())
 
     def component_descriptor(self) -> Any:
         return self.descriptor
