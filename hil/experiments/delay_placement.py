@@ -34,7 +34,7 @@ from hil.config import CONFIG_DIR, Scenario, load_scenario
 from hil.experiments import bode
 from hil.experiments.cells import run_cells
 from hil.experiments.common import base_scenario, deep_update, fit_sinusoid
-from hil.experiments.delay_report import summarise, write_outputs
+from hil.experiments.delay_report import fault_of, summarise, write_outputs
 from hil.experiments.push import PushSettings, Search, _Inline, _search
 
 DELAYS_MS = (0.0, 1.0, 2.0, 5.0, 7.5, 10.0)
@@ -143,7 +143,7 @@ def chosen_gains(
         by.setdefault(c["delay_ms"], []).append(
             {"kp_v_per_nm": c["kp_v_per_nm"], "fell": r.get("fell"),
              "torque_rms_error_nm": r.get("torque_rms_error_nm"),
-             "fault": _fault_of(r)}
+             "fault": fault_of(r)}
         )  # fmt: skip
     out: dict[float, dict[str, Any]] = {}
     for d, tried in by.items():
@@ -155,13 +155,6 @@ def chosen_gains(
             low = min(t["kp_v_per_nm"] for t in tried)
             out[d] = {"kp_v_per_nm": low, "tried": tried, "note": "no gain stood: the smallest"}
     return out
-
-
-def _fault_of(rec: dict[str, Any]) -> str | None:
-    if "error" in rec:
-        return str(rec["error"])
-    raised = rec.get("faults_raised") or {}
-    return ", ".join(f"{j} {sorted(f)}" for j, f in sorted(raised.items())) or None
 
 
 def cells(settings: Settings, pc_kp: dict[float, float] | None = None) -> list[dict[str, Any]]:

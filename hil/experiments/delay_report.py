@@ -34,14 +34,19 @@ CLOSE_LAG_MS, CLOSE_IMPULSE_REL = 5.0, 0.25
 WORSE_LAG_MS = 10.0
 
 
+def fault_of(rec: dict[str, Any]) -> str | None:
+    """What went wrong in a cell's run: its error, or the board faults it raised (None: no)."""
+    if "error" in rec:
+        return str(rec["error"])
+    raised = rec.get("faults_raised") or {}
+    return ", ".join(f"{j} {sorted(f)}" for j, f in sorted(raised.items())) or None
+
+
 def _fault_text(kind: str, rec: dict[str, Any]) -> str | None:
     if "error" in rec:
         return f"{kind}: {rec['error']}"
-    raised = rec.get("faults_raised") or {}
-    if raised:
-        parts = ", ".join(f"{j} {sorted(f)}" for j, f in sorted(raised.items()))
-        return f"{kind}: board faults {parts}"
-    return None
+    fault = fault_of(rec)
+    return None if fault is None else f"{kind}: board faults {fault}"
 
 
 def row_of(

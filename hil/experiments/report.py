@@ -7,12 +7,13 @@ What runs (each part in its own folder of ``DIR``, its own files as the commands
 * ``fig4a/``: the Bode experiment (:mod:`hil.experiments.bode`; PI, FF, FF+P on the board and
   FF+P on the PC behind the link);
 * ``fig4bc/``: holding (:mod:`hil.experiments.holding`);
-* ``push/``: the push search (:mod:`hil.experiments.push`), whose largest survived impulse per
-  direction is then run again with the estimators' figures for Fig. 5;
+* ``push/``: the push search (:mod:`hil.experiments.push`), front and side; stance is then
+  pushed at :data:`PUSH_FRACTIONS` of each direction's largest survived impulse, with the
+  estimators' figures, for Fig. 5;
 * the whole-body runs (:mod:`hil.experiments.report_runs`, cached in ``cache/``): every
   scenario of ``configs/scenarios/`` (Fig. 6's table, Fig. 4d ``genuflect``, Fig. 4e
   ``yaw_1hz``, the timings), ``yaw_0p5hz`` with the kinematic estimator in the loop and with
-  added joint damping (Fig. 4f), and the strongest pushes (Fig. 5);
+  added joint damping (Fig. 4f), and those pushes (Fig. 5);
 * ``identification/``: ``hil identify --robot coman`` (every joint; ``--quick``: one joint
   per limb, :data:`QUICK_JOINTS`).
 

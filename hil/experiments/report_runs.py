@@ -22,7 +22,6 @@ from typing import Any
 import numpy as np
 
 SERIES_EVERY = 10
-ESTIMATORS = ("staged", "kinematic")
 
 
 def _zyx(R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -36,11 +35,6 @@ def _listed(x: np.ndarray) -> list[float | None]:
     return [float(v) if math.isfinite(v) else None for v in x[::SERIES_EVERY]]
 
 
-def _rms(x: np.ndarray) -> float | None:
-    x = x[np.isfinite(x)]
-    return float(np.sqrt(np.mean(x**2))) if x.size else None
-
-
 def _max(x: np.ndarray) -> float | None:
     x = x[np.isfinite(x)]
     return float(x.max()) if x.size else None
@@ -52,7 +46,9 @@ def run_body(cell: dict[str, Any]) -> dict[str, Any]:
     from hil.body_metrics import (
         BASE_QUAT,
         COM,
+        ESTIMATORS,
         matrices_from_wxyz,
+        rms,
         task_name,
         trace_columns,
         true_frames,
@@ -114,7 +110,7 @@ def run_body(cell: dict[str, Any]) -> dict[str, Any]:
             "max_sole_tilt_deg": _max(max_tilt[w]),
             "foot_left_floor_s": float(np.count_nonzero(lifted[w])) * tr.period_ns * 1e-9,
             **{
-                name: {"yaw_rms_rad": _rms(e_yaw[w]), "com_height_rms_m": _rms(e_com[w])}
+                name: {"yaw_rms_rad": rms(e_yaw[w]), "com_height_rms_m": rms(e_com[w])}
                 for name, (e_yaw, e_com) in est.items()
             },
         }
