@@ -145,9 +145,8 @@ class BodyJointState:
                 self._accept(t_ns, _ALL, [sent[k] for k in order], rows)
             elif distinct:
                 self._accept(t_ns, np.array(joints), sent, self._decoder.decode(payloads))
-            else:  # a board sent twice in one tick: in order, one at a time
-                for j, s, p in zip(joints, sent, payloads, strict=True):
-                    self._accept(t_ns, np.array([j]), [s], self._decoder.decode([p]))
+            else:  # some board sent more than once (a late PC tick, duplicates): in rounds
+                self._accept_rounds(t_ns, joints, sent, self._decoder.decode(payloads))
         for bus, f in others:
             self._other_frame(t_ns, bus, f)
         self._count_stale(t_ns, frames_by_bus, polled)
@@ -160,6 +159,27 @@ class BodyJointState:
             self._batch_joints = joints
             self._batch_order = sorted(range(len(joints)), key=joints.__getitem__)
         return self._batch_order
+
+    def _accept_rounds(
+        self, t_ns: int, joints: list[int], sent_ns: list[int], rows: np.ndarray
+    ) -> None:
+        """Frames where some joints occur more than once, in arrival order: round r takes
+        the r-th frame of every joint that has one, so each board's frames are applied in
+        the order they came, in as many batches as the most frequent board sent (a PC tick
+        that comes late finds two STATUS of every board: two batches, not 46 frames one by
+        one, whose cost would make it later still)."""
+        seen: dict[int, int] = {}
+        rounds: list[list[int]] = []
+        for k, j in enumerate(joints):
+            r = seen.get(j, 0)
+            seen[j] = r + 1
+            if r == len(rounds):
+                rounds.append([])
+            rounds[r].append(k)
+        for ks in rounds:
+            self._accept(
+                t_ns, np.array([joints[k] for k in ks]), [sent_ns[k] for k in ks], rows[ks]
+            )
 
     def _accept(
         self, t_ns: int, j: np.ndarray | slice, sent_ns: list[int], rows: np.ndarray

@@ -75,7 +75,7 @@ class BusSettings:
     receive_own_messages: bool = False
     preserve_timestamps: bool = False
     max_queue: int | None = None
-    express: bool = True
+    express: bool = False
     polled: bool = False
 
 

@@ -95,9 +95,9 @@ class ZenohPort(Port[M]):
         self._consumed = -1
         self.late = 0
         self.stale = 0
-        self._pub = (
+        self._pub = (  # not express: queued for Zenoh's sending thread (bus.zenoh.can_bus)
             session.declare_publisher(
-                key, express=True, congestion_control=zenoh.CongestionControl.BLOCK
+                key, express=False, congestion_control=zenoh.CongestionControl.BLOCK
             )
             if publish
             else None

@@ -121,3 +121,27 @@ def test_body_state_fd_classic_gaps_stale_and_bad_frames() -> None:
 
 def _as_dict(st: Status) -> dict:
     return {f: getattr(st, f) for f in st.__struct_fields__}
+
+
+def test_body_state_takes_several_status_of_a_board_in_order() -> None:
+    """A late PC tick finds two or three STATUS of a board: each board's frames apply in the
+    order they came (the last one is held, every one is counted, gaps are seen between them)."""
+    rng = np.random.default_rng(1)
+    joints = [
+        BodyJointConfig(name=f"j{i}", bus="a", node_id=1 + i, spring_stiffness_nm_rad=100.0,
+                        torque_limit_nm=10.0)
+        for i in range(3)
+    ]  # fmt: skip
+    st = BodyJointState(joints, [0.0, 0.0, 0.0], stale_after_ns=5 * MS)
+    sent = {1: [5, 6, 8], 2: [40], 3: [200, 201]}  # node: seqs, arriving interleaved
+    statuses = {n: [_status(n, s, rng) for s in seqs] for n, seqs in sent.items()}
+    order = [(1, 0), (3, 0), (2, 0), (1, 1), (3, 1), (1, 2)]
+    frames = [encode_status(statuses[n][r], fd=True, t_ns=(1 + r) * MS)[0] for n, r in order]
+    st.update(4 * MS, {"a": frames})
+    assert st.updates.tolist() == [3, 1, 2]
+    assert st.counters()["seq_gaps"] == 1  # 6 -> 8 on node 1; 200 -> 201 is none
+    for i, n in enumerate((1, 2, 3)):
+        last = statuses[n][-1]
+        assert st.position_rad[i] == pytest.approx(last.link_position_rad, abs=1e-4)
+        assert st.torque_nm[i] == pytest.approx(last.torque_nm, abs=1e-2)
+    assert st.status_t_ns.tolist() == [3 * MS, 1 * MS, 2 * MS]
