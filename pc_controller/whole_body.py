@@ -158,6 +158,7 @@ class WholeBodyController(Component[BodyControllerConfig, PcInputs, PcOutputs]):
         self._is_fd = self._encoder.is_fd
         self._command_value = np.zeros(self.n)  # τ_ref, or the hold angle of a stiff joint
         self._start_ns = round(config.start_s * 1e9)
+        self._last_step_ns: int | None = None  # the previous step's t_ns (_elapsed_s)
         self._lost_after_ns = round(config.board_lost_after_ms * 1e6)
         self.lost = np.zeros(self.n, dtype=bool)  # latched: boards lost (see the module doc)
         self._lost_figures = (0, 0)  # (boards lost, bit per bus lost): pc/boards_lost, buses_lost
@@ -256,7 +257,7 @@ class WholeBodyController(Component[BodyControllerConfig, PcInputs, PcOutputs]):
         st = self.state
         st.update(t_ns, dict(inputs.frames))
         t0 = time.perf_counter()
-        est_inputs = self._estimator_inputs(inputs.imu, inputs.ft, t_ns)
+        est_inputs = self._estimator_inputs(inputs.imu, inputs.ft, t_ns, self._elapsed_s(t_ns))
         for name, estimator in self.estimators.items():
             self.estimates[name] = estimator.step(est_inputs)
         v_kin = self.estimates["kinematic"].v
@@ -300,6 +301,15 @@ class WholeBodyController(Component[BodyControllerConfig, PcInputs, PcOutputs]):
         self._record(t_s)
         return PcOutputs(frames)
 
+    def _elapsed_s(self, t_ns: int) -> float:
+        """Seconds since the previous step: one tick in lockstep; in real time a PC that fell
+        behind skips ticks (:mod:`hil.runtime.node_realtime`), and the estimators must
+        integrate over every tick it missed."""
+        last, self._last_step_ns = self._last_step_ns, t_ns
+        if last is None or t_ns - last <= self.clock.period_ns:
+            return self.dt_s
+        return round((t_ns - last) / self.clock.period_ns) * self.dt_s
+
     def _check_lost(self, t_ns: int) -> bool:
         """Latch the boards heard from before and silent for ``board_lost_after_ms``;
         whether any board is lost."""
@@ -325,7 +335,7 @@ class WholeBodyController(Component[BodyControllerConfig, PcInputs, PcOutputs]):
         return tuple((b, tuple(f)) for b, f in zip(self._buses, outs, strict=True))
 
     def _estimator_inputs(
-        self, imu: ImuReading | None, ft: tuple[FtReading, ...], t_ns: int
+        self, imu: ImuReading | None, ft: tuple[FtReading, ...], t_ns: int, dt_s: float
     ) -> EstimatorInputs:
         # the readings' float tuples as they are: the estimators compute on floats
         for r in ft:
@@ -345,7 +355,7 @@ class WholeBodyController(Component[BodyControllerConfig, PcInputs, PcOutputs]):
             self.state.position_rad.copy(),
             self.state.velocity_rad_s.copy(),
             tuple(self._wrenches),
-            self.dt_s,
+            dt_s,
             sample,
             sched,
         )
