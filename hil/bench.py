@@ -25,9 +25,10 @@
   one CAN endpoint's ``receive`` + ``send`` per tick on a 6-board CAN FD bus, the native
   core beside the Python reference (:func:`bus.can.bench.endpoint_tick`).
 
-* real time (:mod:`hil.bench_realtime`): deadline misses, miss rate, tick jitter and the
-  achieved rate of the single joint in both runtimes and of the whole body with its PC in
-  its own process, ``realtime_sim_s`` / ``realtime_body_sim_s`` each;
+* real time (:mod:`hil.bench_realtime`): deadline misses, miss rate, tick jitter, the
+  achieved rate and the ticks each driven process skipped, of the single joint in both
+  runtimes and of the whole body with its PC in its own process, ``realtime_sim_s`` /
+  ``realtime_body_sim_s`` each;
 
 * the whole body's in-process RTF without telemetry and with ``--rerun save`` (3D at 60 Hz),
   alternating run by run, and the sink's own time per tick (:func:`telemetry_cost`).
@@ -437,15 +438,18 @@ def body_tables(summary: dict[str, Any]) -> list[Table]:
         f"per tick; traces identical: {tel['traces_identical']}"
     )
     rt = Table(title="real time (wall clock), one run each")
-    for col in ("case", "ticks", "misses", "miss rate", "jitter p50/p99/max µs", "rate Hz"):
+    for col in ("case", "ticks", "misses", "miss rate", "jitter p50/p99/max µs", "rate Hz",
+                "skipped"):  # fmt: skip
         rt.add_column(col, justify="left" if col == "case" else "right")
     for name, c in summary["realtime"].items():
         j = c["jitter_us"]
         fell = " (fell)" if c.get("fell") else ""
+        skipped = ", ".join(f"{r} {n}" for r, n in c.get("ticks_skipped", {}).items()) or "—"
         rt.add_row(
             name + fell, str(c["ticks"]), str(c["deadline_misses"]),
             f"{c['deadline_miss_rate'] * 100:.2f} %",
             f"{j['p50']:.0f} / {j['p99']:.0f} / {j['max']:.0f}", f"{c['achieved_rate_hz']:.0f}",
+            skipped,
         )  # fmt: skip
     tg = Table(title=f"targets ({summary['machine']['cpu']})")
     for col in ("figure", "value", "target", "met"):

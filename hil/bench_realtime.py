@@ -24,7 +24,8 @@ CASES: tuple[tuple[str, Path, str], ...] = (
 def realtime_runs(sim_s: float, body_sim_s: float) -> dict[str, Any]:
     """Each case of :data:`CASES` run once in real time for ``sim_s`` (the whole body:
     ``body_sim_s``) seconds: its deadline misses, miss rate, jitter, achieved rate, slip,
-    late frames, and for the whole body whether it fell."""
+    late frames, the ticks each driven process skipped, and for the whole body whether it
+    fell."""
     from hil.body_metrics import fall
 
     out: dict[str, Any] = {}
@@ -40,6 +41,11 @@ def realtime_runs(sim_s: float, body_sim_s: float) -> dict[str, Any]:
                 "achieved_rate_hz", "slip_s", "late_frames_total",
             )
         }  # fmt: skip
+        case["ticks_skipped"] = {  # by each driven process (multi-process)
+            role: n["ticks_skipped"]
+            for role, n in rt.get("nodes", {}).items()
+            if "ticks_skipped" in n
+        }
         case.update(config=str(config), runtime=runtime, sim_s=duration)
         if name.startswith("body"):
             case["fell"] = fall(r.trace, s.fell_base_height_m)[0]

@@ -70,6 +70,11 @@ def test_bench_writes_a_complete_summary(tmp_path: Path) -> None:
         j = c["jitter_us"]
         assert 0 <= j["p50"] <= j["p99"] <= j["max"] and _positive(c["achieved_rate_hz"])
     assert isinstance(real["body_multiprocess"]["fell"], bool)
+    assert real["single_joint_inprocess"]["ticks_skipped"] == {}  # one loop: nobody is driven
+    for name in ("single_joint_multiprocess", "body_multiprocess"):
+        skipped = real[name]["ticks_skipped"]
+        assert {"pc"} <= set(skipped), name  # the driven processes (the plant is the master)
+        assert all(0 <= n < real[name]["ticks"] for n in skipped.values()), name
 
     can = on_disk["can_frames_per_s"]
     assert set(can) == set(TRANSPORTS)
