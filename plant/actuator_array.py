@@ -44,17 +44,6 @@ _R_MAX = 1.0 - 2.0**-53  # largest |b|/c below 1: atanh stays finite (ε·18.7)
 Array = npt.NDArray[np.float64]
 # ufunc reductions called directly: ndarray.all/.any add a Python-level wrapper (~1 µs)
 _all: Final = np.logical_and.reduce
-# the hot path's ufuncs, bound once (np.<name> is a module lookup per call)
-_multiply: Final = np.multiply
-_subtract: Final = np.subtract
-_maximum: Final = np.maximum
-_minimum: Final = np.minimum
-_add: Final = np.add
-_tanh: Final = np.tanh
-_arctanh: Final = np.arctanh
-_divide: Final = np.divide
-_abs: Final = np.abs
-_copysign: Final = np.copysign
 _any: Final = np.logical_or.reduce
 
 
@@ -194,16 +183,16 @@ class ActuatorArray:
         w = velocity_rad_s
         if out is None:
             out = np.empty(self.n_joints)
-        _multiply(w, self.inv_eps, out=out)
-        _tanh(out, out=out)
+        np.multiply(w, self.inv_eps, out=out)
+        np.tanh(out, out=out)
         if self.has_stribeck:
             level = self.t_co + self.t_st * np.exp(-((w * self.inv_vs) ** 2))
-            _multiply(np.where(self.t_st > 0.0, level, self.t_co), out, out=out)
+            np.multiply(np.where(self.t_st > 0.0, level, self.t_co), out, out=out)
         else:
-            _multiply(self.t_co, out, out=out)
+            np.multiply(self.t_co, out, out=out)
         tmp = self._fric_tmp
-        _multiply(self.t_v, w, out=tmp)
-        _add(out, tmp, out=out)
+        np.multiply(self.t_v, w, out=tmp)
+        np.add(out, tmp, out=out)
         return out
 
     def hold_voltages(self, voltages_v: Array) -> None:
@@ -230,33 +219,33 @@ class ActuatorArray:
 
         # armature current, exact over the step with θ̇ frozen, then the driver's limit
         i_ss = b0  # (v - k_e N θ̇) / R
-        _multiply(self._ke_n_over_r, w0, out=i_ss)
-        _subtract(self._v_over_r, i_ss, out=i_ss)
+        np.multiply(self._ke_n_over_r, w0, out=i_ss)
+        np.subtract(self._v_over_r, i_ss, out=i_ss)
         di = b1
-        _subtract(i0, i_ss, out=di)
+        np.subtract(i0, i_ss, out=di)
         i_avg = b2
-        _multiply(di, self.mean, out=i_avg)
-        _add(i_ss, i_avg, out=i_avg)
-        _multiply(di, self.decay, out=di)
+        np.multiply(di, self.mean, out=i_avg)
+        np.add(i_ss, i_avg, out=i_avg)
+        np.multiply(di, self.decay, out=di)
         i1 = self.current
-        _add(i_ss, di, out=i1)
-        _minimum(i1, self.i_limit, out=i1)
-        _maximum(i1, self.neg_i_limit, out=i1)
-        _minimum(i_avg, self.i_limit, out=i_avg)
-        _maximum(i_avg, self.neg_i_limit, out=i_avg)
+        np.add(i_ss, di, out=i1)
+        np.minimum(i1, self.i_limit, out=i1)
+        np.maximum(i1, self.neg_i_limit, out=i1)
+        np.minimum(i_avg, self.i_limit, out=i_avg)
+        np.maximum(i_avg, self.neg_i_limit, out=i_avg)
 
         # rotor: J (w1 - w0) = dt (τ_mot - τ_s - τ_v w1 - φ(w1)), solved for w1
         rhs = b3
-        _multiply(self.kt_n, i_avg, out=rhs)
-        _subtract(rhs, spring_torque_nm, out=rhs)
-        _multiply(rhs, dt, out=rhs)
-        _multiply(self.j_out, w0, out=b4)
-        _add(b4, rhs, out=rhs)
+        np.multiply(self.kt_n, i_avg, out=rhs)
+        np.subtract(rhs, spring_torque_nm, out=rhs)
+        np.multiply(rhs, dt, out=rhs)
+        np.multiply(self.j_out, w0, out=b4)
+        np.add(b4, rhs, out=rhs)
         w1 = self._solve_velocity(rhs) if self.has_stribeck else self._solve_coulomb(rhs)
 
         # θ ← θ + dt θ̇ (semi-implicit), then the outputs of the substep
-        _multiply(w1, dt, out=b4)
-        _add(self.theta, b4, out=self.theta)
+        np.multiply(w1, dt, out=b4)
+        np.add(self.theta, b4, out=self.theta)
         self.theta_dot[:] = w1
 
     def _solve_coulomb(self, b_signed: Array) -> Array:
@@ -279,53 +268,53 @@ class ActuatorArray:
         a = self.a_lin
         inv_eps = self.inv_eps
         c = self._c
-        _abs(b_signed, out=b)
-        _subtract(b, c, out=lo)
-        _multiply(lo, self._inv_a, out=lo)
-        _maximum(lo, 0.0, out=lo)
-        _multiply(b, self._inv_a, out=hi)
+        np.abs(b_signed, out=b)
+        np.subtract(b, c, out=lo)
+        np.multiply(lo, self._inv_a, out=lo)
+        np.maximum(lo, 0.0, out=lo)
+        np.multiply(b, self._inv_a, out=hi)
         # w_r = ε atanh(min(|b|/c, 1 - 2^-53)), right of the root (h(w_r) = a w_r >= 0):
         # a tighter hi; start from w_l = ε atanh((|b| - a w_r)/c), left of it (the map
         # w -> ε atanh((|b| - a w)/c) is decreasing and fixes the root), clipped to [lo, hi]
-        _multiply(b, self._inv_c, out=w)
-        _minimum(w, _R_MAX, out=w)
-        _arctanh(w, out=w)
-        _multiply(w, self._eps, out=w)
-        _maximum(w, lo, out=w)
-        _minimum(hi, w, out=hi)
-        _multiply(a, w, out=th)
-        _subtract(b, th, out=w)
-        _multiply(w, self._inv_c, out=w)
-        _minimum(w, _R_MAX, out=w)
-        _maximum(w, 0.0, out=w)
-        _arctanh(w, out=w)
-        _multiply(w, self._eps, out=w)
-        _minimum(w, hi, out=w)
-        _maximum(w, lo, out=w)
+        np.multiply(b, self._inv_c, out=w)
+        np.minimum(w, _R_MAX, out=w)
+        np.arctanh(w, out=w)
+        np.multiply(w, self._eps, out=w)
+        np.maximum(w, lo, out=w)
+        np.minimum(hi, w, out=hi)
+        np.multiply(a, w, out=th)
+        np.subtract(b, th, out=w)
+        np.multiply(w, self._inv_c, out=w)
+        np.minimum(w, _R_MAX, out=w)
+        np.maximum(w, 0.0, out=w)
+        np.arctanh(w, out=w)
+        np.multiply(w, self._eps, out=w)
+        np.minimum(w, hi, out=w)
+        np.maximum(w, lo, out=w)
         thr = self._thr
         c_ie = self._c_inv_eps
         a_c_ie = self._a_plus_c_inv_eps
         for _ in range(_MAX_NEWTON):
-            _multiply(w, inv_eps, out=th)
-            _tanh(th, out=th)
-            _multiply(a, w, out=h)
-            _multiply(c, th, out=s)
-            _add(h, s, out=h)
-            _subtract(h, b, out=h)
-            _multiply(th, th, out=dh)
-            _multiply(dh, c_ie, out=dh)
-            _subtract(a_c_ie, dh, out=dh)  # h' = a + (c/ε)(1 - tanh²)
-            _divide(h, dh, out=s)
-            _subtract(w, s, out=s)
-            _minimum(s, hi, out=s)
-            _maximum(s, lo, out=s)
-            _subtract(s, w, out=h)  # h is free now: the step actually taken
+            np.multiply(w, inv_eps, out=th)
+            np.tanh(th, out=th)
+            np.multiply(a, w, out=h)
+            np.multiply(c, th, out=s)
+            np.add(h, s, out=h)
+            np.subtract(h, b, out=h)
+            np.multiply(th, th, out=dh)
+            np.multiply(dh, c_ie, out=dh)
+            np.subtract(a_c_ie, dh, out=dh)  # h' = a + (c/ε)(1 - tanh²)
+            np.divide(h, dh, out=s)
+            np.subtract(w, s, out=s)
+            np.minimum(s, hi, out=s)
+            np.maximum(s, lo, out=s)
+            np.subtract(s, w, out=h)  # h is free now: the step actually taken
             w, s = s, w
-            _multiply(h, h, out=h)
+            np.multiply(h, h, out=h)
             if _all(h <= thr):
                 break
         self._b[10], self._b[14] = w, s  # keep the scratch list consistent after the swap
-        _copysign(w, b_signed, out=w)
+        np.copysign(w, b_signed, out=w)
         return w
 
     def _solve_velocity(self, b_signed: Array) -> Array:

@@ -84,8 +84,6 @@ from plant.ticked import TickedPlant
 Array = npt.NDArray[np.float64]
 # a ufunc reduction called directly: ndarray.sum adds a Python-level wrapper (~1 µs)
 _sum: Final = np.add.reduce
-_multiply: Final = np.multiply
-_concatenate: Final = np.concatenate
 _DETAILED_ROWS = (
     *BASIC_JOINT_SIGNALS[:8],
     "motor_torque_nm",
@@ -297,13 +295,13 @@ class Plant(TickedPlant, Component[PlantConfig, PlantInputs, PlantOutputs]):
             )  # fmt: skip
         else:
             mot, fric = detail
-            _multiply(act.kt_n, cur, out=mot)
+            np.multiply(act.kt_n, cur, out=mot)
             act.friction_torque(w, out=fric)
             rows_now = (
                 theta, w, self._q, self._qd, tau, cur, act.voltage, self._v_cmd, mot, fric,
                 self.nan_voltage_counts, m_pos, l_pos, m_tau, m_cur,
             )  # fmt: skip
-        _concatenate(rows_now, out=self._per_joint_flat)
+        np.concatenate(rows_now, out=self._per_joint_flat)
         seq = self._seq
         self._seq = seq + 1
         sensors = PlantSensors(
