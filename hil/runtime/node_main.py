@@ -29,6 +29,7 @@ fails the node naming it, and every change of a fault signal is printed as it ha
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import sys
 import threading
@@ -54,7 +55,7 @@ from hil.runtime.node_parts import NodeSet, build_parts
 from hil.runtime.node_realtime import run_driven, run_master
 from hil.runtime.realtime import Pacer, tighten_timer_slack
 from hil.runtime.timing import START_TIMEOUT_S
-from hil.runtime.trace_link import ChunkWriter
+from hil.runtime.trace_link import BackgroundSender, ChunkWriter
 
 ZenohMode = Literal["peer", "client"]
 
@@ -92,8 +93,11 @@ def run_node(
     robot = scenario.robot
     go = threading.Event()
     go_sub = session.declare_subscriber(keys.clock(robot), lambda s: go.set())
-    ack = session.declare_publisher(  # trace chunks: never dropped
-        keys.ack(robot, role.replace("/", ".")), congestion_control=zenoh.CongestionControl.BLOCK
+    ack = BackgroundSender(  # trace chunks and marks, in order, off the tick loop; never dropped
+        session.declare_publisher(
+            keys.ack(robot, role.replace("/", ".")),
+            congestion_control=zenoh.CongestionControl.BLOCK,
+        ).put
     )
     logs: list[FaultLog] = []
     try:
@@ -110,6 +114,7 @@ def run_node(
         raise
     for close in nodes.closers:
         close()
+    ack.close(START_TIMEOUT_S)  # the last chunks out before the session closes
     if realtime is not None:
         realtime.update(nodes.realtime_stats())
     if stats_path:
@@ -130,13 +135,16 @@ def run_node(
     return 0
 
 
-def _last_word(ack: Any, where: list[tuple[str, int]], error: Exception) -> None:
-    """Publish :class:`NodeFailed` for each ``(trace node, tick)``, at most 1 s: a put can
-    block on a cut link, and a failing node must never hang."""
+def _last_word(ack: BackgroundSender, where: list[tuple[str, int]], error: Exception) -> None:
+    """Publish :class:`NodeFailed` for each ``(trace node, tick)`` (after the chunks queued
+    before it), at most 1 s: a put can block on a cut link, and a failing node must never
+    hang."""
 
     def send() -> None:
-        for name, k in where:
-            ack.put(encode(NodeFailed(name, k, f"{type(error).__name__}: {error}")))
+        with contextlib.suppress(Exception):  # a put that failed before: nothing more to do
+            for name, k in where:
+                ack.put(encode(NodeFailed(name, k, f"{type(error).__name__}: {error}")))
+            ack.close(0.8)  # what is queued, out
         time.sleep(0.2)  # let it leave before the process does
 
     t = threading.Thread(target=send, daemon=True)

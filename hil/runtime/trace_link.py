@@ -15,6 +15,8 @@ collector is made with ``fill_gaps``: the ticks of the missing chunks become row
 
 from __future__ import annotations
 
+import queue
+import struct
 import threading
 import time
 from collections import deque
@@ -32,17 +34,22 @@ _decoder = msgspec.msgpack.Decoder(TraceChunk | Ack | NodeFailed)
 
 
 class ChunkWriter:
-    """Node side: ``add`` every tick's row, ``flush`` at the end."""
+    """Node side: ``add`` every tick's row, ``flush`` at the end.
+
+    Each row is packed as it comes (one :mod:`struct` call, the same bytes as
+    :func:`~hil.trace.pack_rows`), so that a chunk costs the tick that completes it a join,
+    not the conversion of ``chunk_ticks`` rows (~0.8 ms for the plant's 100)."""
 
     def __init__(
         self, put: Callable[[bytes], Any], node: str, chunk_ticks: int = TRACE_CHUNK_TICKS
     ) -> None:
         self._put, self.node, self.chunk_ticks = put, node, chunk_ticks
         self._names: tuple[str, ...] | None = None
+        self._packer = struct.Struct("<")
         self._schema = -1
         self._sent_names = True
         self._first = 0
-        self._rows: list[Sequence[float]] = []
+        self._rows: list[bytes] = []
 
     def add(self, tick: int, names: tuple[str, ...], values: Sequence[float]) -> None:
         if len(values) != len(names):
@@ -50,19 +57,24 @@ class ChunkWriter:
         if names is not self._names and names != self._names:
             self.flush()
             self._names, self._schema, self._sent_names = names, self._schema + 1, False
+            self._packer = struct.Struct(f"<{len(names)}d")
         if not self._rows:
             self._first = tick
-        self._rows.append(values)
+        try:
+            row = self._packer.pack(*values)
+        except struct.error:  # not all plain numbers: numpy's conversion, as pack_rows
+            row = pack_rows([values], len(names)).tobytes()
+        self._rows.append(row)
         if len(self._rows) >= self.chunk_ticks:
             self.flush()
 
     def flush(self) -> None:
         if not self._rows:
             return
-        width = len(self._names or ())
-        values = pack_rows(self._rows, width).tobytes()
         names = None if self._sent_names else self._names
-        chunk = TraceChunk(self.node, self._first, len(self._rows), self._schema, names, values)
+        chunk = TraceChunk(
+            self.node, self._first, len(self._rows), self._schema, names, b"".join(self._rows)
+        )
         self._put(encode(chunk))
         self._sent_names = True
         self._first += len(self._rows)
@@ -72,6 +84,50 @@ class ChunkWriter:
     def sent(self) -> int:
         """Every tick ``< sent`` has left in a chunk (what a progress mark may claim)."""
         return self._first
+
+
+class BackgroundSender:
+    """``put`` from a thread of its own, in order: a Zenoh put blocks while Zenoh's sending
+    thread is busy — milliseconds for a 100-tick trace chunk on a loaded 2-core machine,
+    which in real time made every node miss ticks at each chunk (and the board hosts, five
+    chunks at once, miss 20–36 in a row at the first) — and a node's tick loop must not wait
+    for its trace. Zenoh releases the GIL while a put blocks.
+
+    :meth:`put` queues (it blocks only when ``max_pending`` payloads wait: nothing is
+    dropped); :meth:`close` sends what is queued, then stops, and raises what a put raised."""
+
+    def __init__(self, put: Callable[[bytes], Any], max_pending: int = 256) -> None:
+        self._send = put
+        self._queue: queue.Queue[bytes | None] = queue.Queue(max_pending)
+        self._error: BaseException | None = None
+        self._thread = threading.Thread(target=self._run, name="trace sender", daemon=True)
+        self._thread.start()
+
+    def put(self, payload: bytes) -> None:
+        while True:
+            if self._error is not None:
+                raise self._error
+            try:
+                self._queue.put(payload, timeout=0.1)
+                return
+            except queue.Full:  # the sender is behind (or stopped: the check above)
+                continue
+
+    def _run(self) -> None:
+        while (payload := self._queue.get()) is not None:
+            try:
+                self._send(payload)
+            except BaseException as e:  # the owner learns it at its next put or close
+                self._error = e
+                return
+
+    def close(self, timeout_s: float | None = None) -> None:
+        """Send what is queued (at most ``timeout_s``), then stop."""
+        if self._thread.is_alive():
+            self._queue.put(None)
+            self._thread.join(timeout_s)
+        if self._error is not None:
+            raise self._error
 
 
 def _names(error: str, node: str) -> bool:

@@ -4,12 +4,13 @@ from __future__ import annotations
 
 import hashlib
 import math
+import time
 
 import numpy as np
 import pytest
 
 from bus.messages import Ack, TraceChunk, encode
-from hil.runtime.trace_link import ChunkCollector, ChunkWriter
+from hil.runtime.trace_link import BackgroundSender, ChunkCollector, ChunkWriter
 from hil.trace import TraceRecorder
 
 NODES = ("plant", "boards/rig", "pc")
@@ -130,6 +131,55 @@ def test_chunks_over_the_wire_give_the_same_trace() -> None:
     assert not col.errors
     assert len(tr.ticks) == len(ticks)
     assert tr.sha256 == _reference_sha(ticks)
+
+
+def test_chunks_through_a_background_sender_give_the_same_trace() -> None:
+    """The node processes' way: every writer of a process puts through one sender thread
+    (marks between the chunks), with a slow, blocking put; the rows that ``struct`` cannot
+    pack (strings) are converted as ``pack_rows`` does."""
+    ticks = _ticks(300)
+    col = ChunkCollector(NODES)
+    order: list[bytes] = []
+
+    def slow_put(payload: bytes, n: str) -> None:
+        time.sleep(0.0005)  # a put that blocks while Zenoh's sending thread is busy
+        order.append(payload)
+        col.on_sample(_Sample(f"ack/{n}", payload))
+
+    senders = {n: BackgroundSender(lambda b, n=n: slow_put(b, n), max_pending=4) for n in NODES}
+    writers = [ChunkWriter(senders[n].put, n, chunk_ticks=16) for n in NODES]
+    for n in NODES:
+        senders[n].put(encode(Ack(n, -1)))
+    for k, rows in enumerate(ticks):
+        for w, (names, values) in zip(writers, rows, strict=True):
+            if w.node == "boards/rig" and k % 3 == 0:
+                values = tuple(str(v) for v in values)  # numbers as strings: the fallback
+            w.add(k, names, values)
+        if k % 40 == 0:
+            senders["pc"].put(encode(Ack("pc", writers[2].sent)))  # a progress mark
+    for w in writers:
+        w.flush()
+    for s in senders.values():
+        s.close(10.0)
+    tr = TraceRecorder(NODES, 1)
+    for tick, r in col.take(col.available()):
+        tr.add_rows(tick, r)
+    assert not col.errors and len(tr.ticks) == len(ticks)
+    assert tr.sha256 == _reference_sha(ticks)
+
+
+def test_a_background_sender_reports_a_failed_put() -> None:
+    def fail(payload: bytes) -> None:
+        raise ConnectionError("session closed")
+
+    s = BackgroundSender(fail, max_pending=1)
+    s.put(b"x")
+    with pytest.raises(ConnectionError, match="session closed"):
+        for _ in range(100):  # the next put (or close) raises what the thread met
+            s.put(b"y")
+            time.sleep(0.01)
+    with pytest.raises(ConnectionError):
+        s.close(1.0)
 
 
 def test_a_chunk_out_of_order_is_an_error_not_a_wrong_trace() -> None:
