@@ -78,6 +78,15 @@ def pack_rows(rows: Sequence[Values], width: int) -> np.ndarray:
     return flat.reshape(len(rows), width)
 
 
+def pack_row(packer: struct.Struct, values: Sequence[float]) -> bytes:
+    """One row as little-endian float64 bytes: ``packer`` (``<{width}d``) for plain numbers,
+    else numpy's conversion, as :func:`pack_rows` (the same bytes either way)."""
+    try:
+        return packer.pack(*values)
+    except struct.error:  # not all plain numbers (numpy scalars, strings)
+        return pack_rows([values], len(values)).tobytes()
+
+
 def _width(values: Values) -> int:
     return len(values) // 8 if isinstance(values, _PACKED) else len(values)
 
@@ -124,10 +133,7 @@ class TraceRecorder:
                 self._add_with_schema(tick, rows)
                 return
             if type(values) is tuple:
-                try:  # noqa: SIM105 - per row and tick: suppress() would cost a call
-                    values = packers[i].pack(*values)
-                except struct.error:  # not all plain numbers: converted by pack_rows
-                    pass
+                values = pack_row(packers[i], values)
             pending[i].append(values)
         self._pending_ticks.append(tick)
         self.ticks.append(tick)

@@ -143,9 +143,7 @@ class BodyJointState:
                 order = self._joint_order(joints)
                 rows = self._decoder.decode([payloads[k] for k in order])
                 self._accept(t_ns, _ALL, [sent[k] for k in order], rows)
-            elif distinct:
-                self._accept(t_ns, np.array(joints), sent, self._decoder.decode(payloads))
-            else:  # some board sent more than once (a late PC tick, duplicates): in rounds
+            else:  # some boards, or some more than once (a late PC tick, duplicates)
                 self._accept_rounds(t_ns, joints, sent, self._decoder.decode(payloads))
         for bus, f in others:
             self._other_frame(t_ns, bus, f)
@@ -163,11 +161,10 @@ class BodyJointState:
     def _accept_rounds(
         self, t_ns: int, joints: list[int], sent_ns: list[int], rows: np.ndarray
     ) -> None:
-        """Frames where some joints occur more than once, in arrival order: round r takes
-        the r-th frame of every joint that has one, so each board's frames are applied in
-        the order they came, in as many batches as the most frequent board sent (a PC tick
-        that comes late finds two STATUS of every board: two batches, not 46 frames one by
-        one, whose cost would make it later still)."""
+        """Frames of some joints, in arrival order, a joint possibly more than once: round r
+        takes the r-th frame of every joint that has one, so each board's frames apply in
+        the order they came, in one batch per round (a late PC tick's two STATUS of every
+        board cost two batches, not one per frame)."""
         seen: dict[int, int] = {}
         rounds: list[list[int]] = []
         for k, j in enumerate(joints):

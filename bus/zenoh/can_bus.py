@@ -39,8 +39,8 @@ checked by :mod:`bus.zenoh.can_config`, which also says how environment variable
   receive thread: faster; one reading thread at a time, and the bus must be read regularly:
   a full queue of undecoded samples blocks the session); else in Zenoh's callback thread;
   ``express`` (default false): true writes each sample to the link in the sending thread
-  (a put then cost ~30 µs here, against ~2 µs queued for Zenoh's own sending thread, with
-  the same frame round trip: docs/design-notes.md);
+  instead of queueing it for Zenoh's own (dearer per put, the same round trip:
+  docs/design-notes.md);
 * Python only: ``session`` (an open ``zenoh.Session`` to use, not closed by
   :meth:`~ZenohCanBus.shutdown`) or ``zenoh_config`` (a :class:`~bus.config.ZenohConfig`).
 

@@ -28,7 +28,7 @@ import numpy as np
 
 from bus.messages import Ack, NodeFailed, TraceChunk, encode
 from hil.runtime.timing import TRACE_CHUNK_TICKS
-from hil.trace import Row, pack_rows
+from hil.trace import Row, pack_row
 
 _decoder = msgspec.msgpack.Decoder(TraceChunk | Ack | NodeFailed)
 
@@ -36,9 +36,8 @@ _decoder = msgspec.msgpack.Decoder(TraceChunk | Ack | NodeFailed)
 class ChunkWriter:
     """Node side: ``add`` every tick's row, ``flush`` at the end.
 
-    Each row is packed as it comes (one :mod:`struct` call, the same bytes as
-    :func:`~hil.trace.pack_rows`), so that a chunk costs the tick that completes it a join,
-    not the conversion of ``chunk_ticks`` rows (~0.8 ms for the plant's 100)."""
+    Each row is packed as it comes (:func:`~hil.trace.pack_row`), so that the tick that
+    completes a chunk only joins bytes (docs/design-notes.md)."""
 
     def __init__(
         self, put: Callable[[bytes], Any], node: str, chunk_ticks: int = TRACE_CHUNK_TICKS
@@ -60,11 +59,7 @@ class ChunkWriter:
             self._packer = struct.Struct(f"<{len(names)}d")
         if not self._rows:
             self._first = tick
-        try:
-            row = self._packer.pack(*values)
-        except struct.error:  # not all plain numbers: numpy's conversion, as pack_rows
-            row = pack_rows([values], len(names)).tobytes()
-        self._rows.append(row)
+        self._rows.append(pack_row(self._packer, values))
         if len(self._rows) >= self.chunk_ticks:
             self.flush()
 
@@ -88,12 +83,10 @@ class ChunkWriter:
 
 class BackgroundSender:
     """``put`` from a thread of its own, in order: a Zenoh put blocks while Zenoh's sending
-    thread is busy — milliseconds for a 100-tick trace chunk on a loaded 2-core machine,
-    which in real time made every node miss ticks at each chunk (and the board hosts, five
-    chunks at once, miss 20–36 in a row at the first) — and a node's tick loop must not wait
-    for its trace. Zenoh releases the GIL while a put blocks.
+    thread is busy (milliseconds for a trace chunk on a loaded machine: docs/design-notes.md),
+    and a node's tick loop must not wait for its trace. Zenoh releases the GIL meanwhile.
 
-    :meth:`put` queues (it blocks only when ``max_pending`` payloads wait: nothing is
+    :meth:`put` queues (it blocks only while ``max_pending`` payloads wait: nothing is
     dropped); :meth:`close` sends what is queued, then stops, and raises what a put raised."""
 
     def __init__(self, put: Callable[[bytes], Any], max_pending: int = 256) -> None:
@@ -122,10 +115,15 @@ class BackgroundSender:
                 return
 
     def close(self, timeout_s: float | None = None) -> None:
-        """Send what is queued (at most ``timeout_s``), then stop."""
+        """Send what is queued, then stop; gives up after ``timeout_s`` (twice at most: to
+        queue the stop, then to join) when a put hangs (a cut link)."""
         if self._thread.is_alive():
-            self._queue.put(None)
-            self._thread.join(timeout_s)
+            try:
+                self._queue.put(None, timeout=timeout_s)
+            except queue.Full:
+                pass  # the sender hangs in a put with the queue full: leave it
+            else:
+                self._thread.join(timeout_s)
         if self._error is not None:
             raise self._error
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import hashlib
 import math
+import threading
 import time
 
 import numpy as np
@@ -180,6 +181,19 @@ def test_a_background_sender_reports_a_failed_put() -> None:
             time.sleep(0.01)
     with pytest.raises(ConnectionError):
         s.close(1.0)
+
+
+def test_closing_a_sender_whose_put_hangs_gives_up() -> None:
+    """A put that never returns (a cut link) must not hang the node at its end."""
+    release = threading.Event()
+    s = BackgroundSender(lambda payload: release.wait(), max_pending=1)
+    s.put(b"stuck")  # taken by the thread, which hangs in it
+    time.sleep(0.05)
+    s.put(b"queued")  # fills the queue
+    t0 = time.monotonic()
+    s.close(0.2)
+    assert time.monotonic() - t0 < 1.0
+    release.set()
 
 
 def test_a_chunk_out_of_order_is_an_error_not_a_wrong_trace() -> None:
