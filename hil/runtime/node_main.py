@@ -136,15 +136,15 @@ def run_node(
 
 
 def _last_word(ack: BackgroundSender, where: list[tuple[str, int]], error: Exception) -> None:
-    """Publish :class:`NodeFailed` for each ``(trace node, tick)`` (after the chunks queued
-    before it), at most 1 s: a put can block on a cut link, and a failing node must never
-    hang."""
+    """Publish :class:`NodeFailed` for each ``(trace node, tick)``, at most 1 s: the chunks
+    still queued get 0.3 s to leave first, then the last word goes out directly (a queued
+    put may hang on a cut link, and a failing node must never hang)."""
 
     def send() -> None:
-        with contextlib.suppress(Exception):  # a put that failed before: nothing more to do
-            for name, k in where:
-                ack.put(encode(NodeFailed(name, k, f"{type(error).__name__}: {error}")))
-            ack.close(0.8)  # what is queued, out
+        with contextlib.suppress(Exception):  # a put that failed before: nothing to wait for
+            ack.close(0.15)
+        for name, k in where:
+            ack.put_now(encode(NodeFailed(name, k, f"{type(error).__name__}: {error}")))
         time.sleep(0.2)  # let it leave before the process does
 
     t = threading.Thread(target=send, daemon=True)

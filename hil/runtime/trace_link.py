@@ -106,6 +106,11 @@ class BackgroundSender:
             except queue.Full:  # the sender is behind (or stopped: the check above)
                 continue
 
+    def put_now(self, payload: bytes) -> None:
+        """Put in the caller's thread, ahead of anything still queued (a failing node's last
+        word: the queue may be stuck behind a put to a lost link)."""
+        self._send(payload)
+
     def _run(self) -> None:
         while (payload := self._queue.get()) is not None:
             try:
